@@ -1,0 +1,338 @@
+"""The multi-policy replay buffer of the paper (R_p): the last K rollout segments, one per policy."""
+
+from collections.abc import Callable, Generator
+from typing import Any, NamedTuple
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.buffers import BaseBuffer
+from stable_baselines3.common.type_aliases import PyTorchObs
+
+from sb3_trpo_replay.distributions import distribution_param_dim
+
+Obs = np.ndarray | dict[str, np.ndarray]
+
+
+class MultiPolicyRolloutBufferSamples(NamedTuple):
+    observations: PyTorchObs
+    actions: th.Tensor
+    old_values: th.Tensor
+    old_log_prob: th.Tensor
+    advantages: th.Tensor
+    returns: th.Tensor
+    behaviour_params: th.Tensor
+    segment_ages: th.Tensor
+
+
+def _map(fn: Callable[..., Any], obs: Any) -> Any:
+    """Apply ``fn`` to an observation array, or to every entry of a dict of them."""
+    if isinstance(obs, dict):
+        return {key: fn(value) for key, value in obs.items()}
+    return fn(obs)
+
+
+def _map2(fn: Callable[[np.ndarray, Any], None], store: Any, obs: Any) -> None:
+    if isinstance(store, dict):
+        for key, value in store.items():
+            fn(value, obs[key])
+    else:
+        fn(store, obs)
+
+
+class MultiPolicyRolloutBuffer(BaseBuffer):
+    """
+    Ring buffer of the last ``replay_segments`` rollout segments (the paper's policy replay buffer R_p,
+    RBP_CAPACITY = 3), each ``buffer_size`` steps by ``n_envs`` envs, all preallocated once.
+
+    Unlike SB3's ``RolloutBuffer``, nothing derived from a critic is frozen in at collection time:
+    observations are stored raw, time-outs keep their terminal observation, and
+    :meth:`compute_returns_and_advantage` recomputes values, TD(lambda) returns and GAE for every stored
+    segment with the critic it is given.
+
+    A segment is written between :meth:`start_segment` and :meth:`end_segment`; only finished segments
+    are used, so a collection stopped by a callback leaves the stored segments as they were.
+
+    :param buffer_size: Steps per env in one segment (``n_steps``)
+    :param observation_space: Observation space
+    :param action_space: Action space
+    :param device: PyTorch device of the sampled tensors
+    :param gae_lambda: GAE lambda
+    :param gamma: Discount factor
+    :param n_envs: Number of parallel environments
+    :param replay_segments: Number of segments kept (paper: RBP_CAPACITY)
+    """
+
+    observations: Any
+    terminal_observations: Any
+    last_observations: Any
+
+    def __init__(
+        self,
+        buffer_size: int,
+        observation_space: spaces.Space,
+        action_space: spaces.Space,
+        device: th.device | str = "auto",
+        gae_lambda: float = 1.0,
+        gamma: float = 0.99,
+        n_envs: int = 1,
+        replay_segments: int = 3,
+    ):
+        if replay_segments < 1:
+            raise ValueError(f"replay_segments must be >= 1, got {replay_segments}")
+        if buffer_size < 1:
+            raise ValueError(f"buffer_size (n_steps) must be >= 1, got {buffer_size}")
+        super().__init__(buffer_size, observation_space, action_space, device, n_envs=n_envs)
+        self.gae_lambda = gae_lambda
+        self.gamma = gamma
+        self.replay_segments = replay_segments
+        self.n_params = distribution_param_dim(action_space)
+        shape = (replay_segments, buffer_size, n_envs)
+        self.observations = self._obs_zeros(shape)
+        self.terminal_observations = self._obs_zeros(shape)
+        self.last_observations = self._obs_zeros((replay_segments, n_envs))
+        self.actions = np.zeros((*shape, self.action_dim), dtype=action_space.dtype)
+        self.rewards = np.zeros(shape, dtype=np.float32)
+        self.episode_starts = np.zeros(shape, dtype=np.float32)
+        self.dones = np.zeros(shape, dtype=np.float32)
+        self.truncated = np.zeros(shape, dtype=bool)
+        self.log_probs = np.zeros(shape, dtype=np.float32)
+        self.behaviour_params = np.zeros((*shape, self.n_params), dtype=np.float32)
+        self.values = np.zeros(shape, dtype=np.float32)
+        self.returns = np.zeros(shape, dtype=np.float32)
+        self.advantages = np.zeros(shape, dtype=np.float32)
+        self.reset()
+
+    def _obs_zeros(self, prefix: tuple[int, ...]) -> Any:
+        return np.zeros((*prefix, *self.obs_shape), dtype=self.observation_space.dtype)  # type: ignore[misc]
+
+    # --- size ---
+
+    @property
+    def capacity(self) -> int:
+        """Maximum number of segments kept (``replay_segments``)."""
+        return self.replay_segments
+
+    @property
+    def n_segments(self) -> int:
+        """Number of finished segments stored now (at most ``capacity``)."""
+        return len(self.segment_slots)
+
+    def size(self) -> int:
+        """Steps per env stored in finished segments."""
+        return self.n_segments * self.buffer_size
+
+    @property
+    def n_samples(self) -> int:
+        """Transitions stored in finished segments (all envs)."""
+        return self.size() * self.n_envs
+
+    # --- writing ---
+
+    def reset(self) -> None:
+        """Forget every segment."""
+        super().reset()
+        self.segment_slots: list[int] = []
+        self.write_slot = -1
+        self._flat: dict[str, Any] | None = None
+
+    def start_segment(self) -> None:
+        """Start writing a new segment in the ring slot of the oldest one (dropped now if the ring is full)."""
+        self.write_slot = (self.segment_slots[-1] + 1) % self.replay_segments if self.segment_slots else 0
+        if self.write_slot in self.segment_slots:
+            self.segment_slots.remove(self.write_slot)
+        self.pos = 0
+        self.full = False
+        self._flat = None
+
+    def add(  # type: ignore[override]
+        self,
+        obs: Obs,
+        action: np.ndarray,
+        reward: np.ndarray,
+        episode_start: np.ndarray,
+        done: np.ndarray,
+        log_prob: th.Tensor,
+        behaviour_params: th.Tensor,
+        terminal_observations: dict[int, Any] | None = None,
+    ) -> None:
+        """
+        Store one step of every env.
+
+        :param obs: Raw observations the actions were taken in
+        :param action: Actions taken
+        :param reward: Raw rewards (no time-out bootstrap folded in)
+        :param episode_start: Whether ``obs`` is the first observation of an episode
+        :param done: Whether the episode ended at this step (terminated or truncated)
+        :param log_prob: Behaviour log-probabilities of ``action``
+        :param behaviour_params: Behaviour distribution parameters (see ``distribution_param_dim``)
+        :param terminal_observations: ``{env index: terminal observation}`` of the envs whose episode was
+            truncated (time-out) at this step; their bootstrap value is recomputed at every reuse
+        """
+        if self.write_slot < 0 or self.full:
+            raise RuntimeError("call start_segment() before add(); a segment holds buffer_size steps")
+        index = (self.write_slot, self.pos)
+
+        def put(store: np.ndarray, value: Any) -> None:
+            store[index] = np.asarray(value).reshape(store[index].shape)
+
+        _map2(put, self.observations, obs)
+        self.actions[index] = np.asarray(action).reshape((self.n_envs, self.action_dim))
+        self.rewards[index] = reward
+        self.episode_starts[index] = episode_start
+        self.dones[index] = done
+        self.log_probs[index] = log_prob.detach().cpu().numpy().reshape(self.n_envs)
+        self.behaviour_params[index] = behaviour_params.detach().cpu().numpy().reshape(self.n_envs, self.n_params)
+        self.truncated[index] = False
+        for env_idx, terminal_obs in (terminal_observations or {}).items():
+            self.truncated[(*index, env_idx)] = True
+
+            def put_terminal(store: np.ndarray, value: Any, env_idx: int = env_idx) -> None:
+                store[(*index, env_idx)] = np.asarray(value).reshape(store[(*index, env_idx)].shape)
+
+            _map2(put_terminal, self.terminal_observations, terminal_obs)
+        self.pos += 1
+        if self.pos == self.buffer_size:
+            self.full = True
+
+    def end_segment(self, last_obs: Obs) -> None:
+        """Finish the segment being written; ``last_obs`` is the observation after its last step."""
+        if not self.full:
+            raise RuntimeError(f"a segment needs {self.buffer_size} steps, got {self.pos}")
+
+        def put(store: np.ndarray, value: Any) -> None:
+            store[self.write_slot] = np.asarray(value).reshape(store[self.write_slot].shape)
+
+        _map2(put, self.last_observations, last_obs)
+        self.segment_slots.append(self.write_slot)
+        self._flat = None
+
+    def newest_observations(self) -> Obs:
+        """Raw observations of the newest finished segment, one row per transition."""
+        if not self.segment_slots:
+            raise RuntimeError("the buffer holds no finished segment")
+        slot = self.segment_slots[-1]
+        return _map(lambda x: x[slot].reshape(-1, *x.shape[3:]), self.observations)
+
+    # --- targets ---
+
+    def compute_returns_and_advantage(  # type: ignore[override]
+        self, predict_values: Callable[[PyTorchObs], th.Tensor], chunk_size: int = 1 << 16
+    ) -> None:
+        """
+        Values, TD(lambda) returns and GAE(gamma, lambda) for every stored segment, from one batched pass of
+        ``predict_values`` over all stored observations, segment-end observations and terminal observations
+        of time-outs.
+
+        The step after a time-out is bootstrapped with the value of its terminal observation; a termination
+        bootstraps zero; each segment's last step bootstraps with the value of the observation after it.
+
+        :param predict_values: The critic: observations (normalised by the caller if needed) -> values
+        :param chunk_size: Maximum rows per critic call (bounds peak memory, not the result)
+        """
+        if self.n_segments == 0:
+            raise RuntimeError("the buffer holds no finished segment")
+        slots = np.asarray(self.segment_slots)
+        n_seg, n, n_envs = len(slots), self.buffer_size, self.n_envs
+        truncated = self.truncated[slots]
+        obs = _map(lambda x: x[slots].reshape(n_seg * n * n_envs, *x.shape[3:]), self.observations)
+        last = _map(lambda x: x[slots].reshape(n_seg * n_envs, *x.shape[2:]), self.last_observations)
+        terminal = _map(lambda x: x[slots][truncated], self.terminal_observations)
+        batch = _concat([obs, last, terminal])
+        values_all = self._predict(predict_values, batch, chunk_size)
+        n_obs, n_last = n_seg * n * n_envs, n_seg * n_envs
+        values = values_all[:n_obs].reshape(n_seg, n, n_envs)
+        last_values = values_all[n_obs : n_obs + n_last].reshape(n_seg, n_envs)
+        terminal_values = values_all[n_obs + n_last :]
+
+        dones = self.dones[slots]
+        next_values = np.empty_like(values)
+        next_values[:, :-1] = values[:, 1:]
+        next_values[:, -1] = last_values
+        next_values *= 1.0 - dones
+        next_values[truncated] = terminal_values
+        deltas = self.rewards[slots] + self.gamma * next_values - values
+        advantages = np.zeros_like(values)
+        last_gae_lam = np.zeros((n_seg, n_envs), dtype=np.float32)
+        for step in reversed(range(n)):
+            last_gae_lam = deltas[:, step] + self.gamma * self.gae_lambda * (1.0 - dones[:, step]) * last_gae_lam
+            advantages[:, step] = last_gae_lam
+        self.values[slots] = values
+        self.advantages[slots] = advantages
+        # TD(lambda) estimator, as SB3's RolloutBuffer
+        self.returns[slots] = advantages + values
+
+        ages = np.broadcast_to((n_seg - 1 - np.arange(n_seg))[:, None, None], (n_seg, n, n_envs))
+        flat = {
+            "observations": obs,
+            "actions": self.actions[slots].reshape(n_obs, self.action_dim),
+            "old_values": self.values[slots].reshape(n_obs),
+            "old_log_prob": self.log_probs[slots].reshape(n_obs),
+            "advantages": self.advantages[slots].reshape(n_obs),
+            "returns": self.returns[slots].reshape(n_obs),
+            "behaviour_params": self.behaviour_params[slots].reshape(n_obs, self.n_params),
+            "segment_ages": ages.reshape(n_obs),
+        }
+        self._flat = {key: _map(self.to_torch, value) for key, value in flat.items()}
+        self._flat["actions"] = self._flat["actions"].float()
+
+    def _predict(self, predict_values: Callable[[PyTorchObs], th.Tensor], batch: Any, chunk_size: int) -> np.ndarray:
+        n_rows = len(next(iter(batch.values())) if isinstance(batch, dict) else batch)
+        out = []
+        with th.no_grad():
+            for start in range(0, n_rows, chunk_size):
+                chunk = _map(lambda x, start=start: self.to_torch(x[start : start + chunk_size]), batch)
+                out.append(predict_values(chunk).reshape(-1).cpu().numpy())
+        return np.concatenate(out).astype(np.float32) if out else np.zeros(0, dtype=np.float32)
+
+    # --- reading ---
+
+    def get(self, batch_size: int | None = None) -> Generator[MultiPolicyRolloutBufferSamples, None, None]:  # type: ignore[override]
+        """
+        One pass over every stored transition in random order, in minibatches of ``batch_size`` (all at once
+        if ``None``), across segments. Call :meth:`compute_returns_and_advantage` first.
+        """
+        if self._flat is None:
+            raise RuntimeError("call compute_returns_and_advantage() after the last change of the buffer")
+        n_total = self.n_samples
+        indices = np.random.permutation(n_total)
+        batch_size = n_total if batch_size is None else batch_size
+        for start in range(0, n_total, batch_size):
+            yield self._get_samples(indices[start : start + batch_size])
+
+    def all_samples(self) -> MultiPolicyRolloutBufferSamples:
+        """Every stored transition, oldest segment first (no copy of the cached tensors)."""
+        if self._flat is None:
+            raise RuntimeError("call compute_returns_and_advantage() after the last change of the buffer")
+        return MultiPolicyRolloutBufferSamples(**self._flat)
+
+    def _get_samples(self, batch_inds: np.ndarray, env: Any = None) -> MultiPolicyRolloutBufferSamples:  # type: ignore[override]
+        index = th.as_tensor(batch_inds, device=self.device)
+        assert self._flat is not None
+        return MultiPolicyRolloutBufferSamples(**{key: _map(lambda x: x[index], value) for key, value in self._flat.items()})
+
+
+def _concat(parts: list[Any]) -> Any:
+    if isinstance(parts[0], dict):
+        return {key: np.concatenate([part[key] for part in parts]) for key in parts[0]}
+    return np.concatenate(parts)
+
+
+class DictMultiPolicyRolloutBuffer(MultiPolicyRolloutBuffer):
+    """:class:`MultiPolicyRolloutBuffer` for ``Dict`` observation spaces (``MultiInputPolicy``)."""
+
+    observation_space: spaces.Dict
+    obs_shape: dict[str, tuple[int, ...]]  # type: ignore[assignment]
+
+    def __init__(
+        self, buffer_size: int, observation_space: spaces.Dict, action_space: spaces.Space, *args: Any, **kwargs: Any
+    ):
+        if not isinstance(observation_space, spaces.Dict):
+            raise TypeError(f"DictMultiPolicyRolloutBuffer needs a Dict observation space, got {observation_space}")
+        super().__init__(buffer_size, observation_space, action_space, *args, **kwargs)
+
+    def _obs_zeros(self, prefix: tuple[int, ...]) -> Any:
+        return {
+            key: np.zeros((*prefix, *shape), dtype=self.observation_space.spaces[key].dtype)
+            for key, shape in self.obs_shape.items()
+        }

@@ -1,0 +1,263 @@
+"""
+Kronecker-factored approximate curvature (K-FAC, Martens & Grosse 2015) as used by ACKTR (Wu et al. 2017).
+
+For a linear layer ``s = W a + b`` the Fisher block of ``[W, b]`` is approximated by ``A kron G`` with
+``A = E[a a^T]`` (inputs with a homogeneous 1 for the bias) and ``G = E[g g^T]`` (gradients of the
+log-likelihood w.r.t. the pre-activations ``s``). With the eigen-decompositions ``A = Q_A diag(d_A) Q_A^T``
+and ``G = Q_G diag(d_G) Q_G^T``,
+
+    (A kron G + damping I)^-1 vec(X) = vec(Q_G [(Q_G^T X Q_A) / (d_G d_A^T + damping)] Q_A^T).
+
+Parameters outside ``nn.Linear`` layers (a state-independent std, for example) use the plain gradient.
+The step is rescaled so that ``lr^2 * g^T F^-1 g <= kl_clip`` and applied with momentum.
+"""
+
+import warnings
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
+from typing import Any
+
+import torch as th
+from torch import nn
+
+KFAC_DEFAULTS: dict[str, float] = dict(damping=1e-2, stat_decay=0.99, kl_clip=0.01, momentum=0.9, update_freq=2)
+
+
+def kfac_direction(
+    weight_grad: th.Tensor,
+    bias_grad: th.Tensor | None,
+    eigen: tuple[th.Tensor, th.Tensor, th.Tensor, th.Tensor],
+    damping: float,
+) -> tuple[th.Tensor, th.Tensor | None]:
+    """
+    ``(A kron G + damping I)^-1 g`` for one linear layer, from the eigen-decompositions of its factors.
+
+    :param weight_grad: Gradient of the weight, shape ``(out, in)``
+    :param bias_grad: Gradient of the bias, shape ``(out,)``, or ``None`` for a layer without bias
+    :param eigen: ``(Q_A, d_A, Q_G, d_G)``
+    :param damping: Tikhonov damping added to every eigenvalue of ``A kron G``
+    :return: The preconditioned weight and bias gradients
+    """
+    q_a, d_a, q_g, d_g = eigen
+    grad = weight_grad if bias_grad is None else th.cat([weight_grad, bias_grad[:, None]], dim=1)
+    inner = q_g.T @ grad @ q_a
+    inner = inner / (d_g[:, None] * d_a[None, :] + damping)
+    direction = q_g @ inner @ q_a.T
+    if bias_grad is None:
+        return direction, None
+    return direction[:, :-1], direction[:, -1]
+
+
+class KFACOptimizer(th.optim.Optimizer):
+    """
+    K-FAC natural-gradient optimiser with ACKTR's KL clipping and momentum.
+
+    Statistics are recorded only inside :meth:`record_statistics`: run there a forward pass and the backward
+    pass of a loss whose gradient samples the model's own Fisher (``-log pi(a ~ pi | s)``); then compute the
+    real loss's gradient outside it and call :meth:`step`.
+
+    If a Kronecker factor is not finite or an eigen-decomposition fails, that step uses the plain gradient and
+    a warning is issued; a step whose direction is not finite is skipped, so parameters never become NaN.
+
+    :param modules: The modules to optimise; their ``nn.Linear`` layers are preconditioned
+    :param lr: Step size (paper: PL_STEP_SIZE)
+    :param damping: Tikhonov damping (epsilon)
+    :param stat_decay: Decay of the running Kronecker factors
+    :param kl_clip: Bound on ``lr^2 * g^T F^-1 g``
+    :param momentum: Momentum of the (clipped) natural-gradient step
+    :param update_freq: Recompute the eigen-decompositions every ``update_freq`` steps
+    :param eigen_eps: Eigenvalues below it are set to zero (then only the damping remains)
+    """
+
+    def __init__(
+        self,
+        modules: Iterable[nn.Module],
+        lr: float = 1e-2,
+        damping: float = KFAC_DEFAULTS["damping"],
+        stat_decay: float = KFAC_DEFAULTS["stat_decay"],
+        kl_clip: float = KFAC_DEFAULTS["kl_clip"],
+        momentum: float = KFAC_DEFAULTS["momentum"],
+        update_freq: int = int(KFAC_DEFAULTS["update_freq"]),
+        eigen_eps: float = 1e-6,
+    ):
+        modules = list(modules)
+        for name, value in dict(lr=lr, damping=damping, kl_clip=kl_clip).items():
+            if not value > 0:
+                raise ValueError(f"K-FAC {name} must be > 0, got {value}")
+        if not 0 <= stat_decay < 1:
+            raise ValueError(f"K-FAC stat_decay must be in [0, 1), got {stat_decay}")
+        if not 0 <= momentum < 1:
+            raise ValueError(f"K-FAC momentum must be in [0, 1), got {momentum}")
+        if int(update_freq) != update_freq or update_freq < 1:
+            raise ValueError(f"K-FAC update_freq must be an integer >= 1, got {update_freq}")
+        params: list[nn.Parameter] = []
+        for module in modules:
+            params.extend(param for param in module.parameters() if all(param is not p for p in params))
+        defaults = dict(
+            lr=lr,
+            damping=damping,
+            stat_decay=stat_decay,
+            kl_clip=kl_clip,
+            momentum=momentum,
+            update_freq=int(update_freq),
+            eigen_eps=eigen_eps,
+            kfac_steps=0,
+        )
+        super().__init__(params, defaults)
+        self.layers: list[nn.Linear] = []
+        for module in modules:
+            self.layers.extend(m for m in module.modules() if isinstance(m, nn.Linear) and m not in self.layers)
+        self._recording = False
+        self._inputs: dict[nn.Linear, list[th.Tensor]] = {}
+        self._grads: dict[nn.Linear, list[th.Tensor]] = {}
+        for layer in self.layers:
+            layer.register_forward_hook(self._forward_hook)
+        #: Rescaling factor of the last step (1 when the KL clip was not active), for logging
+        self.last_step_scale = 1.0
+        #: Whether the last step fell back to the plain gradient
+        self.last_fallback = False
+        #: Whether the last step was skipped because its direction was not finite
+        self.last_skipped = False
+
+    # --- statistics ---
+
+    def _forward_hook(self, module: nn.Module, inputs: tuple[th.Tensor, ...], output: th.Tensor) -> None:
+        if not self._recording or not output.requires_grad:
+            return
+        assert isinstance(module, nn.Linear)
+        self._inputs.setdefault(module, []).append(inputs[0].detach().reshape(-1, module.in_features))
+
+        def save_grad(grad: th.Tensor) -> None:
+            if self._recording:
+                self._grads.setdefault(module, []).append(grad.detach().reshape(-1, module.out_features))
+
+        output.register_hook(save_grad)
+
+    @contextmanager
+    def record_statistics(self) -> Iterator[None]:
+        """Record layer inputs (forward) and pre-activation gradients (backward), then update the factors."""
+        self._inputs, self._grads = {}, {}
+        self._recording = True
+        try:
+            yield
+        finally:
+            self._recording = False
+        self._update_factors()
+        self._inputs, self._grads = {}, {}
+
+    def _update_factors(self) -> None:
+        group = self.param_groups[0]
+        for layer in self.layers:
+            if layer not in self._inputs or layer not in self._grads:
+                continue
+            a = th.cat(self._inputs[layer])
+            g = th.cat(self._grads[layer])
+            n_samples = a.shape[0]
+            if layer.bias is not None:
+                a = th.cat([a, a.new_ones(n_samples, 1)], dim=1)
+            # The loss is a mean over the batch: per-sample gradients are n_samples times the recorded ones.
+            g = g * g.shape[0]
+            a_batch = a.T @ a / n_samples
+            g_batch = g.T @ g / g.shape[0]
+            state = self.state[layer.weight]
+            for name, batch in (("A", a_batch), ("G", g_batch)):
+                if not th.isfinite(batch).all():
+                    warnings.warn(f"K-FAC: non-finite {name} statistics in {layer}; this update of them is skipped")
+                    continue
+                old = state.get(name)
+                if old is None or not th.isfinite(old).all():
+                    state[name] = batch.clone()
+                else:
+                    old.mul_(group["stat_decay"]).add_(batch, alpha=1.0 - group["stat_decay"])
+
+    def _update_eigen(self) -> bool:
+        """Eigen-decompose every layer's factors; ``False`` (and warn) if any factor or decomposition fails."""
+        eps = self.param_groups[0]["eigen_eps"]
+        for layer in self.layers:
+            state = self.state[layer.weight]
+            decompositions = {}
+            for name in ("A", "G"):
+                factor = state.get(name)
+                if factor is None:
+                    return False
+                if not th.isfinite(factor).all():
+                    warnings.warn(f"K-FAC: Kronecker factor {name} of {layer} is not finite; plain gradient this step")
+                    return False
+                try:
+                    eigvals, eigvecs = th.linalg.eigh(factor.double())
+                except (th.linalg.LinAlgError, RuntimeError) as error:
+                    warnings.warn(
+                        f"K-FAC: eigen-decomposition of {name} of {layer} failed ({error}); plain gradient this step"
+                    )
+                    return False
+                eigvals = eigvals * (eigvals > eps)
+                decompositions[name] = (eigvecs.to(factor.dtype), eigvals.to(factor.dtype))
+            state["QA"], state["dA"] = decompositions["A"]
+            state["QG"], state["dG"] = decompositions["G"]
+        return True
+
+    def _factors_finite(self) -> bool:
+        for layer in self.layers:
+            state = self.state[layer.weight]
+            for name in ("A", "G", "QA", "dA", "QG", "dG"):
+                if name not in state:
+                    return False
+                if not th.isfinite(state[name]).all():
+                    warnings.warn(f"K-FAC: factor {name} of {layer} is not finite; plain gradient this step")
+                    return False
+        return True
+
+    # --- step ---
+
+    def preconditioned_gradients(self) -> tuple[dict[nn.Parameter, th.Tensor], bool]:
+        """The natural-gradient direction of every parameter with a gradient, and whether it fell back."""
+        group = self.param_groups[0]
+        directions = {param: param.grad.detach().clone() for param in group["params"] if param.grad is not None}
+        ok = True
+        if group["kfac_steps"] % group["update_freq"] == 0 or "QA" not in self.state[self.layers[0].weight]:
+            ok = self._update_eigen()
+        ok = ok and self._factors_finite()
+        if not ok:
+            return directions, True
+        for layer in self.layers:
+            if layer.weight.grad is None:
+                continue
+            state = self.state[layer.weight]
+            bias_grad = None if layer.bias is None or layer.bias.grad is None else layer.bias.grad
+            weight_dir, bias_dir = kfac_direction(
+                layer.weight.grad, bias_grad, (state["QA"], state["dA"], state["QG"], state["dG"]), group["damping"]
+            )
+            directions[layer.weight] = weight_dir
+            if bias_dir is not None and layer.bias is not None:
+                directions[layer.bias] = bias_dir
+        return directions, False
+
+    @th.no_grad()
+    def step(self, closure: Any = None) -> None:  # type: ignore[override]
+        """One clipped natural-gradient step with momentum on the gradients in ``.grad``."""
+        if closure is not None:
+            raise ValueError("KFACOptimizer.step() takes no closure")
+        group = self.param_groups[0]
+        if not self.layers:
+            directions = {param: param.grad.clone() for param in group["params"] if param.grad is not None}
+            fallback = False
+        else:
+            directions, fallback = self.preconditioned_gradients()
+        group["kfac_steps"] += 1
+        lr = group["lr"]
+        vg = sum(float((direction * param.grad).sum()) for param, direction in directions.items())  # type: ignore[operator]
+        vg *= lr**2
+        scale = min(1.0, (group["kl_clip"] / vg) ** 0.5) if vg > 0 else 1.0
+        finite = vg == vg and all(bool(th.isfinite(d).all()) for d in directions.values())
+        self.last_fallback, self.last_skipped, self.last_step_scale = fallback, not finite, scale
+        if not finite:
+            warnings.warn("K-FAC: non-finite step direction; the step is skipped and the parameters are unchanged")
+            return
+        for param, direction in directions.items():
+            state = self.state[param]
+            buf = state.get("momentum_buffer")
+            if buf is None:
+                buf = state["momentum_buffer"] = direction.mul(scale)
+            else:
+                buf.mul_(group["momentum"]).add_(direction, alpha=scale)
+            param.add_(buf, alpha=-lr)

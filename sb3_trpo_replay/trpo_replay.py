@@ -1,0 +1,562 @@
+"""TRPO with replay buffers (Kangin & Pugeault, "On-Policy Trust Region Policy Optimisation with Replay Buffers")."""
+
+import warnings
+from collections.abc import Iterator
+from typing import Any, ClassVar, TypeVar
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.buffers import RolloutBuffer
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
+from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
+from stable_baselines3.common.utils import FloatSchedule, explained_variance, obs_as_tensor, update_learning_rate
+from stable_baselines3.common.vec_env import VecEnv
+from torch.nn import functional as F
+
+from sb3_trpo_replay.buffers import DictMultiPolicyRolloutBuffer, MultiPolicyRolloutBuffer, MultiPolicyRolloutBufferSamples
+from sb3_trpo_replay.distributions import kl_divergence_per_state
+from sb3_trpo_replay.kfac import KFAC_DEFAULTS, KFACOptimizer
+from sb3_trpo_replay.policies import MultiInputTRPOReplayPolicy, TRPOReplayPolicy
+
+SelfTRPOReplay = TypeVar("SelfTRPOReplay", bound="TRPOReplay")
+
+SUPPORTED_ACTION_SPACES = (spaces.Box, spaces.Discrete, spaces.MultiDiscrete, spaces.MultiBinary)
+SUPPORTED_OBSERVATION_SPACES = (spaces.Box, spaces.Discrete, spaces.MultiDiscrete, spaces.MultiBinary)
+PRECONDITIONERS = ("kfac", "adam")
+BARRIER_KL_STATES = ("buffer", "newest")
+
+
+class TRPOReplay(OnPolicyAlgorithm):
+    """
+    Trust-region policy optimisation with a replay buffer of the last policies' rollouts
+    (Kangin & Pugeault, ICLR 2019 submission; Algorithm 1).
+
+    Each iteration collects ``n_steps`` per env with the current policy, keeps the last ``replay_segments``
+    segments, fits the critic on TD(lambda) targets of all of them, recomputes GAE for all of them with the
+    fitted critic (one generalised value function for the mixture of policies), and takes ``n_policy_updates``
+    K-FAC steps on ``-mean(A * log pi(a|s)) + barrier_coef * max(0, KL(pi_old || pi) - kl_radius)``.
+
+    :param policy: The policy model to use (``MlpPolicy``, ``MultiInputPolicy``)
+    :param env: The environment to learn from (if registered in Gym, can be str)
+    :param learning_rate: Step size of the policy preconditioner (paper: PL_STEP_SIZE); a float or a schedule
+        of the remaining progress (from 1 to 0)
+    :param n_steps: Steps per env in one rollout segment (paper: TIMESTEPS_PER_BATCH)
+    :param replay_segments: Number of segments, one per policy, kept in the buffer (paper: RBP_CAPACITY)
+    :param gamma: Discount factor
+    :param gae_lambda: GAE lambda, also the lambda of the critic's TD(lambda) targets
+    :param vf_learning_rate: Adam step size of the critic (paper: VF_STEP_SIZE); a float or a schedule
+    :param n_vf_updates: Critic minibatch steps per iteration (paper: N_ITER_VF_UPDATE)
+    :param vf_batch_size: Critic minibatch size, drawn across all stored segments
+    :param n_policy_updates: Policy steps per iteration (paper: N_ITER_PL_UPDATE)
+    :param kl_radius: Trust-region radius of the barrier (paper: DELTA)
+    :param barrier_coef: Slope of the linear KL barrier (paper: alpha)
+    :param barrier_kl_states: Where the barrier's KL is measured: ``"buffer"`` (all stored states, against a
+        frozen copy of the pre-update policy) or ``"newest"`` (the newest segment's states, against the stored
+        behaviour distribution, as the authors' code did)
+    :param normalize_advantage: Whether to normalise the advantages over the whole buffer
+    :param preconditioner: ``"kfac"`` (the paper's) or ``"adam"`` (ablation)
+    :param kfac_kwargs: K-FAC settings: ``damping`` (1e-2), ``stat_decay`` (0.99), ``kl_clip`` (0.01),
+        ``momentum`` (0.9), ``update_freq`` (2: eigen-decomposition every 2 steps)
+    :param rollout_buffer_class: A :class:`~sb3_trpo_replay.MultiPolicyRolloutBuffer` subclass, chosen
+        automatically if ``None``
+    :param rollout_buffer_kwargs: Keyword arguments of the rollout buffer
+    :param stats_window_size: Window size for the rollout logging, specifying the number of episodes to average
+        the reported success rate, mean episode length, and mean reward over
+    :param tensorboard_log: the log location for tensorboard (if None, no logging)
+    :param policy_kwargs: additional arguments to be passed to the policy on creation
+        (see :class:`~sb3_trpo_replay.policies.TRPOReplayPolicy`)
+    :param verbose: Verbosity level: 0 for no output, 1 for info messages, 2 for debug messages
+    :param seed: Seed for the pseudo random generators
+    :param device: Device (cpu, cuda, ...) on which the code should be run (CPU by default: small MLPs run
+        faster there)
+    :param _init_setup_model: Whether or not to build the network at the creation of the instance
+    """
+
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
+        "MlpPolicy": TRPOReplayPolicy,
+        "MultiInputPolicy": MultiInputTRPOReplayPolicy,
+    }
+    policy: TRPOReplayPolicy
+    rollout_buffer: MultiPolicyRolloutBuffer  # type: ignore[assignment]
+    actor_optimizer: th.optim.Optimizer
+
+    def __init__(
+        self,
+        policy: str | type[TRPOReplayPolicy],
+        env: GymEnv | str,
+        learning_rate: float | Schedule = 1e-2,
+        n_steps: int = 1000,
+        replay_segments: int = 3,
+        gamma: float = 0.99,
+        gae_lambda: float = 0.97,
+        vf_learning_rate: float | Schedule = 1e-3,
+        n_vf_updates: int = 100,
+        vf_batch_size: int = 1000,
+        n_policy_updates: int = 10,
+        kl_radius: float = 0.1,
+        barrier_coef: float = 100.0,
+        barrier_kl_states: str = "buffer",
+        normalize_advantage: bool = True,
+        preconditioner: str = "kfac",
+        kfac_kwargs: dict[str, Any] | None = None,
+        rollout_buffer_class: type[MultiPolicyRolloutBuffer] | None = None,
+        rollout_buffer_kwargs: dict[str, Any] | None = None,
+        stats_window_size: int = 100,
+        tensorboard_log: str | None = None,
+        policy_kwargs: dict[str, Any] | None = None,
+        verbose: int = 0,
+        seed: int | None = None,
+        device: th.device | str = "cpu",
+        _init_setup_model: bool = True,
+    ):
+        _check_hyperparameters(
+            learning_rate=learning_rate,
+            vf_learning_rate=vf_learning_rate,
+            n_steps=n_steps,
+            replay_segments=replay_segments,
+            gamma=gamma,
+            gae_lambda=gae_lambda,
+            n_vf_updates=n_vf_updates,
+            vf_batch_size=vf_batch_size,
+            n_policy_updates=n_policy_updates,
+            kl_radius=kl_radius,
+            barrier_coef=barrier_coef,
+            barrier_kl_states=barrier_kl_states,
+            preconditioner=preconditioner,
+            kfac_kwargs=kfac_kwargs,
+            rollout_buffer_class=rollout_buffer_class,
+        )
+        super().__init__(
+            policy,
+            env,
+            learning_rate=learning_rate,
+            n_steps=n_steps,
+            gamma=gamma,
+            gae_lambda=gae_lambda,
+            ent_coef=0.0,
+            vf_coef=0.0,
+            max_grad_norm=0.0,
+            use_sde=False,
+            sde_sample_freq=-1,
+            rollout_buffer_class=rollout_buffer_class,  # type: ignore[arg-type]
+            rollout_buffer_kwargs=rollout_buffer_kwargs,
+            stats_window_size=stats_window_size,
+            tensorboard_log=tensorboard_log,
+            policy_kwargs=policy_kwargs,
+            verbose=verbose,
+            device=device,
+            seed=seed,
+            _init_setup_model=False,
+        )
+        self.replay_segments = replay_segments
+        self.vf_learning_rate = vf_learning_rate
+        self.n_vf_updates = n_vf_updates
+        self.vf_batch_size = vf_batch_size
+        self.n_policy_updates = n_policy_updates
+        self.kl_radius = kl_radius
+        self.barrier_coef = barrier_coef
+        self.barrier_kl_states = barrier_kl_states
+        self.normalize_advantage = normalize_advantage
+        self.preconditioner = preconditioner
+        self.kfac_kwargs = dict(kfac_kwargs or {})
+
+        if self.env is not None:
+            _check_spaces(self.observation_space, self.action_space)
+            if normalize_advantage and n_steps * self.n_envs < 2:
+                raise ValueError(f"normalize_advantage=True needs n_steps * n_envs > 1, got {n_steps} * {self.n_envs}")
+        if _init_setup_model:
+            self._setup_model()
+
+    def _setup_model(self) -> None:
+        self._setup_lr_schedule()
+        self.vf_lr_schedule = FloatSchedule(self.vf_learning_rate)
+        self.set_random_seed(self.seed)
+        _check_spaces(self.observation_space, self.action_space)
+
+        if self.rollout_buffer_class is None:
+            if isinstance(self.observation_space, spaces.Dict):
+                self.rollout_buffer_class = DictMultiPolicyRolloutBuffer  # type: ignore[assignment]
+            else:
+                self.rollout_buffer_class = MultiPolicyRolloutBuffer  # type: ignore[assignment]
+        self.rollout_buffer = self.rollout_buffer_class(  # type: ignore[assignment, misc, call-arg]
+            self.n_steps,
+            self.observation_space,  # type: ignore[arg-type]
+            self.action_space,
+            device=self.device,
+            gamma=self.gamma,
+            gae_lambda=self.gae_lambda,
+            n_envs=self.n_envs,
+            replay_segments=self.replay_segments,
+            **self.rollout_buffer_kwargs,
+        )
+        # The policy's own optimiser fits the critic (Adam, VF_STEP_SIZE).
+        self.policy = self.policy_class(  # type: ignore[assignment]
+            self.observation_space, self.action_space, self.vf_lr_schedule, **self.policy_kwargs
+        )
+        if not isinstance(self.policy, TRPOReplayPolicy):
+            raise TypeError(f"TRPOReplay needs a TRPOReplayPolicy subclass, got {type(self.policy).__name__}")
+        self.policy = self.policy.to(self.device)
+        self._maybe_recommend_cpu(mlp_class_name=TRPOReplayPolicy.__name__)
+
+        if self.preconditioner == "kfac":
+            self.actor_optimizer = KFACOptimizer(self.policy.actor_modules(), lr=self.lr_schedule(1), **self.kfac_kwargs)
+        else:
+            self.actor_optimizer = th.optim.Adam(self.policy.actor_parameters(), lr=self.lr_schedule(1), eps=1e-5)
+
+    def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
+        return ["policy", "policy.optimizer", "actor_optimizer"], []
+
+    def _setup_learn(self, *args: Any, **kwargs: Any) -> tuple[int, BaseCallback]:
+        result = super()._setup_learn(*args, **kwargs)
+        vec_normalize = self.get_vec_normalize_env()
+        if vec_normalize is not None and vec_normalize.norm_obs and self.policy.normalize_observations:
+            warnings.warn(
+                "Observations are normalised twice: by VecNormalize(norm_obs=True) and by the policy "
+                "(normalize_observations=True). Use VecNormalize(norm_obs=False) for reward normalisation only, "
+                "or policy_kwargs=dict(normalize_observations=False).",
+                UserWarning,
+            )
+        return result
+
+    # --- Stages 1-2: collection into the multi-policy buffer ---
+
+    def collect_rollouts(  # type: ignore[override]
+        self,
+        env: VecEnv,
+        callback: BaseCallback,
+        rollout_buffer: MultiPolicyRolloutBuffer,
+        n_rollout_steps: int,
+    ) -> bool:
+        """
+        Collect one segment of ``n_rollout_steps`` per env with the current policy into the multi-policy buffer.
+
+        Unlike SB3's collection, no value is computed here and nothing is folded into the rewards: the time-out
+        bootstrap is recomputed with the current critic each time the segment is reused. The observation
+        statistics of the policy are updated with the segment once it is complete, so that each segment comes
+        from one fixed policy.
+
+        :return: True if the segment was completed, False if a callback stopped the collection (the partial
+            segment is discarded).
+        """
+        assert self._last_obs is not None, "No previous observation was provided"
+        self.policy.set_training_mode(False)
+        n_steps = 0
+        rollout_buffer.start_segment()
+        callback.on_rollout_start()
+        self._check_finite("observation", self._last_obs, n_steps)
+
+        while n_steps < n_rollout_steps:
+            with th.no_grad():
+                obs_tensor = obs_as_tensor(self._last_obs, self.device)  # type: ignore[arg-type]
+                distribution = self.policy.get_distribution(obs_tensor)
+                actions_tensor = distribution.get_actions()
+                log_probs = distribution.log_prob(actions_tensor)
+                behaviour_params = self.policy.distribution_params(distribution)
+            actions: np.ndarray = actions_tensor.cpu().numpy().reshape((-1, *self.action_space.shape))  # type: ignore[misc, arg-type]
+
+            clipped_actions = actions
+            if isinstance(self.action_space, spaces.Box):
+                clipped_actions = np.clip(actions, self.action_space.low, self.action_space.high)
+
+            new_obs, rewards, dones, infos = env.step(clipped_actions)
+            self._check_finite("observation", new_obs, n_steps)
+            self._check_finite("reward", rewards, n_steps)
+
+            self.num_timesteps += env.num_envs
+
+            # Give access to local variables
+            callback.update_locals(locals())
+            if not callback.on_step():
+                return False
+
+            self._update_info_buffer(infos, dones)
+            n_steps += 1
+
+            if isinstance(self.action_space, spaces.Discrete):
+                actions = actions.reshape(-1, 1)
+
+            # Time-outs keep their terminal observation; the buffer bootstraps them at every reuse (GH #633).
+            terminal_observations = {}
+            for idx, done in enumerate(dones):
+                terminal_obs = infos[idx].get("terminal_observation")
+                if done and terminal_obs is not None and infos[idx].get("TimeLimit.truncated", False):
+                    self._check_finite("terminal observation", _batch_of_one(terminal_obs), n_steps, env_index=idx)
+                    terminal_observations[idx] = terminal_obs
+
+            rollout_buffer.add(
+                self._last_obs,  # type: ignore[arg-type]
+                actions,
+                rewards,
+                self._last_episode_starts,  # type: ignore[arg-type]
+                dones,
+                log_probs,
+                behaviour_params,
+                terminal_observations,
+            )
+            self._last_obs = new_obs  # type: ignore[assignment]
+            self._last_episode_starts = dones
+
+        rollout_buffer.end_segment(new_obs)  # type: ignore[arg-type]
+        if self.policy.normalize_observations:
+            self.policy.obs_normalizer.update(rollout_buffer.newest_observations())
+
+        callback.update_locals(locals())
+        callback.on_rollout_end()
+        return True
+
+    def _check_finite(self, name: str, values: Any, step: int, env_index: int | None = None) -> None:
+        """Stop with a clear error before a NaN or inf from the env reaches the buffer."""
+        items = values.items() if isinstance(values, dict) else [(None, values)]
+        for key, array in items:
+            array = np.asarray(array)
+            if not np.issubdtype(array.dtype, np.floating):
+                continue
+            bad_rows = ~np.isfinite(array.reshape(len(array), -1)).all(axis=1)
+            if bad_rows.any():
+                idx = int(np.flatnonzero(bad_rows)[0]) if env_index is None else env_index
+                what = name if key is None else f"{name} '{key}'"
+                raise ValueError(
+                    f"Non-finite {what} from env index {idx} at rollout step {step} "
+                    f"(num_timesteps={self.num_timesteps}): {array[bad_rows][0]!r}. "
+                    "Training stopped before it reached the buffer; check the environment or its wrappers."
+                )
+
+    # --- Stages 3-5 ---
+
+    def train(self) -> None:
+        """Critic fit, advantages and barrier-constrained policy steps on every stored segment (Algorithm 1)."""
+        self.policy.set_training_mode(True)
+        buffer = self.rollout_buffer
+        progress = self._current_progress_remaining
+        learning_rate, vf_learning_rate = self.lr_schedule(progress), self.vf_lr_schedule(progress)
+        update_learning_rate(self.actor_optimizer, learning_rate)
+        update_learning_rate(self.policy.optimizer, vf_learning_rate)
+
+        # Stage 3: TD(lambda) targets for every stored segment with the current critic, then the critic fit.
+        buffer.compute_returns_and_advantage(self.policy.predict_values)
+        data = buffer.all_samples()
+        explained_var = explained_variance(data.old_values.cpu().numpy(), data.returns.cpu().numpy())
+        value_losses = self._fit_critic()
+
+        # Stage 4: values and GAE for every stored segment with the fitted critic (eq. 21).
+        buffer.compute_returns_and_advantage(self.policy.predict_values)
+        data = buffer.all_samples()
+        explained_var_fitted = explained_variance(data.old_values.cpu().numpy(), data.returns.cpu().numpy())
+
+        # Stage 5: policy steps on the barrier objective (eq. 22-23).
+        policy_stats = self._update_policy(data)
+
+        self._n_updates += 1
+        self.logger.record("train/value_loss", float(np.mean(value_losses)) if value_losses else float("nan"))
+        self.logger.record("train/explained_variance", float(explained_var))
+        self.logger.record("train/explained_variance_fitted", float(explained_var_fitted))
+        for key, value in policy_stats.items():
+            self.logger.record(f"train/{key}", value)
+        self.logger.record("train/n_segments", buffer.n_segments)
+        self.logger.record("train/learning_rate", learning_rate)
+        self.logger.record("train/vf_learning_rate", vf_learning_rate)
+        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+
+    def _fit_critic(self) -> list[float]:
+        """Adam on the squared error to the TD(lambda) targets, minibatches drawn across all segments."""
+        value_losses = []
+        minibatches = self._cycle_minibatches(self.vf_batch_size)
+        for _ in range(self.n_vf_updates):
+            batch = next(minibatches)
+            values = self.policy.predict_values(batch.observations).flatten()
+            value_loss = F.mse_loss(values, batch.returns)
+            if not th.isfinite(value_loss):
+                raise RuntimeError(
+                    f"Non-finite critic loss ({value_loss.item()}): the critic or its targets are not finite. "
+                    "The critic was not updated; check reward scale (e.g. VecNormalize(norm_reward=True))."
+                )
+            self.policy.optimizer.zero_grad()
+            value_loss.backward()
+            self.policy.optimizer.step()
+            value_losses.append(value_loss.item())
+        return value_losses
+
+    def _cycle_minibatches(self, batch_size: int) -> Iterator[MultiPolicyRolloutBufferSamples]:
+        while True:
+            yield from self.rollout_buffer.get(batch_size)
+
+    def _update_policy(self, data: MultiPolicyRolloutBufferSamples) -> dict[str, float]:
+        observations, actions = data.observations, data.actions
+        if isinstance(self.action_space, spaces.Discrete):
+            actions = actions.long().flatten()
+        advantages = data.advantages
+        if self.normalize_advantage and len(advantages) > 1:
+            advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
+
+        # pi_old: the policy before this update, frozen for the n_policy_updates steps.
+        if self.barrier_kl_states == "newest":
+            kl_mask = data.segment_ages == 0
+            old_params = data.behaviour_params[kl_mask]
+        else:
+            kl_mask = None
+            with th.no_grad():
+                old_params = self.policy.distribution_params(self.policy.get_distribution(observations))
+        old_distribution = self.policy.distribution_from_params(old_params)
+
+        kfac = self.actor_optimizer if isinstance(self.actor_optimizer, KFACOptimizer) else None
+        policy_losses, kls, barrier_active, step_scales, fallbacks = [], [], [], [], 0
+        for _ in range(self.n_policy_updates):
+            self.actor_optimizer.zero_grad()
+            if kfac is not None:
+                # The model's own Fisher: actions sampled from the current policy, never the stored ones
+                # (replayed actions come from older policies).
+                with kfac.record_statistics():
+                    distribution = self.policy.get_distribution(observations)
+                    sampled_actions = distribution.sample().detach()
+                    fisher_loss = -distribution.log_prob(sampled_actions).mean()
+                    fisher_loss.backward(retain_graph=True)
+                self.actor_optimizer.zero_grad()
+            else:
+                distribution = self.policy.get_distribution(observations)
+            log_prob = distribution.log_prob(actions)
+            # No importance ratio: the score-function gradient at the newest parameters (Theorem 1, eq. 22).
+            policy_loss = -(advantages * log_prob).mean()
+            kl = self._kl(old_distribution, self.policy.distribution_params(distribution), kl_mask)
+            barrier = F.relu(kl - self.kl_radius)
+            loss = policy_loss + self.barrier_coef * barrier
+            if not th.isfinite(loss):
+                raise RuntimeError(
+                    f"Non-finite policy loss (policy term {policy_loss.item()}, KL {kl.item()}); the policy was not "
+                    "updated. Check the advantages (reward scale) and the observations."
+                )
+            loss.backward()
+            self.actor_optimizer.step()
+            policy_losses.append(policy_loss.item())
+            kls.append(kl.item())
+            barrier_active.append(float(kl.item() > self.kl_radius))
+            if kfac is not None:
+                step_scales.append(kfac.last_step_scale)
+                fallbacks += int(kfac.last_fallback or kfac.last_skipped)
+
+        with th.no_grad():
+            distribution = self.policy.get_distribution(observations)
+            final_kl = self._kl(old_distribution, self.policy.distribution_params(distribution), kl_mask).item()
+            std = self.policy.std_stats(distribution)
+        stats = {
+            "policy_loss": float(np.mean(policy_losses)),
+            "kl": final_kl,
+            "barrier_active": float(np.mean(barrier_active)),
+        }
+        if std is not None:
+            stats.update(std_mean=std.mean().item(), std_min=std.min().item(), std_max=std.max().item())
+        if kfac is not None:
+            stats.update(kfac_step_scale=float(np.mean(step_scales)), kfac_fallbacks=float(fallbacks))
+        return stats
+
+    def _kl(self, old_distribution: Any, new_params: th.Tensor, kl_mask: th.Tensor | None) -> th.Tensor:
+        """Mean KL(pi_old || pi) over the barrier's states."""
+        if kl_mask is not None:
+            new_params = new_params[kl_mask]
+        return kl_divergence_per_state(old_distribution, self.policy.distribution_from_params(new_params)).mean()
+
+    def learn(
+        self: SelfTRPOReplay,
+        total_timesteps: int,
+        callback: MaybeCallback = None,
+        log_interval: int = 1,
+        tb_log_name: str = "TRPOReplay",
+        reset_num_timesteps: bool = True,
+        progress_bar: bool = False,
+    ) -> SelfTRPOReplay:
+        return super().learn(
+            total_timesteps=total_timesteps,
+            callback=callback,
+            log_interval=log_interval,
+            tb_log_name=tb_log_name,
+            reset_num_timesteps=reset_num_timesteps,
+            progress_bar=progress_bar,
+        )
+
+
+def _batch_of_one(obs: Any) -> Any:
+    if isinstance(obs, dict):
+        return {key: np.asarray(value)[None] for key, value in obs.items()}
+    return np.asarray(obs)[None]
+
+
+def _check_spaces(observation_space: spaces.Space, action_space: spaces.Space) -> None:
+    if not isinstance(action_space, SUPPORTED_ACTION_SPACES):
+        raise TypeError(
+            f"TRPOReplay supports {', '.join(s.__name__ for s in SUPPORTED_ACTION_SPACES)} action spaces, got {action_space}"
+        )
+    sub_spaces = observation_space.spaces.values() if isinstance(observation_space, spaces.Dict) else [observation_space]
+    for space in sub_spaces:
+        if not isinstance(space, SUPPORTED_OBSERVATION_SPACES):
+            raise TypeError(
+                "TRPOReplay supports Box, Discrete, MultiDiscrete, MultiBinary observation spaces and Dict spaces "
+                f"of them, got {observation_space}"
+            )
+
+
+def _check_positive_rate(name: str, value: float | Schedule) -> None:
+    initial = value(1.0) if callable(value) else value
+    if not initial > 0:
+        raise ValueError(f"{name} must be > 0, got {initial}")
+
+
+def _check_hyperparameters(
+    *,
+    learning_rate: float | Schedule,
+    vf_learning_rate: float | Schedule,
+    n_steps: int,
+    replay_segments: int,
+    gamma: float,
+    gae_lambda: float,
+    n_vf_updates: int,
+    vf_batch_size: int,
+    n_policy_updates: int,
+    kl_radius: float,
+    barrier_coef: float,
+    barrier_kl_states: str,
+    preconditioner: str,
+    kfac_kwargs: dict[str, Any] | None,
+    rollout_buffer_class: type | None,
+) -> None:
+    """Clear errors for bad hyper-parameters, before anything is built."""
+    _check_positive_rate("learning_rate", learning_rate)
+    _check_positive_rate("vf_learning_rate", vf_learning_rate)
+    integers: tuple[tuple[str, int, int], ...] = (
+        ("n_steps", n_steps, 1),
+        ("replay_segments", replay_segments, 1),
+        ("n_vf_updates", n_vf_updates, 0),
+        ("vf_batch_size", vf_batch_size, 1),
+        ("n_policy_updates", n_policy_updates, 1),
+    )
+    for name, value, minimum in integers:
+        if isinstance(value, bool) or int(value) != value or value < minimum:
+            raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    ranges: tuple[tuple[str, float], ...] = (("gamma", gamma), ("gae_lambda", gae_lambda))
+    for name, fraction in ranges:
+        if not 0.0 <= fraction <= 1.0:
+            raise ValueError(f"{name} must be in [0, 1], got {fraction}")
+    for name, fraction in (("kl_radius", kl_radius), ("barrier_coef", barrier_coef)):
+        if not fraction >= 0:
+            raise ValueError(f"{name} must be >= 0, got {fraction}")
+    if preconditioner not in PRECONDITIONERS:
+        raise ValueError(f"Unknown preconditioner {preconditioner!r}; choose one of {PRECONDITIONERS}")
+    if barrier_kl_states not in BARRIER_KL_STATES:
+        raise ValueError(f"Unknown barrier_kl_states {barrier_kl_states!r}; choose one of {BARRIER_KL_STATES}")
+    unknown = set(kfac_kwargs or {}) - set(KFAC_DEFAULTS) - {"eigen_eps"}
+    if unknown:
+        raise TypeError(f"Unknown kfac_kwargs {sorted(unknown)}; valid keys: {sorted(KFAC_DEFAULTS)} and 'eigen_eps'")
+    if kfac_kwargs and preconditioner != "kfac":
+        raise ValueError(f"kfac_kwargs were given but preconditioner={preconditioner!r}")
+    if rollout_buffer_class is not None and not (
+        isinstance(rollout_buffer_class, type) and issubclass(rollout_buffer_class, MultiPolicyRolloutBuffer)
+    ):
+        raise TypeError(
+            f"rollout_buffer_class must be a MultiPolicyRolloutBuffer subclass, got {rollout_buffer_class!r}"
+            + (
+                " (SB3's RolloutBuffer cannot hold several policies' segments)"
+                if rollout_buffer_class is RolloutBuffer
+                else ""
+            )
+        )

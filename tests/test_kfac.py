@@ -1,0 +1,191 @@
+"""K-FAC against dense references."""
+
+import copy
+
+import numpy as np
+import pytest
+import torch as th
+from torch import nn
+
+from sb3_trpo_replay.kfac import KFACOptimizer, kfac_direction
+
+
+def random_spd(n: int, generator: th.Generator) -> th.Tensor:
+    x = th.randn(n, n, generator=generator, dtype=th.float64)
+    return x @ x.T / n + 0.1 * th.eye(n, dtype=th.float64)
+
+
+def dense_natural_gradient(a: th.Tensor, g: th.Tensor, grad: th.Tensor, damping: float) -> th.Tensor:
+    """(A kron G + damping I)^-1 vec(grad), with vec() stacking columns (so (A kron G) vec(X) = vec(G X A))."""
+    fisher = th.kron(a, g) + damping * th.eye(a.shape[0] * g.shape[0], dtype=a.dtype)
+    vec = grad.T.reshape(-1)
+    return th.linalg.solve(fisher, vec).reshape(grad.shape[1], grad.shape[0]).T
+
+
+def eigen(a: th.Tensor, g: th.Tensor) -> tuple[th.Tensor, th.Tensor, th.Tensor, th.Tensor]:
+    d_a, q_a = th.linalg.eigh(a)
+    d_g, q_g = th.linalg.eigh(g)
+    return q_a, d_a, q_g, d_g
+
+
+@pytest.mark.parametrize("n_in,n_out,damping", [(3, 2, 1e-2), (5, 4, 1.0), (1, 3, 1e-3)])
+def test_direction_equals_dense_inverse(n_in, n_out, damping):
+    gen = th.Generator().manual_seed(n_in * 10 + n_out)
+    a, g = random_spd(n_in + 1, gen), random_spd(n_out, gen)  # +1: the bias as a homogeneous coordinate
+    weight_grad = th.randn(n_out, n_in, generator=gen, dtype=th.float64)
+    bias_grad = th.randn(n_out, generator=gen, dtype=th.float64)
+    weight_dir, bias_dir = kfac_direction(weight_grad, bias_grad, eigen(a, g), damping)
+    expected = dense_natural_gradient(a, g, th.cat([weight_grad, bias_grad[:, None]], dim=1), damping)
+    assert bias_dir is not None
+    th.testing.assert_close(th.cat([weight_dir, bias_dir[:, None]], dim=1), expected)
+
+
+def test_factors_are_the_fisher_kronecker_factors():
+    """A = E[a a^T] with the homogeneous 1; G = E[g g^T] with per-sample gradients (not the mean's)."""
+    th.manual_seed(0)
+    layer = nn.Linear(3, 2)
+    opt = KFACOptimizer([layer], stat_decay=0.5)
+    x = th.randn(16, 3)
+    with opt.record_statistics():
+        out = layer(x)
+        loss = (out**2).sum(dim=1).mean()
+        loss.backward()
+    a_hom = th.cat([x, th.ones(16, 1)], dim=1)
+    per_sample_g = 2 * out.detach()  # d (out_i^2).sum() / d out_i
+    state = opt.state[layer.weight]
+    th.testing.assert_close(state["A"], a_hom.T @ a_hom / 16)
+    th.testing.assert_close(state["G"], per_sample_g.T @ per_sample_g / 16)
+    # Running average on the next batch
+    old_a = state["A"].clone()
+    x2 = th.randn(8, 3)
+    with opt.record_statistics():
+        (layer(x2) ** 2).sum(dim=1).mean().backward()
+    a2 = th.cat([x2, th.ones(8, 1)], dim=1)
+    th.testing.assert_close(state["A"], 0.5 * old_a + 0.5 * a2.T @ a2 / 8)
+
+
+def setup_layer(kl_clip: float = 1e6, momentum: float = 0.0, lr: float = 0.1) -> tuple[nn.Linear, KFACOptimizer, th.Tensor]:
+    th.manual_seed(1)
+    layer = nn.Linear(4, 3)
+    opt = KFACOptimizer([layer], lr=lr, damping=1e-2, kl_clip=kl_clip, momentum=momentum, stat_decay=0.0)
+    x = th.randn(32, 4)
+    with opt.record_statistics():
+        out = layer(x)
+        (-th.distributions.Normal(out, 1.0).log_prob(th.randn_like(out))).sum(dim=1).mean().backward()
+    opt.zero_grad()
+    (layer(x).sum(dim=1) ** 2).mean().backward()
+    return layer, opt, x
+
+
+def test_step_applies_the_natural_gradient():
+    layer, opt, _ = setup_layer()
+    state = opt.state[layer.weight]
+    expected = dense_natural_gradient(
+        state["A"].double(), state["G"].double(), th.cat([layer.weight.grad, layer.bias.grad[:, None]], 1).double(), 1e-2
+    )
+    before = th.cat([layer.weight, layer.bias[:, None]], dim=1).detach().clone()
+    opt.step()
+    after = th.cat([layer.weight, layer.bias[:, None]], dim=1).detach()
+    assert opt.last_step_scale == 1.0 and not opt.last_fallback
+    th.testing.assert_close((before - after).double() / 0.1, expected, rtol=1e-4, atol=1e-5)
+
+
+def test_kl_clip_rescales_the_step():
+    layer, opt, _ = setup_layer(kl_clip=1e-6)
+    grads = [layer.weight.grad.clone(), layer.bias.grad.clone()]
+    directions, _ = opt.preconditioned_gradients()
+    vg = 0.1**2 * sum(float((directions[p] * g).sum()) for p, g in zip([layer.weight, layer.bias], grads, strict=True))
+    before = [p.detach().clone() for p in (layer.weight, layer.bias)]
+    opt.step()
+    scale = opt.last_step_scale
+    assert scale == pytest.approx(np.sqrt(1e-6 / vg), rel=1e-4) and scale < 1
+    # The rescaled step satisfies lr^2 * g^T F^-1 g * scale^2 = kl_clip
+    assert vg * scale**2 == pytest.approx(1e-6, rel=1e-3)
+    for p, b in zip((layer.weight, layer.bias), before, strict=True):
+        th.testing.assert_close(b - p.detach(), 0.1 * scale * directions[p])
+
+
+def test_momentum_accumulates_across_steps():
+    layer, opt, x = setup_layer(momentum=0.9)
+    opt.step()
+    d1 = opt.state[layer.weight]["momentum_buffer"].clone()
+    opt.zero_grad()
+    (layer(x).sum(dim=1) ** 2).mean().backward()
+    directions, _ = opt.preconditioned_gradients()
+    opt.step()
+    th.testing.assert_close(
+        opt.state[layer.weight]["momentum_buffer"], 0.9 * d1 + directions[layer.weight] * opt.last_step_scale
+    )
+
+
+def test_non_finite_factor_falls_back_to_plain_gradient():
+    layer, opt, _ = setup_layer()
+    opt.state[layer.weight]["A"][0, 0] = float("nan")
+    opt.param_groups[0]["kfac_steps"] = 0  # an eigen update is due
+    grad = layer.weight.grad.clone()
+    before = layer.weight.detach().clone()
+    with pytest.warns(UserWarning, match="not finite"):
+        opt.step()
+    assert opt.last_fallback
+    th.testing.assert_close(before - layer.weight.detach(), 0.1 * grad)
+    assert all(th.isfinite(p).all() for p in layer.parameters())
+    # The next statistics replace the broken factor instead of averaging into it
+    with opt.record_statistics():
+        layer(th.randn(8, 4)).sum().backward()
+    assert th.isfinite(opt.state[layer.weight]["A"]).all()
+
+
+def test_failed_decomposition_falls_back(monkeypatch):
+    _, opt, _ = setup_layer()
+
+    def broken_eigh(*args, **kwargs):
+        raise th.linalg.LinAlgError("did not converge")
+
+    monkeypatch.setattr(th.linalg, "eigh", broken_eigh)
+    with pytest.warns(UserWarning, match="eigen-decomposition"):
+        opt.step()
+    assert opt.last_fallback
+
+
+def test_non_finite_gradient_never_reaches_the_parameters():
+    layer, opt, _ = setup_layer()
+    layer.weight.grad[0, 0] = float("inf")
+    before = [p.detach().clone() for p in layer.parameters()]
+    with pytest.warns(UserWarning, match="skipped"):
+        opt.step()
+    assert opt.last_skipped
+    for p, b in zip(layer.parameters(), before, strict=True):
+        th.testing.assert_close(p.detach(), b)
+
+
+def test_state_dict_round_trip():
+    layer, opt, x = setup_layer(momentum=0.9)
+    opt.step()
+    other_layer = nn.Linear(4, 3)
+    other_layer.load_state_dict(layer.state_dict())
+    other = KFACOptimizer([other_layer], lr=0.1, damping=1e-2, kl_clip=1e6, momentum=0.9, stat_decay=0.0)
+    other.load_state_dict(copy.deepcopy(opt.state_dict()))  # as after a save: no shared tensors
+    for name in ("A", "G", "QA", "dA", "QG", "dG", "momentum_buffer"):
+        th.testing.assert_close(other.state[other_layer.weight][name], opt.state[layer.weight][name])
+    assert other.param_groups[0]["kfac_steps"] == 1
+    for model, optimizer in ((layer, opt), (other_layer, other)):
+        optimizer.zero_grad()
+        (model(x).sum(dim=1) ** 2).mean().backward()
+        optimizer.step()
+    th.testing.assert_close(other_layer.weight, layer.weight)
+
+
+def test_bad_settings():
+    layer = nn.Linear(2, 2)
+    for kwargs in (
+        dict(lr=0.0),
+        dict(damping=-1.0),
+        dict(kl_clip=0.0),
+        dict(stat_decay=1.0),
+        dict(momentum=1.5),
+        dict(update_freq=0),
+    ):
+        with pytest.raises(ValueError):
+            KFACOptimizer([layer], **kwargs)
+    with pytest.raises(ValueError, match="closure"):
+        KFACOptimizer([layer]).step(lambda: 0.0)

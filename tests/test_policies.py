@@ -1,0 +1,126 @@
+"""The policy: bounded state-dependent std, observation normalisation, distribution parameters."""
+
+import numpy as np
+import pytest
+import torch as th
+from gymnasium import spaces
+
+from sb3_trpo_replay.distributions import kl_divergence_per_state
+from sb3_trpo_replay.policies import RunningObsNormalizer, TRPOReplayPolicy
+
+OBS = spaces.Box(-np.inf, np.inf, (5,), np.float32)
+BOX = spaces.Box(-1, 1, (3,), np.float32)
+
+
+def make_policy(action_space: spaces.Space = BOX, **kwargs) -> TRPOReplayPolicy:
+    th.manual_seed(0)
+    return TRPOReplayPolicy(OBS, action_space, lambda _: 1e-3, **kwargs)
+
+
+def test_std_is_bounded_starts_at_std_init_and_gets_gradient():
+    policy = make_policy()
+    obs = th.randn(64, 5) * 3
+    dist = policy.get_distribution(obs)
+    std = dist.distribution.stddev
+    # Initial std near std_init=1.0 in every state (small weights of the std head)
+    assert th.allclose(std, th.ones_like(std), atol=0.1)
+    std.sum().backward()
+    assert policy.std_net.weight.grad.abs().sum() > 0
+    assert policy.std_net.bias.grad.abs().min() > 0
+    # Extreme raw outputs stay within [min_std, max_std]
+    with th.no_grad():
+        policy.std_net.bias.fill_(1e3)
+        assert th.all(policy.get_distribution(obs).distribution.stddev <= 5.0)
+        policy.std_net.bias.fill_(-1e3)
+        assert th.all(policy.get_distribution(obs).distribution.stddev >= 0.2)
+
+
+def test_std_depends_on_state_unless_disabled():
+    policy = make_policy()
+    with th.no_grad():
+        policy.std_net.weight.normal_()
+    obs = th.randn(8, 5)
+    std = policy.get_distribution(obs).distribution.stddev
+    assert std.std(dim=0).max() > 1e-3
+
+    fixed = make_policy(state_dependent_std=False)
+    std = fixed.get_distribution(obs).distribution.stddev
+    assert th.allclose(std, std[0].expand_as(std))
+    assert [name for name, _ in fixed.std_net.named_parameters()] == ["raw_std"]
+
+
+def test_no_log_std_and_actor_critic_parameters_are_disjoint():
+    policy = make_policy()
+    assert not hasattr(policy, "log_std")
+    actor = {id(p) for p in policy.actor_parameters()}
+    critic = {id(p) for p in policy.critic_parameters()}
+    assert actor.isdisjoint(critic)
+    assert actor | critic == {id(p) for p in policy.parameters()}
+    # policy.optimizer trains the critic only
+    optimised = {id(p) for group in policy.optimizer.param_groups for p in group["params"]}
+    assert optimised == critic
+
+
+@pytest.mark.parametrize(
+    "kwargs", [dict(min_std=0.0), dict(min_std=-1.0), dict(min_std=5.0), dict(min_std=1.0, max_std=0.5), dict(std_init=10.0)]
+)
+def test_bad_std_bounds(kwargs):
+    with pytest.raises(ValueError, match="std"):
+        make_policy(**kwargs)
+
+
+def test_obs_normalizer_matches_numpy_running_statistics():
+    normalizer = RunningObsNormalizer(OBS)
+    rng = np.random.default_rng(0)
+    batches = [rng.normal(3.0, 2.0, size=(n, 5)) for n in (10, 1, 37)]
+    for batch in batches:
+        normalizer.update(batch)
+    everything = np.concatenate(batches)
+    np.testing.assert_allclose(normalizer.obs_mean.numpy(), everything.mean(axis=0), rtol=1e-10)
+    np.testing.assert_allclose(normalizer.obs_var.numpy(), everything.var(axis=0), rtol=1e-10)
+    out = normalizer(th.as_tensor(everything, dtype=th.float32)).numpy()
+    np.testing.assert_allclose(out.mean(axis=0), 0.0, atol=1e-5)
+    np.testing.assert_allclose(out.std(axis=0), 1.0, atol=1e-4)
+
+
+def test_obs_statistics_are_in_the_state_dict_and_used():
+    policy = make_policy()
+    obs = th.randn(4, 5) * 10 + 100
+    before = policy.get_distribution(obs).distribution.mean.clone()
+    policy.obs_normalizer.update(obs.numpy())
+    assert "obs_normalizer.obs_mean" in policy.state_dict()
+    after = policy.get_distribution(obs).distribution.mean
+    assert not th.allclose(before, after)
+    off = make_policy(normalize_observations=False)
+    off_before = off.get_distribution(obs).distribution.mean.clone()
+    off.obs_normalizer.update(obs.numpy())
+    th.testing.assert_close(off.get_distribution(obs).distribution.mean, off_before)
+
+
+@pytest.mark.parametrize(
+    "action_space",
+    [BOX, spaces.Discrete(4), spaces.MultiDiscrete([2, 3]), spaces.MultiBinary(3)],
+    ids=["box", "discrete", "multidiscrete", "multibinary"],
+)
+def test_distribution_params_round_trip(action_space):
+    policy = make_policy(action_space)
+    obs = th.randn(6, 5)
+    dist = policy.get_distribution(obs)
+    params = policy.distribution_params(dist)
+    assert params.shape == (6, policy.n_distribution_params)
+    copy = policy.distribution_from_params(params.detach())
+    assert copy is not policy.action_dist
+    th.testing.assert_close(kl_divergence_per_state(copy, dist), th.zeros(6), atol=1e-6, rtol=0)
+    actions = dist.get_actions(deterministic=True)
+    th.testing.assert_close(copy.log_prob(actions), dist.log_prob(actions))
+
+
+def test_kl_is_summed_over_action_dimensions():
+    policy = make_policy()
+    obs = th.randn(4, 5)
+    old = policy.distribution_from_params(policy.distribution_params(policy.get_distribution(obs)).detach())
+    mean, std = old.distribution.mean, old.distribution.stddev
+    new = policy.distribution_from_params(th.cat([mean + 0.5, std * 2], dim=1))
+    # closed form for diagonal Gaussians: sum_i log(s2/s1) + (s1^2 + (m1-m2)^2) / (2 s2^2) - 1/2
+    expected = (np.log(2.0) + (std**2 + 0.25) / (2 * (2 * std) ** 2) - 0.5).sum(dim=1)
+    th.testing.assert_close(kl_divergence_per_state(old, new), expected)

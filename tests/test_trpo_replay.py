@@ -1,0 +1,312 @@
+"""TRPOReplay as an SB3 algorithm: spaces, save/load, seeding, logging, the barrier, bad input."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.envs import (
+    IdentityEnv,
+    IdentityEnvBox,
+    IdentityEnvMultiBinary,
+    IdentityEnvMultiDiscrete,
+    SimpleMultiObsEnv,
+)
+from stable_baselines3.common.evaluation import evaluate_policy
+from stable_baselines3.common.logger import configure
+from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+from sb3_trpo_replay import MultiPolicyRolloutBuffer, TRPOReplay
+from sb3_trpo_replay.kfac import KFACOptimizer
+
+SMALL = dict(n_steps=64, n_vf_updates=5, vf_batch_size=32, n_policy_updates=3)
+
+
+@pytest.mark.parametrize(
+    "env_fn",
+    [
+        lambda: IdentityEnvBox(ep_length=50),
+        lambda: IdentityEnv(4, ep_length=50),
+        lambda: IdentityEnvMultiDiscrete(3, ep_length=50),
+        lambda: IdentityEnvMultiBinary(3, ep_length=50),
+    ],
+    ids=["box", "discrete", "multidiscrete", "multibinary"],
+)
+@pytest.mark.parametrize("preconditioner", ["kfac", "adam"])
+def test_action_spaces_run(env_fn, preconditioner):
+    model = TRPOReplay("MlpPolicy", DummyVecEnv([env_fn]), preconditioner=preconditioner, seed=0, **SMALL)
+    model.learn(64 * 4)
+    assert model.rollout_buffer.n_segments == 3
+    for param in model.policy.parameters():
+        assert th.isfinite(param).all()
+
+
+def test_dict_observations_multi_input_policy():
+    model = TRPOReplay("MultiInputPolicy", SimpleMultiObsEnv(random_start=True), seed=0, **SMALL)
+    model.learn(128)
+    assert type(model.rollout_buffer).__name__ == "DictMultiPolicyRolloutBuffer"
+    obs = model.env.reset()
+    action, _ = model.predict(obs, deterministic=True)
+    assert action.shape == (1,)
+
+
+def test_n_envs_and_state_independent_std():
+    env = make_vec_env("Pendulum-v1", n_envs=4, seed=0)
+    model = TRPOReplay("MlpPolicy", env, seed=0, policy_kwargs=dict(state_dependent_std=False), **SMALL)
+    model.learn(64 * 4 * 2)
+    assert model.rollout_buffer.n_envs == 4
+    assert model.rollout_buffer.n_samples == 2 * 64 * 4
+
+
+def test_time_outs_keep_their_terminal_observation():
+    env = DummyVecEnv([lambda: gym.make("Pendulum-v1", max_episode_steps=50)])
+    model = TRPOReplay("MlpPolicy", env, seed=0, **SMALL)
+    model.learn(64)
+    buffer = model.rollout_buffer
+    slot = buffer.segment_slots[-1]
+    truncated = buffer.truncated[slot][:, 0]
+    assert truncated.sum() == 1 and truncated[49]
+    # The terminal observation is the last observation of the episode, not the reset observation after it
+    assert not np.allclose(buffer.terminal_observations[slot][49, 0], buffer.observations[slot][50, 0])
+    assert buffer.dones[slot][49, 0] == 1 and buffer.episode_starts[slot][50, 0] == 1
+    # Rewards are stored raw: Pendulum's rewards are all <= 0, and no bootstrap was added to them
+    assert np.all(buffer.rewards[slot] <= 0)
+
+
+def test_ring_buffer_and_observation_statistics():
+    model = TRPOReplay("MlpPolicy", "Pendulum-v1", seed=0, replay_segments=2, **SMALL)
+    model.learn(64 * 5)
+    buffer = model.rollout_buffer
+    assert isinstance(buffer, MultiPolicyRolloutBuffer)
+    assert buffer.capacity == 2 and buffer.n_segments == 2
+    # Statistics were updated once per finished segment, with every observation of it
+    assert model.policy.obs_normalizer.count.item() == 64 * 5
+
+
+def _logged_values(model: TRPOReplay, steps: int) -> dict:
+    class Record(BaseCallback):
+        def __init__(self):
+            super().__init__()
+            self.values: dict = {}
+
+        def _on_rollout_start(self) -> None:
+            self.values.update(self.logger.name_to_value)
+
+        def _on_step(self) -> bool:
+            return True
+
+    callback = Record()
+    model.learn(steps, callback=callback)
+    return callback.values
+
+
+def test_logger_keys():
+    model = TRPOReplay("MlpPolicy", "Pendulum-v1", seed=0, **SMALL)
+    model.set_logger(configure(None, []))
+    values = _logged_values(model, 64 * 3)
+    expected = {
+        "train/value_loss",
+        "train/explained_variance",
+        "train/explained_variance_fitted",
+        "train/policy_loss",
+        "train/kl",
+        "train/barrier_active",
+        "train/std_mean",
+        "train/std_min",
+        "train/std_max",
+        "train/kfac_step_scale",
+        "train/n_segments",
+        "train/learning_rate",
+        "train/vf_learning_rate",
+        "train/n_updates",
+    }
+    assert expected <= set(values)
+    assert 0.2 <= values["train/std_min"] <= values["train/std_mean"] <= values["train/std_max"] <= 5.0
+
+
+def _barrier_setup(kl_radius: float):
+    model = TRPOReplay("MlpPolicy", "Pendulum-v1", seed=0, kl_radius=kl_radius, barrier_coef=100.0, **SMALL)
+    model.learn(64)
+    model.rollout_buffer.compute_returns_and_advantage(model.policy.predict_values)
+    data = model.rollout_buffer.all_samples()
+    with th.no_grad():
+        old = model.policy.distribution_from_params(
+            model.policy.distribution_params(model.policy.get_distribution(data.observations))
+        )
+        # move the current policy away from pi_old
+        model.policy.action_net.bias.add_(0.5)
+    return model, data, old
+
+
+@pytest.mark.parametrize("kl_radius,active", [(100.0, False), (1e-4, True)])
+def test_barrier_gradient_only_outside_the_trust_region(kl_radius, active):
+    model, data, old = _barrier_setup(kl_radius)
+    params = model.policy.distribution_params(model.policy.get_distribution(data.observations))
+    kl = model._kl(old, params, None)
+    assert kl.item() > 0
+    barrier = model.barrier_coef * th.nn.functional.relu(kl - model.kl_radius)
+    model.policy.zero_grad()
+    barrier.backward()
+    grad_norm = sum(float(p.grad.abs().sum()) for p in model.policy.actor_parameters() if p.grad is not None)
+    assert (grad_norm > 0) == active
+
+
+def test_save_load_round_trip(tmp_path):
+    model = TRPOReplay("MlpPolicy", "Pendulum-v1", seed=0, kl_radius=0.05, replay_segments=2, **SMALL)
+    model.learn(64 * 3)
+    obs = model.env.reset()
+    action, _ = model.predict(obs, deterministic=True)
+    model.save(tmp_path / "model.zip")
+
+    loaded = TRPOReplay.load(tmp_path / "model.zip", env=make_vec_env("Pendulum-v1", n_envs=1))
+    for name in (
+        "kl_radius",
+        "replay_segments",
+        "n_steps",
+        "n_vf_updates",
+        "vf_batch_size",
+        "n_policy_updates",
+        "barrier_coef",
+    ):
+        assert getattr(loaded, name) == getattr(model, name), name
+    loaded_action, _ = loaded.predict(obs, deterministic=True)
+    np.testing.assert_allclose(loaded_action, action, rtol=1e-6)
+    th.testing.assert_close(loaded.policy.obs_normalizer.obs_mean, model.policy.obs_normalizer.obs_mean)
+    assert loaded.policy.obs_normalizer.count.item() == 64 * 3
+    assert isinstance(loaded.actor_optimizer, KFACOptimizer)
+    old_state, new_state = model.actor_optimizer.state_dict(), loaded.actor_optimizer.state_dict()
+    assert new_state["param_groups"][0]["kfac_steps"] == old_state["param_groups"][0]["kfac_steps"] > 0
+    for index, state in old_state["state"].items():
+        for key, value in state.items():
+            th.testing.assert_close(new_state["state"][index][key], value)
+    critic_old, critic_new = model.policy.optimizer.state_dict(), loaded.policy.optimizer.state_dict()
+    th.testing.assert_close(critic_new["state"][0]["exp_avg"], critic_old["state"][0]["exp_avg"])
+    # and it trains on
+    loaded.learn(64 * 2, reset_num_timesteps=False)
+    assert loaded.num_timesteps == 64 * 5
+
+
+def test_same_seed_same_parameters():
+    def run() -> list[th.Tensor]:
+        model = TRPOReplay("MlpPolicy", "Pendulum-v1", seed=3, **SMALL)
+        model.learn(64 * 3)
+        return [p.detach().clone() for p in model.policy.parameters()]
+
+    for a, b in zip(run(), run(), strict=True):
+        th.testing.assert_close(a, b, rtol=0, atol=0)
+
+
+def test_learn_continues_and_progress_bar():
+    model = TRPOReplay("MlpPolicy", "CartPole-v1", seed=0, **SMALL)
+    model.learn(64 * 2, progress_bar=True)
+    model.learn(64 * 2, reset_num_timesteps=False, progress_bar=True)
+    assert model.num_timesteps == 64 * 4
+    assert model._n_updates == 4
+
+
+def test_callback_can_stop_collection_without_corrupting_the_buffer():
+    class StopAfter(BaseCallback):
+        def _on_step(self) -> bool:
+            return self.n_calls < 64 + 10
+
+    model = TRPOReplay("MlpPolicy", "CartPole-v1", seed=0, **SMALL)
+    model.learn(64 * 3, callback=StopAfter())
+    assert model.rollout_buffer.n_segments == 1
+
+
+def test_vecnormalize_works_and_warns_about_double_normalisation():
+    env = VecNormalize(make_vec_env("Pendulum-v1", n_envs=2, seed=0))
+    model = TRPOReplay("MlpPolicy", env, seed=0, **SMALL)
+    with pytest.warns(UserWarning, match="normalised twice"):
+        model.learn(128)
+    env = VecNormalize(make_vec_env("Pendulum-v1", n_envs=2, seed=0), norm_obs=False)
+    TRPOReplay("MlpPolicy", env, seed=0, **SMALL).learn(128)
+
+
+class BadEnv(gym.Env):
+    """Returns a NaN observation or reward at a chosen step."""
+
+    observation_space = spaces.Box(-1, 1, (2,), np.float32)
+    action_space = spaces.Box(-1, 1, (1,), np.float32)
+
+    def __init__(self, bad_step: int, what: str):
+        self.bad_step, self.what, self.t = bad_step, what, 0
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        return np.zeros(2, np.float32), {}
+
+    def step(self, action):
+        self.t += 1
+        obs, reward = np.zeros(2, np.float32), 0.0
+        if self.t == self.bad_step:
+            if self.what == "observation":
+                obs[1] = np.nan
+            else:
+                reward = np.inf
+        return obs, reward, False, False, {}
+
+
+@pytest.mark.parametrize("what", ["observation", "reward"])
+def test_non_finite_env_output_stops_training_with_step_and_env_index(what):
+    env = DummyVecEnv([lambda: BadEnv(10**9, what), lambda: BadEnv(20, what)])
+    model = TRPOReplay("MlpPolicy", env, seed=0, **SMALL)
+    with pytest.raises(ValueError, match=rf"Non-finite {what} from env index 1 at rollout step 19"):
+        model.learn(64 * 2)
+    assert model.rollout_buffer.n_segments == 0
+    for param in model.policy.parameters():
+        assert th.isfinite(param).all()
+
+
+@pytest.mark.parametrize(
+    "kwargs,error,match",
+    [
+        (dict(replay_segments=0), ValueError, "replay_segments"),
+        (dict(n_steps=0), ValueError, "n_steps"),
+        (dict(vf_batch_size=0), ValueError, "vf_batch_size"),
+        (dict(n_policy_updates=0), ValueError, "n_policy_updates"),
+        (dict(kl_radius=-0.1), ValueError, "kl_radius"),
+        (dict(barrier_coef=-1.0), ValueError, "barrier_coef"),
+        (dict(learning_rate=0.0), ValueError, "learning_rate"),
+        (dict(learning_rate=lambda _: -1.0), ValueError, "learning_rate"),
+        (dict(vf_learning_rate=-1e-3), ValueError, "vf_learning_rate"),
+        (dict(gamma=1.5), ValueError, "gamma"),
+        (dict(preconditioner="sgd"), ValueError, "preconditioner"),
+        (dict(barrier_kl_states="old"), ValueError, "barrier_kl_states"),
+        (dict(kfac_kwargs=dict(dampening=0.1)), TypeError, "kfac_kwargs"),
+        (dict(kfac_kwargs=dict(damping=-1.0)), ValueError, "damping"),
+        (dict(policy_kwargs=dict(min_std=0.0)), ValueError, "min_std"),
+        (dict(policy_kwargs=dict(min_std=2.0, max_std=1.0)), ValueError, "min_std"),
+        (dict(rollout_buffer_class=object), TypeError, "MultiPolicyRolloutBuffer"),
+    ],
+)
+def test_bad_hyperparameters(kwargs, error, match):
+    with pytest.raises(error, match=match):
+        TRPOReplay("MlpPolicy", "Pendulum-v1", **kwargs)
+
+
+class TupleEnv(gym.Env):
+    observation_space = spaces.Tuple([spaces.Discrete(2), spaces.Discrete(3)])
+    action_space = spaces.Discrete(2)
+
+
+class TupleActionEnv(gym.Env):
+    observation_space = spaces.Box(-1, 1, (2,), np.float32)
+    action_space = spaces.Tuple([spaces.Discrete(2), spaces.Discrete(3)])
+
+
+@pytest.mark.parametrize("env_cls", [TupleEnv, TupleActionEnv])
+def test_unsupported_spaces(env_cls):
+    with pytest.raises(TypeError, match="supports"):
+        TRPOReplay("MlpPolicy", DummyVecEnv([env_cls]))
+
+
+def test_learns_cartpole():
+    """Seeded learning check: the paper's defaults (but n_steps=500) solve CartPole-v1 within 20k steps."""
+    th.set_num_threads(1)
+    model = TRPOReplay("MlpPolicy", "CartPole-v1", n_steps=500, seed=0)
+    model.learn(20_000)
+    mean_return, _ = evaluate_policy(model, make_vec_env("CartPole-v1", n_envs=1, seed=123), n_eval_episodes=10)
+    assert mean_return >= 400
