@@ -1,0 +1,75 @@
+# Build / test plumbing for sb3-trpo-replay.
+#
+#   make install   create .venv (only if missing) and install the project, editable, with all extras
+#   make test      lint + format check + mypy + pytest (what CI runs, see .ci/run)
+#   make train ENV=Hopper-v5 STEPS=1000000 SEED=0
+#
+# Everything runs through $(VENV)/bin, so no venv needs to be activated.
+
+PYTHON ?= python3
+VENV = .venv
+BIN = $(VENV)/bin
+STAMP = $(VENV)/.installed
+
+# `make train` defaults
+ENV ?= Walker2d-v5
+STEPS ?= 1000000
+SEED ?= 0
+
+# Extra pytest arguments, e.g. `make test PYTEST_ARGS="-k cli -x"`
+PYTEST_ARGS ?=
+
+.PHONY: install test lint format type pytest train constraints clean distclean
+
+install: $(STAMP)
+
+# The stamp is redone whenever the packaging files change. An existing venv is reused
+# (only created when $(BIN)/python is missing), the project is always (re)installed editable.
+# torch goes first, on its own, so that the pinned CPU build is what satisfies `torch>=...`
+# later (see the header of constraints.txt).
+$(STAMP): setup.cfg pyproject.toml constraints.txt
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --upgrade pip
+	$(BIN)/python -m pip install -c constraints.txt torch==2.13.0
+	$(BIN)/python -m pip install -c constraints.txt -e ".[extra,tests,bench]"
+	touch $@
+
+lint: install
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+
+type: install
+	$(BIN)/mypy sb3_trpo_replay
+
+pytest: install
+	$(BIN)/python -m pytest -n 2 tests $(PYTEST_ARGS)
+
+test: install
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+	$(BIN)/mypy sb3_trpo_replay
+	$(BIN)/python -m pytest -n 2 tests $(PYTEST_ARGS)
+
+format: install
+	$(BIN)/ruff format .
+	$(BIN)/ruff check --fix .
+
+train: install
+	$(BIN)/python -m sb3_trpo_replay train --env $(ENV) --n-timesteps $(STEPS) --seed $(SEED)
+
+# Re-pin constraints.txt to what is installed in the venv now (keeps the comment header).
+constraints:
+	{ grep '^#' constraints.txt; \
+	  $(BIN)/pip freeze --exclude-editable \
+	    | grep -viE '^sb3[-_]trpo[-_]replay' \
+	    | sed -E 's/^torch==([0-9.]+)\+cpu$$/torch==\1/'; } > constraints.txt.new
+	if cmp -s constraints.txt.new constraints.txt; then rm constraints.txt.new; else mv constraints.txt.new constraints.txt; fi
+
+# Build and tool caches; keeps .venv and logs/ (trained agents).
+clean:
+	rm -rf build dist .eggs *.egg-info .mypy_cache .ruff_cache .pytest_cache .hypothesis
+	find . -path ./$(VENV) -prune -o -type d -name __pycache__ -prune -exec rm -rf {} +
+
+# Also removes the venv.
+distclean: clean
+	rm -rf $(VENV)

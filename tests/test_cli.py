@@ -1,0 +1,461 @@
+"""Tests of the ``train`` command line, the hyperparameter file and the learning-curve plot."""
+
+from __future__ import annotations
+
+import inspect
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import yaml
+
+from sb3_trpo_replay import TRPOReplay
+from sb3_trpo_replay.cli import (
+    ZOO_KEYS,
+    CLIError,
+    build_parser,
+    create_run_dir,
+    default_hyperparams_file,
+    env_name_for_paths,
+    eval_expression,
+    get_latest_run_id,
+    load_hyperparams_file,
+    main,
+    parse_hyperparams_overrides,
+    parse_value,
+    prepare_hyperparams,
+    split_hyperparams,
+)
+from sb3_trpo_replay.plotting import plot_learning_curve, rolling_mean
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+HYPERPARAMS_FILE = REPO_ROOT / "hyperparams" / "trpo_replay.yml"
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+#: Constructor arguments of TRPOReplay that the hyperparameter file may use (from the paper's settings)
+DOCUMENTED_KWARGS = {
+    "learning_rate",
+    "n_steps",
+    "replay_segments",
+    "gamma",
+    "gae_lambda",
+    "vf_learning_rate",
+    "n_vf_updates",
+    "vf_batch_size",
+    "n_policy_updates",
+    "kl_radius",
+    "barrier_coef",
+    "normalize_advantage",
+    "preconditioner",
+    "kfac_kwargs",
+    "policy_kwargs",
+}
+#: Set by the command line, never by the hyperparameter file
+CLI_ONLY_KWARGS = {"env", "seed", "verbose", "device", "tensorboard_log"}
+
+MUJOCO_ENVS = [
+    "Ant-v5",
+    "HalfCheetah-v5",
+    "Hopper-v5",
+    "Humanoid-v5",
+    "HumanoidStandup-v5",
+    "InvertedPendulum-v5",
+    "InvertedDoublePendulum-v5",
+    "Pusher-v5",
+    "Reacher-v5",
+    "Swimmer-v5",
+    "Walker2d-v5",
+]
+
+
+def trpo_replay_kwargs() -> set[str]:
+    """
+    :return: keyword arguments of ``TRPOReplay.__init__`` usable from a hyperparameter file
+    """
+    parameters = inspect.signature(TRPOReplay.__init__).parameters
+    return {name for name in parameters if not name.startswith("_")} - {"self", "policy"} - CLI_ONLY_KWARGS
+
+
+def write_monitor_csv(path: Path, rows: list[tuple[float, int, float]], t_start: float = 1_700_000_000.0) -> None:
+    """
+    Write a file in the format of ``stable_baselines3.common.monitor.Monitor``.
+
+    :param path: the ``*.monitor.csv`` file
+    :param rows: (episode return, episode length, seconds since t_start) for each episode
+    :param t_start: wall-clock start time of the monitor
+    """
+    header = json.dumps({"t_start": t_start, "env_id": "CartPole-v1"})
+    lines = [f"#{header}", "r,l,t"] + [f"{r},{length},{t}" for r, length, t in rows]
+    path.write_text("\n".join(lines) + "\n")
+
+
+# ------------------------------------------------------------------------------------------------
+# (a) The hyperparameter file
+# ------------------------------------------------------------------------------------------------
+
+
+def test_default_hyperparams_file_is_the_repository_one() -> None:
+    assert default_hyperparams_file() == HYPERPARAMS_FILE
+    assert HYPERPARAMS_FILE.is_file()
+
+
+def test_hyperparams_file_entries() -> None:
+    with HYPERPARAMS_FILE.open() as file:
+        raw = yaml.safe_load(file)
+    assert isinstance(raw, dict)
+    entries = load_hyperparams_file(HYPERPARAMS_FILE)
+    assert set(entries) == {*MUJOCO_ENVS, "Pendulum-v1", "CartPole-v1"}
+
+    for env_id in MUJOCO_ENVS:
+        assert entries[env_id] == {"n_timesteps": 1_000_000, "policy": "MlpPolicy"}, env_id
+    assert entries["Pendulum-v1"]["n_timesteps"] == 100_000
+    assert entries["CartPole-v1"]["n_timesteps"] == 100_000
+    assert entries["CartPole-v1"]["n_steps"] == 500
+
+
+@pytest.mark.parametrize("env_id", sorted(load_hyperparams_file(HYPERPARAMS_FILE)))
+def test_hyperparams_entry_is_valid(env_id: str) -> None:
+    entry = load_hyperparams_file(HYPERPARAMS_FILE)[env_id]
+    # The env id exists in Gymnasium's registry (MuJoCo v5 tasks are registered even without mujoco)
+    assert env_id in gym.envs.registry, env_id
+    gym.spec(env_id)
+    # Only zoo keys the command line consumes, and constructor arguments of TRPOReplay
+    unknown = set(entry) - set(ZOO_KEYS) - trpo_replay_kwargs()
+    assert not unknown, f"{env_id}: unknown keys {sorted(unknown)}"
+    # The zoo's VecNormalize must not be used: observations are normalised inside the policy
+    assert "normalize" not in entry
+    assert entry["policy"] == "MlpPolicy"
+    # Everything converts into a training configuration
+    config = split_hyperparams(prepare_hyperparams(entry))
+    assert config.n_timesteps > 0
+    assert config.n_envs >= 1
+
+
+def test_documented_kwargs_exist_in_trpo_replay() -> None:
+    # The names this CLI and the hyperparameter file document must be real constructor arguments
+    missing = DOCUMENTED_KWARGS - trpo_replay_kwargs()
+    assert not missing, f"TRPOReplay.__init__ lacks {sorted(missing)}"
+
+
+def test_load_hyperparams_file_errors(tmp_path: Path) -> None:
+    with pytest.raises(CLIError, match="not found"):
+        load_hyperparams_file(tmp_path / "missing.yml")
+    bad = tmp_path / "bad.yml"
+    bad.write_text("- a\n- b\n")
+    with pytest.raises(CLIError, match="must map environment ids"):
+        load_hyperparams_file(bad)
+    broken = tmp_path / "broken.yml"
+    broken.write_text("CartPole-v1: {n_steps: [1, 2\n")
+    with pytest.raises(CLIError, match="could not parse"):
+        load_hyperparams_file(broken)
+
+
+# ------------------------------------------------------------------------------------------------
+# (b) --hyperparams parsing and the preparation of hyperparameters
+# ------------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [
+        ("250", 250),
+        ("0.99", 0.99),
+        ("1e6", 1e6),
+        ("True", True),
+        ("None", None),
+        ("[64, 64]", [64, 64]),
+        ("{'damping': 0.01}", {"damping": 0.01}),
+        ("'adam'", "adam"),
+        ("adam", "adam"),
+        ("dict(net_arch=[64, 64])", "dict(net_arch=[64, 64])"),
+        ("", ""),
+    ],
+)
+def test_parse_value(text: str, expected: Any) -> None:
+    assert parse_value(text) == expected
+
+
+def test_parse_hyperparams_overrides() -> None:
+    overrides = parse_hyperparams_overrides(
+        [
+            "n_steps=250",
+            "gamma=0.995",
+            "preconditioner=adam",
+            "policy_kwargs=dict(net_arch=[32], activation_fn=nn.Tanh)",
+            "x=a=b",
+        ]
+    )
+    assert overrides == {
+        "n_steps": 250,
+        "gamma": 0.995,
+        "preconditioner": "adam",
+        "policy_kwargs": "dict(net_arch=[32], activation_fn=nn.Tanh)",
+        "x": "a=b",
+    }
+    # Later items win
+    assert parse_hyperparams_overrides(["n_steps=1", "n_steps=2"]) == {"n_steps": 2}
+    with pytest.raises(ValueError, match="key=value"):
+        parse_hyperparams_overrides(["n_steps"])
+    with pytest.raises(ValueError, match="invalid hyperparameter name"):
+        parse_hyperparams_overrides(["n-steps=3"])
+
+
+def test_parser_hyperparams_option() -> None:
+    parser = build_parser()
+    args = parser.parse_args(
+        ["train", "--env", "CartPole-v1", "--hyperparams", "n_steps=250", "n_vf_updates=5", "--seed", "3", "-n", "1000"]
+    )
+    assert args.command == "train"
+    assert args.hyperparams == {"n_steps": 250, "n_vf_updates": 5}
+    assert args.seed == 3
+    assert args.n_timesteps == 1000
+    assert args.progress_bar is True
+    assert args.log_folder == "logs"
+
+    # Repeated options accumulate; zoo-style short options
+    args = parser.parse_args(["train", "--env", "X", "-params", "a=1", "--hyperparams", "b=2", "--no-progress-bar"])
+    assert args.hyperparams == {"a": 1, "b": 2}
+    assert args.progress_bar is False
+
+    # Defaults
+    args = parser.parse_args(["train", "--env", "X"])
+    assert args.hyperparams == {}
+    assert args.n_timesteps is None
+    assert args.device is None
+
+    with pytest.raises(SystemExit) as excinfo:
+        parser.parse_args(["train", "--env", "X", "--hyperparams", "n_steps"])
+    assert excinfo.value.code == 2
+
+
+def test_prepare_and_split_hyperparams() -> None:
+    entry = {"n_timesteps": 1e6, "policy": "MlpPolicy", "n_steps": 500, "policy_kwargs": "dict(net_arch=[64])"}
+    merged = prepare_hyperparams(entry, {"n_steps": 250, "kl_radius": 0.05}, n_timesteps=1000)
+    assert merged == {
+        "kl_radius": 0.05,
+        "n_envs": 1,
+        "n_steps": 250,
+        "n_timesteps": 1000,
+        "policy": "MlpPolicy",
+        "policy_kwargs": "dict(net_arch=[64])",
+    }
+    assert list(merged) == sorted(merged)
+    assert entry["n_steps"] == 500  # not modified
+
+    config = split_hyperparams(merged)
+    assert config.n_timesteps == 1000
+    assert config.n_envs == 1
+    assert config.policy == "MlpPolicy"
+    assert config.algo_kwargs == {"kl_radius": 0.05, "n_steps": 250, "policy_kwargs": {"net_arch": [64]}}
+
+    # 1e6 from YAML becomes an int; --n-envs overrides
+    config = split_hyperparams(prepare_hyperparams({"n_timesteps": 1e6}, n_envs=4))
+    assert config.n_timesteps == 1_000_000
+    assert isinstance(config.n_timesteps, int)
+    assert config.n_envs == 4
+
+    with pytest.raises(CLIError, match="n_timesteps"):
+        prepare_hyperparams({"policy": "MlpPolicy"})
+    with pytest.raises(CLIError, match="positive integer"):
+        split_hyperparams(prepare_hyperparams({"n_timesteps": 1.5}))
+    with pytest.raises(CLIError, match="--seed"):
+        split_hyperparams(prepare_hyperparams({"n_timesteps": 10, "seed": 1}))
+    with pytest.raises(CLIError, match="normalize"):
+        split_hyperparams(prepare_hyperparams({"n_timesteps": 10, "normalize": True}))
+
+
+def test_eval_expression() -> None:
+    import torch as th
+    from torch import nn
+
+    value = eval_expression("policy_kwargs", "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=nn.Tanh)")
+    assert value == {"net_arch": {"pi": [64, 64], "vf": [64, 64]}, "activation_fn": nn.Tanh}
+    assert eval_expression("kfac_kwargs", "dict(dtype=th.float64)") == {"dtype": th.float64}
+    # No builtins in scope
+    with pytest.raises(CLIError, match="could not evaluate"):
+        eval_expression("policy_kwargs", "__import__('os').getcwd()")
+    with pytest.raises(CLIError, match="could not evaluate"):
+        eval_expression("policy_kwargs", "open('/etc/passwd')")
+
+
+# ------------------------------------------------------------------------------------------------
+# (c) Errors reported clearly, run folders
+# ------------------------------------------------------------------------------------------------
+
+
+def test_missing_env_entry(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    status = main(["train", "--env", "NoSuchEnv-v0", "--log-folder", str(tmp_path / "logs"), "--no-progress-bar"])
+    assert status != 0
+    err = capsys.readouterr().err
+    assert "NoSuchEnv-v0" in err
+    assert "Known environment ids" in err
+    assert "CartPole-v1" in err and "Walker2d-v5" in err
+    assert "Traceback" not in err
+    assert not (tmp_path / "logs").exists()
+
+
+def test_unknown_gymnasium_env(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # An entry in the file, but no such environment in Gymnasium
+    hyperparams_file = tmp_path / "hp.yml"
+    hyperparams_file.write_text("NotRegistered-v3:\n  n_timesteps: 1000\n  policy: 'MlpPolicy'\n")
+    status = main(["train", "--env", "NotRegistered-v3", "--hyperparams-file", str(hyperparams_file), "-f", str(tmp_path)])
+    assert status != 0
+    err = capsys.readouterr().err
+    assert "unknown Gymnasium environment 'NotRegistered-v3'" in err
+
+
+def test_missing_hyperparams_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    status = main(["train", "--env", "CartPole-v1", "--hyperparams-file", str(tmp_path / "nope.yml")])
+    assert status != 0
+    assert "hyperparameter file not found" in capsys.readouterr().err
+
+
+def test_unknown_trpo_replay_argument(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    status = main(["train", "--env", "CartPole-v1", "-f", str(tmp_path / "logs"), "--hyperparams", "not_an_argument=1"])
+    assert status != 0
+    err = capsys.readouterr().err
+    assert "unknown TRPOReplay argument(s): not_an_argument" in err
+    assert not (tmp_path / "logs").exists()
+
+
+def test_missing_env_subprocess(tmp_path: Path) -> None:
+    result = subprocess.run(
+        [sys.executable, "-m", "sb3_trpo_replay", "train", "--env", "NoSuchEnv-v0", "--log-folder", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=_subprocess_env(),
+    )
+    assert result.returncode != 0
+    assert "Known environment ids" in result.stderr
+
+
+def test_no_subcommand(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main([]) != 0
+    assert "train" in capsys.readouterr().err
+
+
+def test_run_ids(tmp_path: Path) -> None:
+    assert get_latest_run_id(tmp_path / "missing", "CartPole-v1") == 0
+    for name in ["CartPole-v1_1", "CartPole-v1_3", "CartPole-v1_x", "CartPole-v1_extra_7", "MyCartPole-v1_9", "Other-v0_5"]:
+        (tmp_path / name).mkdir()
+    (tmp_path / "CartPole-v1_8").write_text("a file, not a run folder")
+    assert get_latest_run_id(tmp_path, "CartPole-v1") == 3
+    assert create_run_dir(tmp_path, "CartPole-v1") == tmp_path / "CartPole-v1_4"
+    assert create_run_dir(tmp_path, "CartPole-v1") == tmp_path / "CartPole-v1_5"
+    assert create_run_dir(tmp_path / "new", "Hopper-v5") == tmp_path / "new" / "Hopper-v5_1"
+
+
+def test_env_name_for_paths() -> None:
+    assert env_name_for_paths("Walker2d-v5") == "Walker2d-v5"
+    assert env_name_for_paths("ALE/Pong-v5") == "ALE-Pong-v5"
+    assert env_name_for_paths("my_package:MyEnv-v0") == "MyEnv-v0"
+
+
+# ------------------------------------------------------------------------------------------------
+# (d) Learning curve
+# ------------------------------------------------------------------------------------------------
+
+
+def test_rolling_mean() -> None:
+    np.testing.assert_allclose(rolling_mean(np.array([1.0, 2.0, 3.0, 4.0]), 2), [1.0, 1.5, 2.5, 3.5])
+    np.testing.assert_allclose(rolling_mean(np.array([1.0, 3.0]), 10), [1.0, 2.0])
+    assert rolling_mean(np.array([]), 5).size == 0
+
+
+def test_plot_learning_curve(tmp_path: Path) -> None:
+    rng = np.random.default_rng(0)
+    rows = [(float(20 + i + rng.normal()), 20 + i, 0.1 * i) for i in range(50)]
+    write_monitor_csv(tmp_path / "0.monitor.csv", rows)
+    write_monitor_csv(tmp_path / "1.monitor.csv", rows[:10], t_start=1_700_000_000.05)
+    out_png = tmp_path / "plots" / "learning_curve.png"
+
+    written = plot_learning_curve(tmp_path, out_png, title="TRPOReplay on CartPole-v1")
+
+    assert Path(written) == out_png
+    data = out_png.read_bytes()
+    assert data.startswith(PNG_SIGNATURE)
+    assert len(data) > 5_000
+
+
+def test_plot_learning_curve_without_episodes(tmp_path: Path) -> None:
+    write_monitor_csv(tmp_path / "0.monitor.csv", [])
+    out_png = tmp_path / "curve.png"
+    plot_learning_curve(tmp_path, out_png, title="no episode yet")
+    assert out_png.read_bytes().startswith(PNG_SIGNATURE)
+
+
+# ------------------------------------------------------------------------------------------------
+# (e) End to end
+# ------------------------------------------------------------------------------------------------
+
+
+def _subprocess_env() -> dict[str, str]:
+    """
+    :return: the environment for a ``python -m sb3_trpo_replay`` child, finding the package even
+        when it is not installed
+    """
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(REPO_ROOT), env.get("PYTHONPATH", "")]))
+    return env
+
+
+def test_train_end_to_end(tmp_path: Path) -> None:
+    log_folder = tmp_path / "logs"
+    command = [
+        sys.executable,
+        "-m",
+        "sb3_trpo_replay",
+        "train",
+        "--env",
+        "CartPole-v1",
+        "--n-timesteps",
+        "1000",
+        "--seed",
+        "0",
+        "--log-folder",
+        str(log_folder),
+        "--no-progress-bar",
+        "--hyperparams",
+        "n_steps=250",
+        "n_vf_updates=5",
+    ]
+    # Run from another directory: the hyperparameter file is found relative to the package
+    result = subprocess.run(command, capture_output=True, text=True, timeout=300, cwd=tmp_path, env=_subprocess_env())
+    assert result.returncode == 0, f"stdout:\n{result.stdout}\nstderr:\n{result.stderr}"
+
+    run_dir = log_folder / "trpo_replay" / "CartPole-v1_1"
+    model_path = run_dir / "CartPole-v1.zip"
+    assert model_path.is_file()
+    monitor_files = sorted(run_dir.glob("*.monitor.csv"))
+    assert monitor_files, f"no monitor file in {run_dir}"
+    assert len(monitor_files[0].read_text().splitlines()) > 2  # header lines + at least one episode
+    png = run_dir / "learning_curve.png"
+    assert png.read_bytes().startswith(PNG_SIGNATURE)
+    assert str(model_path) in result.stdout
+    assert str(png) in result.stdout
+
+    with (run_dir / "CartPole-v1" / "config.yml").open() as file:
+        config = yaml.safe_load(file)
+    assert config["n_timesteps"] == 1000
+    assert config["n_steps"] == 250
+    assert config["n_vf_updates"] == 5
+    assert config["policy"] == "MlpPolicy"
+    with (run_dir / "CartPole-v1" / "args.yml").open() as file:
+        saved_args = yaml.safe_load(file)
+    assert saved_args["env"] == "CartPole-v1"
+    assert saved_args["seed"] == 0
+    assert saved_args["algo"] == "trpo_replay"
+    assert saved_args["hyperparams"] == {"n_steps": 250, "n_vf_updates": 5}
+    assert Path(saved_args["hyperparams_file"]) == HYPERPARAMS_FILE
+
+    # The saved agent loads and acts
+    model = TRPOReplay.load(model_path, device="cpu")
+    action, _ = model.predict(np.zeros(4, dtype=np.float32), deterministic=True)
+    assert gym.spaces.Discrete(2).contains(int(action))
