@@ -50,8 +50,9 @@ class MultiPolicyRolloutBuffer(BaseBuffer):
     :meth:`compute_returns_and_advantage` recomputes values, TD(lambda) returns and GAE for every stored
     segment with the critic it is given.
 
-    A segment is written between :meth:`start_segment` and :meth:`end_segment`; only finished segments
-    are used, so a collection stopped by a callback leaves the stored segments as they were.
+    A segment is written between :meth:`start_segment` and :meth:`end_segment` into a spare slot (the ring
+    has ``replay_segments + 1`` slots); the oldest segment is dropped only when the new one is finished, so a
+    collection stopped by a callback leaves the stored segments as they were.
 
     :param buffer_size: Steps per env in one segment (``n_steps``)
     :param observation_space: Observation space
@@ -87,10 +88,11 @@ class MultiPolicyRolloutBuffer(BaseBuffer):
         self.gamma = gamma
         self.replay_segments = replay_segments
         self.n_params = distribution_param_dim(action_space)
-        shape = (replay_segments, buffer_size, n_envs)
+        self.n_slots = replay_segments + 1  # one spare slot to write the next segment into
+        shape = (self.n_slots, buffer_size, n_envs)
         self.observations = self._obs_zeros(shape)
         self.terminal_observations = self._obs_zeros(shape)
-        self.last_observations = self._obs_zeros((replay_segments, n_envs))
+        self.last_observations = self._obs_zeros((self.n_slots, n_envs))
         self.actions = np.zeros((*shape, self.action_dim), dtype=action_space.dtype)
         self.rewards = np.zeros(shape, dtype=np.float32)
         self.episode_starts = np.zeros(shape, dtype=np.float32)
@@ -137,10 +139,9 @@ class MultiPolicyRolloutBuffer(BaseBuffer):
         self._flat: dict[str, Any] | None = None
 
     def start_segment(self) -> None:
-        """Start writing a new segment in the ring slot of the oldest one (dropped now if the ring is full)."""
-        self.write_slot = (self.segment_slots[-1] + 1) % self.replay_segments if self.segment_slots else 0
-        if self.write_slot in self.segment_slots:
-            self.segment_slots.remove(self.write_slot)
+        """Start writing a new segment into the slot that no finished segment uses."""
+        self.write_slot = (self.segment_slots[-1] + 1) % self.n_slots if self.segment_slots else 0
+        assert self.write_slot not in self.segment_slots
         self.pos = 0
         self.full = False
         self._flat = None
@@ -205,6 +206,9 @@ class MultiPolicyRolloutBuffer(BaseBuffer):
 
         _map2(put, self.last_observations, last_obs)
         self.segment_slots.append(self.write_slot)
+        if len(self.segment_slots) > self.replay_segments:
+            self.segment_slots.pop(0)  # the oldest policy's segment leaves the buffer
+        self.write_slot = -1
         self._flat = None
 
     def newest_observations(self) -> Obs:

@@ -9,7 +9,11 @@ and ``G = Q_G diag(d_G) Q_G^T``,
     (A kron G + damping I)^-1 vec(X) = vec(Q_G [(Q_G^T X Q_A) / (d_G d_A^T + damping)] Q_A^T).
 
 Parameters outside ``nn.Linear`` layers (a state-independent std, for example) use the plain gradient.
-The step is rescaled so that ``lr^2 * g^T F^-1 g <= kl_clip`` and applied with momentum.
+The direction is rescaled so that ``lr^2 * g^T F^-1 g <= kl_clip`` and applied with momentum in OpenAI
+Baselines' convention (``tf.train.MomentumOptimizer(lr * (1 - momentum), momentum)``): the parameters move by
+``lr * (1 - momentum) * buf`` with ``buf = momentum * buf + direction``, so a steady direction moves them by
+``lr * direction`` per step and the KL clip bounds the steady-state step, as in ACKTR, whose settings the
+paper took.
 """
 
 import warnings
@@ -64,7 +68,7 @@ class KFACOptimizer(th.optim.Optimizer):
     :param damping: Tikhonov damping (epsilon)
     :param stat_decay: Decay of the running Kronecker factors
     :param kl_clip: Bound on ``lr^2 * g^T F^-1 g``
-    :param momentum: Momentum of the (clipped) natural-gradient step
+    :param momentum: Momentum of the (clipped) natural-gradient step (Baselines' convention, see the module)
     :param update_freq: Recompute the eigen-decompositions every ``update_freq`` steps
     :param eigen_eps: Eigenvalues below it are set to zero (then only the damping remains)
     """
@@ -179,6 +183,10 @@ class KFACOptimizer(th.optim.Optimizer):
             for name in ("A", "G"):
                 factor = state.get(name)
                 if factor is None:
+                    warnings.warn(
+                        f"K-FAC: no statistics recorded yet for {layer}; plain gradient this step "
+                        "(run a forward and backward pass inside record_statistics() before step())"
+                    )
                     return False
                 if not th.isfinite(factor).all():
                     warnings.warn(f"K-FAC: Kronecker factor {name} of {layer} is not finite; plain gradient this step")
@@ -260,4 +268,4 @@ class KFACOptimizer(th.optim.Optimizer):
                 buf = state["momentum_buffer"] = direction.mul(scale)
             else:
                 buf.mul_(group["momentum"]).add_(direction, alpha=scale)
-            param.add_(buf, alpha=-lr)
+            param.add_(buf, alpha=-lr * (1.0 - group["momentum"]))

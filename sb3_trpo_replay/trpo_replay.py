@@ -209,8 +209,18 @@ class TRPOReplay(OnPolicyAlgorithm):
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
         return ["policy", "policy.optimizer", "actor_optimizer"], []
 
-    def _setup_learn(self, *args: Any, **kwargs: Any) -> tuple[int, BaseCallback]:
-        result = super()._setup_learn(*args, **kwargs)
+    def _setup_learn(
+        self,
+        total_timesteps: int,
+        callback: MaybeCallback = None,
+        reset_num_timesteps: bool = True,
+        tb_log_name: str = "run",
+        progress_bar: bool = False,
+    ) -> tuple[int, BaseCallback]:
+        if reset_num_timesteps:
+            # A fresh run starts from fresh episodes: it replays no segment of the previous one.
+            self.rollout_buffer.reset()
+        result = super()._setup_learn(total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar)
         vec_normalize = self.get_vec_normalize_env()
         if vec_normalize is not None and vec_normalize.norm_obs and self.policy.normalize_observations:
             warnings.warn(
@@ -220,6 +230,11 @@ class TRPOReplay(OnPolicyAlgorithm):
                 UserWarning,
             )
         return result
+
+    def set_env(self, env: GymEnv, force_reset: bool = True) -> None:
+        """Set a new environment; the replay buffer is emptied (its segments came from the old one)."""
+        super().set_env(env, force_reset=force_reset)
+        self.rollout_buffer.reset()
 
     # --- Stages 1-2: collection into the multi-policy buffer ---
 

@@ -105,17 +105,35 @@ def test_kl_clip_rescales_the_step():
         th.testing.assert_close(b - p.detach(), 0.1 * scale * directions[p])
 
 
-def test_momentum_accumulates_across_steps():
+def test_momentum_in_baselines_convention():
+    """buf = m * buf + d; the parameters move by lr * (1 - m) * buf (tf MomentumOptimizer(lr * (1 - m), m))."""
     layer, opt, x = setup_layer(momentum=0.9)
     opt.step()
     d1 = opt.state[layer.weight]["momentum_buffer"].clone()
     opt.zero_grad()
     (layer(x).sum(dim=1) ** 2).mean().backward()
     directions, _ = opt.preconditioned_gradients()
+    before = layer.weight.detach().clone()
     opt.step()
-    th.testing.assert_close(
-        opt.state[layer.weight]["momentum_buffer"], 0.9 * d1 + directions[layer.weight] * opt.last_step_scale
-    )
+    buf = opt.state[layer.weight]["momentum_buffer"]
+    th.testing.assert_close(buf, 0.9 * d1 + directions[layer.weight] * opt.last_step_scale)
+    th.testing.assert_close(before - layer.weight.detach(), 0.1 * (1 - 0.9) * buf)
+
+
+def test_steady_direction_moves_parameters_by_lr_per_step():
+    """With a constant direction the step tends to lr * direction: the KL clip bounds the steady-state step."""
+    param = nn.Parameter(th.zeros(3))
+    holder = nn.Module()
+    holder.p = param
+    opt = KFACOptimizer([holder], lr=0.1, momentum=0.9, kl_clip=1e6)  # no nn.Linear: plain gradient
+    moves = []
+    for _ in range(200):
+        before = param.detach().clone()
+        param.grad = th.ones(3)
+        opt.step()
+        moves.append(float((before - param.detach())[0]))
+    assert moves[0] == pytest.approx(0.1 * 0.1)
+    assert moves[-1] == pytest.approx(0.1, rel=1e-4)  # float32 parameters
 
 
 def test_non_finite_factor_falls_back_to_plain_gradient():

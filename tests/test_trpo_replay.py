@@ -206,14 +206,32 @@ def test_learn_continues_and_progress_bar():
     assert model._n_updates == 4
 
 
-def test_callback_can_stop_collection_without_corrupting_the_buffer():
+@pytest.mark.parametrize("full_segments", [1, 3])
+def test_callback_can_stop_collection_without_corrupting_the_buffer(full_segments):
     class StopAfter(BaseCallback):
         def _on_step(self) -> bool:
-            return self.n_calls < 64 + 10
+            return self.n_calls < 64 * full_segments + 10
 
     model = TRPOReplay("MlpPolicy", "CartPole-v1", seed=0, **SMALL)
-    model.learn(64 * 3, callback=StopAfter())
+    model.learn(64 * 5, callback=StopAfter())
+    buffer = model.rollout_buffer
+    assert buffer.n_segments == full_segments
+    # the stored segments are untouched by the partial one
+    stored = buffer.observations[buffer.segment_slots[-1]].copy()
+    buffer.compute_returns_and_advantage(model.policy.predict_values)
+    assert buffer.n_samples == 64 * full_segments
+    np.testing.assert_array_equal(buffer.observations[buffer.segment_slots[-1]], stored)
+
+
+def test_fresh_learn_or_new_env_starts_a_fresh_buffer():
+    model = TRPOReplay("MlpPolicy", "Pendulum-v1", seed=0, **SMALL)
+    model.learn(64 * 3)
+    model.learn(64 * 2, reset_num_timesteps=False)
+    assert model.rollout_buffer.n_segments == 3
+    model.learn(64)
     assert model.rollout_buffer.n_segments == 1
+    model.set_env(make_vec_env("Pendulum-v1", n_envs=1, env_kwargs=dict(g=2.0)))
+    assert model.rollout_buffer.n_segments == 0
 
 
 def test_vecnormalize_works_and_warns_about_double_normalisation():
