@@ -108,6 +108,11 @@ class MultiPolicyRolloutBuffer(BaseBuffer):
     def _obs_zeros(self, prefix: tuple[int, ...]) -> Any:
         return np.zeros((*prefix, *self.obs_shape), dtype=self.observation_space.dtype)  # type: ignore[misc]
 
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        state["_flat"] = None  # derived tensors: recomputed by compute_returns_and_advantage()
+        return state
+
     # --- size ---
 
     @property

@@ -1,7 +1,10 @@
 """TRPO with replay buffers (Kangin & Pugeault, "On-Policy Trust Region Policy Optimisation with Replay Buffers")."""
 
+import io
+import pathlib
 import warnings
-from collections.abc import Iterator
+import zipfile
+from collections.abc import Iterable, Iterator
 from typing import Any, ClassVar, TypeVar
 
 import numpy as np
@@ -11,11 +14,13 @@ from stable_baselines3.common.buffers import RolloutBuffer
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.save_util import load_from_pkl, save_to_pkl
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
 from stable_baselines3.common.utils import FloatSchedule, explained_variance, obs_as_tensor, update_learning_rate
 from stable_baselines3.common.vec_env import VecEnv
 from torch.nn import functional as F
 
+from sb3_trpo_replay.atomic import atomic_path
 from sb3_trpo_replay.buffers import DictMultiPolicyRolloutBuffer, MultiPolicyRolloutBuffer, MultiPolicyRolloutBufferSamples
 from sb3_trpo_replay.distributions import kl_divergence_per_state
 from sb3_trpo_replay.kfac import KFAC_DEFAULTS, KFACOptimizer
@@ -171,6 +176,8 @@ class TRPOReplay(OnPolicyAlgorithm):
             self._setup_model()
 
     def _setup_model(self) -> None:
+        if not (isinstance(self.policy_class, type) and issubclass(self.policy_class, TRPOReplayPolicy)):
+            raise TypeError(f"TRPOReplay needs a TRPOReplayPolicy subclass, got {self.policy_class!r}")
         self._setup_lr_schedule()
         self.vf_lr_schedule = FloatSchedule(self.vf_learning_rate)
         self.set_random_seed(self.seed)
@@ -196,8 +203,6 @@ class TRPOReplay(OnPolicyAlgorithm):
         self.policy = self.policy_class(  # type: ignore[assignment]
             self.observation_space, self.action_space, self.vf_lr_schedule, **self.policy_kwargs
         )
-        if not isinstance(self.policy, TRPOReplayPolicy):
-            raise TypeError(f"TRPOReplay needs a TRPOReplayPolicy subclass, got {type(self.policy).__name__}")
         self.policy = self.policy.to(self.device)
         self._maybe_recommend_cpu(mlp_class_name=TRPOReplayPolicy.__name__)
 
@@ -235,6 +240,74 @@ class TRPOReplay(OnPolicyAlgorithm):
         """Set a new environment; the replay buffer is emptied (its segments came from the old one)."""
         super().set_env(env, force_reset=force_reset)
         self.rollout_buffer.reset()
+
+    # --- saving ---
+
+    def save(
+        self,
+        path: str | pathlib.Path | io.BufferedIOBase,
+        exclude: Iterable[str] | None = None,
+        include: Iterable[str] | None = None,
+    ) -> None:
+        """
+        SB3's ``save()``, crash-safe: a path is written under a temporary name and renamed when complete,
+        so a process killed while saving leaves the previous file intact.
+        """
+        if isinstance(path, io.BufferedIOBase):
+            super().save(path, exclude=exclude, include=include)
+            return
+        target = pathlib.Path(path)
+        if target.suffix == "":
+            target = target.with_suffix(".zip")  # as SB3's save_to_zip_file does
+        with atomic_path(target) as tmp:
+            super().save(tmp, exclude=exclude, include=include)
+
+    @classmethod
+    def load(  # type: ignore[override]
+        cls: type[SelfTRPOReplay],
+        path: str | pathlib.Path | io.BufferedIOBase,
+        env: GymEnv | None = None,
+        device: th.device | str = "auto",
+        custom_objects: dict[str, Any] | None = None,
+        print_system_info: bool = False,
+        force_reset: bool = True,
+        **kwargs: Any,
+    ) -> SelfTRPOReplay:
+        """SB3's ``load()``, with a clear error for a truncated, corrupt or foreign file."""
+        if not isinstance(path, io.BufferedIOBase):
+            _check_model_file(path)
+        try:
+            return super().load(path, env, device, custom_objects, print_system_info, force_reset, **kwargs)
+        except TypeError as error:
+            if "TRPOReplayPolicy" in str(error):
+                raise ValueError(f"Cannot load {path!s} as TRPOReplay: it was saved by another algorithm ({error})") from error
+            raise
+
+    def save_replay_buffer(self, path: str | pathlib.Path) -> None:
+        """
+        Save the multi-policy buffer (SB3's off-policy name), crash-safe, so that a resumed run replays the
+        same segments. ``.pkl`` is added to a path without suffix.
+        """
+        target = pathlib.Path(path)
+        if target.suffix == "":
+            target = target.with_suffix(".pkl")
+        with atomic_path(target) as tmp:
+            save_to_pkl(tmp, self.rollout_buffer, self.verbose)
+
+    def load_replay_buffer(self, path: str | pathlib.Path) -> None:
+        """Load a buffer saved by :meth:`save_replay_buffer`; it must fit this model's spaces and sizes."""
+        buffer = load_from_pkl(path, self.verbose)
+        if not isinstance(buffer, MultiPolicyRolloutBuffer):
+            raise TypeError(f"{path!s} holds a {type(buffer).__name__}, not a MultiPolicyRolloutBuffer")
+        expected = (self.n_steps, self.n_envs, self.replay_segments, self.observation_space, self.action_space)
+        found = (buffer.buffer_size, buffer.n_envs, buffer.replay_segments, buffer.observation_space, buffer.action_space)
+        if found != expected:
+            raise ValueError(
+                f"The buffer in {path!s} does not fit this model: (n_steps, n_envs, replay_segments, observation space, "
+                f"action space) are {found}, the model's are {expected}"
+            )
+        buffer.device = self.device
+        self.rollout_buffer = buffer
 
     # --- Stages 1-2: collection into the multi-policy buffer ---
 
@@ -276,7 +349,11 @@ class TRPOReplay(OnPolicyAlgorithm):
             if isinstance(self.action_space, spaces.Box):
                 clipped_actions = np.clip(actions, self.action_space.low, self.action_space.high)
 
-            new_obs, rewards, dones, infos = env.step(clipped_actions)
+            try:
+                new_obs, rewards, dones, infos = env.step(clipped_actions)
+            except Exception as error:
+                _note_env_error(error, n_steps, self.num_timesteps)
+                raise
             self._check_finite("observation", new_obs, n_steps)
             self._check_finite("reward", rewards, n_steps)
 
@@ -489,6 +566,49 @@ class TRPOReplay(OnPolicyAlgorithm):
             reset_num_timesteps=reset_num_timesteps,
             progress_bar=progress_bar,
         )
+
+
+def _check_model_file(path: str | pathlib.Path) -> None:
+    """Fail clearly, before SB3 does obscurely, on a missing, truncated, corrupt or foreign model file."""
+    file = pathlib.Path(path)
+    if not file.exists() and file.suffix == "":
+        file = file.with_suffix(".zip")  # as SB3's load_from_zip_file does
+    if not file.is_file():
+        raise FileNotFoundError(f"No model file at {path!s}")
+    try:
+        with zipfile.ZipFile(file) as archive:
+            corrupt_member = archive.testzip()
+            names = archive.namelist()
+    except (zipfile.BadZipFile, EOFError, OSError) as error:
+        raise ValueError(
+            f"Cannot load {path!s}: not a complete model zip file (truncated, corrupt or foreign?): {error}"
+        ) from error
+    if corrupt_member is not None:
+        raise ValueError(
+            f"Cannot load {path!s}: its member {corrupt_member!r} is corrupt (truncated, corrupt or foreign file?)"
+        )
+    if "data" not in names:
+        raise ValueError(
+            f"Cannot load {path!s}: not a complete model saved by Stable-Baselines3 (truncated, corrupt or foreign file?): "
+            f"it has no 'data' entry, only {names[:5]}"
+        )
+
+
+def _note_env_error(error: Exception, step: int, num_timesteps: int) -> None:
+    """Add to an exception raised inside ``VecEnv.step`` which env raised it and when (type kept as is)."""
+    env_index = None
+    traceback = error.__traceback__
+    while traceback is not None:  # DummyVecEnv.step_wait steps its envs in a loop over ``env_idx``
+        if traceback.tb_frame.f_code.co_name == "step_wait" and "env_idx" in traceback.tb_frame.f_locals:
+            env_index = traceback.tb_frame.f_locals["env_idx"]
+        traceback = traceback.tb_next
+    where = "an env" if env_index is None else f"env index {env_index}"
+    note = (
+        f"TRPOReplay: raised by {where} at rollout step {step} (num_timesteps={num_timesteps}); "
+        "the partial segment was discarded and nothing was written to disk"
+    )
+    if hasattr(error, "add_note"):
+        error.add_note(note)
 
 
 def _batch_of_one(obs: Any) -> Any:

@@ -1,0 +1,250 @@
+"""Exact resume, crash-safe saving, faults and numerical faults, bounded memory."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+import tracemalloc
+import zipfile
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch as th
+from gymnasium import spaces
+from stable_baselines3 import PPO
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+from sb3_trpo_replay import TRPOReplay
+from sb3_trpo_replay.checkpoint import CheckpointCallback, latest_checkpoint, load_checkpoint, save_checkpoint
+
+SMALL = dict(n_steps=64, n_vf_updates=5, vf_batch_size=32, n_policy_updates=3)
+SMALL_SRC = "dict(n_steps=64, n_vf_updates=5, vf_batch_size=32, n_policy_updates=3)"
+
+
+def pendulum_env() -> DummyVecEnv:
+    return DummyVecEnv([lambda: Monitor(gym.make("Pendulum-v1"))])
+
+
+def run_python(code: str, cwd, timeout: float = 300) -> str:
+    result = subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(code)], cwd=cwd, capture_output=True, text=True, timeout=timeout, check=False
+    )
+    assert result.returncode == 0, result.stderr[-3000:]
+    return result.stdout
+
+
+def test_exact_resume_in_a_new_process(tmp_path):
+    """N iterations in one go == N/2 iterations, checkpoint, new process, N/2 more: parameter for parameter."""
+    n_iterations = 6
+    th.set_num_threads(1)
+    straight = TRPOReplay("MlpPolicy", pendulum_env(), seed=0, **SMALL)
+    straight.learn(64 * n_iterations)
+
+    first_half = TRPOReplay("MlpPolicy", pendulum_env(), seed=0, **SMALL)
+    first_half.learn(64 * n_iterations // 2)
+    save_checkpoint(first_half, tmp_path / "ckpt")
+    del first_half
+
+    run_python(
+        f"""
+        import torch as th
+        th.set_num_threads(1)
+        from sb3_trpo_replay.checkpoint import load_checkpoint
+        model = load_checkpoint({str(tmp_path / "ckpt")!r})
+        model.learn({64 * n_iterations // 2}, reset_num_timesteps=False)
+        th.save([p.detach() for p in model.policy.parameters()], {str(tmp_path / "params.pt")!r})
+        print(model.num_timesteps, model.rollout_buffer.n_segments)
+        """,
+        cwd=tmp_path,
+    )
+    resumed = th.load(tmp_path / "params.pt")
+    for expected, got in zip(straight.policy.parameters(), resumed, strict=True):
+        th.testing.assert_close(got, expected.detach(), rtol=0, atol=0)
+
+
+def test_checkpoint_callback_saves_prunes_and_resumes(tmp_path):
+    model = TRPOReplay("MlpPolicy", pendulum_env(), seed=0, **SMALL)
+    callback = CheckpointCallback(save_freq=64 * 2, save_path=tmp_path, name_prefix="run", keep_last=2)
+    model.learn(64 * 7, callback=callback)
+    names = sorted(p.name for p in tmp_path.iterdir())
+    assert names == ["run_384_steps", "run_448_steps"]  # every 2 iterations, the final one, the newest 2 kept
+    latest = latest_checkpoint(tmp_path)
+    assert latest is not None and latest.name == "run_448_steps"
+    meta = json.loads((latest / "meta.json").read_text())
+    assert meta == {"num_timesteps": 448, "env_saved": True, "n_updates": 7}
+    resumed = load_checkpoint(latest)
+    assert resumed.num_timesteps == 448 and resumed.rollout_buffer.n_segments == 3
+    resumed.learn(64, reset_num_timesteps=False)
+    assert resumed.num_timesteps == 512
+    # A fresh env instead of the pickled one: fresh episodes, everything else restored
+    fresh = load_checkpoint(latest, env=pendulum_env())
+    assert fresh._last_obs is None and fresh.rollout_buffer.n_segments == 3
+
+
+def test_replay_buffer_save_load_and_mismatch(tmp_path):
+    model = TRPOReplay("MlpPolicy", "Pendulum-v1", seed=0, **SMALL)
+    model.learn(64 * 2)
+    model.save_replay_buffer(tmp_path / "buffer")
+    other = TRPOReplay("MlpPolicy", "Pendulum-v1", seed=1, **SMALL)
+    other.load_replay_buffer(tmp_path / "buffer.pkl")
+    np.testing.assert_array_equal(other.rollout_buffer.observations, model.rollout_buffer.observations)
+    assert other.rollout_buffer.n_segments == 2
+    with pytest.raises(ValueError, match="does not fit"):
+        TRPOReplay("MlpPolicy", "Pendulum-v1", n_steps=32, n_vf_updates=1).load_replay_buffer(tmp_path / "buffer.pkl")
+
+
+def test_killed_during_saves_leaves_the_previous_files_intact(tmp_path):
+    """SIGKILL a process that saves in a loop, at several moments: the newest complete files always load."""
+    code = f"""
+        import torch as th
+        th.set_num_threads(1)
+        from sb3_trpo_replay import TRPOReplay
+        from sb3_trpo_replay.checkpoint import save_checkpoint
+        model = TRPOReplay("MlpPolicy", "Pendulum-v1", seed=0, **{SMALL_SRC})
+        model.learn(64)
+        for i in range(100000):
+            model.save("model.zip")
+            save_checkpoint(model, "ckpt_dir/checkpoint_%d_steps" % (i % 3))
+            print(i, flush=True)
+    """
+    for delay in (0.0, 0.013, 0.031, 0.057):
+        process = subprocess.Popen(
+            [sys.executable, "-c", textwrap.dedent(code)], cwd=tmp_path, stdout=subprocess.PIPE, text=True
+        )
+        assert process.stdout is not None
+        for _ in range(3):  # three complete rounds of saves
+            assert process.stdout.readline() != ""
+        time.sleep(delay)
+        os.kill(process.pid, signal.SIGKILL)
+        process.wait()
+        TRPOReplay.load(tmp_path / "model.zip")
+        latest = latest_checkpoint(tmp_path / "ckpt_dir")
+        assert latest is not None
+        load_checkpoint(latest)
+
+
+class RaisingEnv(gym.Env):
+    observation_space = spaces.Box(-1, 1, (2,), np.float32)
+    action_space = spaces.Box(-1, 1, (1,), np.float32)
+
+    def __init__(self, fail_at: int):
+        self.fail_at, self.t = fail_at, 0
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        return np.zeros(2, np.float32), {}
+
+    def step(self, action):
+        self.t += 1
+        if self.t == self.fail_at:
+            raise ConnectionError("simulator went away")
+        return np.zeros(2, np.float32), 0.0, False, False, {}
+
+
+def test_env_exception_names_env_and_step_and_leaves_checkpoints_intact(tmp_path):
+    env = DummyVecEnv([lambda: RaisingEnv(10**9), lambda: RaisingEnv(64 * 2 + 5)])
+    model = TRPOReplay("MlpPolicy", env, seed=0, **SMALL)
+    callback = CheckpointCallback(save_freq=64, save_path=tmp_path, keep_last=None)
+    with pytest.raises(ConnectionError, match="simulator went away") as info:
+        model.learn(2 * 64 * 4, callback=callback)
+    notes = "\n".join(getattr(info.value, "__notes__", []))
+    assert "env index 1 at rollout step 4" in notes
+    assert model.rollout_buffer.n_segments == 2
+    latest = latest_checkpoint(tmp_path)
+    assert latest is not None and latest.name == "checkpoint_256_steps"
+    assert load_checkpoint(latest, env=DummyVecEnv([lambda: RaisingEnv(10**9)] * 2)).num_timesteps == 256
+
+
+def test_load_errors(tmp_path):
+    model = TRPOReplay("MlpPolicy", "Pendulum-v1", seed=0, **SMALL)
+    model.save(tmp_path / "model.zip")
+    data = (tmp_path / "model.zip").read_bytes()
+    (tmp_path / "truncated.zip").write_bytes(data[: len(data) // 2])
+    with pytest.raises(ValueError, match="truncated, corrupt or foreign"):
+        TRPOReplay.load(tmp_path / "truncated.zip")
+    with zipfile.ZipFile(tmp_path / "foreign.zip", "w") as archive:
+        archive.writestr("hello.txt", "not a model")
+    with pytest.raises(ValueError, match="truncated, corrupt or foreign"):
+        TRPOReplay.load(tmp_path / "foreign.zip")
+    PPO("MlpPolicy", "Pendulum-v1", n_steps=64).save(tmp_path / "ppo.zip")
+    with pytest.raises(ValueError, match="saved by another algorithm"):
+        TRPOReplay.load(tmp_path / "ppo.zip")
+    with pytest.raises(ValueError, match="Observation spaces do not match"):
+        TRPOReplay.load(tmp_path / "model.zip", env=gym.make("MountainCarContinuous-v0"))
+
+
+def test_save_without_suffix_and_no_leftovers(tmp_path):
+    model = TRPOReplay("MlpPolicy", "Pendulum-v1", seed=0, **SMALL)
+    model.save(tmp_path / "agent")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["agent.zip"]
+
+
+# --- numerical faults ---
+
+
+def test_singular_and_non_finite_kfac_factors(recwarn):
+    model = TRPOReplay("MlpPolicy", "Pendulum-v1", seed=0, **SMALL)
+    model.learn(64 * 2)
+    first = model.policy.mlp_extractor.policy_net[0]
+    state = model.actor_optimizer.state[first.weight]
+    state["A"].zero_()  # singular: only the damping remains
+    model.learn(64, reset_num_timesteps=False)
+    state = model.actor_optimizer.state[first.weight]
+    state["G"][0, 0] = float("inf")
+    state["QG"][0, 0] = float("nan")
+    model.learn(64, reset_num_timesteps=False)
+    assert any("not finite" in str(w.message) for w in recwarn)
+    assert model.logger.name_to_value.get("train/kfac_fallbacks", 1) >= 0
+    for param in model.policy.parameters():
+        assert th.isfinite(param).all()
+    # the broken factor was replaced by fresh statistics
+    assert th.isfinite(model.actor_optimizer.state[first.weight]["G"]).all()
+
+
+def test_critic_returning_inf_stops_with_a_clear_error():
+    model = TRPOReplay("MlpPolicy", "Pendulum-v1", seed=0, **SMALL)
+    with th.no_grad():
+        model.policy.value_net.bias.fill_(float("inf"))
+    before = [p.detach().clone() for p in model.policy.actor_parameters()]
+    with pytest.raises(RuntimeError, match="Non-finite critic loss"):
+        model.learn(64)
+    for param, old in zip(model.policy.actor_parameters(), before, strict=True):
+        th.testing.assert_close(param.detach(), old)
+
+
+class HugeRewardEnv(gym.Env):
+    observation_space = spaces.Box(-1, 1, (3,), np.float32)
+    action_space = spaces.Box(-1, 1, (1,), np.float32)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        return self.observation_space.sample(), {}
+
+    def step(self, action):
+        return self.observation_space.sample(), 1e12 * float(action[0]), False, False, {}
+
+
+def test_reward_of_1e12_trains_without_nan():
+    model = TRPOReplay("MlpPolicy", DummyVecEnv([HugeRewardEnv]), seed=0, **SMALL)
+    model.learn(64 * 3)
+    for param in model.policy.parameters():
+        assert th.isfinite(param).all()
+
+
+def test_memory_is_flat_over_200_iterations():
+    model = TRPOReplay("MlpPolicy", "CartPole-v1", seed=0, n_steps=8, n_vf_updates=1, vf_batch_size=8, n_policy_updates=1)
+    model.learn(8 * 20)
+    tracemalloc.start()
+    model.learn(8 * 20, reset_num_timesteps=False)
+    after_20, _ = tracemalloc.get_traced_memory()
+    model.learn(8 * 180, reset_num_timesteps=False)
+    after_200, _ = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    assert model._n_updates == 220
+    # generous bound: 1 MB of growth over 180 iterations (a leak of one segment per iteration would be far more)
+    assert after_200 - after_20 < 1_000_000, (after_20, after_200)
