@@ -8,7 +8,8 @@ A checkpoint is a folder, written under a temporary name and renamed when comple
         model.zip            TRPOReplay.save()
         replay_buffer.pkl    TRPOReplay.save_replay_buffer()
         rng.pkl              torch, numpy and random generator states
-        env.pkl              the VecEnv (cloudpickle), when it pickles (DummyVecEnv of pure-Python envs does)
+        env.pkl              the VecEnv (cloudpickle), when it pickles (a DummyVecEnv does; a SubprocVecEnv does not)
+        env_state.pkl        the simulator state of MuJoCo envs, which do not pickle it themselves
         meta.json            num_timesteps, whether env.pkl is there, versions
 
 Checkpoints are taken between iterations (after ``train()``, before the next collection), the only point where
@@ -34,7 +35,8 @@ from stable_baselines3.common.vec_env import VecEnv
 from sb3_trpo_replay.atomic import atomic_path
 from sb3_trpo_replay.trpo_replay import TRPOReplay
 
-MODEL_FILE, BUFFER_FILE, RNG_FILE, ENV_FILE, META_FILE = "model.zip", "replay_buffer.pkl", "rng.pkl", "env.pkl", "meta.json"
+MODEL_FILE, BUFFER_FILE, RNG_FILE, META_FILE = "model.zip", "replay_buffer.pkl", "rng.pkl", "meta.json"
+ENV_FILE, ENV_STATE_FILE = "env.pkl", "env_state.pkl"
 _CHECKPOINT_RE = re.compile(r"^(?P<prefix>.+)_(?P<steps>\d+)_steps$")
 
 
@@ -52,6 +54,50 @@ def set_rng_state(state: dict[str, Any]) -> None:
     random.setstate(state["random"])
     if "cuda" in state and th.cuda.is_available():
         th.cuda.set_rng_state_all(state["cuda"])
+
+
+def _mujoco_envs(env: VecEnv) -> list[Any]:
+    """The unwrapped MuJoCo envs of a DummyVecEnv (``None`` for the others), in env order."""
+    envs = getattr(env.unwrapped, "envs", [])
+    return [e.unwrapped if hasattr(e.unwrapped, "set_state") and hasattr(e.unwrapped, "data") else None for e in envs]
+
+
+def get_mujoco_states(env: VecEnv) -> list[dict[str, Any] | None]:
+    """
+    MuJoCo envs pickle as their constructor arguments (``EzPickle``): a pickled copy restarts the simulation.
+    This captures what continues it exactly: ``qpos``, ``qvel``, actuator activations and controls, the
+    solver's warm start, time and ``np_random``.
+    """
+    states: list[dict[str, Any] | None] = []
+    for mujoco_env in _mujoco_envs(env):
+        if mujoco_env is None:
+            states.append(None)
+            continue
+        data = mujoco_env.data
+        states.append(
+            dict(
+                qpos=data.qpos.copy(),
+                qvel=data.qvel.copy(),
+                act=data.act.copy(),
+                ctrl=data.ctrl.copy(),
+                qacc_warmstart=data.qacc_warmstart.copy(),
+                time=float(data.time),
+                np_random=mujoco_env.np_random,
+            )
+        )
+    return states
+
+
+def set_mujoco_states(env: VecEnv, states: list[dict[str, Any] | None]) -> None:
+    for mujoco_env, state in zip(_mujoco_envs(env), states, strict=True):
+        if mujoco_env is None or state is None:
+            continue
+        mujoco_env.set_state(state["qpos"], state["qvel"])
+        mujoco_env.data.act[:] = state["act"]
+        mujoco_env.data.ctrl[:] = state["ctrl"]
+        mujoco_env.data.qacc_warmstart[:] = state["qacc_warmstart"]
+        mujoco_env.data.time = state["time"]
+        mujoco_env.np_random = state["np_random"]
 
 
 def save_checkpoint(model: TRPOReplay, path: str | pathlib.Path, save_env: bool = True) -> pathlib.Path:
@@ -79,6 +125,7 @@ def save_checkpoint(model: TRPOReplay, path: str | pathlib.Path, save_env: bool 
                 warnings.warn(f"The VecEnv was not saved with the checkpoint ({error!r}); a resume starts fresh episodes")
             else:
                 (tmp / ENV_FILE).write_bytes(payload)
+                save_to_pkl(tmp / ENV_STATE_FILE, get_mujoco_states(env))
                 env_saved = True
         meta = {"num_timesteps": model.num_timesteps, "env_saved": env_saved, "n_updates": model._n_updates}
         (tmp / META_FILE).write_text(json.dumps(meta, indent=2))
@@ -102,6 +149,7 @@ def load_checkpoint(path: str | pathlib.Path, env: VecEnv | None = None, device:
         if not (path / ENV_FILE).is_file():
             raise ValueError(f"{path} holds no pickled env (see its {META_FILE}): pass env=... to load_checkpoint()")
         env = cloudpickle.loads((path / ENV_FILE).read_bytes())
+        set_mujoco_states(env, load_from_pkl(path / ENV_STATE_FILE))  # type: ignore[arg-type]
     # Loading without an env and setting it afterwards keeps the env's state: load() would reseed the env.
     model = TRPOReplay.load(path / MODEL_FILE, env=None, device=device)
     model.set_env(env, force_reset=not continue_episodes)  # type: ignore[arg-type]

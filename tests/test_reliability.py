@@ -16,6 +16,7 @@ import pytest
 import torch as th
 from gymnasium import spaces
 from stable_baselines3 import PPO
+from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv
 
@@ -65,6 +66,23 @@ def test_exact_resume_in_a_new_process(tmp_path):
     resumed = th.load(tmp_path / "params.pt")
     for expected, got in zip(straight.policy.parameters(), resumed, strict=True):
         th.testing.assert_close(got, expected.detach(), rtol=0, atol=0)
+
+
+def test_mujoco_env_state_continues_exactly(tmp_path):
+    """MuJoCo envs pickle without their simulation state; the checkpoint restores qpos/qvel/np_random."""
+    env = make_vec_env("Hopper-v5", n_envs=2, seed=0)
+    model = TRPOReplay("MlpPolicy", env, seed=0, **SMALL)
+    model.learn(64 * 2)
+    save_checkpoint(model, tmp_path / "ckpt")
+    restored = load_checkpoint(tmp_path / "ckpt").get_env()
+    assert restored is not None
+    rng = np.random.default_rng(0)
+    for _ in range(1100):  # past episode ends and time limits
+        action = rng.uniform(-1, 1, size=(2, 3))
+        expected, got = env.step(action), restored.step(action)
+        np.testing.assert_array_equal(got[0], expected[0])
+        np.testing.assert_array_equal(got[1], expected[1])
+        np.testing.assert_array_equal(got[2], expected[2])
 
 
 def test_checkpoint_callback_saves_prunes_and_resumes(tmp_path):
