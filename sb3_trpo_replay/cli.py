@@ -654,7 +654,9 @@ def get_subcommands() -> list[Subcommand]:
 
     :return: the subcommands, in ``--help`` order
     """
-    return [TRAIN]
+    from sb3_trpo_replay.benchmark.cli import BENCHMARK
+
+    return [TRAIN, BENCHMARK]
 
 
 def _version() -> str:

@@ -1,0 +1,207 @@
+"""
+``python -m sb3_trpo_replay benchmark run|report|list``: the command line of the benchmark suite.
+
+- ``benchmark run --suite NAME [--jobs N] [--results DIR] [--backend ray --address ADDR]`` runs a suite of
+  ``hyperparams/benchmark_suites.yml`` (``--algo/--env/--seeds`` then select a part of it), or the runs named
+  by ``--algo ... --env ... --seeds ... --n-timesteps N`` without ``--suite``;
+- ``benchmark report [--results DIR] [--out docs/benchmarks]`` writes the tables and plots;
+- ``benchmark list`` shows the suites and how far each one is in the results folder.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from sb3_trpo_replay.cli import CLIError, Subcommand
+
+__all__ = ["BENCHMARK", "DEFAULT_RESULTS_DIR", "add_benchmark_arguments", "run_benchmark"]
+
+#: Default results folder (ignored by git, as all of ``logs/``)
+DEFAULT_RESULTS_DIR = Path("logs") / "benchmark"
+#: Default output folder of ``report``
+DEFAULT_REPORT_DIR = Path("docs") / "benchmarks"
+
+
+def _budget(text: str) -> int:
+    """``1e6`` or ``1000000`` as an int (for ``--n-timesteps``)."""
+    try:
+        value = float(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from e
+    if not value.is_integer() or value < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
+    return int(value)
+
+
+def _add_common(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--results", type=Path, default=DEFAULT_RESULTS_DIR, help=f"results folder (default: {DEFAULT_RESULTS_DIR})"
+    )
+    parser.add_argument(
+        "--suites-file", type=Path, default=None, help="suite file (default: hyperparams/benchmark_suites.yml)"
+    )
+
+
+def add_benchmark_arguments(parser: argparse.ArgumentParser) -> None:
+    """
+    Options of ``benchmark`` (its own sub-commands).
+
+    :param parser: the subcommand's parser
+    """
+    actions = parser.add_subparsers(dest="benchmark_command", metavar="ACTION")
+
+    run = actions.add_parser(
+        "run",
+        help="run a suite (or runs named on the command line); finished runs are skipped",
+        description="Run a benchmark suite. Runs found finished in the results folder (summary.json) are skipped; "
+        "other run folders are emptied and their runs start again.",
+    )
+    _add_common(run)
+    run.add_argument("--suite", default=None, help="suite of the suite file (core, replay, ddpg, ablations, smoke)")
+    run.add_argument("-j", "--jobs", type=int, default=None, help="concurrent runs (default: 1; ray: the cluster's CPUs)")
+    run.add_argument("--backend", choices=("local", "ray"), default="local", help="local processes (default) or Ray")
+    run.add_argument("--address", default=None, help="Ray cluster address (ray backend; default: start a local Ray)")
+    run.add_argument("--shard", default=None, metavar="K/N", help="only runs K, K+N, K+2N, ... of the suite (0-based)")
+    run.add_argument("--algo", nargs="+", default=None, metavar="ALGO", help="ALGO or ALGO-VARIANT labels")
+    run.add_argument("--env", nargs="+", default=None, metavar="ENV", help="Gymnasium task ids")
+    run.add_argument("--seeds", nargs="+", type=int, default=None, metavar="SEED", help="training seeds")
+    run.add_argument(
+        "-n", "--n-timesteps", type=_budget, default=None, help="budget of runs named on the command line (1e6 accepted)"
+    )
+    run.add_argument("--name", default="custom", help="results sub-folder of runs named on the command line (custom)")
+    run.add_argument("--eval-freq", type=_budget, default=None, help="evaluation period (runs named on the command line)")
+    run.add_argument("--n-eval-episodes", type=int, default=None, help="episodes per periodic evaluation (idem)")
+    run.add_argument("--n-final-eval-episodes", type=int, default=None, help="episodes of the final evaluation (idem)")
+    run.add_argument("--dry-run", action="store_true", help="only show the runs and their status")
+    run.add_argument("--progress-interval", type=float, default=60.0, help="seconds between status lines (60)")
+    run.set_defaults(_benchmark=_run)
+
+    report = actions.add_parser(
+        "report", help="write the tables and plots of the results", description="Write Markdown tables and PNG plots."
+    )
+    _add_common(report)
+    report.add_argument("--out", type=Path, default=DEFAULT_REPORT_DIR, help=f"output folder ({DEFAULT_REPORT_DIR})")
+    report.add_argument("--suite", nargs="+", default=None, help="only these suites (default: all in the results)")
+    report.add_argument("--bootstrap-reps", type=int, default=2000, help="bootstrap samples of the aggregate CIs (2000)")
+    report.set_defaults(_benchmark=_report)
+
+    listing = actions.add_parser("list", help="list the suites and their progress in the results folder")
+    _add_common(listing)
+    listing.set_defaults(_benchmark=_list)
+
+
+def _load_suite(args: argparse.Namespace):  # type: ignore[no-untyped-def]
+    from sb3_trpo_replay.benchmark.suites import load_suite, make_custom_suite
+
+    custom_settings = {
+        key: value
+        for key, value in (
+            ("eval_freq", args.eval_freq),
+            ("n_eval_episodes", args.n_eval_episodes),
+            ("n_final_eval_episodes", args.n_final_eval_episodes),
+        )
+        if value is not None
+    }
+    if args.suite is None:
+        if not args.algo or not args.env or args.n_timesteps is None:
+            raise CLIError("give --suite NAME, or --algo, --env and --n-timesteps (and --seeds, default 0)")
+        return make_custom_suite(
+            args.name, args.algo, args.env, args.seeds or [0], args.n_timesteps, custom_settings, path=args.suites_file
+        )
+    if args.n_timesteps is not None or custom_settings:
+        raise CLIError("--n-timesteps and the evaluation options are set by the suite; use them without --suite")
+    suite = load_suite(args.suite, args.suites_file)
+    runs = [
+        run
+        for run in suite.runs
+        if (args.algo is None or run.label in args.algo)
+        and (args.env is None or run.env_id in args.env)
+        and (args.seeds is None or run.seed in args.seeds)
+    ]
+    if not runs:
+        raise CLIError(f"no run of suite {suite.name!r} matches --algo/--env/--seeds")
+    suite.runs = runs
+    return suite
+
+
+def _run(args: argparse.Namespace) -> int:
+    from sb3_trpo_replay.benchmark.sweep import plan_sweep, run_sweep, select_shard
+
+    suite = _load_suite(args)
+    if args.dry_run:
+        statuses = select_shard(plan_sweep(suite, args.results), args.shard)
+        for status in statuses:
+            flag = " (stale: other configuration)" if status.stale else ""
+            print(f"{status.state:10s} {status.spec.run_id} ({status.spec.n_timesteps} steps){flag}")
+        todo = sum(status.state != "done" for status in statuses)
+        print(f"{len(statuses)} runs, {len(statuses) - todo} done, {todo} to run, in {args.results / suite.name}")
+        return 0
+    progress = run_sweep(
+        suite,
+        args.results,
+        jobs=args.jobs if args.jobs is not None or args.backend == "ray" else 1,
+        backend=args.backend,
+        address=args.address,
+        shard=args.shard,
+        progress_interval=args.progress_interval,
+    )
+    print(
+        f"{suite.name}: {progress.done} run(s) done, {progress.failed} failed, {progress.skipped} done before; "
+        f"results in {args.results / suite.name}"
+    )
+    if progress.failures:
+        print("Failed runs (FAILED.json has the traceback, log.txt the output):", file=sys.stderr)
+        for run_id in progress.failures:
+            print(f"  {args.results / run_id}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _report(args: argparse.Namespace) -> int:
+    from sb3_trpo_replay.benchmark.report import write_reports
+
+    written = write_reports(
+        args.results, args.out, suites=args.suite, suites_file=args.suites_file, bootstrap_reps=args.bootstrap_reps
+    )
+    if not written:
+        raise CLIError(f"no finished run under {args.results}")
+    for path in written:
+        print(f"wrote {path}")
+    return 0
+
+
+def _list(args: argparse.Namespace) -> int:
+    from sb3_trpo_replay.benchmark.suites import load_suite, load_suites_file
+    from sb3_trpo_replay.benchmark.sweep import plan_sweep
+
+    content = load_suites_file(args.suites_file)
+    for name in content["suites"]:
+        suite = load_suite(name, args.suites_file)
+        states = [status.state for status in plan_sweep(suite, args.results)]
+        counts = ", ".join(f"{states.count(state)} {state}" for state in ("done", "failed", "incomplete") if state in states)
+        print(f"{name}: {len(states)} runs of {suite.n_timesteps} steps ({counts or 'none started'}) - {suite.description}")
+        print(f"    algorithms: {', '.join(suite.labels)}; tasks: {', '.join(dict.fromkeys(r.env_id for r in suite.runs))}")
+    return 0
+
+
+def run_benchmark(args: argparse.Namespace) -> int:
+    """
+    Run ``benchmark ACTION``.
+
+    :param args: the parsed command line
+    :return: exit status
+    """
+    action = getattr(args, "_benchmark", None)
+    if action is None:
+        raise CLIError("choose an action: run, report or list (see --help)")
+    return int(action(args))
+
+
+BENCHMARK = Subcommand(
+    name="benchmark",
+    help="run benchmark suites (TRPOReplay against RL-Zoo-tuned baselines) and write their reports",
+    add_arguments=add_benchmark_arguments,
+    run=run_benchmark,
+)

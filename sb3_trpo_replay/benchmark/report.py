@@ -1,0 +1,569 @@
+"""
+``benchmark report``: tables and plots from a results folder.
+
+For each suite found in the results folder, ``OUT/SUITE.md`` (Markdown tables), ``OUT/SUITE.json`` (the same
+numbers) and ``OUT/SUITE/*.png`` (learning curves per task, aggregate plot). Nothing else under ``OUT`` is
+touched (``docs/benchmarks/README.md`` stays as written).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections import defaultdict
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sb3_trpo_replay.benchmark.runner import CHECKPOINTS, FAILED_FILE, MONITOR_FILE, SUMMARY_FILE, load_monitor
+from sb3_trpo_replay.benchmark.stats import (
+    bootstrap_iqm,
+    bootstrap_probability_of_improvement,
+    mean_and_standard_error,
+    normalize_per_task,
+)
+from sb3_trpo_replay.benchmark.suites import TRPO_REPLAY
+from sb3_trpo_replay.cli import CLIError, env_name_for_paths
+
+__all__ = ["SuiteResults", "load_results", "write_reports", "write_suite_report"]
+
+
+@dataclass
+class SuiteResults:
+    """
+    The finished and the failed runs of one suite.
+
+    :param name: the suite
+    :param summaries: ``summary.json`` of each finished run (``_dir`` added: its folder)
+    :param failures: ``FAILED.json`` of each crashed run
+    :param labels: algorithm labels, in table order
+    :param env_ids: tasks, in table order
+    :param reference: the label compared with the others (``None``: no ratio, no probability of improvement)
+    :param description: from the suite file
+    """
+
+    name: str
+    summaries: list[dict[str, Any]] = field(default_factory=list)
+    failures: list[dict[str, Any]] = field(default_factory=list)
+    labels: list[str] = field(default_factory=list)
+    env_ids: list[str] = field(default_factory=list)
+    reference: str | None = None
+    description: str = ""
+
+    def runs(self, label: str, env_id: str) -> list[dict[str, Any]]:
+        """:return: the finished runs of one algorithm on one task, by seed"""
+        found = [s for s in self.summaries if s["label"] == label and s["env_id"] == env_id]
+        return sorted(found, key=lambda s: s["seed"])
+
+    @property
+    def others(self) -> list[str]:
+        """The labels the reference is compared with: the baselines (other algorithms), else the other variants."""
+        if self.reference is None:
+            return []
+        baselines = [label for label in self.labels if not label.startswith(TRPO_REPLAY)]
+        return baselines or [label for label in self.labels if label != self.reference]
+
+
+def load_results(results_dir: str | os.PathLike[str]) -> dict[str, SuiteResults]:
+    """
+    :param results_dir: the results folder (``SUITE/ALGO[-VARIANT]/ENV/seed_S/``)
+    :return: the suites found, by name (their order of labels and tasks is that of first appearance)
+    """
+    results_dir = Path(results_dir)
+    suites: dict[str, SuiteResults] = {}
+    for path in sorted(results_dir.glob(f"*/*/*/seed_*/{SUMMARY_FILE}")):
+        summary = json.loads(path.read_text())
+        summary["_dir"] = str(path.parent)
+        suite = suites.setdefault(summary["suite"], SuiteResults(summary["suite"]))
+        suite.summaries.append(summary)
+    for path in sorted(results_dir.glob(f"*/*/*/seed_*/{FAILED_FILE}")):
+        if (path.parent / SUMMARY_FILE).is_file():
+            continue
+        record = json.loads(path.read_text())
+        record["_dir"] = str(path.parent)
+        name = record.get("spec", {}).get("suite") or path.relative_to(results_dir).parts[0]
+        suites.setdefault(name, SuiteResults(name)).failures.append(record)
+    for suite in suites.values():
+        suite.labels = list(dict.fromkeys(s["label"] for s in suite.summaries))
+        suite.env_ids = list(dict.fromkeys(s["env_id"] for s in suite.summaries))
+    return suites
+
+
+def _order(results: SuiteResults, suites_file: str | os.PathLike[str] | None) -> None:
+    """Order labels and tasks as the suite file defines them (when it does), pick the reference."""
+    from sb3_trpo_replay.benchmark.suites import load_suite
+
+    definition = None
+    try:
+        definition = load_suite(results.name, suites_file)
+    except CLIError:
+        pass
+    if definition is not None:
+        results.description = definition.description
+        label_order = definition.labels
+        env_order = list(dict.fromkeys(run.env_id for run in definition.runs))
+        results.labels = [label for label in label_order if label in results.labels] + [
+            label for label in results.labels if label not in label_order
+        ]
+        results.env_ids = [env for env in env_order if env in results.env_ids] + [
+            env for env in results.env_ids if env not in env_order
+        ]
+        if definition.reference in results.labels:
+            results.reference = definition.reference
+    else:
+        results.labels.sort(key=lambda label: (not label.startswith(TRPO_REPLAY), label))
+        results.env_ids.sort()
+    if results.reference is None:
+        candidates = [label for label in results.labels if label.startswith(TRPO_REPLAY)]
+        if TRPO_REPLAY in candidates:
+            results.reference = TRPO_REPLAY
+        elif candidates:
+            results.reference = candidates[0]
+
+
+# ---------------------------------------------------------------------------------------------
+# Tables
+# ---------------------------------------------------------------------------------------------
+
+
+def _format(value: float | None) -> str:
+    if value is None or not np.isfinite(value):
+        return "n/a"
+    return f"{value:.0f}" if abs(value) >= 1000 else f"{value:.1f}"
+
+
+def _metric_values(runs: list[dict[str, Any]], metric: str) -> list[float]:
+    values = []
+    for run in runs:
+        if metric == "final":
+            value = run["final_eval"]["mean"]
+        elif metric == "train_last_100k":
+            value = run.get("train_return_last_100k")
+        else:
+            value = run.get("eval_return_at", {}).get(metric)
+        if value is not None:
+            values.append(float(value))
+    return values
+
+
+def _cell_stats(results: SuiteResults, metric: str) -> dict[str, dict[str, dict[str, Any]]]:
+    """Mean, standard error and seeds per task and label."""
+    cells: dict[str, dict[str, dict[str, Any]]] = {}
+    for env_id in results.env_ids:
+        cells[env_id] = {}
+        for label in results.labels:
+            values = _metric_values(results.runs(label, env_id), metric)
+            mean, se, n = mean_and_standard_error(values)
+            cells[env_id][label] = {"mean": mean if n else None, "se": se, "n": n, "values": values}
+    return cells
+
+
+def _ratio(reference: float | None, other: float | None) -> float | None:
+    """Ratio of two mean returns, only when both are positive (a ratio of returns of mixed signs means nothing)."""
+    if reference is None or other is None or reference <= 0 or other <= 0:
+        return None
+    return reference / other
+
+
+def _metric_table(results: SuiteResults, metric: str) -> tuple[list[str], dict[str, Any]]:
+    """
+    :return: the Markdown lines of one table (task x algorithm, best in bold, ratio of the reference to the best
+        of the others) and its numbers
+    """
+    cells = _cell_stats(results, metric)
+    others = results.others
+    ratio_title = None
+    if results.reference is not None and others:
+        kind = "best baseline" if any(not label.startswith(TRPO_REPLAY) for label in others) else "best other variant"
+        ratio_title = f"{results.reference} / {kind}"
+    header = ["task", *results.labels] + ([ratio_title] if ratio_title else [])
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    numbers: dict[str, Any] = {}
+    for env_id in results.env_ids:
+        row = cells[env_id]
+        means = {label: row[label]["mean"] for label in results.labels if row[label]["mean"] is not None}
+        best = max(means.values()) if means else None
+        texts = [env_id]
+        for label in results.labels:
+            stats = row[label]
+            if stats["mean"] is None:
+                texts.append("n/a")
+                continue
+            text = _format(stats["mean"]) + (f" ± {_format(stats['se'])}" if stats["se"] is not None else "")
+            text += f" ({stats['n']})"
+            texts.append(f"**{text}**" if stats["mean"] == best else text)
+        ratio = None
+        if ratio_title:
+            other_means = [means[label] for label in others if label in means]
+            ratio = _ratio(means.get(results.reference or ""), max(other_means) if other_means else None)
+            texts.append(f"{ratio:.2f}" if ratio is not None else "n/a")
+        lines.append("| " + " | ".join(texts) + " |")
+        numbers[env_id] = {"cells": row, "ratio_reference_to_best_other": ratio}
+    return lines, numbers
+
+
+def _throughput_tables(results: SuiteResults) -> tuple[list[str], dict[str, Any]]:
+    """Environment steps per second (and the ratio to PPO), time shares and peak memory."""
+    speed_lines = [
+        "| task | " + " | ".join(results.labels) + " |",
+        "|" + "---|" * (len(results.labels) + 1),
+    ]
+    share_lines = list(speed_lines)
+    numbers: dict[str, Any] = {}
+    has_ppo = "ppo" in results.labels
+    for env_id in results.env_ids:
+        speeds: dict[str, float] = {}
+        row_numbers: dict[str, Any] = {}
+        share_texts = [env_id]
+        for label in results.labels:
+            runs = results.runs(label, env_id)
+            if not runs:
+                share_texts.append("n/a")
+                continue
+            timing = [run["timing"] for run in runs]
+            speeds[label] = float(np.mean([t["env_steps_per_second"] for t in timing]))
+            collect = float(np.mean([t["collect_share"] for t in timing]))
+            train = float(np.mean([t["train_share"] for t in timing]))
+            memory = float(np.mean([run["peak_memory_mb"] for run in runs]))
+            row_numbers[label] = {
+                "env_steps_per_second": speeds[label],
+                "collect_share": collect,
+                "train_share": train,
+                "peak_memory_mb": memory,
+                "n": len(runs),
+            }
+            share_texts.append(f"{100 * collect:.0f}% / {100 * train:.0f}% / {memory:.0f} MB")
+        speed_texts = [env_id]
+        for label in results.labels:
+            if label not in speeds:
+                speed_texts.append("n/a")
+                continue
+            text = f"{speeds[label]:.0f}"
+            if has_ppo and "ppo" in speeds:
+                ratio = speeds[label] / speeds["ppo"]
+                row_numbers[label]["ratio_to_ppo"] = ratio
+                text += f" ({ratio:.2f}x PPO)"
+            speed_texts.append(text)
+        speed_lines.append("| " + " | ".join(speed_texts) + " |")
+        share_lines.append("| " + " | ".join(share_texts) + " |")
+        numbers[env_id] = row_numbers
+    note = "Share of the training time spent collecting / training, and peak memory:"
+    return [*speed_lines, "", note, "", *share_lines], numbers
+
+
+# ---------------------------------------------------------------------------------------------
+# Plots
+# ---------------------------------------------------------------------------------------------
+
+
+def _new_figure(width: float, height: float) -> Any:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    figure = Figure(figsize=(width, height), dpi=100)
+    FigureCanvasAgg(figure)
+    return figure
+
+
+def _smoothed_curve(
+    steps: np.ndarray, returns: np.ndarray, grid: np.ndarray, window: float, min_episodes: int = 5
+) -> np.ndarray:
+    """
+    For each ``x`` of the grid, the mean return of the episodes that ended in ``(x - window, x]``, or of the last
+    ``min_episodes`` episodes that ended by ``x`` when the window holds fewer (NaN before the first episode).
+    """
+    cumulative = np.concatenate([[0.0], np.cumsum(returns)])
+    high = np.searchsorted(steps, grid, side="right")
+    low = np.minimum(np.searchsorted(steps, grid - window, side="right"), np.maximum(high - min_episodes, 0))
+    count = high - low
+    sums = cumulative[high] - cumulative[low]
+    return np.where(count > 0, sums / np.maximum(count, 1), np.nan)
+
+
+def plot_learning_curves(results: SuiteResults, env_id: str, out_png: Path) -> dict[str, Any]:
+    """
+    Training-episode return against environment steps, one line per algorithm (mean over seeds) with a band of
+    one standard error across seeds; each seed's curve is the mean return of the episodes that ended in a
+    trailing window of 5% of the budget (at least the last five episodes).
+
+    :param results: the suite
+    :param env_id: the task
+    :param out_png: the file to write
+    :return: the window and the grid, for the JSON output
+    """
+    budget = max(int(s["n_timesteps"]) for s in results.summaries if s["env_id"] == env_id)
+    curves: dict[str, list[tuple[np.ndarray, np.ndarray]]] = defaultdict(list)
+    for label in results.labels:
+        for run in results.runs(label, env_id):
+            monitor = Path(run["_dir"]) / MONITOR_FILE
+            if monitor.is_file():
+                curves[label].append(load_monitor(monitor))
+    window = budget / 20.0
+    grid = np.linspace(budget / 100.0, budget, 100)
+    figure = _new_figure(8, 5)
+    axes = figure.add_subplot(1, 1, 1)
+    for label in results.labels:
+        if not curves[label]:
+            continue
+        per_seed = np.array([_smoothed_curve(steps, returns, grid, window) for steps, returns in curves[label]])
+        valid = np.sum(np.isfinite(per_seed), axis=0)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            mean = np.where(valid > 0, np.nansum(per_seed, axis=0) / np.maximum(valid, 1), np.nan)
+            squared = np.nansum((per_seed - mean) ** 2, axis=0)
+            se = np.where(valid > 1, np.sqrt(squared / np.maximum(valid - 1, 1)) / np.sqrt(np.maximum(valid, 1)), np.nan)
+        n_seeds = len(curves[label])
+        (line,) = axes.plot(grid, mean, linewidth=2.0, label=f"{label} ({n_seeds} seed{'s' if n_seeds > 1 else ''})")
+        axes.fill_between(grid, mean - se, mean + se, color=line.get_color(), alpha=0.2, linewidth=0)
+    axes.set_xlabel("environment steps")
+    axes.set_ylabel(f"training episode return (trailing {window:,.0f} steps)")
+    axes.set_title(f"{env_id}: suite {results.name} (mean ± standard error across seeds)")
+    axes.grid(True, alpha=0.3)
+    if any(curves.values()):
+        axes.legend(loc="best")
+    figure.tight_layout()
+    out_png.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(out_png)
+    return {"window": window, "budget": budget}
+
+
+def aggregate(results: SuiteResults, reps: int = 2000) -> dict[str, Any] | None:
+    """
+    IQM of the per-task normalised final evaluation returns of each algorithm, and the probability of
+    improvement of the reference over each other algorithm, with 95% stratified-bootstrap intervals, over the
+    tasks where every algorithm has a finished run.
+
+    :param results: the suite
+    :param reps: bootstrap samples
+    :return: the numbers (``None`` when no task has runs of every algorithm)
+    """
+    tasks = [env for env in results.env_ids if all(results.runs(label, env) for label in results.labels)]
+    if not tasks:
+        return None
+    raw = {label: [np.asarray(_metric_values(results.runs(label, env), "final")) for env in tasks] for label in results.labels}
+    normalized = normalize_per_task(raw)
+    iqms = {label: bootstrap_iqm(normalized[label], reps=reps) for label in results.labels}
+    improvements = {}
+    if results.reference is not None:
+        for other in results.others:
+            improvements[other] = bootstrap_probability_of_improvement(
+                normalized[results.reference], normalized[other], reps=reps
+            )
+    return {"tasks": tasks, "iqm": iqms, "probability_of_improvement": improvements, "reference": results.reference}
+
+
+def plot_aggregate(results: SuiteResults, numbers: dict[str, Any], out_png: Path) -> None:
+    """
+    :param results: the suite
+    :param numbers: :func:`aggregate`'s output
+    :param out_png: the file to write
+    """
+    improvements = numbers["probability_of_improvement"]
+    figure = _new_figure(11 if improvements else 6, 0.6 * max(len(results.labels), 2) + 1.8)
+    axes = figure.add_subplot(1, 2 if improvements else 1, 1)
+    labels = results.labels
+    for row, label in enumerate(labels):
+        point, low, high = numbers["iqm"][label]
+        axes.errorbar([point], [row], xerr=[[point - low], [high - point]], fmt="o", capsize=4)
+    axes.set_yticks(range(len(labels)), labels)
+    axes.invert_yaxis()
+    axes.set_xlabel("IQM of normalised final evaluation return")
+    axes.set_title(f"suite {results.name}: {len(numbers['tasks'])} task(s), 95% CIs")
+    axes.grid(True, axis="x", alpha=0.3)
+    if improvements:
+        axes = figure.add_subplot(1, 2, 2)
+        others = list(improvements)
+        for row, other in enumerate(others):
+            point, low, high = improvements[other]
+            axes.errorbar([point], [row], xerr=[[point - low], [high - point]], fmt="o", capsize=4)
+        axes.axvline(0.5, color="gray", linestyle="--", linewidth=1)
+        axes.set_yticks(range(len(others)), [f"P({numbers['reference']} > {other})" for other in others])
+        axes.invert_yaxis()
+        axes.set_xlim(-0.02, 1.02)
+        axes.set_xlabel("probability of improvement")
+        axes.grid(True, axis="x", alpha=0.3)
+    figure.tight_layout()
+    out_png.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(out_png)
+
+
+# ---------------------------------------------------------------------------------------------
+# The report
+# ---------------------------------------------------------------------------------------------
+
+
+def _budget_text(steps: int) -> str:
+    if steps % 1_000_000 == 0:
+        return f"{steps // 1_000_000}M"
+    if steps % 1000 == 0:
+        return f"{steps // 1000}k"
+    return str(steps)
+
+
+def _notes(results: SuiteResults) -> list[str]:
+    """Hyper-parameter entries borrowed from another task version, machines, versions, failed runs."""
+    notes = []
+    borrowed = {}
+    for summary in results.summaries:
+        note = summary.get("config", {}).get("hyperparams_entry_note")
+        if note:
+            source = Path(summary["config"].get("hyperparams_file", "")).name
+            version = summary.get("versions", {}).get("rl_zoo3")
+            borrowed[(summary["label"], summary["env_id"])] = f"{note} (`{source}` of rl_zoo3 {version})"
+    for (label, env_id), note in sorted(borrowed.items()):
+        notes.append(f"- {label} on {env_id}: {note}.")
+    hosts = sorted({s.get("host", {}).get("hostname", "?") for s in results.summaries})
+    jobs = sorted({str(s.get("sweep", {}).get("jobs")) for s in results.summaries})
+    notes.append(
+        f"- Runs measured on {len(hosts)} machine(s) ({', '.join(hosts)}), with {', '.join(jobs)} concurrent run(s) "
+        "per sweep; one torch thread per run."
+        + (" Throughput ratios compare runs of different machines." if len(hosts) > 1 else "")
+    )
+    keys = ("sb3-trpo-replay", "stable-baselines3", "sb3-contrib", "rl_zoo3", "torch", "gymnasium", "mujoco")
+    for key in keys:
+        values = sorted({str(s.get("versions", {}).get(key)) for s in results.summaries})
+        if len(values) > 1:
+            notes.append(f"- Several versions of {key} in these results: {', '.join(values)}.")
+    versions = results.summaries[0].get("versions", {}) if results.summaries else {}
+    notes.append("- Versions: " + ", ".join(f"{key} {versions.get(key)}" for key in keys) + ".")
+    commits = sorted({str(s.get("versions", {}).get("git_commit"))[:10] for s in results.summaries})
+    notes.append(f"- sb3-trpo-replay commit(s): {', '.join(commits)}.")
+    for failure in results.failures:
+        notes.append(f"- FAILED: {failure.get('run_id')}: {failure.get('error')} (`{failure['_dir']}/{FAILED_FILE}`).")
+    return notes
+
+
+def write_suite_report(
+    results: SuiteResults, out_dir: str | os.PathLike[str], reps: int = 2000, suites_file: str | os.PathLike[str] | None = None
+) -> list[Path]:
+    """
+    Write ``OUT/SUITE.md``, ``OUT/SUITE.json`` and ``OUT/SUITE/*.png``.
+
+    :param results: the suite's results
+    :param out_dir: the output folder
+    :param reps: bootstrap samples of the aggregate intervals
+    :param suites_file: the suite file (order of tasks and algorithms, reference)
+    :return: the written files
+    """
+    _order(results, suites_file)
+    out_dir = Path(out_dir)
+    image_dir = out_dir / results.name
+    written: list[Path] = []
+    budgets = sorted({int(s["n_timesteps"]) for s in results.summaries})
+    seeds = sorted({int(s["seed"]) for s in results.summaries})
+    first = results.summaries[0]["config"]["evaluation"]
+    offset = int(results.summaries[0]["eval_seed"]) - int(results.summaries[0]["seed"])
+    lines = [f"# Benchmark suite `{results.name}`", ""]
+    if results.description:
+        lines += [results.description, ""]
+    lines += [
+        f"**Budget: {', '.join(_budget_text(b) for b in budgets)} environment steps per run.** "
+        f"Seeds: {', '.join(map(str, seeds))}. "
+        f"Evaluation: deterministic policy on a separate env (seed = training seed + {offset}), "
+        f"{first.get('n_eval_episodes')} episodes every {first.get('eval_freq'):,} steps and "
+        f"{first.get('n_final_eval_episodes')} episodes after training. Cells: mean ± standard error across seeds "
+        "(number of seeds); the best mean of each task in bold. Baselines use RL-Zoo's tuned hyper-parameters.",
+        "",
+    ]
+    numbers: dict[str, Any] = {"suite": results.name, "budgets": budgets, "seeds": seeds, "reference": results.reference}
+    sections = [("final", "Final evaluation return")]
+    for checkpoint in CHECKPOINTS:
+        if any(int(s["n_timesteps"]) >= checkpoint for s in results.summaries):
+            sections.append((str(checkpoint), f"Evaluation return at {_budget_text(checkpoint)} steps"))
+    sections.append(("train_last_100k", "Mean training episode return over the last 100k steps"))
+    numbers["tables"] = {}
+    for metric, title in sections:
+        table, table_numbers = _metric_table(results, metric)
+        lines += [f"## {title}", "", *table, ""]
+        numbers["tables"][metric] = table_numbers
+    if results.reference is not None and results.others:
+        lines += [
+            f"The last column is the ratio of {results.reference}'s mean to the best mean of the others "
+            "(n/a when one of them is not positive).",
+            "",
+        ]
+
+    lines += ["## Learning curves", ""]
+    numbers["curves"] = {}
+    for env_id in results.env_ids:
+        png = image_dir / f"curves_{env_name_for_paths(env_id)}.png"
+        numbers["curves"][env_id] = plot_learning_curves(results, env_id, png)
+        written.append(png)
+        lines += [f"![{env_id}]({results.name}/{png.name})", ""]
+
+    aggregate_numbers = aggregate(results, reps=reps)
+    if aggregate_numbers is not None:
+        png = image_dir / "aggregate.png"
+        plot_aggregate(results, aggregate_numbers, png)
+        written.append(png)
+        lines += [
+            "## Aggregate over tasks",
+            "",
+            "Final evaluation returns normalised per task (0: the worst run of any algorithm on the task, 1: the "
+            f"best), over {len(aggregate_numbers['tasks'])} task(s); 95% stratified-bootstrap intervals "
+            f"({reps} samples), as rliable computes them.",
+            "",
+            "| algorithm | IQM [95% CI] |" + (f" P({results.reference} > algorithm) [95% CI] |" if results.reference else ""),
+            "|---|---|" + ("---|" if results.reference else ""),
+        ]
+        for label in results.labels:
+            point, low, high = aggregate_numbers["iqm"][label]
+            row = f"| {label} | {point:.2f} [{low:.2f}, {high:.2f}] |"
+            if results.reference:
+                improvement = aggregate_numbers["probability_of_improvement"].get(label)
+                row += f" {improvement[0]:.2f} [{improvement[1]:.2f}, {improvement[2]:.2f}] |" if improvement else " |"
+            lines.append(row)
+        lines += ["", f"![aggregate]({results.name}/{png.name})", ""]
+        numbers["aggregate"] = aggregate_numbers
+
+    throughput, throughput_numbers = _throughput_tables(results)
+    lines += [
+        "## Throughput",
+        "",
+        "Environment steps per second of training (evaluations excluded)"
+        + (", and its ratio to PPO's on the same task, in the same sweep" if "ppo" in results.labels else "")
+        + ":",
+        "",
+        *throughput,
+        "",
+    ]
+    numbers["throughput"] = throughput_numbers
+    lines += ["## Notes", "", *_notes(results), ""]
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    markdown = out_dir / f"{results.name}.md"
+    markdown.write_text("\n".join(lines))
+    as_json = out_dir / f"{results.name}.json"
+    as_json.write_text(json.dumps(numbers, indent=2, default=float) + "\n")
+    return [markdown, as_json, *written]
+
+
+def write_reports(
+    results_dir: str | os.PathLike[str],
+    out_dir: str | os.PathLike[str],
+    suites: list[str] | None = None,
+    suites_file: str | os.PathLike[str] | None = None,
+    bootstrap_reps: int = 2000,
+) -> list[Path]:
+    """
+    Write the report of each suite of the results folder.
+
+    :param results_dir: the results folder
+    :param out_dir: the output folder
+    :param suites: only these suites
+    :param suites_file: the suite file
+    :param bootstrap_reps: bootstrap samples of the aggregate intervals
+    :return: the written files (empty when there is no finished run)
+    """
+    found = load_results(results_dir)
+    if suites:
+        missing = sorted(set(suites) - set(found))
+        if missing:
+            raise CLIError(f"no results of suite(s) {', '.join(missing)} under {results_dir}")
+        found = {name: found[name] for name in suites}
+    written = []
+    for results in found.values():
+        if results.summaries:
+            written += write_suite_report(results, out_dir, reps=bootstrap_reps, suites_file=suites_file)
+    return written

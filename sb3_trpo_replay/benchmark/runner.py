@@ -1,0 +1,866 @@
+"""
+One benchmark run: build the agent (TRPOReplay from ``hyperparams/trpo_replay.yml``, a baseline through RL-Zoo's
+``ExperimentManager``), train it with the common evaluation protocol, time its phases and write its results::
+
+    RUN_DIR/
+        summary.json        written last (atomically): its presence means "done"
+        monitor.csv         training episodes of all training envs (SB3 Monitor format, plus `steps` and `env`)
+        evaluations.npz     RL-Zoo / SB3 EvalCallback format (timesteps, results, ep_lengths) plus final_*
+        model.zip           the trained agent (and vecnormalize.pkl for VecNormalize baselines)
+        monitor/            the raw per-env Monitor files
+        zoo/                baselines: RL-Zoo's own config.yml, args.yml, command.txt
+        log.txt             the run's stdout and stderr (process backends)
+        FAILED.json         instead of summary.json, with the traceback, when the run crashed
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import platform
+import re
+import resource
+import socket
+import subprocess
+import sys
+import time
+import traceback
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.evaluation import evaluate_policy
+from stable_baselines3.common.vec_env import sync_envs_normalization
+
+from sb3_trpo_replay.benchmark.suites import TRPO_REPLAY, RunSpec, merge_overrides
+
+__all__ = [
+    "CHECKPOINTS",
+    "FAILED_FILE",
+    "SUMMARY_FILE",
+    "BenchmarkEvalCallback",
+    "PhaseTimers",
+    "collect_versions",
+    "execute_run",
+    "find_zoo_entry",
+    "instrument",
+    "load_monitor",
+    "run_and_record",
+    "write_failure",
+    "write_json_atomic",
+]
+
+SUMMARY_FILE = "summary.json"
+FAILED_FILE = "FAILED.json"
+MONITOR_FILE = "monitor.csv"
+EVALUATIONS_FILE = "evaluations.npz"
+LOG_FILE = "log.txt"
+#: Budgets at which the summary (and the report) give the return
+CHECKPOINTS = (100_000, 300_000, 1_000_000)
+#: Window of the training-return summaries, in environment steps
+LAST_STEPS_WINDOW = 100_000
+#: Window of the training return "at" a checkpoint, in environment steps
+CHECKPOINT_WINDOW = 50_000
+#: Packages whose versions every summary records
+VERSION_PACKAGES = (
+    "sb3-trpo-replay",
+    "stable-baselines3",
+    "sb3-contrib",
+    "rl_zoo3",
+    "torch",
+    "gymnasium",
+    "mujoco",
+    "numpy",
+)
+
+
+# ---------------------------------------------------------------------------------------------
+# Small helpers
+# ---------------------------------------------------------------------------------------------
+
+
+def json_safe(value: Any) -> Any:
+    """
+    Make a value JSON-compatible: classes become ``module.Name``, numpy values Python numbers, other objects
+    their ``repr``.
+
+    :param value: any value
+    :return: the converted value
+    """
+    if isinstance(value, dict):
+        return {str(key): json_safe(item) for key, item in value.items()}
+    if isinstance(value, list | tuple | set):
+        return [json_safe(item) for item in value]
+    if value is None or isinstance(value, bool | int | str):
+        return value
+    if isinstance(value, float):
+        return value if np.isfinite(value) else str(value)
+    if isinstance(value, np.generic):
+        return json_safe(value.item())
+    if isinstance(value, np.ndarray):
+        return json_safe(value.tolist())
+    if isinstance(value, type):
+        return f"{value.__module__}.{value.__qualname__}"
+    if isinstance(value, os.PathLike):
+        return os.fspath(value)
+    text = repr(value)
+    attributes = getattr(value, "__dict__", None)
+    if " at 0x" in text and isinstance(attributes, dict):
+        # e.g. SB3 schedules: show their parameters instead of an address
+        simple = {key: item for key, item in attributes.items() if isinstance(item, bool | int | float | str)}
+        text = f"{type(value).__name__}({', '.join(f'{key}={item!r}' for key, item in simple.items())})"
+    return text
+
+
+def write_json_atomic(path: str | os.PathLike[str], data: dict[str, Any]) -> None:
+    """
+    Write JSON through a temporary file and ``os.replace``, so that the file is either absent or complete.
+
+    :param path: the destination
+    :param data: JSON-compatible data
+    """
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(json.dumps(data, indent=2, sort_keys=False) + "\n")
+    os.replace(tmp, path)
+
+
+def collect_versions() -> dict[str, Any]:
+    """
+    :return: versions of the packages that matter for the results, Python, the platform and the git commit of
+        this package's checkout (when it is one)
+    """
+    from importlib.metadata import PackageNotFoundError, version
+
+    versions: dict[str, Any] = {}
+    for name in VERSION_PACKAGES:
+        try:
+            versions[name] = version(name)
+        except PackageNotFoundError:
+            versions[name] = None
+    versions["python"] = platform.python_version()
+    versions["platform"] = platform.platform()
+    versions["git_commit"] = None
+    versions["git_dirty"] = None
+    repo = Path(__file__).resolve().parents[2]
+    if (repo / ".git").exists():
+        try:
+            commit = subprocess.run(
+                ["git", "-C", str(repo), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10, check=True
+            ).stdout.strip()
+            status = subprocess.run(
+                ["git", "-C", str(repo), "status", "--porcelain", "--untracked-files=no"],
+                capture_output=True,
+                text=True,
+                timeout=10,
+                check=True,
+            ).stdout.strip()
+            versions["git_commit"] = commit or None
+            versions["git_dirty"] = bool(status)
+        except (OSError, subprocess.SubprocessError):
+            pass
+    return versions
+
+
+def host_info() -> dict[str, Any]:
+    """:return: the machine the run is on"""
+    return {
+        "hostname": socket.gethostname(),
+        "cpu_count": os.cpu_count(),
+        "processor": platform.processor() or platform.machine(),
+    }
+
+
+@contextlib.contextmanager
+def working_directory(path: Path) -> Iterator[None]:
+    """
+    Run a block in ``path``: RL-Zoo looks for ``ENV/vecnormalize.pkl`` relative to the current directory when it
+    creates envs, so they are created in the (fresh) run folder.
+    """
+    previous = os.getcwd()
+    os.chdir(path)
+    try:
+        yield
+    finally:
+        os.chdir(previous)
+
+
+# ---------------------------------------------------------------------------------------------
+# Timing and evaluation
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass
+class PhaseTimers:
+    """Seconds spent in ``collect_rollouts`` (evaluations included), ``train`` and the evaluations."""
+
+    collect: float = 0.0
+    train: float = 0.0
+    periodic_eval: float = 0.0
+    final_eval: float = 0.0
+    n_collect_calls: int = 0
+    n_train_calls: int = 0
+
+
+@contextlib.contextmanager
+def instrument(model: Any, timers: PhaseTimers) -> Iterator[None]:
+    """
+    Time ``model.collect_rollouts`` and ``model.train`` by shadowing them with timed wrappers on the instance
+    (SB3's ``learn`` loops, on- and off-policy, call both through ``self``). The wrappers are removed on exit,
+    so that ``model.save()`` is not affected.
+
+    :param model: an SB3 algorithm
+    :param timers: accumulates the times
+    """
+    collect_rollouts = model.collect_rollouts
+    train = model.train
+
+    def timed_collect_rollouts(*args: Any, **kwargs: Any) -> Any:
+        start = time.perf_counter()
+        try:
+            return collect_rollouts(*args, **kwargs)
+        finally:
+            timers.collect += time.perf_counter() - start
+            timers.n_collect_calls += 1
+
+    def timed_train(*args: Any, **kwargs: Any) -> Any:
+        start = time.perf_counter()
+        try:
+            return train(*args, **kwargs)
+        finally:
+            timers.train += time.perf_counter() - start
+            timers.n_train_calls += 1
+
+    model.collect_rollouts = timed_collect_rollouts
+    model.train = timed_train
+    try:
+        yield
+    finally:
+        del model.collect_rollouts
+        del model.train
+
+
+class BenchmarkEvalCallback(BaseCallback):
+    """
+    Deterministic evaluation on a separate env every ``eval_freq`` environment steps (all envs together), except
+    at or after the budget: :meth:`evaluate` is called once more after training, with more episodes. Before each
+    evaluation the training env's ``VecNormalize`` statistics are copied into the evaluation env, whose own are
+    frozen (``training=False``, ``norm_reward=False``, as RL-Zoo builds it); TRPOReplay keeps its observation
+    statistics in its policy, which does not update them when it predicts.
+
+    :param eval_env: the evaluation env
+    :param eval_freq: evaluation period in environment steps
+    :param n_eval_episodes: episodes per periodic evaluation
+    :param total_timesteps: the budget
+    :param timers: receives the time of the periodic evaluations
+    """
+
+    def __init__(self, eval_env: Any, eval_freq: int, n_eval_episodes: int, total_timesteps: int, timers: PhaseTimers) -> None:
+        super().__init__(verbose=0)
+        self.eval_env = eval_env
+        self.eval_freq = eval_freq
+        self.n_eval_episodes = n_eval_episodes
+        self.total_timesteps = total_timesteps
+        self.timers = timers
+        self.next_eval = eval_freq
+        self.timesteps: list[int] = []
+        self.results: list[list[float]] = []
+        self.ep_lengths: list[list[int]] = []
+
+    def _on_step(self) -> bool:
+        if self.next_eval <= self.num_timesteps < self.total_timesteps:
+            start = time.perf_counter()
+            self.evaluate(self.n_eval_episodes)
+            self.timers.periodic_eval += time.perf_counter() - start
+            self.next_eval = (self.num_timesteps // self.eval_freq + 1) * self.eval_freq
+        return True
+
+    def evaluate(self, n_episodes: int) -> tuple[list[float], list[int]]:
+        """
+        :param n_episodes: episodes to run
+        :return: their returns and lengths (also appended to the callback's lists, at the current step)
+        """
+        if self.training_env is not None:
+            sync_envs_normalization(self.training_env, self.eval_env)
+        returns, lengths = evaluate_policy(
+            self.model, self.eval_env, n_eval_episodes=n_episodes, deterministic=True, return_episode_rewards=True
+        )
+        returns_list = [float(r) for r in np.asarray(returns).ravel()]
+        lengths_list = [int(n) for n in np.asarray(lengths).ravel()]
+        self.timesteps.append(int(self.num_timesteps))
+        self.results.append(returns_list)
+        self.ep_lengths.append(lengths_list)
+        return returns_list, lengths_list
+
+
+# ---------------------------------------------------------------------------------------------
+# Building the agents
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass
+class BuiltRun:
+    """
+    An agent ready to train.
+
+    :param model: the algorithm
+    :param eval_env: the evaluation env
+    :param learn: trains the model for the budget with the given extra callback
+    :param config: what the summary records as the exact configuration
+    :param n_envs: training envs
+    """
+
+    model: Any
+    eval_env: Any
+    learn: Callable[[Any], None]
+    config: dict[str, Any] = field(default_factory=dict)
+    n_envs: int = 1
+
+
+def find_zoo_entry(entries: dict[str, Any], env_id: str) -> tuple[str, str | None]:
+    """
+    Which entry of an RL-Zoo hyper-parameter file serves a task: its own, else the same task's newest older
+    version (the -v4 entry serves a -v5 task), else ``default`` (what RL-Zoo itself would use; untuned).
+
+    :param entries: the file's content
+    :param env_id: the task
+    :return: the entry's key and a note for the report (``None`` when the task has its own entry)
+    :raises KeyError: when nothing serves the task
+    """
+    if env_id in entries:
+        return env_id, None
+    match = re.fullmatch(r"(.+)-v(\d+)", env_id)
+    if match:
+        base, version = match.group(1), int(match.group(2))
+        older = []
+        for key in entries:
+            key_match = re.fullmatch(re.escape(base) + r"-v(\d+)", str(key))
+            if key_match and int(key_match.group(1)) < version:
+                older.append(int(key_match.group(1)))
+        if older:
+            entry = f"{base}-v{max(older)}"
+            return entry, f"RL-Zoo has no {env_id} entry: its tuned {entry} entry is used"
+    if "default" in entries:
+        return "default", f"RL-Zoo has no entry for {env_id}: its untuned `default` entry is used"
+    raise KeyError(f"no RL-Zoo hyper-parameters for {env_id}")
+
+
+def zoo_config_file(algo: str) -> Path:
+    """
+    :param algo: a zoo algorithm
+    :return: the installed ``rl_zoo3`` package's ``hyperparams/ALGO.yml``
+    """
+    import rl_zoo3
+
+    return Path(rl_zoo3.__file__).resolve().parent / "hyperparams" / f"{algo}.yml"
+
+
+def build_zoo_run(spec: RunSpec, run_dir: Path) -> BuiltRun:
+    """
+    Build a baseline exactly as ``python -m rl_zoo3.train --algo ALGO --env ENV -n N --seed S`` would (RL-Zoo's
+    ``ExperimentManager``: its hyper-parameter file, schedules, ``normalize``, ``policy_kwargs``, ``n_envs``,
+    ``frame_stack``, wrappers, action noise, callbacks), but on ``spec.env_id`` with the entry chosen by
+    :func:`find_zoo_entry`, no evaluation callback of its own, and the run folder as its log folder.
+
+    :param spec: the run
+    :param run_dir: its folder
+    :return: the agent
+    """
+    import argparse
+
+    from huggingface_sb3 import EnvironmentName
+    from rl_zoo3.exp_manager import ExperimentManager
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    config_path = zoo_config_file(spec.algo)
+    entries = yaml.safe_load(config_path.read_text()) or {}
+    entry_id, entry_note = find_zoo_entry(entries, spec.env_id)
+    custom = None
+    if spec.overrides:
+        merged = merge_overrides(dict(entries[entry_id]), spec.overrides)
+        custom = {key: merged[key] for key in spec.overrides}
+
+    class Manager(ExperimentManager):
+        def read_hyperparameters(self) -> tuple[dict[str, Any], dict[str, Any]]:
+            # Look the chosen entry up instead of the task's id (the rest of RL-Zoo's method is unchanged)
+            real_name = self.env_name
+            self.env_name = EnvironmentName(entry_id)
+            try:
+                return super().read_hyperparameters()
+            finally:
+                self.env_name = real_name
+
+    args = argparse.Namespace(
+        algo=spec.algo,
+        env=spec.env_id,
+        n_timesteps=spec.n_timesteps,
+        seed=spec.seed,
+        hyperparams=custom,
+        conf_file=str(config_path),
+        zoo_entry=entry_id,
+        device=spec.device,
+        verbose=spec.verbose,
+        eval_freq=-1,
+        vec_env="dummy",
+        benchmark_suite=spec.suite,
+    )
+    manager = Manager(
+        args,
+        spec.algo,
+        spec.env_id,
+        log_folder=str(run_dir / "zoo"),
+        n_timesteps=spec.n_timesteps,
+        eval_freq=-1,
+        n_eval_episodes=spec.n_eval_episodes,
+        save_freq=-1,
+        hyperparams=custom,
+        seed=spec.seed,
+        log_interval=-1,
+        verbose=spec.verbose,
+        vec_env_type="dummy",
+        n_eval_envs=1,
+        device=spec.device,
+        config=str(config_path),
+    )
+    # RL-Zoo's layout inside the run folder: Monitor files in monitor/, its config files in zoo/
+    manager.save_path = str(run_dir / "monitor")
+    manager.params_path = str(run_dir / "zoo")
+    setup = manager.setup_experiment()
+    assert setup is not None
+    model, saved_hyperparams = setup
+    # The evaluation env, built by the same code (wrappers, frozen VecNormalize), seeded apart
+    manager.seed = spec.eval_seed
+    eval_env = manager.create_envs(1, eval_env=True)
+    manager.seed = spec.seed
+
+    def learn(callback: Any) -> None:
+        manager.callbacks.append(callback)
+        manager.learn(model)
+
+    config = {
+        "builder": "rl_zoo3.exp_manager.ExperimentManager",
+        "hyperparams_file": str(config_path),
+        "hyperparams_entry": entry_id,
+        "hyperparams_entry_note": entry_note,
+        "hyperparams": json_safe(dict(saved_hyperparams)),
+        "variant_overrides": json_safe(spec.overrides),
+        "algo_kwargs": json_safe(manager._hyperparams),
+        "n_envs": int(manager.n_envs),
+        "normalize": bool(manager.normalize),
+        "normalize_kwargs": json_safe(manager.normalize_kwargs),
+        "frame_stack": manager.frame_stack,
+        "env_kwargs": json_safe(manager.env_kwargs),
+        "eval_env_normalization": "VecNormalize statistics synced from the training env, training=False, norm_reward=False"
+        if isinstance(eval_env, VecNormalize)
+        else None,
+    }
+    return BuiltRun(model=model, eval_env=eval_env, learn=learn, config=config, n_envs=int(manager.n_envs))
+
+
+def build_trpo_replay_run(spec: RunSpec, run_dir: Path) -> BuiltRun:
+    """
+    Build TRPOReplay as ``python -m sb3_trpo_replay train`` does (the same functions read the entry), with the
+    variant's overrides applied.
+
+    :param spec: the run (``spec.hyperparams``: the task's entry of ``hyperparams/trpo_replay.yml``)
+    :param run_dir: its folder
+    :return: the agent
+    """
+    from stable_baselines3.common.env_util import make_vec_env
+
+    from sb3_trpo_replay import TRPOReplay
+    from sb3_trpo_replay.cli import check_algo_kwargs, prepare_hyperparams, split_hyperparams
+
+    if spec.hyperparams is None:
+        raise ValueError(f"{spec.run_id}: the trpo_replay entry was not resolved")
+    hyperparams = prepare_hyperparams(merge_overrides(spec.hyperparams, spec.overrides), n_timesteps=spec.n_timesteps)
+    config = split_hyperparams(hyperparams)
+    check_algo_kwargs(TRPOReplay, config.algo_kwargs)
+    env = make_vec_env(spec.env_id, n_envs=config.n_envs, seed=spec.seed, monitor_dir=str(run_dir / "monitor"))
+    eval_env = make_vec_env(spec.env_id, n_envs=1, seed=spec.eval_seed)
+    model = TRPOReplay(config.policy, env, seed=spec.seed, verbose=spec.verbose, device=spec.device, **config.algo_kwargs)
+    (run_dir / "config.yml").write_text(yaml.safe_dump(json_safe(hyperparams), sort_keys=True))
+
+    def learn(callback: Any) -> None:
+        try:
+            model.learn(total_timesteps=config.n_timesteps, callback=callback)
+        finally:
+            env.close()
+
+    run_config = {
+        "builder": "sb3_trpo_replay.cli (prepare_hyperparams, split_hyperparams), as `train`",
+        "hyperparams_file": spec.hyperparams_file,
+        "hyperparams_entry": spec.env_id,
+        "hyperparams_entry_note": None,
+        "hyperparams": json_safe(hyperparams),
+        "variant_overrides": json_safe(spec.overrides),
+        "algo_kwargs": json_safe(config.algo_kwargs),
+        "n_envs": config.n_envs,
+        "normalize": False,
+        "observation_normalization": "inside the policy (saved with the model)"
+        if model.policy.normalize_observations
+        else None,
+    }
+    return BuiltRun(model=model, eval_env=eval_env, learn=learn, config=run_config, n_envs=config.n_envs)
+
+
+# ---------------------------------------------------------------------------------------------
+# Results of a run
+# ---------------------------------------------------------------------------------------------
+
+
+def _read_monitor_file(path: Path) -> tuple[dict[str, Any], Any]:
+    import pandas as pd
+
+    with path.open() as file:
+        first = file.readline()
+        header = json.loads(first[1:]) if first.startswith("#") else {}
+        frame = pd.read_csv(file, index_col=None)
+    return header, frame
+
+
+def merge_monitor_files(monitor_dir: Path, out: Path, env_id: str, n_envs: int) -> Any:
+    """
+    Merge the per-env Monitor files of a run into one file, in the order the episodes ended. Besides Monitor's
+    ``r`` (return), ``l`` (length) and ``t`` (seconds since the first env started), it has ``env`` (the env's
+    index) and ``steps``: the environment steps of the whole run when the episode ended
+    (``n_envs * steps of that env``, exact since a ``VecEnv`` steps its envs together).
+
+    :param monitor_dir: the folder of ``N.monitor.csv`` files
+    :param out: the merged file
+    :param env_id: recorded in the header
+    :param n_envs: number of training envs
+    :return: the merged data frame
+    """
+    import pandas as pd
+
+    frames: list[Any] = []
+    t_starts: list[float] = []
+    for path in sorted(monitor_dir.glob("*.monitor.csv")):
+        header, frame = _read_monitor_file(path)
+        t_start = float(header.get("t_start", 0.0))
+        t_starts.append(t_start)
+        index = int(path.name.split(".")[0]) if path.name.split(".")[0].isdigit() else len(frames)
+        frame = frame.assign(
+            t=frame["t"].astype(float) + t_start,
+            steps=n_envs * frame["l"].astype(np.int64).cumsum(),
+            env=index,
+        )
+        frames.append(frame)
+    t0 = min(t_starts, default=time.time())
+    merged = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=["r", "l", "t", "steps", "env"])
+    if len(merged):
+        merged = merged.sort_values(["t", "steps"], kind="stable").reset_index(drop=True)
+        merged["t"] = merged["t"] - t0
+    columns = ["r", "l", "t", "steps", "env"] + [c for c in merged.columns if c not in ("r", "l", "t", "steps", "env")]
+    merged = merged[columns]
+    with out.open("w") as file:
+        file.write("#" + json.dumps({"t_start": t0, "env_id": env_id, "n_envs": n_envs}) + "\n")
+        merged.to_csv(file, index=False)
+    return merged
+
+
+def load_monitor(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Training episodes of a run's ``monitor.csv``.
+
+    :param path: the file
+    :return: the environment steps at the end of each episode and its return, in order
+    """
+    _, frame = _read_monitor_file(Path(path))
+    returns = frame["r"].to_numpy(dtype=np.float64)
+    steps = frame["steps"].to_numpy(dtype=np.float64) if "steps" in frame else np.cumsum(frame["l"].to_numpy(np.float64))
+    order = np.argsort(steps, kind="stable")
+    return steps[order], returns[order]
+
+
+def _mean_or_none(values: np.ndarray) -> float | None:
+    return float(np.mean(values)) if len(values) else None
+
+
+def training_return_stats(steps: np.ndarray, returns: np.ndarray, n_timesteps: int) -> dict[str, Any]:
+    """
+    :param steps: environment steps at the end of each training episode
+    :param returns: their returns
+    :param n_timesteps: the run's total steps
+    :return: the mean return of the episodes of the last 100k steps, and "at" each checkpoint (the episodes
+        that ended in the 50k steps before it)
+    """
+    last = returns[steps > n_timesteps - LAST_STEPS_WINDOW]
+    at = {}
+    for checkpoint in CHECKPOINTS:
+        window = returns[(steps > checkpoint - CHECKPOINT_WINDOW) & (steps <= checkpoint)]
+        at[str(checkpoint)] = _mean_or_none(window) if checkpoint <= n_timesteps else None
+    return {
+        "train_return_last_100k": _mean_or_none(last),
+        "n_train_episodes_last_100k": len(last),
+        "train_return_at": at,
+        "n_train_episodes": len(returns),
+    }
+
+
+def eval_return_at(timesteps: list[int], results: list[list[float]], n_timesteps: int) -> dict[str, float | None]:
+    """
+    :param timesteps: steps of each evaluation
+    :param results: their episode returns
+    :param n_timesteps: the budget
+    :return: per checkpoint within the budget, the mean return of the first evaluation at or after it
+    """
+    at: dict[str, float | None] = {}
+    for checkpoint in CHECKPOINTS:
+        value = None
+        if checkpoint <= n_timesteps:
+            for step, result in zip(timesteps, results, strict=True):
+                if step >= checkpoint:
+                    value = float(np.mean(result))
+                    break
+        at[str(checkpoint)] = value
+    return at
+
+
+def _rusage() -> tuple[float, float]:
+    usage = resource.getrusage(resource.RUSAGE_SELF)
+    return usage.ru_utime + usage.ru_stime, usage.ru_maxrss / 1024.0  # Linux: KiB
+
+
+def execute_run(spec: RunSpec, run_dir: str | os.PathLike[str], sweep: dict[str, Any] | None = None) -> dict[str, Any]:
+    """
+    Train and evaluate one run and write its files (``summary.json`` last, atomically). Exceptions propagate
+    (see :func:`run_and_record`).
+
+    :param spec: the run
+    :param run_dir: its folder (created; should be empty)
+    :param sweep: facts about the sweep recorded in the summary (backend, concurrent jobs)
+    :return: the summary
+    """
+    import torch as th
+    from stable_baselines3.common.utils import set_random_seed
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    run_dir = Path(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    if spec.n_final_eval_episodes < spec.n_eval_episodes:
+        raise ValueError("n_final_eval_episodes must be at least n_eval_episodes")
+    started_at = time.time()
+    wall_start = time.perf_counter()
+    cpu_start, _ = _rusage()
+
+    set_random_seed(spec.seed)
+    with working_directory(run_dir):
+        built = build_trpo_replay_run(spec, run_dir) if spec.algo == TRPO_REPLAY else build_zoo_run(spec, run_dir)
+    model = built.model
+    zoo_command = run_dir / "zoo" / "command.txt"
+    if zoo_command.is_file() and sweep and sweep.get("command"):
+        # RL-Zoo wrote this process's command line (a worker's); record the sweep's instead
+        zoo_command.write_text(str(sweep["command"]) + "\n")
+    setup_time = time.perf_counter() - wall_start
+
+    timers = PhaseTimers()
+    callback = BenchmarkEvalCallback(built.eval_env, spec.eval_freq, spec.n_eval_episodes, spec.n_timesteps, timers)
+    learn_start = time.perf_counter()
+    with instrument(model, timers):
+        built.learn(callback)
+    learn_time = time.perf_counter() - learn_start
+    num_timesteps = int(model.num_timesteps)
+    if num_timesteps < spec.n_timesteps:
+        raise RuntimeError(f"training stopped at {num_timesteps} of {spec.n_timesteps} steps (interrupted?)")
+
+    start = time.perf_counter()
+    callback.num_timesteps = num_timesteps
+    final_returns, final_lengths = callback.evaluate(spec.n_final_eval_episodes)
+    timers.final_eval = time.perf_counter() - start
+    built.eval_env.close()
+
+    if spec.save_model:
+        model.save(run_dir / "model.zip")
+        vec_normalize = model.get_vec_normalize_env()
+        if isinstance(vec_normalize, VecNormalize):
+            vec_normalize.save(str(run_dir / "vecnormalize.pkl"))
+
+    # evaluations.npz: RL-Zoo's arrays need as many episodes in every row; the final row holds the first
+    # n_eval_episodes episodes of the final evaluation, all of them are in final_results
+    n_eval = spec.n_eval_episodes
+    np.savez(
+        run_dir / EVALUATIONS_FILE,
+        timesteps=np.asarray(callback.timesteps, dtype=np.int64),
+        results=np.asarray([row[:n_eval] for row in callback.results], dtype=np.float64).reshape(-1, n_eval),
+        ep_lengths=np.asarray([row[:n_eval] for row in callback.ep_lengths], dtype=np.int64).reshape(-1, n_eval),
+        final_timestep=np.int64(num_timesteps),
+        final_results=np.asarray(final_returns, dtype=np.float64),
+        final_ep_lengths=np.asarray(final_lengths, dtype=np.int64),
+    )
+    episodes = merge_monitor_files(run_dir / "monitor", run_dir / MONITOR_FILE, spec.env_id, built.n_envs)
+    steps = episodes["steps"].to_numpy(dtype=np.float64)
+    returns = episodes["r"].to_numpy(dtype=np.float64)
+    order = np.argsort(steps, kind="stable")
+
+    cpu_end, peak_memory_mb = _rusage()
+    wall_time = time.perf_counter() - wall_start
+    collect = max(timers.collect - timers.periodic_eval, 0.0)
+    training_time = max(learn_time - timers.periodic_eval, 1e-12)
+    other = max(training_time - collect - timers.train, 0.0)
+    summary: dict[str, Any] = {
+        "schema_version": 1,
+        "status": "done",
+        "run_id": spec.run_id,
+        "suite": spec.suite,
+        "label": spec.label,
+        "algo": spec.algo,
+        "variant": spec.variant,
+        "env_id": spec.env_id,
+        "seed": spec.seed,
+        "eval_seed": spec.eval_seed,
+        "n_timesteps": spec.n_timesteps,
+        "num_timesteps": num_timesteps,
+        "final_eval": {
+            "mean": float(np.mean(final_returns)),
+            "std": float(np.std(final_returns)),
+            "n_episodes": len(final_returns),
+            "timesteps": num_timesteps,
+            "returns": final_returns,
+            "lengths": final_lengths,
+        },
+        "eval_return_at": eval_return_at(callback.timesteps, callback.results, spec.n_timesteps),
+        "n_evaluations": len(callback.timesteps),
+        **training_return_stats(steps[order], returns[order], num_timesteps),
+        "timing": {
+            "wall_time_s": wall_time,
+            "setup_time_s": setup_time,
+            "learn_time_s": learn_time,
+            "collect_time_s": collect,
+            "train_time_s": timers.train,
+            "other_time_s": other,
+            "periodic_eval_time_s": timers.periodic_eval,
+            "final_eval_time_s": timers.final_eval,
+            "collect_share": collect / training_time,
+            "train_share": timers.train / training_time,
+            "other_share": other / training_time,
+            "env_steps_per_second": num_timesteps / training_time,
+            "cpu_time_s": cpu_end - cpu_start,
+            "n_collect_calls": timers.n_collect_calls,
+            "n_train_calls": timers.n_train_calls,
+            "definition": "times of learn() without the periodic evaluations; collect: model.collect_rollouts, "
+            "train: model.train, other: the rest of learn() (logging, setup); env_steps_per_second: "
+            "num_timesteps / (learn time - evaluation time)",
+        },
+        "peak_memory_mb": peak_memory_mb,
+        "peak_memory_source": "resource.getrusage(RUSAGE_SELF).ru_maxrss of the process that ran the training",
+        "torch_threads": th.get_num_threads(),
+        "versions": collect_versions(),
+        "host": host_info(),
+        "sweep": json_safe(sweep or {}),
+        "config": {
+            "algo": spec.algo,
+            "variant": spec.variant,
+            "env_id": spec.env_id,
+            "seed": spec.seed,
+            "eval_seed": spec.eval_seed,
+            "n_timesteps": spec.n_timesteps,
+            "device": spec.device,
+            "evaluation": {
+                "eval_freq": spec.eval_freq,
+                "n_eval_episodes": spec.n_eval_episodes,
+                "n_final_eval_episodes": spec.n_final_eval_episodes,
+                "deterministic": True,
+                "eval_seed": spec.eval_seed,
+            },
+            **built.config,
+        },
+        "spec": spec.to_dict(),
+        "fingerprint": spec.fingerprint(),
+        "started_at": started_at,
+        "finished_at": time.time(),
+    }
+    summary = json_safe(summary)
+    write_json_atomic(run_dir / SUMMARY_FILE, summary)
+    return summary
+
+
+def write_failure(spec: RunSpec, run_dir: str | os.PathLike[str], error: str, trace: str | None) -> dict[str, Any]:
+    """
+    Record a crashed run in ``FAILED.json`` (the sweep reports it; the next sweep reruns it).
+
+    :param spec: the run
+    :param run_dir: its folder
+    :param error: one line
+    :param trace: the traceback, when there is one
+    :return: the record
+    """
+    run_dir = Path(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    record = {
+        "status": "failed",
+        "run_id": spec.run_id,
+        "error": error,
+        "traceback": trace,
+        "log": LOG_FILE if (run_dir / LOG_FILE).is_file() else None,
+        "host": host_info(),
+        "finished_at": time.time(),
+        "spec": spec.to_dict(),
+    }
+    write_json_atomic(run_dir / FAILED_FILE, record)
+    return record
+
+
+@contextlib.contextmanager
+def redirect_output(path: Path, file_descriptors: bool) -> Iterator[None]:
+    """
+    Send the run's stdout and stderr to its ``log.txt``.
+
+    :param path: the log file
+    :param file_descriptors: also redirect file descriptors 1 and 2 (a process of its own only)
+    """
+    with path.open("a", buffering=1) as log:
+        if file_descriptors:
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os.dup2(log.fileno(), 1)
+            os.dup2(log.fileno(), 2)
+        with contextlib.redirect_stdout(log), contextlib.redirect_stderr(log):
+            yield
+
+
+def run_and_record(
+    spec: RunSpec, run_dir: str | os.PathLike[str], sweep: dict[str, Any] | None = None, file_descriptors: bool = False
+) -> bool:
+    """
+    :func:`execute_run` with the output in ``log.txt`` and any exception recorded in ``FAILED.json``.
+
+    :param spec: the run
+    :param run_dir: its folder
+    :param sweep: facts about the sweep recorded in the summary
+    :param file_descriptors: see :func:`redirect_output`
+    :return: whether the run finished
+    """
+    run_dir = Path(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    try:
+        with redirect_output(run_dir / LOG_FILE, file_descriptors):
+            execute_run(spec, run_dir, sweep)
+        return True
+    except BaseException as e:  # KeyboardInterrupt too: the run is not done
+        write_failure(spec, run_dir, f"{type(e).__name__}: {e}", traceback.format_exc())
+        if isinstance(e, KeyboardInterrupt):
+            raise
+        return False
+
+
+def child_main(spec_data: dict[str, Any], run_dir: str, sweep: dict[str, Any]) -> None:
+    """
+    Entry point of a run's own process (local backend): one torch thread, output to ``log.txt``,
+    exit status 0 when the run finished, 1 when it failed.
+
+    :param spec_data: :meth:`RunSpec.to_dict`
+    :param run_dir: its folder
+    :param sweep: facts about the sweep
+    """
+    import torch as th
+
+    th.set_num_threads(1)
+    ok = run_and_record(RunSpec.from_dict(spec_data), run_dir, sweep, file_descriptors=True)
+    sys.exit(0 if ok else 1)

@@ -1,0 +1,553 @@
+"""
+Benchmark suites: the grid of (algorithm, task, seed, variant) runs, read from ``hyperparams/benchmark_suites.yml``
+or named on the command line.
+
+A suite file has three top-level keys::
+
+    defaults:            # settings every suite inherits (each suite may override them)
+      eval_freq: 50000
+      ...
+    variants:            # named hyper-parameter overrides, per algorithm
+      trpo_replay:
+        rs1: {replay_segments: 1}
+    suites:
+      core:
+        n_timesteps: !!float 1e6
+        seeds: [0, 1, 2]
+        envs: [Hopper-v5]
+        algos: [trpo_replay, ppo, trpo-rs1]   # ALGO or ALGO-VARIANT, or a mapping (see below)
+
+An entry of ``algos`` is ``ALGO``, ``ALGO-VARIANT`` or a mapping
+``{algo: ALGO, variant: NAME, hyperparams: {...}, envs: [...]}`` (``hyperparams`` extends the named variant, or
+defines it inline; ``envs`` replaces the suite's task list for that entry).
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+import math
+import os
+import re
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from sb3_trpo_replay.cli import (
+    CLIError,
+    default_hyperparams_file,
+    env_name_for_paths,
+    get_env_hyperparams,
+    load_hyperparams_file,
+)
+
+__all__ = [
+    "ALGORITHMS",
+    "DEFAULT_SETTINGS",
+    "SUITES_FILE_NAME",
+    "ZOO_ALGORITHMS",
+    "RunSpec",
+    "Suite",
+    "default_suites_file",
+    "load_suite",
+    "load_suites_file",
+    "make_custom_suite",
+    "merge_overrides",
+    "parse_algo_label",
+]
+
+#: This project's algorithm
+TRPO_REPLAY = "trpo_replay"
+#: Baselines, built by RL-Zoo (``rl_zoo3.utils.ALGOS``) with its tuned hyper-parameters
+ZOO_ALGORITHMS = ("ppo", "trpo", "a2c", "ddpg", "td3", "sac")
+#: Every algorithm a suite may name
+ALGORITHMS = (TRPO_REPLAY, *ZOO_ALGORITHMS)
+#: Name of the suite file under ``hyperparams/``
+SUITES_FILE_NAME = "benchmark_suites.yml"
+
+#: Settings of a suite (and their defaults) besides its grid
+DEFAULT_SETTINGS: dict[str, Any] = {
+    # Deterministic evaluation on a separate env every `eval_freq` environment steps (all envs together)
+    "eval_freq": 50_000,
+    "n_eval_episodes": 5,
+    # Evaluation after the last training step
+    "n_final_eval_episodes": 10,
+    # Evaluation envs are seeded with the training seed plus this offset (never a training seed)
+    "eval_seed_offset": 10_000,
+    # Torch device of every run (the throughput comparison assumes the same for all algorithms)
+    "device": "cpu",
+    # Verbosity of the algorithms (their output goes to the run's log.txt)
+    "verbose": 0,
+    # Save the trained agent (model.zip, plus vecnormalize.pkl for VecNormalize baselines)
+    "save_model": True,
+}
+#: Keys of a suite besides the settings
+SUITE_KEYS = ("description", "n_timesteps", "seeds", "envs", "algos", "reference")
+#: Keys of a mapping entry of ``algos``
+ALGO_ENTRY_KEYS = ("algo", "variant", "hyperparams", "envs")
+#: Hyper-parameters given as dicts (or as Python expressions in strings) that variants merge into, key by key
+DICT_KWARGS = ("policy_kwargs", "kfac_kwargs", "env_kwargs", "normalize_kwargs", "replay_buffer_kwargs")
+
+
+def default_suites_file() -> Path:
+    """
+    :return: ``hyperparams/benchmark_suites.yml`` of the repository (next to ``trpo_replay.yml``)
+    """
+    return default_hyperparams_file().parent / SUITES_FILE_NAME
+
+
+def _as_int(name: str, value: Any, minimum: int = 1) -> int:
+    """
+    Convert ``1e6``-style numbers (and strings such as ``"1e6"``) to ``int``.
+
+    :param name: name of the setting, for the error message
+    :param value: its value
+    :param minimum: smallest value allowed
+    :return: the value as an ``int``
+    :raises CLIError: when it is not an integer of at least ``minimum``
+    """
+    try:
+        number = float(value) if isinstance(value, str) else value
+        as_int = int(number)
+        ok = not isinstance(value, bool) and math.isfinite(float(number)) and as_int == number and as_int >= minimum
+    except (TypeError, ValueError, OverflowError):
+        ok = False
+    if not ok:
+        raise CLIError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    return as_int
+
+
+def parse_algo_label(label: str) -> tuple[str, str | None]:
+    """
+    Split ``ALGO[-VARIANT]`` (``trpo_replay-rs1`` -> ``("trpo_replay", "rs1")``).
+
+    :param label: the label
+    :return: the algorithm and the variant (``None`` without one)
+    :raises CLIError: for an unknown algorithm
+    """
+    algo, sep, variant = label.partition("-")
+    if algo not in ALGORITHMS:
+        raise CLIError(f"unknown algorithm {algo!r} in {label!r}; known: {', '.join(ALGORITHMS)}")
+    if sep and not variant:
+        raise CLIError(f"empty variant name in {label!r}")
+    return algo, (variant or None)
+
+
+def merge_overrides(base: dict[str, Any], overrides: dict[str, Any]) -> dict[str, Any]:
+    """
+    Apply a variant's hyper-parameters to an entry. Dict-valued keyword arguments (``policy_kwargs``, ...) are
+    merged key by key, so that ``{policy_kwargs: {state_dependent_std: false}}`` keeps the entry's network;
+    an entry's string expression (``"dict(net_arch=...)"``) is evaluated first (as RL-Zoo and ``train`` do).
+
+    :param base: the entry (not modified)
+    :param overrides: the variant's values
+    :return: the merged hyper-parameters
+    """
+    from sb3_trpo_replay.cli import eval_expression
+
+    merged = copy.deepcopy(base)
+    for key, value in overrides.items():
+        if key in DICT_KWARGS and isinstance(value, dict) and key in merged and merged[key] is not None:
+            current = merged[key]
+            if isinstance(current, str):
+                current = eval_expression(key, current)
+            if isinstance(current, dict):
+                merged[key] = {**current, **copy.deepcopy(value)}
+                continue
+        merged[key] = copy.deepcopy(value)
+    return merged
+
+
+@dataclass
+class RunSpec:
+    """
+    One training run of a sweep. Plain data (JSON), so that it can be sent to a worker process or a Ray node.
+
+    :param suite: the suite's name (first folder of the results layout)
+    :param algo: ``trpo_replay`` or a zoo algorithm
+    :param variant: the variant's name, ``None`` for the algorithm as configured
+    :param env_id: the Gymnasium task
+    :param seed: training seed (agent and training envs)
+    :param n_timesteps: training budget in environment steps
+    :param overrides: the variant's hyper-parameters (applied over the algorithm's entry)
+    :param hyperparams: ``trpo_replay`` only: its entry of ``hyperparams/trpo_replay.yml`` (resolved when the
+        sweep is planned, so that workers do not need the repository); baselines read theirs from ``rl_zoo3``
+    :param hyperparams_file: where ``hyperparams`` comes from
+    :param eval_freq: evaluation period in environment steps
+    :param n_eval_episodes: episodes of each periodic evaluation
+    :param n_final_eval_episodes: episodes of the evaluation after training
+    :param eval_seed_offset: the evaluation env's seed is ``seed + eval_seed_offset``
+    :param device: torch device
+    :param verbose: verbosity of the algorithm
+    :param save_model: save the trained agent in the run folder
+    """
+
+    suite: str
+    algo: str
+    variant: str | None
+    env_id: str
+    seed: int
+    n_timesteps: int
+    overrides: dict[str, Any] = field(default_factory=dict)
+    hyperparams: dict[str, Any] | None = None
+    hyperparams_file: str | None = None
+    eval_freq: int = DEFAULT_SETTINGS["eval_freq"]
+    n_eval_episodes: int = DEFAULT_SETTINGS["n_eval_episodes"]
+    n_final_eval_episodes: int = DEFAULT_SETTINGS["n_final_eval_episodes"]
+    eval_seed_offset: int = DEFAULT_SETTINGS["eval_seed_offset"]
+    device: str = DEFAULT_SETTINGS["device"]
+    verbose: int = DEFAULT_SETTINGS["verbose"]
+    save_model: bool = DEFAULT_SETTINGS["save_model"]
+
+    @property
+    def label(self) -> str:
+        """``ALGO`` or ``ALGO-VARIANT``: the name of the algorithm in folders, tables and plots."""
+        return self.algo if self.variant is None else f"{self.algo}-{self.variant}"
+
+    @property
+    def eval_seed(self) -> int:
+        """Seed of the evaluation env."""
+        return self.seed + self.eval_seed_offset
+
+    @property
+    def run_id(self) -> str:
+        """``SUITE/ALGO[-VARIANT]/ENV/seed_S``, the run's folder relative to the results folder."""
+        return f"{self.suite}/{self.label}/{env_name_for_paths(self.env_id)}/seed_{self.seed}"
+
+    def run_dir(self, results_dir: str | os.PathLike[str]) -> Path:
+        """
+        :param results_dir: the results folder
+        :return: the run's folder
+        """
+        return Path(results_dir) / self.run_id
+
+    def to_dict(self) -> dict[str, Any]:
+        """:return: the spec as JSON-compatible data"""
+        return json.loads(json.dumps(asdict(self), default=str))
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> RunSpec:
+        """
+        :param data: the output of :meth:`to_dict` (unknown keys are ignored)
+        :return: the spec
+        """
+        names = {f.name for f in fields(cls)}
+        return cls(**{key: value for key, value in data.items() if key in names})
+
+    def fingerprint(self) -> str:
+        """
+        :return: a hash of what determines the run's results (the spec without ``hyperparams_file``, a path, and
+            ``verbose``), stored in its summary to detect results of another configuration
+        """
+        data = {key: value for key, value in self.to_dict().items() if key not in ("hyperparams_file", "verbose")}
+        return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
+
+
+@dataclass
+class Suite:
+    """
+    A named grid of runs.
+
+    :param name: the suite's name
+    :param runs: its runs, in the order they are started
+    :param description: one line for the report
+    :param reference: the label that the report compares with the baselines (default: the first ``trpo_replay``
+        label)
+    :param n_timesteps: the budget (for the report)
+    """
+
+    name: str
+    runs: list[RunSpec]
+    description: str = ""
+    reference: str | None = None
+    n_timesteps: int | None = None
+
+    @property
+    def labels(self) -> list[str]:
+        """The suite's algorithm labels, in order of first appearance."""
+        return list(dict.fromkeys(run.label for run in self.runs))
+
+
+def load_suites_file(path: str | os.PathLike[str] | None = None) -> dict[str, Any]:
+    """
+    Read a suite file.
+
+    :param path: the YAML file (default: :func:`default_suites_file`)
+    :return: its content, with ``defaults``, ``variants`` and ``suites`` keys (missing ones empty)
+    :raises CLIError: when the file is missing or malformed
+    """
+    path = Path(path) if path is not None else default_suites_file()
+    if not path.is_file():
+        raise CLIError(f"suite file not found: {path}")
+    try:
+        content = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as e:
+        raise CLIError(f"could not parse {path}: {e}") from e
+    if not isinstance(content, dict):
+        raise CLIError(f"{path}: expected a mapping with `defaults`, `variants` and `suites`")
+    unknown = sorted(set(content) - {"defaults", "variants", "suites"})
+    if unknown:
+        raise CLIError(f"{path}: unknown top-level key(s) {', '.join(unknown)} (expected defaults, variants, suites)")
+    for key in ("defaults", "variants", "suites"):
+        content[key] = content.get(key) or {}
+        if not isinstance(content[key], dict):
+            raise CLIError(f"{path}: `{key}` must be a mapping")
+    return content
+
+
+def _settings(raw: dict[str, Any], where: str) -> dict[str, Any]:
+    """
+    Check and convert the settings found in ``raw`` (keys of :data:`DEFAULT_SETTINGS`).
+
+    :param raw: a mapping that may hold settings
+    :param where: for error messages
+    :return: the settings found, converted
+    """
+    settings: dict[str, Any] = {}
+    for key in DEFAULT_SETTINGS:
+        if key not in raw:
+            continue
+        value = raw[key]
+        if key in ("eval_freq", "n_eval_episodes", "n_final_eval_episodes", "eval_seed_offset"):
+            value = _as_int(f"{where}: {key}", value, minimum=1)
+        elif key == "verbose":
+            value = _as_int(f"{where}: {key}", value, minimum=0)
+        elif key == "save_model":
+            if not isinstance(value, bool):
+                raise CLIError(f"{where}: save_model must be true or false, got {value!r}")
+        else:
+            value = str(value)
+        settings[key] = value
+    return settings
+
+
+def _variant_overrides(variants: dict[str, Any], algo: str, variant: str | None, where: str) -> dict[str, Any]:
+    """
+    :param variants: the ``variants`` section of the suite file
+    :param algo: the algorithm
+    :param variant: the variant's name (``None``: no overrides)
+    :param where: for error messages
+    :return: the variant's hyper-parameters
+    """
+    if variant is None:
+        return {}
+    known = variants.get(algo) or {}
+    if variant not in known:
+        names = ", ".join(sorted(known)) or "(none)"
+        raise CLIError(f"{where}: unknown variant {variant!r} of {algo}; defined in `variants.{algo}`: {names}")
+    overrides = known[variant] or {}
+    if not isinstance(overrides, dict):
+        raise CLIError(f"{where}: variant {algo}-{variant} must be a mapping of hyper-parameters")
+    return dict(overrides)
+
+
+def _check_env_ids(env_ids: list[str], where: str) -> list[str]:
+    if not env_ids or not all(isinstance(env_id, str) and env_id for env_id in env_ids):
+        raise CLIError(f"{where}: envs must be a non-empty list of Gymnasium ids, got {env_ids!r}")
+    return list(env_ids)
+
+
+def _trpo_replay_entry(env_id: str, cache: dict[str, Any]) -> tuple[dict[str, Any], str]:
+    """
+    :param env_id: the task
+    :param cache: loaded hyper-parameter file (filled on first use)
+    :return: TRPOReplay's entry for the task in ``hyperparams/trpo_replay.yml`` and the file's path
+    """
+    if "entries" not in cache:
+        cache["path"] = default_hyperparams_file()
+        cache["entries"] = load_hyperparams_file(cache["path"])
+    return get_env_hyperparams(cache["entries"], env_id, cache["path"]), str(cache["path"])
+
+
+def _make_runs(
+    suite_name: str,
+    entries: list[tuple[str, str | None, dict[str, Any], list[str]]],
+    seeds: list[int],
+    n_timesteps: int,
+    settings: dict[str, Any],
+) -> list[RunSpec]:
+    """
+    Expand the grid: for each algorithm entry, task and seed, one run.
+
+    :param suite_name: the suite
+    :param entries: ``(algo, variant, overrides, envs)`` per entry of ``algos``
+    :param seeds: training seeds
+    :param n_timesteps: budget
+    :param settings: the suite's settings
+    :return: the runs
+    """
+    if settings["n_final_eval_episodes"] < settings["n_eval_episodes"]:
+        raise CLIError(f"suite {suite_name!r}: n_final_eval_episodes must be at least n_eval_episodes")
+    if not re.fullmatch(r"[A-Za-z0-9_.-]+", suite_name):
+        raise CLIError(f"suite name {suite_name!r}: only letters, digits, `_`, `.` and `-` (it names a folder)")
+    for variant_name in {variant for _, variant, _, _ in entries if variant is not None}:
+        if not re.fullmatch(r"[A-Za-z0-9_.]+", variant_name):
+            raise CLIError(f"variant name {variant_name!r}: only letters, digits, `_` and `.` (it names a folder)")
+    cache: dict[str, Any] = {}
+    runs = []
+    seen: set[str] = set()
+    for algo, variant, overrides, env_ids in entries:
+        for env_id in env_ids:
+            hyperparams = hyperparams_file = None
+            if algo == TRPO_REPLAY:
+                hyperparams, hyperparams_file = _trpo_replay_entry(env_id, cache)
+            for seed in seeds:
+                run = RunSpec(
+                    suite=suite_name,
+                    algo=algo,
+                    variant=variant,
+                    env_id=env_id,
+                    seed=seed,
+                    n_timesteps=n_timesteps,
+                    overrides=overrides,
+                    hyperparams=hyperparams,
+                    hyperparams_file=hyperparams_file,
+                    **settings,
+                )
+                if run.run_id in seen:
+                    raise CLIError(f"suite {suite_name!r} names the run {run.run_id} twice")
+                seen.add(run.run_id)
+                runs.append(run)
+    return runs
+
+
+def _check_seeds(seeds: Any, eval_seed_offset: int, where: str) -> list[int]:
+    if not isinstance(seeds, list) or not seeds:
+        raise CLIError(f"{where}: seeds must be a non-empty list of integers, got {seeds!r}")
+    seeds = [_as_int(f"{where}: seed", seed, minimum=0) for seed in seeds]
+    if len(set(seeds)) != len(seeds):
+        raise CLIError(f"{where}: repeated seeds in {seeds}")
+    clash = sorted({seed + eval_seed_offset for seed in seeds} & set(seeds))
+    if clash:
+        raise CLIError(f"{where}: evaluation seeds (seed + {eval_seed_offset}) must not be training seeds: {clash}")
+    return seeds
+
+
+def _parse_algo_entry(
+    item: Any, variants: dict[str, Any], env_ids: list[str], where: str
+) -> tuple[str, str | None, dict[str, Any], list[str]]:
+    """
+    One entry of a suite's ``algos``: ``ALGO``, ``ALGO-VARIANT`` or ``{algo, variant, hyperparams, envs}``.
+
+    :param item: the entry
+    :param variants: the ``variants`` section of the suite file
+    :param env_ids: the suite's tasks
+    :param where: for error messages
+    :return: the algorithm, the variant, its hyper-parameters and the entry's tasks
+    """
+    if isinstance(item, str):
+        algo, variant = parse_algo_label(item)
+        return algo, variant, _variant_overrides(variants, algo, variant, where), env_ids
+    if not isinstance(item, dict):
+        raise CLIError(f"{where}: bad algos entry {item!r}")
+    bad = sorted(set(item) - set(ALGO_ENTRY_KEYS))
+    if bad or "algo" not in item:
+        raise CLIError(f"{where}: an algos mapping needs `algo` and may have {', '.join(ALGO_ENTRY_KEYS[1:])}")
+    algo, label_variant = parse_algo_label(str(item["algo"]))
+    if label_variant is not None:
+        raise CLIError(f"{where}: write {item['algo']!r} as `algo: {algo}` plus `variant: {label_variant}`")
+    variant = None if item.get("variant") is None else str(item["variant"])
+    inline = item.get("hyperparams") or {}
+    if not isinstance(inline, dict):
+        raise CLIError(f"{where}: hyperparams of {algo} must be a mapping")
+    if inline and variant is None:
+        raise CLIError(f"{where}: {algo} with hyperparams needs a `variant` name (it names the results folder)")
+    # A named variant comes from `variants` (and `hyperparams` extends it), unless `hyperparams` defines it here
+    defined_here = bool(inline) and variant not in (variants.get(algo) or {})
+    base = {} if defined_here else _variant_overrides(variants, algo, variant, where)
+    entry_envs = _check_env_ids(item["envs"], where) if "envs" in item else env_ids
+    return algo, variant, {**base, **inline}, entry_envs
+
+
+def load_suite(name: str, path: str | os.PathLike[str] | None = None) -> Suite:
+    """
+    Build one suite of a suite file.
+
+    :param name: the suite's name
+    :param path: the suite file (default: :func:`default_suites_file`)
+    :return: the suite with all its runs
+    :raises CLIError: for an unknown suite or an invalid definition
+    """
+    content = load_suites_file(path)
+    suites = content["suites"]
+    if name not in suites:
+        raise CLIError(f"unknown suite {name!r}; defined: {', '.join(sorted(suites)) or '(none)'}")
+    raw = suites[name] or {}
+    where = f"suite {name!r}"
+    if not isinstance(raw, dict):
+        raise CLIError(f"{where} must be a mapping")
+    unknown = sorted(set(raw) - set(SUITE_KEYS) - set(DEFAULT_SETTINGS))
+    if unknown:
+        raise CLIError(f"{where}: unknown key(s) {', '.join(unknown)}")
+    for key in ("n_timesteps", "seeds", "envs", "algos"):
+        if key not in raw:
+            raise CLIError(f"{where}: `{key}` is missing")
+    unknown_defaults = sorted(set(content["defaults"]) - set(DEFAULT_SETTINGS))
+    if unknown_defaults:
+        raise CLIError(f"suite file `defaults`: unknown key(s) {', '.join(unknown_defaults)}")
+    settings = {
+        **DEFAULT_SETTINGS,
+        **_settings(content["defaults"], "suite file `defaults`"),
+        **_settings(raw, where),
+    }
+    n_timesteps = _as_int(f"{where}: n_timesteps", raw["n_timesteps"])
+    seeds = _check_seeds(raw["seeds"], settings["eval_seed_offset"], where)
+    env_ids = _check_env_ids(raw["envs"], where)
+    if not isinstance(raw["algos"], list) or not raw["algos"]:
+        raise CLIError(f"{where}: algos must be a non-empty list")
+    entries = [_parse_algo_entry(item, content["variants"], env_ids, where) for item in raw["algos"]]
+    runs = _make_runs(name, entries, seeds, n_timesteps, settings)
+    reference = raw.get("reference")
+    labels = list(dict.fromkeys(run.label for run in runs))
+    if reference is not None and reference not in labels:
+        raise CLIError(f"{where}: reference {reference!r} is not one of its algorithms ({', '.join(labels)})")
+    return Suite(
+        name=name,
+        runs=runs,
+        description=str(raw.get("description", "")),
+        reference=reference,
+        n_timesteps=n_timesteps,
+    )
+
+
+def make_custom_suite(
+    name: str,
+    algos: list[str],
+    env_ids: list[str],
+    seeds: list[int],
+    n_timesteps: Any,
+    settings: dict[str, Any] | None = None,
+    path: str | os.PathLike[str] | None = None,
+) -> Suite:
+    """
+    A suite named on the command line (``--algo ppo --env Hopper-v5 --seeds 0 1 2 --n-timesteps 1e6``).
+    Variants (``trpo_replay-rs1``) and the default settings come from the suite file when it exists.
+
+    :param name: the suite's name (the results sub-folder)
+    :param algos: ``ALGO`` or ``ALGO-VARIANT`` labels
+    :param env_ids: tasks
+    :param seeds: training seeds
+    :param n_timesteps: budget (``1e6`` accepted)
+    :param settings: settings overriding the file's defaults (evaluation period, ...)
+    :param path: the suite file
+    :return: the suite
+    """
+    path = Path(path) if path is not None else default_suites_file()
+    content = load_suites_file(path) if path.is_file() else {"defaults": {}, "variants": {}, "suites": {}}
+    where = f"suite {name!r}"
+    all_settings = {
+        **DEFAULT_SETTINGS,
+        **_settings(content["defaults"], "suite file `defaults`"),
+        **_settings(settings or {}, where),
+    }
+    budget = _as_int("--n-timesteps", n_timesteps)
+    seeds = _check_seeds(list(seeds), all_settings["eval_seed_offset"], where)
+    env_ids = _check_env_ids(list(env_ids), where)
+    entries = []
+    for label in algos:
+        algo, variant = parse_algo_label(label)
+        entries.append((algo, variant, _variant_overrides(content["variants"], algo, variant, where), env_ids))
+    return Suite(name=name, runs=_make_runs(name, entries, seeds, budget, all_settings), n_timesteps=budget)

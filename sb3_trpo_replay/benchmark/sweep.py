@@ -1,0 +1,457 @@
+"""
+Running a suite: which runs are already done (skipped), and two backends for the others:
+
+- ``local``: a pool of at most ``jobs`` processes on this machine, one fresh process per run (started with
+  ``spawn``; one torch thread), so that each run's peak memory is its own and a crash (even a killed process)
+  loses that run only;
+- ``ray``: the same runs as Ray tasks (one CPU each, one worker process per task) on an existing cluster
+  (``address``), or on a local Ray instance when no address is given. Each task works in a temporary folder
+  on its node and sends its files back; the driver writes them into the results folder.
+
+A run is done when its folder holds ``summary.json`` (written last, atomically). Any other run folder
+(``FAILED.json`` of a crash, or an interrupted run) is emptied and the run is started again from scratch.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+import multiprocessing
+import multiprocessing.connection
+import os
+import shutil
+import sys
+import tempfile
+import time
+import traceback
+from collections import deque
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, TextIO, cast
+
+from sb3_trpo_replay.benchmark.runner import FAILED_FILE, SUMMARY_FILE, write_failure, write_json_atomic
+from sb3_trpo_replay.benchmark.suites import RunSpec, Suite
+from sb3_trpo_replay.cli import CLIError
+
+__all__ = [
+    "RunStatus",
+    "SweepProgress",
+    "format_duration",
+    "plan_sweep",
+    "run_sweep",
+    "select_shard",
+]
+
+#: Environment of each run's process: one thread everywhere (torch's own setting is made in the process too)
+SINGLE_THREAD_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+
+
+@dataclass
+class RunStatus:
+    """
+    Where a run stands in the results folder.
+
+    :param spec: the run
+    :param state: ``done`` (``summary.json``), ``failed`` (``FAILED.json`` of an earlier attempt),
+        ``incomplete`` (a folder without either: interrupted or killed) or ``new``
+    :param stale: ``done`` with another configuration than ``spec`` (its summary's fingerprint differs)
+    """
+
+    spec: RunSpec
+    state: str
+    stale: bool = False
+
+
+def plan_sweep(suite: Suite, results_dir: str | os.PathLike[str]) -> list[RunStatus]:
+    """
+    :param suite: the suite
+    :param results_dir: the results folder
+    :return: the status of each of the suite's runs, in order
+    """
+    statuses = []
+    for spec in suite.runs:
+        run_dir = spec.run_dir(results_dir)
+        summary_path = run_dir / SUMMARY_FILE
+        if summary_path.is_file():
+            stale = False
+            try:
+                stale = json.loads(summary_path.read_text()).get("fingerprint") != spec.fingerprint()
+            except (OSError, ValueError):
+                stale = True
+            statuses.append(RunStatus(spec, "done", stale))
+        elif (run_dir / FAILED_FILE).is_file():
+            statuses.append(RunStatus(spec, "failed"))
+        elif run_dir.exists():
+            statuses.append(RunStatus(spec, "incomplete"))
+        else:
+            statuses.append(RunStatus(spec, "new"))
+    return statuses
+
+
+def select_shard(runs: list[RunStatus], shard: str | None) -> list[RunStatus]:
+    """
+    :param runs: the suite's runs, in order
+    :param shard: ``K/N``: keep runs ``K, K + N, K + 2N, ...`` (0-based), to spread a suite over N machines
+    :return: the selected runs
+    """
+    if shard is None:
+        return runs
+    try:
+        index_text, count_text = shard.split("/")
+        index, count = int(index_text), int(count_text)
+        ok = 0 <= index < count
+    except ValueError:
+        ok = False
+    if not ok:
+        raise CLIError(f"--shard must be K/N with 0 <= K < N, got {shard!r}")
+    return [run for position, run in enumerate(runs) if position % count == index]
+
+
+def format_duration(seconds: float | None) -> str:
+    """
+    :param seconds: a duration
+    :return: ``H:MM:SS`` (``?`` for ``None``)
+    """
+    if seconds is None or not math.isfinite(seconds):
+        return "?"
+    seconds = round(max(seconds, 0.0))
+    return f"{seconds // 3600}:{seconds % 3600 // 60:02d}:{seconds % 60:02d}"
+
+
+@dataclass
+class SweepProgress:
+    """
+    Progress of a sweep on a text stream: one line per started / finished / failed run and, every ``interval``
+    seconds, a status line ``done / running / failed / pending`` with the elapsed time and an ETA (the mean
+    duration of the runs finished so far, spread over the ``jobs`` slots, minus what the running ones have done).
+
+    :param name: the suite
+    :param total: runs to do in this sweep
+    :param skipped: runs already done
+    :param jobs: concurrent runs
+    :param stream: where to write (default: stderr)
+    :param interval: seconds between status lines when nothing happens
+    """
+
+    name: str
+    total: int
+    skipped: int = 0
+    jobs: int = 1
+    stream: TextIO | None = None
+    interval: float = 60.0
+    done: int = 0
+    failed: int = 0
+    running: dict[str, float] = field(default_factory=dict)
+    durations: list[float] = field(default_factory=list)
+    failures: list[str] = field(default_factory=list)
+    start_time: float = field(default_factory=time.monotonic)
+    last_line: float = field(default_factory=time.monotonic)
+
+    @property
+    def pending(self) -> int:
+        """Runs not started yet."""
+        return self.total - self.done - self.failed - len(self.running)
+
+    def eta(self) -> float | None:
+        """:return: estimated seconds until the sweep ends (``None`` before the first run ends)"""
+        if not self.durations:
+            return None
+        mean = sum(self.durations) / len(self.durations)
+        now = time.monotonic()
+        left = self.pending * mean + sum(max(mean - (now - start), 0.0) for start in self.running.values())
+        return left / max(1, min(self.jobs, self.pending + len(self.running)))
+
+    def status_line(self) -> str:
+        """:return: the status line"""
+        elapsed = time.monotonic() - self.start_time
+        return (
+            f"[{self.name}] {self.done}/{self.total} done, {len(self.running)} running, {self.failed} failed, "
+            f"{self.pending} pending ({self.skipped} done before) | elapsed {format_duration(elapsed)} "
+            f"| ETA {format_duration(self.eta())}"
+        )
+
+    def _write(self, text: str) -> None:
+        stream = self.stream if self.stream is not None else sys.stderr
+        print(text, file=stream, flush=True)
+        self.last_line = time.monotonic()
+
+    def begin(self) -> None:
+        """Announce the sweep."""
+        self._write(self.status_line())
+
+    def started(self, run_id: str) -> None:
+        """:param run_id: a run that started"""
+        self.running[run_id] = time.monotonic()
+        self._write(f"  start  {run_id}")
+
+    def finished(self, run_id: str, ok: bool, detail: str = "") -> None:
+        """
+        :param run_id: a run that ended
+        :param ok: whether it is done (else failed)
+        :param detail: shown after the run's id
+        """
+        start = self.running.pop(run_id, time.monotonic())
+        duration = time.monotonic() - start
+        self.durations.append(duration)
+        if ok:
+            self.done += 1
+        else:
+            self.failed += 1
+            self.failures.append(run_id)
+        word = "done  " if ok else "FAILED"
+        self._write(f"  {word} {run_id} in {format_duration(duration)}{' ' + detail if detail else ''}")
+        self._write(self.status_line())
+
+    def tick(self) -> None:
+        """Write the status line if nothing was written for ``interval`` seconds."""
+        if time.monotonic() - self.last_line >= self.interval:
+            self._write(self.status_line())
+
+
+def _outcome(run_dir: Path) -> tuple[bool, str]:
+    """
+    :param run_dir: a run's folder after its process ended
+    :return: whether it is done, and a detail for the progress display
+    """
+    summary_path = run_dir / SUMMARY_FILE
+    if summary_path.is_file():
+        summary = json.loads(summary_path.read_text())
+        final = summary.get("final_eval", {}).get("mean")
+        speed = summary.get("timing", {}).get("env_steps_per_second")
+        return True, f"(final eval {final:.1f}, {speed:.0f} steps/s)" if final is not None and speed else ""
+    failed_path = run_dir / FAILED_FILE
+    if failed_path.is_file():
+        error = json.loads(failed_path.read_text()).get("error", "")
+        return False, f"{error} (see {failed_path})"
+    return False, ""
+
+
+@contextlib.contextmanager
+def _child_environment() -> Iterator[None]:
+    """Set :data:`SINGLE_THREAD_ENV` while a child process is started (it inherits ``os.environ``)."""
+    previous = {key: os.environ.get(key) for key in SINGLE_THREAD_ENV}
+    os.environ.update(SINGLE_THREAD_ENV)
+    try:
+        yield
+    finally:
+        for key, value in previous.items():
+            if value is None:
+                os.environ.pop(key, None)
+            else:
+                os.environ[key] = value
+
+
+def _fresh_run_dir(spec: RunSpec, results_dir: Path) -> Path:
+    run_dir = spec.run_dir(results_dir)
+    if run_dir.exists():
+        shutil.rmtree(run_dir)
+    run_dir.mkdir(parents=True)
+    return run_dir
+
+
+def _run_local(runs: list[RunSpec], results_dir: Path, jobs: int, progress: SweepProgress, sweep: dict[str, Any]) -> None:
+    """
+    Run each spec in its own process, at most ``jobs`` at a time.
+    """
+    from sb3_trpo_replay.benchmark.runner import child_main
+
+    context = multiprocessing.get_context("spawn")
+    pending = deque(runs)
+    running: dict[int, tuple[Any, RunSpec, Path]] = {}
+    try:
+        while pending or running:
+            while pending and len(running) < jobs:
+                spec = pending.popleft()
+                run_dir = _fresh_run_dir(spec, results_dir)
+                process = context.Process(
+                    target=child_main, args=(spec.to_dict(), str(run_dir), sweep), name=f"benchmark:{spec.run_id}"
+                )
+                with _child_environment():
+                    process.start()
+                running[process.sentinel] = (process, spec, run_dir)
+                progress.started(spec.run_id)
+            ready = multiprocessing.connection.wait(list(running), timeout=min(progress.interval, 5.0))
+            for sentinel in ready:
+                process, spec, run_dir = running.pop(cast(int, sentinel))
+                process.join()
+                ok, detail = _outcome(run_dir)
+                if not ok and not (run_dir / FAILED_FILE).is_file():
+                    # Killed (out of memory, signal) before it could write anything
+                    error = f"the run's process ended with exit code {process.exitcode} without a result"
+                    write_failure(spec, run_dir, error, None)
+                    detail = error
+                progress.finished(spec.run_id, ok, detail)
+            progress.tick()
+    finally:
+        # Interrupted (or crashed): stop the runs still going; their folders have no summary, so they rerun
+        for process, _, _ in running.values():
+            process.terminate()
+        for process, _, _ in running.values():
+            process.join(timeout=30)
+            if process.is_alive():
+                process.kill()
+
+
+def _ray_task(spec_data: dict[str, Any], sweep: dict[str, Any]) -> dict[str, bytes]:
+    """
+    A run as a Ray task: work in a temporary folder of the node, return the files.
+
+    :param spec_data: :meth:`RunSpec.to_dict`
+    :param sweep: facts about the sweep
+    :return: the run's files by path relative to its folder
+    """
+    import torch as th
+
+    from sb3_trpo_replay.benchmark.runner import run_and_record
+
+    th.set_num_threads(1)
+    spec = RunSpec.from_dict(spec_data)
+    with tempfile.TemporaryDirectory(prefix="sb3-trpo-replay-benchmark-") as tmp:
+        run_dir = Path(tmp) / "run"
+        run_and_record(spec, run_dir, sweep, file_descriptors=False)
+        return {str(path.relative_to(run_dir)): path.read_bytes() for path in sorted(run_dir.rglob("*")) if path.is_file()}
+
+
+def _write_ray_files(spec: RunSpec, results_dir: Path, files: dict[str, bytes]) -> Path:
+    """Write a Ray task's files into the run's folder, ``summary.json`` last and atomically."""
+    run_dir = spec.run_dir(results_dir)
+    summary = files.pop(SUMMARY_FILE, None)
+    for relative, content in files.items():
+        path = run_dir / relative
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_bytes(content)
+    if summary is not None:
+        write_json_atomic(run_dir / SUMMARY_FILE, json.loads(summary))
+    return run_dir
+
+
+def _run_ray(
+    runs: list[RunSpec],
+    results_dir: Path,
+    jobs: int | None,
+    progress: SweepProgress,
+    sweep: dict[str, Any],
+    address: str | None,
+) -> None:
+    """
+    Run each spec as a Ray task (``num_cpus=1``, ``max_calls=1``: a fresh worker process per run, so that its
+    peak memory is its own; no retries: a crash is reported). At most ``jobs`` tasks are submitted at a time
+    (all of them when ``None``: Ray queues them by free CPUs).
+    """
+    try:
+        import ray
+    except ImportError as e:
+        raise CLIError("the ray backend needs Ray: pip install 'sb3-trpo-replay[dist]'") from e
+
+    started_here = not ray.is_initialized()
+    if started_here:
+        ray.init(
+            address=address,
+            runtime_env={"env_vars": dict(SINGLE_THREAD_ENV)},
+            include_dashboard=False,
+            log_to_driver=False,
+            configure_logging=False,
+        )
+    if jobs is None:
+        progress.jobs = max(1, int(ray.cluster_resources().get("CPU", 1)))
+    remote = ray.remote(num_cpus=1, max_calls=1, max_retries=0)(_ray_task)
+    pending = deque(runs)
+    in_flight: dict[Any, RunSpec] = {}
+    limit = jobs if jobs is not None else len(runs)
+    try:
+        while pending or in_flight:
+            while pending and len(in_flight) < limit:
+                spec = pending.popleft()
+                _fresh_run_dir(spec, results_dir)
+                in_flight[remote.remote(spec.to_dict(), sweep)] = spec
+                progress.started(spec.run_id)
+            ready, _ = ray.wait(list(in_flight), num_returns=1, timeout=min(progress.interval, 5.0))
+            for ref in ready:
+                spec = in_flight.pop(ref)
+                run_dir = spec.run_dir(results_dir)
+                try:
+                    _write_ray_files(spec, results_dir, ray.get(ref))
+                    ok, detail = _outcome(run_dir)
+                    if not ok and not (run_dir / FAILED_FILE).is_file():
+                        detail = "the Ray task returned no result"
+                        write_failure(spec, run_dir, detail, None)
+                except Exception as e:  # the task's worker died, the node was lost, ...
+                    detail = f"{type(e).__name__}: {e}"
+                    write_failure(spec, run_dir, f"Ray task failed: {detail}", traceback.format_exc())
+                    ok = False
+                progress.finished(spec.run_id, ok, detail.splitlines()[0] if detail else "")
+            progress.tick()
+    finally:
+        for ref in in_flight:
+            with contextlib.suppress(Exception):
+                ray.cancel(ref, force=True)
+        if started_here:
+            ray.shutdown()
+
+
+def run_sweep(
+    suite: Suite,
+    results_dir: str | os.PathLike[str],
+    jobs: int | None = 1,
+    backend: str = "local",
+    address: str | None = None,
+    shard: str | None = None,
+    stream: TextIO | None = None,
+    progress_interval: float = 60.0,
+) -> SweepProgress:
+    """
+    Run the suite's runs that are not done yet.
+
+    :param suite: the suite
+    :param results_dir: the results folder
+    :param jobs: concurrent runs (``None`` with the ray backend: as many as the cluster has CPUs)
+    :param backend: ``local`` or ``ray``
+    :param address: the Ray cluster's address (ray backend; ``None``: start a local Ray instance)
+    :param shard: ``K/N``: only this share of the suite (see :func:`select_shard`)
+    :param stream: where the progress goes (default: stderr)
+    :param progress_interval: seconds between status lines
+    :return: the sweep's final progress (``failures`` lists the runs that crashed)
+    """
+    if backend not in ("local", "ray"):
+        raise CLIError(f"unknown backend {backend!r} (local or ray)")
+    if jobs is not None and jobs < 1:
+        raise CLIError(f"--jobs must be at least 1, got {jobs}")
+    if backend == "local" and jobs is None:
+        jobs = 1
+    results_dir = Path(results_dir)
+    statuses = select_shard(plan_sweep(suite, results_dir), shard)
+    todo = [status.spec for status in statuses if status.state != "done"]
+    stale = [status.spec.run_id for status in statuses if status.stale]
+    progress = SweepProgress(
+        name=suite.name,
+        total=len(todo),
+        skipped=len(statuses) - len(todo),
+        jobs=jobs or max(1, len(todo)),
+        stream=stream,
+        interval=progress_interval,
+    )
+    if stale:
+        progress._write(
+            f"warning: {len(stale)} finished run(s) were made with another configuration than the suite's now; "
+            "they are kept and skipped (delete their folders to rerun them): " + ", ".join(stale)
+        )
+    progress.begin()
+    if not todo:
+        return progress
+    results_dir.mkdir(parents=True, exist_ok=True)
+    sweep = {
+        "backend": backend,
+        "jobs": jobs,
+        "address": address,
+        "suite": suite.name,
+        "shard": shard,
+        "command": " ".join(getattr(sys, "orig_argv", sys.argv)),
+    }
+    if backend == "local":
+        assert jobs is not None
+        _run_local(todo, results_dir, jobs, progress, sweep)
+    else:
+        _run_ray(todo, results_dir, jobs, progress, sweep, address)
+    return progress

@@ -1,0 +1,416 @@
+"""
+Tests of the benchmark suite (``python -m sb3_trpo_replay benchmark``): suite definitions, one run in-process,
+the local process backend with resume / skip / failure, the Ray backend, and the report. Runs are a few hundred
+steps on Pendulum-v1 / CartPole-v1; no test asserts a return or a speed.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import torch as th
+import yaml
+
+from sb3_trpo_replay.benchmark import report as report_module
+from sb3_trpo_replay.benchmark.runner import (
+    BenchmarkEvalCallback,
+    PhaseTimers,
+    execute_run,
+    find_zoo_entry,
+    instrument,
+    load_monitor,
+    zoo_config_file,
+)
+from sb3_trpo_replay.benchmark.stats import (
+    bootstrap_iqm,
+    bootstrap_probability_of_improvement,
+    iqm,
+    mean_and_standard_error,
+    normalize_per_task,
+    probability_of_improvement,
+    trimmed_mean,
+)
+from sb3_trpo_replay.benchmark.suites import (
+    RunSpec,
+    default_suites_file,
+    load_suite,
+    make_custom_suite,
+    merge_overrides,
+    parse_algo_label,
+)
+from sb3_trpo_replay.benchmark.sweep import SweepProgress, format_duration, plan_sweep, run_sweep, select_shard
+from sb3_trpo_replay.cli import CLIError, main
+
+th.set_num_threads(1)
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+#: A TRPOReplay small enough for a test (a segment of 200 steps, few critic and policy steps)
+TINY_TRPO_REPLAY = {"n_steps": 200, "n_vf_updates": 2, "vf_batch_size": 100, "n_policy_updates": 2}
+#: Evaluation settings of the test suites
+TINY_EVAL = {"eval_freq": 200, "n_eval_episodes": 1, "n_final_eval_episodes": 2, "save_model": True}
+
+
+def write_suites_file(path: Path, suites: dict[str, Any], variants: dict[str, Any] | None = None) -> Path:
+    """A suite file with the test's suites (and the tiny TRPOReplay variant)."""
+    content = {
+        "defaults": TINY_EVAL,
+        "variants": {"trpo_replay": {"tiny": TINY_TRPO_REPLAY, **(variants or {})}},
+        "suites": suites,
+    }
+    path.write_text(yaml.safe_dump(content))
+    return path
+
+
+# ---------------------------------------------------------------------------------------------
+# Suites
+# ---------------------------------------------------------------------------------------------
+
+
+def test_suite_file_defines_the_suites_of_the_issue():
+    core = load_suite("core")
+    assert core.n_timesteps == 1_000_000
+    assert core.labels == ["trpo_replay", "ppo", "trpo"]
+    assert {run.env_id for run in core.runs} == {"Hopper-v5", "Walker2d-v5", "HalfCheetah-v5"}
+    assert len(core.runs) == 3 * 3 * 3
+
+    replay = load_suite("replay")
+    assert replay.labels == ["trpo_replay-rs3", "trpo_replay-rs1"]
+    assert {run.overrides["replay_segments"] for run in replay.runs} == {1, 3}
+    assert {run.env_id for run in replay.runs} == {"Hopper-v5", "Walker2d-v5"}
+
+    ddpg = load_suite("ddpg")
+    assert ddpg.n_timesteps == 300_000 and ddpg.labels == ["trpo_replay", "ddpg"]
+
+    ablations = load_suite("ablations")
+    overrides = {run.label: run.overrides for run in ablations.runs}
+    assert overrides["trpo_replay-rs5"] == {"replay_segments": 5}
+    assert overrides["trpo_replay-state_independent_std"] == {"policy_kwargs": {"state_dependent_std": False}}
+    assert overrides["trpo_replay-adam"] == {"preconditioner": "adam"}
+    assert overrides["trpo_replay-no_barrier"] == {"barrier_coef": 0.0}
+
+    smoke = load_suite("smoke")
+    assert smoke.n_timesteps <= 10_000 and {run.env_id for run in smoke.runs} == {"Pendulum-v1", "CartPole-v1"}
+
+    for suite in (core, replay, ddpg, ablations, smoke):
+        for run in suite.runs:
+            # Evaluation envs never use a training seed; baselines are not given hyper-parameters
+            assert run.eval_seed not in {r.seed for r in suite.runs}
+            assert run.algo == "trpo_replay" or run.overrides == {}
+            assert (run.hyperparams is not None) == (run.algo == "trpo_replay")
+            assert RunSpec.from_dict(run.to_dict()) == run
+    assert core.runs[0].run_id == "core/trpo_replay/Hopper-v5/seed_0"
+
+
+def test_suite_errors(tmp_path):
+    with pytest.raises(CLIError, match="unknown algorithm"):
+        parse_algo_label("dqn_x")
+    path = write_suites_file(
+        tmp_path / "suites.yml",
+        {
+            "bad_variant": {"n_timesteps": 100, "seeds": [0], "envs": ["CartPole-v1"], "algos": ["trpo_replay-nope"]},
+            "seed_clash": {
+                "n_timesteps": 100,
+                "seeds": [0, 5],
+                "eval_seed_offset": 5,
+                "envs": ["CartPole-v1"],
+                "algos": ["ppo"],
+            },
+            "twice": {"n_timesteps": 100, "seeds": [0], "envs": ["CartPole-v1"], "algos": ["ppo", "ppo"]},
+            "unnamed": {
+                "n_timesteps": 100,
+                "seeds": [0],
+                "envs": ["CartPole-v1"],
+                "algos": [{"algo": "ppo", "hyperparams": {"n_steps": 8}}],
+            },
+            "inline": {
+                "n_timesteps": 100,
+                "seeds": [0],
+                "envs": ["CartPole-v1"],
+                "algos": [{"algo": "ppo", "variant": "short", "hyperparams": {"n_steps": 8}, "envs": ["Pendulum-v1"]}],
+            },
+        },
+    )
+    with pytest.raises(CLIError, match="unknown variant"):
+        load_suite("bad_variant", path)
+    with pytest.raises(CLIError, match="must not be training seeds"):
+        load_suite("seed_clash", path)
+    with pytest.raises(CLIError, match="twice"):
+        load_suite("twice", path)
+    with pytest.raises(CLIError, match="needs a `variant` name"):
+        load_suite("unnamed", path)
+    with pytest.raises(CLIError, match="unknown suite"):
+        load_suite("missing", path)
+    (run,) = load_suite("inline", path).runs
+    assert run.label == "ppo-short" and run.overrides == {"n_steps": 8} and run.env_id == "Pendulum-v1"
+    assert run.eval_freq == TINY_EVAL["eval_freq"]
+
+
+def test_merge_overrides_merges_dict_kwargs():
+    base = {"policy_kwargs": "dict(net_arch=dict(pi=[32], vf=[32]))", "n_steps": 100}
+    merged = merge_overrides(base, {"policy_kwargs": {"state_dependent_std": False}, "n_steps": 50})
+    assert merged == {"policy_kwargs": {"net_arch": {"pi": [32], "vf": [32]}, "state_dependent_std": False}, "n_steps": 50}
+    assert base["n_steps"] == 100
+
+
+def test_zoo_entry_lookup():
+    ppo = yaml.safe_load(zoo_config_file("ppo").read_text())
+    entry, note = find_zoo_entry(ppo, "Hopper-v5")
+    assert entry == "Hopper-v4" and "Hopper-v4" in note
+    assert find_zoo_entry(ppo, "CartPole-v1") == ("CartPole-v1", None)
+    entry, note = find_zoo_entry(ppo, "NoSuchTask-v0")
+    assert entry == "default" and "untuned" in note
+    with pytest.raises(KeyError):
+        find_zoo_entry({}, "Hopper-v5")
+
+
+def test_shard_and_progress():
+    suite = make_custom_suite("custom", ["ppo"], ["CartPole-v1"], [0, 1, 2, 3, 4], 100, path=default_suites_file())
+    statuses = plan_sweep(suite, "/nonexistent")
+    assert [s.spec.seed for s in select_shard(statuses, "1/2")] == [1, 3]
+    with pytest.raises(CLIError):
+        select_shard(statuses, "2/2")
+    assert format_duration(3725) == "1:02:05" and format_duration(None) == "?"
+    stream = io.StringIO()
+    progress = SweepProgress("s", total=3, jobs=1, stream=stream)
+    progress.started("a")
+    assert progress.eta() is None
+    progress.finished("a", True)
+    progress.started("b")
+    progress.finished("b", False, "boom")
+    assert progress.eta() is not None and progress.failures == ["b"]
+    text = stream.getvalue()
+    assert "FAILED b" in text and "1/3 done, 0 running, 1 failed, 1 pending" in text and "ETA" in text
+
+
+# ---------------------------------------------------------------------------------------------
+# One run, in-process
+# ---------------------------------------------------------------------------------------------
+
+
+def test_execute_run_trpo_replay_variant(tmp_path):
+    suite = make_custom_suite(
+        "unit", ["trpo_replay-tiny"], ["Pendulum-v1"], [3], 600, path=write_suites_file(tmp_path / "s.yml", {})
+    )
+    (spec,) = suite.runs
+    run_dir = spec.run_dir(tmp_path / "results")
+    summary = execute_run(spec, run_dir, {"backend": "test"})
+    assert run_dir == tmp_path / "results" / "unit" / "trpo_replay-tiny" / "Pendulum-v1" / "seed_3"
+    for name in ("summary.json", "monitor.csv", "evaluations.npz", "model.zip", "config.yml"):
+        assert (run_dir / name).is_file(), name
+    assert json.loads((run_dir / "summary.json").read_text()) == summary
+    assert summary["config"]["algo_kwargs"]["n_steps"] == 200 and summary["eval_seed"] == 10_003
+    assert summary["num_timesteps"] == 600 and summary["final_eval"]["n_episodes"] == 2
+    timing = summary["timing"]
+    assert timing["collect_time_s"] > 0 and timing["train_time_s"] > 0 and timing["env_steps_per_second"] > 0
+    assert timing["collect_share"] + timing["train_share"] + timing["other_share"] == pytest.approx(1.0, abs=1e-6)
+    assert summary["peak_memory_mb"] > 0
+    assert {"sb3-trpo-replay", "stable-baselines3", "torch", "gymnasium", "mujoco"} <= set(summary["versions"])
+    assert summary["fingerprint"] == spec.fingerprint()
+    evaluations = np.load(run_dir / "evaluations.npz")
+    # Periodic evaluations at 200 and 400 steps, the final one at 600
+    assert list(evaluations["timesteps"]) == [200, 400, 600]
+    assert evaluations["results"].shape == (3, 1) and evaluations["final_results"].shape == (2,)
+    steps, returns = load_monitor(run_dir / "monitor.csv")
+    assert len(returns) == 3 and list(steps) == [200, 400, 600]  # Pendulum episodes: 200 steps
+
+
+def test_zoo_baseline_with_vecnormalize_has_frozen_synced_eval_env(tmp_path):
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from sb3_trpo_replay.benchmark.runner import build_zoo_run
+
+    suites_file = write_suites_file(tmp_path / "s.yml", {})
+    (spec,) = make_custom_suite("unit", ["a2c"], ["Pendulum-v1"], [0], 128, path=suites_file).runs
+    run_dir = tmp_path / "run"
+    run_dir.mkdir()
+    built = build_zoo_run(spec, run_dir)
+    # RL-Zoo's a2c Pendulum-v1 entry: normalize: True, 8 envs
+    assert built.config["normalize"] is True and built.n_envs == 8 and built.config["hyperparams_entry"] == "Pendulum-v1"
+    assert isinstance(built.eval_env, VecNormalize)
+    assert not built.eval_env.training and not built.eval_env.norm_reward
+    timers = PhaseTimers()
+    callback = BenchmarkEvalCallback(built.eval_env, 10_000, 1, spec.n_timesteps, timers)
+    with instrument(built.model, timers):
+        built.learn(callback)
+    assert "collect_rollouts" not in vars(built.model) and "train" not in vars(built.model)
+    assert timers.n_collect_calls > 0 and timers.n_train_calls > 0
+    callback.evaluate(1)
+    training_env = built.model.get_vec_normalize_env()
+    np.testing.assert_allclose(built.eval_env.obs_rms.mean, training_env.obs_rms.mean)
+    assert (run_dir / "zoo" / "config.yml").is_file() and len(list((run_dir / "monitor").glob("*.monitor.csv"))) == 8
+
+
+# ---------------------------------------------------------------------------------------------
+# Sweeps: local processes (resume, skip, failures) and Ray
+# ---------------------------------------------------------------------------------------------
+
+
+def test_local_sweep_resume_failure_and_report(tmp_path, capsys):
+    suites_file = write_suites_file(
+        tmp_path / "suites.yml",
+        {
+            "tiny": {
+                "n_timesteps": 400,
+                "seeds": [0],
+                "envs": ["Pendulum-v1"],
+                # ddpg on CartPole crashes (RL-Zoo: action noise needs a Box action space)
+                "algos": ["trpo_replay-tiny", "ppo", {"algo": "ddpg", "envs": ["CartPole-v1"]}],
+            }
+        },
+    )
+    results = tmp_path / "results"
+    # An interrupted earlier attempt: its folder is emptied and the run starts again
+    stale_dir = results / "tiny" / "ppo" / "Pendulum-v1" / "seed_0"
+    stale_dir.mkdir(parents=True)
+    (stale_dir / "junk.txt").write_text("left by a killed run")
+    assert [s.state for s in plan_sweep(load_suite("tiny", suites_file), results)] == ["new", "incomplete", "new"]
+
+    argv = ["benchmark", "run", "--suite", "tiny", "--suites-file", str(suites_file), "--results", str(results)]
+    assert main([*argv, "--jobs", "2"]) == 1
+    captured = capsys.readouterr()
+    assert "FAILED tiny/ddpg/CartPole-v1/seed_0" in captured.err and "ETA" in captured.err
+    done = [results / "tiny" / "trpo_replay-tiny" / "Pendulum-v1" / "seed_0", stale_dir]
+    for run_dir in done:
+        assert (run_dir / "summary.json").is_file() and (run_dir / "log.txt").is_file()
+    assert not (stale_dir / "junk.txt").exists()
+    failed_dir = results / "tiny" / "ddpg" / "CartPole-v1" / "seed_0"
+    failure = json.loads((failed_dir / "FAILED.json").read_text())
+    assert "Box action space" in failure["error"] and "Traceback" in failure["traceback"]
+    assert not (failed_dir / "summary.json").exists()
+    summary = json.loads((stale_dir / "summary.json").read_text())
+    assert summary["sweep"]["jobs"] == 2 and summary["config"]["builder"].startswith("rl_zoo3")
+
+    # Resume: the finished runs are skipped (untouched), the crashed one runs again
+    mtimes = [os.stat(run_dir / "summary.json").st_mtime_ns for run_dir in done]
+    assert main(argv) == 1
+    captured = capsys.readouterr()
+    assert "0 run(s) done, 1 failed, 2 done before" in captured.out
+    assert mtimes == [os.stat(run_dir / "summary.json").st_mtime_ns for run_dir in done]
+    assert main([*argv, "--dry-run"]) == 0
+    assert "done       tiny/ppo/Pendulum-v1/seed_0" in capsys.readouterr().out
+
+    out = tmp_path / "report"
+    assert main(["benchmark", "report", "--results", str(results), "--out", str(out), "--suites-file", str(suites_file)]) == 0
+    text = (out / "tiny.md").read_text()
+    assert "| Pendulum-v1 |" in text and "FAILED: tiny/ddpg/CartPole-v1/seed_0" in text
+    assert (out / "tiny" / "curves_Pendulum-v1.png").read_bytes().startswith(PNG_SIGNATURE)
+
+
+def test_ray_backend(tmp_path):
+    pytest.importorskip("ray")
+    suites_file = write_suites_file(tmp_path / "suites.yml", {})
+    suite = make_custom_suite("ray", ["ppo"], ["CartPole-v1"], [1], 256, settings={"save_model": False}, path=suites_file)
+    stream = io.StringIO()
+    progress = run_sweep(suite, tmp_path / "results", jobs=1, backend="ray", stream=stream, progress_interval=1.0)
+    assert progress.done == 1 and progress.failed == 0, stream.getvalue()
+    run_dir = suite.runs[0].run_dir(tmp_path / "results")
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["sweep"]["backend"] == "ray" and summary["num_timesteps"] >= 256
+    assert (run_dir / "monitor.csv").is_file() and (run_dir / "evaluations.npz").is_file()
+    # Done: a second sweep skips it without starting Ray
+    assert run_sweep(suite, tmp_path / "results", backend="ray", stream=stream).skipped == 1
+
+
+def test_cli_errors(tmp_path, capsys):
+    assert main(["benchmark", "run", "--suite", "core", "--n-timesteps", "1e3"]) == 2
+    assert main(["benchmark", "run", "--algo", "ppo"]) == 2
+    assert main(["benchmark", "run", "--suite", "nope"]) == 2
+    assert main(["benchmark", "report", "--results", str(tmp_path)]) == 2
+    assert main(["benchmark", "list", "--results", str(tmp_path)]) == 0
+    assert "core: 27 runs" in capsys.readouterr().out
+
+
+# ---------------------------------------------------------------------------------------------
+# Report and statistics
+# ---------------------------------------------------------------------------------------------
+
+
+def test_stats():
+    values = np.array([5.0, 1.0, 2.0, 3.0, 4.0, 100.0, -50.0, 0.0])
+    assert trimmed_mean(values) == pytest.approx(np.mean(np.sort(values)[2:6]))
+    assert iqm([np.array([1.0, 2.0]), np.array([3.0, 4.0])]) == pytest.approx(2.5)
+    mean, se, n = mean_and_standard_error([1.0, 2.0, 3.0])
+    assert (mean, n) == (2.0, 3) and se == pytest.approx(np.std([1, 2, 3], ddof=1) / np.sqrt(3))
+    assert mean_and_standard_error([4.0])[1] is None
+    high, low = [np.array([10.0, 11.0, 12.0])], [np.array([0.0, 1.0, 2.0])]
+    assert probability_of_improvement(high, low) == 1.0 and probability_of_improvement(low, high) == 0.0
+    assert probability_of_improvement(high, high) == pytest.approx(0.5)
+    point, lower, upper = bootstrap_iqm([np.arange(10.0), np.arange(10.0) + 1], reps=500)
+    assert lower <= point <= upper
+    point, lower, upper = bootstrap_probability_of_improvement(high, low, reps=200)
+    assert point == lower == upper == 1.0
+    normalized = normalize_per_task({"a": [np.array([0.0, 10.0])], "b": [np.array([5.0])]})
+    np.testing.assert_allclose(normalized["a"][0], [0.0, 1.0])
+    np.testing.assert_allclose(normalized["b"][0], [0.5])
+
+
+def fake_run(results: Path, label: str, env_id: str, seed: int, final: float, speed: float) -> None:
+    """A finished run's files with made-up numbers (what the report reads)."""
+    algo = label.split("-")[0]
+    run_dir = results / "fake" / label / env_id / f"seed_{seed}"
+    run_dir.mkdir(parents=True)
+    steps = np.arange(1, 51) * 2000
+    with (run_dir / "monitor.csv").open("w") as file:
+        file.write("#" + json.dumps({"t_start": 0, "env_id": env_id, "n_envs": 1}) + "\nr,l,t,steps,env\n")
+        for step in steps:
+            file.write(f"{final * step / steps[-1]},2000,{step / 1000},{step},0\n")
+    summary = {
+        "suite": "fake",
+        "label": label,
+        "algo": algo,
+        "variant": None,
+        "env_id": env_id,
+        "seed": seed,
+        "eval_seed": seed + 10_000,
+        "n_timesteps": 100_000,
+        "final_eval": {"mean": final},
+        "eval_return_at": {"100000": final, "300000": None, "1000000": None},
+        "train_return_last_100k": final / 2,
+        "timing": {"env_steps_per_second": speed, "collect_share": 0.6, "train_share": 0.4},
+        "peak_memory_mb": 400.0,
+        "versions": {"rl_zoo3": "2.9.2", "git_commit": "abc"},
+        "host": {"hostname": "test"},
+        "sweep": {"jobs": 2},
+        "config": {
+            "evaluation": {"eval_freq": 50_000, "n_eval_episodes": 5, "n_final_eval_episodes": 10},
+            "hyperparams_file": "/x/ppo.yml",
+            "hyperparams_entry_note": "RL-Zoo has no Hopper-v5 entry: its tuned Hopper-v4 entry is used"
+            if algo == "ppo" and env_id == "Hopper-v5"
+            else None,
+        },
+    }
+    (run_dir / "summary.json").write_text(json.dumps(summary))
+
+
+def test_report_tables_and_plots(tmp_path):
+    results = tmp_path / "results"
+    finals = {"trpo_replay": [300.0, 320.0, 340.0], "ppo": [200.0, 210.0, 220.0], "trpo": [100.0, 400.0, 250.0]}
+    for env_id in ("Hopper-v5", "Walker2d-v5"):
+        for label, values in finals.items():
+            for seed, final in enumerate(values):
+                fake_run(results, label, env_id, seed, final, speed={"trpo_replay": 500.0, "ppo": 1000.0}.get(label, 800.0))
+    out = tmp_path / "out"
+    written = report_module.write_reports(results, out, bootstrap_reps=200)
+    assert out / "fake.md" in written and out / "fake.json" in written
+    text = (out / "fake.md").read_text()
+    mean, se, _ = mean_and_standard_error(finals["trpo_replay"])
+    # Mean +- standard error (seeds), best in bold, ratio to the best baseline, budget, throughput ratio to PPO
+    assert f"**{mean:.1f} ± {se:.1f} (3)**" in text
+    assert "| task | trpo_replay | ppo | trpo | trpo_replay / best baseline |" in text
+    assert f"| {320 / 250:.2f} |" in text
+    assert "Budget: 100k environment steps" in text and "Evaluation return at 100k steps" in text
+    assert "500 (0.50x PPO)" in text and "Hopper-v4 entry is used" in text
+    assert "P(trpo_replay > algorithm)" in text
+    for name in ("curves_Hopper-v5.png", "curves_Walker2d-v5.png", "aggregate.png"):
+        assert (out / "fake" / name).read_bytes().startswith(PNG_SIGNATURE), name
+    numbers = json.loads((out / "fake.json").read_text())
+    assert numbers["tables"]["final"]["Hopper-v5"]["cells"]["ppo"]["mean"] == pytest.approx(210.0)
+    # trpo_replay is better than ppo on every seed of every task
+    assert numbers["aggregate"]["probability_of_improvement"]["ppo"][0] == 1.0
+    assert set(numbers["aggregate"]["iqm"]) == set(finals)
