@@ -1,60 +1,90 @@
 # TRPOReplay hyperparameters, in RL-Zoo format (one top-level key per Gymnasium env id).
 #
-# Read by `python -m sb3_trpo_replay train --env ENV_ID` (and `make train ENV=ENV_ID`):
-#   n_timesteps  total environment steps (`--n-timesteps` on the command line overrides it)
-#   policy       policy class name
+# Read by the RL-Zoo itself: `python -m sb3_trpo_replay zoo train --algo trpo_replay --env ENV_ID`
+# (this file is its default --conf-file), `python -m sb3_trpo_replay train --env ENV_ID` and `make train`
+# (the same, with this project's defaults), and `--conf-file hyperparams/trpo_replay.yml` of any zoo
+# command with trpo_replay registered. See docs/zoo.md.
+#   n_timesteps  total environment steps (`-n` on the command line overrides it)
+#   policy       policy class name (MlpPolicy, or MultiInputPolicy for Dict observations)
 #   n_envs       number of parallel environments (default 1)
-#   everything else is passed as a keyword argument to TRPOReplay(...); `policy_kwargs` and
-#   `kfac_kwargs` may be given as strings such as "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]))",
-#   evaluated with only `dict`, `nn` (torch.nn) and `th` (torch) in scope, as the zoo does.
+#   everything else is a keyword argument of TRPOReplay(...). `policy_kwargs` may be a string such as
+#   "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=nn.Tanh)", evaluated by the zoo (with
+#   `nn` = torch.nn in scope); `kfac_kwargs` must be a YAML mapping (the zoo evaluates no other string).
+#   `learning_rate` may be a zoo schedule string (`lin_1e-2`); `vf_learning_rate` must be a number.
 #
-# The paper uses ONE set of hyperparameters for all tasks and TRPOReplay's constructor defaults
-# are that set, so the MuJoCo entries only give the budget and the policy.
-# Observations are normalised inside the policy (policy kwarg `normalize_observations=True`,
-# the default): do not add the zoo's `normalize: true` (VecNormalize) here.
+# The paper uses ONE set of hyperparameters for all tasks (its table; TRPOReplay's constructor defaults are
+# that set): the MuJoCo entries below are that set, written out so that every run's config.yml records it.
+# K-FAC settings (kfac_kwargs) are left to the constructor's defaults, ACKTR's.
+# Observations are normalised inside the policy (policy kwarg `normalize_observations=True`, saved with
+# the model): do NOT add the zoo's `normalize: true` (VecNormalize) here.
+#
+# Box2D (LunarLander-v3, LunarLanderContinuous-v3) needs the `box2d` extra:
+#   pip install -c constraints.txt -e ".[box2d]"
 
-# MuJoCo (Gymnasium v5 tasks), 1M steps each
-Ant-v5: &mujoco-defaults
+# MuJoCo (Gymnasium v5 tasks), 1M steps each, with the paper's hyper-parameters (Kangin & Pugeault, table
+# of the experiments section; the anchor is reused by every other entry)
+Ant-v5: &paper
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
+  n_steps: 1000                    # TIMESTEPS_PER_BATCH
+  replay_segments: 3               # RBP_CAPACITY
+  learning_rate: !!float 1e-2      # PL_STEP_SIZE (K-FAC step)
+  n_policy_updates: 10             # N_ITER_PL_UPDATE
+  kl_radius: 0.1                   # DELTA
+  barrier_coef: 100.0              # alpha
+  gamma: 0.99
+  gae_lambda: 0.97
+  vf_learning_rate: !!float 1e-3   # VF_STEP_SIZE
+  n_vf_updates: 100                # N_ITER_VF_UPDATE
+  vf_batch_size: 1000
+  # 64-64 tanh actor and critic, std bounded to [MIN_COV_EL, MAX_COV_EL], running observation normalisation
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=nn.Tanh, min_std=0.2, max_std=5.0, normalize_observations=True)"
 
 HalfCheetah-v5:
-  <<: *mujoco-defaults
+  <<: *paper
 
 Hopper-v5:
-  <<: *mujoco-defaults
+  <<: *paper
 
 Humanoid-v5:
-  <<: *mujoco-defaults
+  <<: *paper
 
 HumanoidStandup-v5:
-  <<: *mujoco-defaults
+  <<: *paper
 
 InvertedPendulum-v5:
-  <<: *mujoco-defaults
+  <<: *paper
 
 InvertedDoublePendulum-v5:
-  <<: *mujoco-defaults
+  <<: *paper
 
 Pusher-v5:
-  <<: *mujoco-defaults
+  <<: *paper
 
 Reacher-v5:
-  <<: *mujoco-defaults
+  <<: *paper
 
 Swimmer-v5:
-  <<: *mujoco-defaults
+  <<: *paper
 
 Walker2d-v5:
-  <<: *mujoco-defaults
+  <<: *paper
 
 # Classic control: quick sanity checks, not part of the paper's benchmark
 Pendulum-v1:
+  <<: *paper
   n_timesteps: !!float 1e5
-  policy: 'MlpPolicy'
-  n_envs: 1
 
 CartPole-v1:
+  <<: *paper
   n_timesteps: !!float 1e5
-  policy: 'MlpPolicy'
   n_steps: 500
+
+# Box2D (the `box2d` extra), not part of the paper's benchmark
+LunarLander-v3:
+  <<: *paper
+  n_timesteps: !!float 1e6
+
+LunarLanderContinuous-v3:
+  <<: *paper
+  n_timesteps: !!float 1e6

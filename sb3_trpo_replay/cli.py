@@ -2,17 +2,22 @@
 Command line interface of sb3-trpo-replay.
 
 Run as ``python -m sb3_trpo_replay SUBCOMMAND ...`` or, once installed, ``trpo-replay SUBCOMMAND ...``.
-The only subcommand for now is ``train``: train TRPOReplay on one environment with the
-hyperparameters of ``hyperparams/trpo_replay.yml`` (RL-Zoo format) and save the agent, its
-configuration and a learning curve in the RL-Zoo folder layout::
+``zoo SCRIPT ...`` runs an RL-Zoo script (``train``, ``enjoy``, ``record_video``, the plots) with
+TRPOReplay registered, and ``train ...`` is ``zoo train --algo trpo_replay`` with this project's defaults
+(see :mod:`sb3_trpo_replay.zoo_cli` and ``docs/zoo.md``). Runs land in the RL-Zoo folder layout::
 
     {log_folder}/trpo_replay/{ENV}_{N}/
         {ENV}.zip              the trained agent
         0.monitor.csv, ...     episode statistics, one file per environment copy
-        learning_curve.png     episode return vs environment steps
+        evaluations.npz        evaluation results (--eval-freq), with best_model.zip
+        learning_curve.png     episode return vs environment steps (`train` only)
         {ENV}/config.yml       hyperparameters used (before evaluation of string values)
         {ENV}/args.yml         command line arguments
         {ENV}/command.txt      the command line itself
+
+The functions that read ``hyperparams/trpo_replay.yml`` in-process (:func:`load_hyperparams_file`,
+:func:`prepare_hyperparams`, :func:`split_hyperparams`, ...) build the same ``TRPOReplay`` as the zoo does
+from an entry of the file.
 
 Adding a subcommand (``benchmark``, ``zoo``, ...): write a module exposing a :class:`Subcommand`
 (keep its heavy imports inside ``run`` so that ``--help`` stays fast) and append it in
@@ -48,7 +53,6 @@ __all__ = [
     "parse_hyperparams_overrides",
     "parse_value",
     "prepare_hyperparams",
-    "run_train",
 ]
 
 #: Sub-folder of ``--log-folder`` for this algorithm (RL-Zoo convention: the algorithm's zoo name)
@@ -92,12 +96,16 @@ class Subcommand:
     :param help: one line description, shown by ``--help``
     :param add_arguments: adds the subcommand's options to its (sub)parser
     :param run: runs the subcommand with the parsed arguments, returns the exit status
+    :param pass_unknown_args: the subcommand takes options it does not declare (it hands them to another
+        parser, e.g. the RL-Zoo's): they are passed in ``args.extra_args`` instead of being refused, and
+        its parser has no ``-h`` of its own
     """
 
     name: str
     help: str
     add_arguments: Callable[[argparse.ArgumentParser], None]
     run: Callable[[argparse.Namespace], int]
+    pass_unknown_args: bool = False
 
 
 @dataclass
@@ -480,169 +488,6 @@ def save_run_config(params_dir: Path, hyperparams: dict[str, Any], args: argpars
     return {"config": config_path, "args": args_path, "command": command_path}
 
 
-def _progress_bar_available() -> bool:
-    """
-    :return: whether SB3's progress bar can be shown (it needs ``tqdm`` and ``rich``)
-    """
-    return all(importlib.util.find_spec(name) is not None for name in ("tqdm", "rich"))
-
-
-# ---------------------------------------------------------------------------------------------
-# train
-# ---------------------------------------------------------------------------------------------
-
-
-def add_train_arguments(parser: argparse.ArgumentParser) -> None:
-    """
-    Options of ``train``.
-
-    :param parser: the subcommand's parser
-    """
-    parser.add_argument("--env", required=True, help="Gymnasium environment id, e.g. Walker2d-v5")
-    parser.add_argument(
-        "-n",
-        "--n-timesteps",
-        type=int,
-        default=None,
-        help="total environment steps (default: the hyperparameter file's n_timesteps)",
-    )
-    parser.add_argument("--seed", type=int, default=0, help="random seed of the agent and the environments (default: 0)")
-    parser.add_argument(
-        "-f", "--log-folder", default="logs", help="root of the logs; runs go to LOG_FOLDER/trpo_replay/ (default: logs)"
-    )
-    parser.add_argument(
-        "--hyperparams-file",
-        type=Path,
-        default=None,
-        help=f"RL-Zoo style YAML file (default: hyperparams/{HYPERPARAMS_FILE_NAME} of the repository)",
-    )
-    parser.add_argument(
-        "--n-envs", type=int, default=None, help="number of environment copies (default: the file's n_envs, or 1)"
-    )
-    parser.add_argument(
-        "--device", default=None, help="torch device: cpu, cuda, cuda:1, auto (default: TRPOReplay's own default)"
-    )
-    parser.add_argument(
-        "--no-progress-bar", dest="progress_bar", action="store_false", help="do not show the progress bar during training"
-    )
-    parser.add_argument(
-        "-tb", "--tensorboard-log", default=None, help="TensorBoard log folder (a sub-folder per environment is used)"
-    )
-    parser.add_argument("-v", "--verbose", type=int, default=1, help="verbosity of the algorithm: 0, 1 or 2 (default: 1)")
-    parser.add_argument(
-        "-params",
-        "--hyperparams",
-        nargs="+",
-        action=StoreKeyValues,
-        default={},
-        metavar="KEY=VALUE",
-        help="override hyperparameters of the file, e.g. n_steps=250 preconditioner=adam "
-        "'policy_kwargs=dict(net_arch=[64, 64])' (values: Python literals, else strings)",
-    )
-    parser.add_argument(
-        "--env-kwargs",
-        nargs="+",
-        action=StoreKeyValues,
-        default=None,
-        metavar="KEY=VALUE",
-        help="keyword arguments for gymnasium.make, e.g. ctrl_cost_weight=0.1",
-    )
-    parser.add_argument(
-        "--gym-packages",
-        nargs="+",
-        default=[],
-        metavar="MODULE",
-        help="modules to import before making the environment (to register extra environments)",
-    )
-
-
-def run_train(args: argparse.Namespace) -> int:
-    """
-    The ``train`` command: read the environment's hyperparameters, train ``TRPOReplay``, save
-    the agent, the configuration and the learning curve in the RL-Zoo layout.
-
-    :param args: the parsed command line (see :func:`add_train_arguments`)
-    :return: exit status (0 on success, 130 when interrupted: the agent is still saved)
-    :raises CLIError: for a bad environment id, a missing entry or invalid hyperparameters
-    """
-    for module in args.gym_packages:
-        try:
-            importlib.import_module(module)
-        except ImportError as e:
-            raise CLIError(f"could not import gym package {module!r}: {e}") from e
-
-    hyperparams_file = args.hyperparams_file if args.hyperparams_file is not None else default_hyperparams_file()
-    # Saved in args.yml: record which file was actually used
-    args.hyperparams_file = hyperparams_file
-    entry = get_env_hyperparams(load_hyperparams_file(hyperparams_file), args.env, hyperparams_file)
-    check_env_id(args.env)
-    hyperparams = prepare_hyperparams(entry, args.hyperparams, n_timesteps=args.n_timesteps, n_envs=args.n_envs)
-    config = split_hyperparams(hyperparams)
-
-    # Imported here: the algorithm (and torch) are only needed to actually train
-    from stable_baselines3.common.env_util import make_vec_env
-
-    from sb3_trpo_replay import TRPOReplay
-    from sb3_trpo_replay.plotting import plot_learning_curve
-
-    check_algo_kwargs(TRPOReplay, config.algo_kwargs)
-
-    env_name = env_name_for_paths(args.env)
-    run_dir = create_run_dir(Path(args.log_folder) / ALGO_NAME, env_name)
-    saved = save_run_config(run_dir / env_name, hyperparams, args)
-    print(f"Log path: {run_dir}")
-
-    progress_bar = bool(args.progress_bar)
-    if progress_bar and not _progress_bar_available():
-        print("tqdm and rich are not installed (pip install 'sb3-trpo-replay[extra]'): no progress bar", file=sys.stderr)
-        progress_bar = False
-    tensorboard_log = None if args.tensorboard_log is None else os.path.join(args.tensorboard_log, env_name)
-
-    env = make_vec_env(args.env, n_envs=config.n_envs, seed=args.seed, monitor_dir=str(run_dir), env_kwargs=args.env_kwargs)
-    exit_status = 0
-    try:
-        device_kwargs = {} if args.device is None else {"device": args.device}
-        model = TRPOReplay(
-            config.policy,
-            env,
-            seed=args.seed,
-            verbose=args.verbose,
-            tensorboard_log=tensorboard_log,
-            **device_kwargs,
-            **config.algo_kwargs,
-        )
-        try:
-            model.learn(total_timesteps=config.n_timesteps, progress_bar=progress_bar)
-        except KeyboardInterrupt:
-            print("Interrupted: saving the agent trained so far", file=sys.stderr)
-            exit_status = 130
-        model_path = run_dir / f"{env_name}.zip"
-        model.save(model_path)
-    finally:
-        # Also flushes and closes the monitor files
-        env.close()
-
-    curve_path = run_dir / "learning_curve.png"
-    plot_learning_curve(run_dir, curve_path, title=f"TRPOReplay on {args.env} (seed {args.seed})")
-
-    print(f"Saved agent to {model_path}")
-    print(f"Monitor logs (*.monitor.csv) in {run_dir}")
-    print(f"Learning curve: {curve_path}")
-    print(f"Hyperparameters: {saved['config']}")
-    print(f"Command line arguments: {saved['args']}")
-    if tensorboard_log is not None:
-        print(f"TensorBoard logs in {tensorboard_log}")
-    return exit_status
-
-
-TRAIN = Subcommand(
-    name="train",
-    help="train TRPOReplay on one environment (hyperparameters from hyperparams/trpo_replay.yml)",
-    add_arguments=add_train_arguments,
-    run=run_train,
-)
-
-
 # ---------------------------------------------------------------------------------------------
 # Entry point
 # ---------------------------------------------------------------------------------------------
@@ -655,8 +500,9 @@ def get_subcommands() -> list[Subcommand]:
     :return: the subcommands, in ``--help`` order
     """
     from sb3_trpo_replay.benchmark.cli import BENCHMARK
+    from sb3_trpo_replay.zoo_cli import TRAIN, ZOO
 
-    return [TRAIN, BENCHMARK]
+    return [TRAIN, ZOO, BENCHMARK]
 
 
 def _version() -> str:
@@ -699,9 +545,14 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
     for subcommand in get_subcommands():
-        subparser = subparsers.add_parser(subcommand.name, help=subcommand.help, description=subcommand.help)
+        subparser = subparsers.add_parser(
+            subcommand.name,
+            help=subcommand.help,
+            description=subcommand.help,
+            add_help=not subcommand.pass_unknown_args,
+        )
         subcommand.add_arguments(subparser)
-        subparser.set_defaults(_run=subcommand.run)
+        subparser.set_defaults(_run=subcommand.run, _pass_unknown_args=subcommand.pass_unknown_args)
     return parser
 
 
@@ -713,7 +564,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     :return: exit status (2 for a usage or configuration error)
     """
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args, extra_args = parser.parse_known_args(argv)
+    if extra_args and not getattr(args, "_pass_unknown_args", False):
+        parser.error(f"unrecognized arguments: {' '.join(extra_args)}")
+    args.extra_args = extra_args
     run: Callable[[argparse.Namespace], int] | None = getattr(args, "_run", None)
     if run is None:
         parser.print_help(sys.stderr)

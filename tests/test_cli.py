@@ -1,4 +1,7 @@
-"""Tests of the ``train`` command line, the hyperparameter file and the learning-curve plot."""
+"""Tests of the command line (``train``, subcommand parsing), the hyperparameter file helpers and the learning-curve plot.
+
+The ``zoo`` subcommand and the RL-Zoo's reading of the hyperparameter file are tested in ``test_zoo.py``.
+"""
 
 from __future__ import annotations
 
@@ -15,10 +18,11 @@ import numpy as np
 import pytest
 import yaml
 
-from sb3_trpo_replay import TRPOReplay
+from sb3_trpo_replay import TRPOReplay, cli
 from sb3_trpo_replay.cli import (
     ZOO_KEYS,
     CLIError,
+    Subcommand,
     build_parser,
     create_run_dir,
     default_hyperparams_file,
@@ -110,10 +114,13 @@ def test_hyperparams_file_entries() -> None:
         raw = yaml.safe_load(file)
     assert isinstance(raw, dict)
     entries = load_hyperparams_file(HYPERPARAMS_FILE)
-    assert set(entries) == {*MUJOCO_ENVS, "Pendulum-v1", "CartPole-v1"}
+    assert set(entries) == {*MUJOCO_ENVS, "Pendulum-v1", "CartPole-v1", "LunarLander-v3", "LunarLanderContinuous-v3"}
 
     for env_id in MUJOCO_ENVS:
-        assert entries[env_id] == {"n_timesteps": 1_000_000, "policy": "MlpPolicy"}, env_id
+        # One set of hyper-parameters for every task (the paper's), 1M steps
+        assert entries[env_id] == entries["Ant-v5"], env_id
+        assert entries[env_id]["n_timesteps"] == 1_000_000, env_id
+        assert entries[env_id]["policy"] == "MlpPolicy", env_id
     assert entries["Pendulum-v1"]["n_timesteps"] == 100_000
     assert entries["CartPole-v1"]["n_timesteps"] == 100_000
     assert entries["CartPole-v1"]["n_steps"] == 500
@@ -206,32 +213,34 @@ def test_parse_hyperparams_overrides() -> None:
         parse_hyperparams_overrides(["n-steps=3"])
 
 
-def test_parser_hyperparams_option() -> None:
-    parser = build_parser()
-    args = parser.parse_args(
-        ["train", "--env", "CartPole-v1", "--hyperparams", "n_steps=250", "n_vf_updates=5", "--seed", "3", "-n", "1000"]
+def test_parser_passes_unknown_options_to_passthrough_subcommands(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # `train` hands its options to rl_zoo3's own parser, unparsed and in order
+    args, extra_args = build_parser().parse_known_args(
+        ["train", "--env", "CartPole-v1", "-n", "1000", "-params", "n_steps:250"]
     )
     assert args.command == "train"
-    assert args.hyperparams == {"n_steps": 250, "n_vf_updates": 5}
-    assert args.seed == 3
-    assert args.n_timesteps == 1000
-    assert args.progress_bar is True
-    assert args.log_folder == "logs"
+    assert extra_args == ["--env", "CartPole-v1", "-n", "1000", "-params", "n_steps:250"]
 
-    # Repeated options accumulate; zoo-style short options
-    args = parser.parse_args(["train", "--env", "X", "-params", "a=1", "--hyperparams", "b=2", "--no-progress-bar"])
-    assert args.hyperparams == {"a": 1, "b": 2}
-    assert args.progress_bar is False
+    seen: dict[str, list[str]] = {}
 
-    # Defaults
-    args = parser.parse_args(["train", "--env", "X"])
-    assert args.hyperparams == {}
-    assert args.n_timesteps is None
-    assert args.device is None
+    def run(args: Any) -> int:
+        seen[args.command] = args.extra_args
+        return 0
 
+    strict = Subcommand(name="strict", help="h", add_arguments=lambda parser: parser.add_argument("--a"), run=run)
+    loose = Subcommand(name="loose", help="h", add_arguments=lambda parser: None, run=run, pass_unknown_args=True)
+    monkeypatch.setattr(cli, "get_subcommands", lambda: [strict, loose])
+    assert main(["loose", "--anything", "1", "-h"]) == 0
+    assert seen["loose"] == ["--anything", "1", "-h"]
+    assert main(["strict", "--a", "1"]) == 0
+    assert seen["strict"] == []
+    # A subcommand that declares its options still refuses others
     with pytest.raises(SystemExit) as excinfo:
-        parser.parse_args(["train", "--env", "X", "--hyperparams", "n_steps"])
+        main(["strict", "--b", "2"])
     assert excinfo.value.code == 2
+    assert "unrecognized arguments: --b 2" in capsys.readouterr().err
 
 
 def test_prepare_and_split_hyperparams() -> None:
@@ -304,24 +313,16 @@ def test_unknown_gymnasium_env(tmp_path: Path, capsys: pytest.CaptureFixture[str
     # An entry in the file, but no such environment in Gymnasium
     hyperparams_file = tmp_path / "hp.yml"
     hyperparams_file.write_text("NotRegistered-v3:\n  n_timesteps: 1000\n  policy: 'MlpPolicy'\n")
-    status = main(["train", "--env", "NotRegistered-v3", "--hyperparams-file", str(hyperparams_file), "-f", str(tmp_path)])
+    status = main(["train", "--env", "NotRegistered-v3", "--conf-file", str(hyperparams_file), "-f", str(tmp_path)])
     assert status != 0
     err = capsys.readouterr().err
     assert "unknown Gymnasium environment 'NotRegistered-v3'" in err
 
 
 def test_missing_hyperparams_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    status = main(["train", "--env", "CartPole-v1", "--hyperparams-file", str(tmp_path / "nope.yml")])
+    status = main(["train", "--env", "CartPole-v1", "--conf-file", str(tmp_path / "nope.yml")])
     assert status != 0
     assert "hyperparameter file not found" in capsys.readouterr().err
-
-
-def test_unknown_trpo_replay_argument(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    status = main(["train", "--env", "CartPole-v1", "-f", str(tmp_path / "logs"), "--hyperparams", "not_an_argument=1"])
-    assert status != 0
-    err = capsys.readouterr().err
-    assert "unknown TRPOReplay argument(s): not_an_argument" in err
-    assert not (tmp_path / "logs").exists()
 
 
 def test_missing_env_subprocess(tmp_path: Path) -> None:
@@ -407,25 +408,11 @@ def _subprocess_env() -> dict[str, str]:
 
 
 def test_train_end_to_end(tmp_path: Path) -> None:
+    # `train` is `zoo train --algo trpo_replay --seed 0 --device cpu -P`, plus the learning curve
     log_folder = tmp_path / "logs"
-    command = [
-        sys.executable,
-        "-m",
-        "sb3_trpo_replay",
-        "train",
-        "--env",
-        "CartPole-v1",
-        "--n-timesteps",
-        "1000",
-        "--seed",
-        "0",
-        "--log-folder",
-        str(log_folder),
-        "--no-progress-bar",
-        "--hyperparams",
-        "n_steps=250",
-        "n_vf_updates=5",
-    ]
+    command = [sys.executable, "-m", "sb3_trpo_replay", "train", "--env", "CartPole-v1", "--n-timesteps", "1000"]
+    command += ["--log-folder", str(log_folder), "--eval-freq", "500", "--eval-episodes", "1", "--num-threads", "1"]
+    command += ["-params", "n_steps:250", "n_vf_updates:5"]
     # Run from another directory: the hyperparameter file is found relative to the package
     result = subprocess.run(command, capture_output=True, text=True, timeout=300, cwd=tmp_path, env=_subprocess_env())
     assert result.returncode == 0, f"stdout:\n{result.stdout}\nstderr:\n{result.stderr}"
@@ -433,27 +420,33 @@ def test_train_end_to_end(tmp_path: Path) -> None:
     run_dir = log_folder / "trpo_replay" / "CartPole-v1_1"
     model_path = run_dir / "CartPole-v1.zip"
     assert model_path.is_file()
+    assert (run_dir / "evaluations.npz").is_file() and (run_dir / "best_model.zip").is_file()
     monitor_files = sorted(run_dir.glob("*.monitor.csv"))
     assert monitor_files, f"no monitor file in {run_dir}"
     assert len(monitor_files[0].read_text().splitlines()) > 2  # header lines + at least one episode
     png = run_dir / "learning_curve.png"
     assert png.read_bytes().startswith(PNG_SIGNATURE)
-    assert str(model_path) in result.stdout
+    assert f"Saving to {run_dir}" in result.stdout
     assert str(png) in result.stdout
 
+    # The zoo's files, as `zoo train` writes them
     with (run_dir / "CartPole-v1" / "config.yml").open() as file:
-        config = yaml.safe_load(file)
-    assert config["n_timesteps"] == 1000
+        config = dict(yaml.load(file, Loader=yaml.UnsafeLoader))
+    assert config["n_timesteps"] == 100_000  # the file's; -n overrides it without being saved here
     assert config["n_steps"] == 250
     assert config["n_vf_updates"] == 5
     assert config["policy"] == "MlpPolicy"
     with (run_dir / "CartPole-v1" / "args.yml").open() as file:
-        saved_args = yaml.safe_load(file)
+        saved_args = dict(yaml.load(file, Loader=yaml.UnsafeLoader))
     assert saved_args["env"] == "CartPole-v1"
-    assert saved_args["seed"] == 0
+    assert saved_args["n_timesteps"] == 1000
     assert saved_args["algo"] == "trpo_replay"
+    # This project's defaults
+    assert saved_args["seed"] == 0
+    assert saved_args["device"] == "cpu"
+    assert saved_args["progress"] is True
     assert saved_args["hyperparams"] == {"n_steps": 250, "n_vf_updates": 5}
-    assert Path(saved_args["hyperparams_file"]) == HYPERPARAMS_FILE
+    assert Path(saved_args["conf_file"]) == HYPERPARAMS_FILE
 
     # The saved agent loads and acts
     model = TRPOReplay.load(model_path, device="cpu")

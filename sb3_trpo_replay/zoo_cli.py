@@ -1,0 +1,467 @@
+"""
+The ``zoo`` and ``train`` subcommands: RL-Zoo (``rl_zoo3``) entry points with TRPOReplay registered.
+
+``python -m sb3_trpo_replay zoo SCRIPT [rl_zoo3 options]`` (or ``trpo-replay zoo ...``) registers
+``trpo_replay`` in rl_zoo3 (:func:`sb3_trpo_replay.zoo.register`) and runs the zoo's own ``SCRIPT``
+(``train``, ``enjoy``, ``record_video``, ``plot_train``, ``all_plots``, ``plot_from_file``) with the
+options as given, so they mean what the zoo documents. Added in front of them, and so overridden by
+any option given (the zoo's parser keeps the last value):
+
+- every script but ``plot_from_file``: ``--algo trpo_replay`` (``--algos`` for ``all_plots``);
+- ``train`` with ``--algo trpo_replay``: ``--conf-file hyperparams/trpo_replay.yml`` (the repository's);
+- ``train -optimize`` (or ``--trial-id``) with ``--algo trpo_replay``: ``--storage
+  sqlite:///LOG_FOLDER/trpo_replay/optuna.db`` and ``--study-name trpo_replay-ENV``, so that the study
+  is kept in a SQLite file and a second run continues it.
+
+``plot_train``, ``all_plots`` and ``plot_from_file`` also take ``--save-figures DIR`` (this package's,
+taken out before the zoo sees the options): the figures are written there as PNG instead of shown, for
+machines without a display.
+
+``python -m sb3_trpo_replay train [rl_zoo3 train options]`` (``make train``) is ``zoo train`` with this
+project's defaults in front: ``--algo trpo_replay --seed 0 --device cpu -P``; ``--no-progress-bar``
+drops ``-P``. After a training run it also writes ``learning_curve.png`` in the run's folder.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from sb3_trpo_replay.cli import (
+    CLIError,
+    Subcommand,
+    check_env_id,
+    default_hyperparams_file,
+    env_name_for_paths,
+    get_env_hyperparams,
+    get_latest_run_id,
+    load_hyperparams_file,
+)
+
+__all__ = [
+    "SCRIPTS",
+    "TRAIN",
+    "TRAIN_DEFAULTS",
+    "ZOO",
+    "default_storage",
+    "default_study_name",
+    "run_zoo_script",
+    "train_argv",
+    "zoo_argv",
+]
+
+#: The zoo's algorithm name of TRPOReplay (same as :data:`sb3_trpo_replay.zoo.ALGO_NAME`, without importing it)
+ALGO_NAME = "trpo_replay"
+
+#: The zoo scripts this command runs, with a one line description
+SCRIPTS: dict[str, str] = {
+    "train": "train an agent, or tune its hyperparameters with -optimize (rl_zoo3 train)",
+    "enjoy": "run a trained agent (rl_zoo3 enjoy)",
+    "record_video": "record a video of a trained agent (python -m rl_zoo3.record_video)",
+    "plot_train": "plot training episode returns from the monitor files (rl_zoo3 plot_train)",
+    "all_plots": "plot and tabulate evaluation results of several runs (rl_zoo3 all_plots)",
+    "plot_from_file": "plot results saved by all_plots -o (rl_zoo3 plot_from_file)",
+}
+#: The option that names the algorithm, by script (added with ``trpo_replay`` in front of the options)
+ALGO_OPTIONS: dict[str, str] = {
+    "train": "--algo",
+    "enjoy": "--algo",
+    "record_video": "--algo",
+    "plot_train": "--algo",
+    "all_plots": "--algos",
+}
+#: Scripts that make figures (take ``--save-figures DIR``)
+PLOT_SCRIPTS = ("plot_train", "all_plots", "plot_from_file")
+#: Defaults that ``train`` puts in front of ``zoo train``'s options (``-P`` is added unless ``--no-progress-bar``)
+TRAIN_DEFAULTS = ("--algo", ALGO_NAME, "--seed", "0", "--device", "cpu")
+#: SQLite file of the default Optuna storage, under ``LOG_FOLDER``
+STUDY_DB = Path(ALGO_NAME) / "optuna.db"
+
+
+class _ParseError(Exception):
+    """Raised instead of exiting by :class:`_QuietParser`."""
+
+
+class _QuietParser(argparse.ArgumentParser):
+    """A parser that raises instead of printing and exiting: the zoo reports bad options itself."""
+
+    def error(self, message: str) -> Any:  # type: ignore[override]
+        raise _ParseError(message)
+
+
+def _train_options_parser() -> argparse.ArgumentParser:
+    """
+    The few options of ``rl_zoo3 train`` that the defaults depend on, with the zoo's names and defaults.
+    Abbreviations resolve as in the zoo's parser: these names are a subset of its option strings.
+
+    :return: the parser (``parse_known_args`` ignores every other option)
+    """
+    parser = _QuietParser(add_help=False)
+    parser.add_argument("-h", "--help", action="store_true")
+    parser.add_argument("--algo", default="ppo")
+    parser.add_argument("--env", default="CartPole-v1")
+    parser.add_argument("-f", "--log-folder", default="logs")
+    parser.add_argument("-conf", "--conf-file", default=None)
+    parser.add_argument("-optimize", "--optimize-hyperparameters", action="store_true")
+    parser.add_argument("--storage", default=None)
+    parser.add_argument("--study-name", default=None)
+    parser.add_argument("--trial-id", default=None)
+    parser.add_argument("-uuid", "--uuid", action="store_true")
+    parser.add_argument("--gym-packages", nargs="+", default=[])
+    return parser
+
+
+def _parse_train_options(argv: Sequence[str]) -> argparse.Namespace | None:
+    """
+    :param argv: ``rl_zoo3 train`` options
+    :return: the options the defaults depend on, or None when they do not parse (the zoo will say why)
+    """
+    try:
+        known, _ = _train_options_parser().parse_known_args(list(argv))
+    except _ParseError:
+        return None
+    return known
+
+
+def default_storage(log_folder: str | os.PathLike[str]) -> str:
+    """
+    :param log_folder: the zoo's ``--log-folder``
+    :return: the SQLite URL of the default study store, ``sqlite:///<absolute LOG_FOLDER>/trpo_replay/optuna.db``
+    """
+    return "sqlite:///" + str((Path(log_folder) / STUDY_DB).resolve())
+
+
+def default_study_name(env_id: str) -> str:
+    """
+    :param env_id: the environment id
+    :return: the default study name, ``trpo_replay-ENV``
+    """
+    return f"{ALGO_NAME}-{env_name_for_paths(env_id)}"
+
+
+def zoo_argv(script: str, argv: Sequence[str]) -> list[str]:
+    """
+    The options handed to the zoo's ``script``: this package's defaults (see the module's docstring) in
+    front of ``argv``, so that ``argv`` overrides them.
+
+    :param script: one of :data:`SCRIPTS`
+    :param argv: the options as given
+    :return: the options with the defaults
+    """
+    argv = list(argv)
+    if script in ALGO_OPTIONS:
+        argv = [ALGO_OPTIONS[script], ALGO_NAME, *argv]
+    if script != "train":
+        return argv
+    known = _parse_train_options(argv)
+    if known is None or known.help or known.algo != ALGO_NAME:
+        return argv
+    defaults: list[str] = []
+    if known.conf_file is None:
+        defaults += ["--conf-file", str(default_hyperparams_file())]
+    if known.optimize_hyperparameters or known.trial_id is not None:
+        if known.storage is None:
+            defaults += ["--storage", default_storage(known.log_folder)]
+        if known.study_name is None:
+            defaults += ["--study-name", default_study_name(known.env)]
+    return [*defaults, *argv]
+
+
+def train_argv(argv: Sequence[str]) -> list[str]:
+    """
+    The ``zoo train`` options of ``python -m sb3_trpo_replay train``: :data:`TRAIN_DEFAULTS` and ``-P``
+    (unless ``--no-progress-bar`` is given, which is taken out) in front of ``argv``.
+
+    :param argv: the options as given to ``train``
+    :return: the options for ``zoo train`` (before :func:`zoo_argv`'s defaults)
+    """
+    argv = list(argv)
+    progress_bar = "--no-progress-bar" not in argv
+    argv = [arg for arg in argv if arg != "--no-progress-bar"]
+    return [*TRAIN_DEFAULTS, *(["-P"] if progress_bar else []), *argv]
+
+
+def _check_train(argv: Sequence[str]) -> None:
+    """
+    Report, before the zoo starts, the mistakes that the zoo would only report with a traceback: a
+    missing hyperparameter file, no entry for the environment, an environment Gymnasium does not know.
+    Only for ``--algo trpo_replay`` (other algorithms are left to the zoo).
+
+    :param argv: the options for the zoo (with the defaults)
+    :raises CLIError: for any of those mistakes
+    """
+    known = _parse_train_options(argv)
+    if known is None or known.help or known.algo != ALGO_NAME:
+        return
+    import importlib
+
+    for module in known.gym_packages:
+        try:
+            importlib.import_module(module)
+        except ImportError as error:
+            raise CLIError(f"could not import gym package {module!r}: {error}") from error
+    conf_file = known.conf_file
+    if conf_file is not None and conf_file.endswith((".yml", ".yaml")):
+        entries = load_hyperparams_file(conf_file)
+        if known.env not in entries and "default" not in entries and "atari" not in entries:
+            get_env_hyperparams(entries, known.env, conf_file)
+    import rl_zoo3.import_envs  # noqa: F401  (registers the zoo's extra environments, as its train does)
+
+    check_env_id(known.env)
+    if known.storage is not None and known.storage.startswith("sqlite:///"):
+        # SQLite creates the file, not its folder
+        Path(known.storage[len("sqlite:///") :]).parent.mkdir(parents=True, exist_ok=True)
+
+
+def _entry_point(script: str) -> Callable[[], Any]:
+    """
+    :param script: one of :data:`SCRIPTS`
+    :return: the zoo's function that runs it (imported here: the zoo is only needed to run it)
+    """
+    if script == "train":
+        from rl_zoo3.train import train
+
+        return train
+    if script == "enjoy":
+        from rl_zoo3.enjoy import enjoy
+
+        return enjoy
+    if script == "record_video":
+        import runpy
+
+        # A script without a function: run it as `python -m rl_zoo3.record_video` would
+        return lambda: runpy.run_module("rl_zoo3.record_video", run_name="__main__")
+    if script in PLOT_SCRIPTS:
+        from rl_zoo3 import plots
+
+        return getattr(plots, script)  # type: ignore[no-any-return]
+    raise CLIError(f"unknown zoo script {script!r}; choose one of {', '.join(SCRIPTS)}")
+
+
+def _pop_save_figures(argv: list[str]) -> tuple[list[str], Path | None]:
+    """
+    :param argv: options of a plot script
+    :return: the options without ``--save-figures DIR`` / ``--save-figures=DIR``, and ``DIR`` (None if absent)
+    :raises CLIError: when ``--save-figures`` has no value
+    """
+    out: list[str] = []
+    folder: Path | None = None
+    items = iter(argv)
+    for arg in items:
+        if arg == "--save-figures":
+            value = next(items, None)
+            if value is None:
+                raise CLIError("--save-figures needs a folder")
+            folder = Path(value)
+        elif arg.startswith("--save-figures="):
+            folder = Path(arg.split("=", 1)[1])
+        else:
+            out.append(arg)
+    return out, folder
+
+
+def _save_open_figures(folder: Path) -> list[Path]:
+    """
+    Write every open matplotlib figure to ``folder`` as ``<figure label>.png`` and close it.
+
+    :param folder: where to write them (created)
+    :return: the written files
+    """
+    from matplotlib import pyplot as plt
+
+    folder.mkdir(parents=True, exist_ok=True)
+    written = []
+    for number in plt.get_fignums():
+        figure = plt.figure(number)
+        name = re.sub(r"[^A-Za-z0-9._-]+", "_", str(figure.get_label()) or f"figure_{number}").strip("_")
+        path = folder / f"{name or f'figure_{number}'}.png"
+        figure.savefig(path)
+        written.append(path)
+        plt.close(figure)
+    return written
+
+
+def run_zoo_script(script: str, argv: Sequence[str], prog: str | None = None) -> int:
+    """
+    Register TRPOReplay in rl_zoo3 and run the zoo's ``script`` with ``argv`` (after :func:`zoo_argv`).
+
+    :param script: one of :data:`SCRIPTS`
+    :param argv: the zoo options
+    :param prog: program name in the zoo's usage and help messages
+    :return: exit status (the zoo's argparse exit status for ``--help`` or bad options)
+    :raises CLIError: for an unknown script, or a mistake found by the checks of ``train``
+    """
+    if script not in SCRIPTS:
+        raise CLIError(f"unknown zoo script {script!r}; choose one of {', '.join(SCRIPTS)}")
+    from sb3_trpo_replay.zoo import register
+
+    try:
+        register()
+    except ImportError as error:
+        raise CLIError(str(error)) from error
+
+    argv = zoo_argv(script, argv)
+    figures_folder = None
+    if script in PLOT_SCRIPTS:
+        argv, figures_folder = _pop_save_figures(argv)
+        if figures_folder is not None:
+            import matplotlib
+
+            # No window: figures are saved below
+            matplotlib.use("Agg")
+    if script == "train":
+        _check_train(argv)
+
+    entry_point = _entry_point(script)
+    saved_argv = sys.argv
+    sys.argv = [prog or f"{_prog_name()} zoo {script}", *argv]
+    try:
+        entry_point()
+    except SystemExit as exit_:
+        code = exit_.code
+        return code if isinstance(code, int) else (0 if code is None else 1)
+    finally:
+        sys.argv = saved_argv
+    if figures_folder is not None:
+        for path in _save_open_figures(figures_folder):
+            print(f"Saved {path}")
+    return 0
+
+
+def _prog_name() -> str:
+    """
+    :return: the program name for usage messages (``python -m sb3_trpo_replay`` or the script's name)
+    """
+    from sb3_trpo_replay.cli import _prog_name as cli_prog_name
+
+    return cli_prog_name()
+
+
+# ---------------------------------------------------------------------------------------------
+# zoo
+# ---------------------------------------------------------------------------------------------
+
+
+def _zoo_usage(prog: str) -> str:
+    """
+    :param prog: the command that runs the scripts (``python -m sb3_trpo_replay zoo``)
+    :return: the help text of ``zoo``
+    """
+    lines = [
+        f"usage: {prog} SCRIPT [rl_zoo3 options]",
+        "",
+        "Run an RL-Zoo (rl_zoo3) script with TRPOReplay registered as --algo trpo_replay.",
+        "",
+        "scripts:",
+        *(f"  {name:<15} {help_}" for name, help_ in SCRIPTS.items()),
+        "",
+        f"`{prog} SCRIPT --help` lists the script's options (the zoo's). Defaults added in front of them:",
+        "  --algo trpo_replay; for train with trpo_replay: --conf-file hyperparams/trpo_replay.yml, and with",
+        "  -optimize: --storage sqlite:///LOG_FOLDER/trpo_replay/optuna.db --study-name trpo_replay-ENV.",
+        "  Plot scripts also take --save-figures DIR (write PNG files instead of showing the figures).",
+        "See docs/zoo.md.",
+    ]
+    return "\n".join(lines)
+
+
+def add_zoo_arguments(parser: argparse.ArgumentParser) -> None:
+    """
+    Options of ``zoo``: the script's name; everything after it is passed to the zoo.
+
+    :param parser: the subcommand's parser (made without ``-h``: the zoo answers ``SCRIPT --help``)
+    """
+    parser.add_argument("script", nargs="?", default=None, help=f"one of {', '.join(SCRIPTS)}")
+
+
+def run_zoo(args: argparse.Namespace) -> int:
+    """
+    The ``zoo`` command.
+
+    :param args: the parsed command line; ``args.extra_args`` holds the zoo options
+    :return: exit status
+    """
+    extra_args: list[str] = list(getattr(args, "extra_args", []))
+    prog = f"{_prog_name()} zoo"
+    if args.script is None or args.script in ("help", "-h", "--help"):
+        wants_help = args.script is not None or any(arg in ("-h", "--help") for arg in extra_args)
+        print(_zoo_usage(prog), file=sys.stdout if wants_help else sys.stderr)
+        return 0 if wants_help else 2
+    return run_zoo_script(args.script, extra_args, prog=f"{prog} {args.script}")
+
+
+ZOO = Subcommand(
+    name="zoo",
+    help="run an RL-Zoo script (train, enjoy, record_video, plot_train, all_plots, ...) with trpo_replay registered",
+    add_arguments=add_zoo_arguments,
+    run=run_zoo,
+    pass_unknown_args=True,
+)
+
+
+# ---------------------------------------------------------------------------------------------
+# train
+# ---------------------------------------------------------------------------------------------
+
+
+def add_train_arguments(parser: argparse.ArgumentParser) -> None:
+    """
+    ``train`` takes ``rl_zoo3 train``'s options (passed on unparsed) and ``--no-progress-bar``.
+
+    :param parser: the subcommand's parser
+    """
+
+
+def _newest_run_dir(argv: Sequence[str]) -> Path | None:
+    """
+    :param argv: the options given to ``zoo train`` (with the defaults)
+    :return: the newest run folder of that algorithm and environment, None when there is none or the run
+        did not train (``--help``, ``-optimize``, ``-uuid`` folders)
+    """
+    known = _parse_train_options(argv)
+    if known is None or known.help or known.optimize_hyperparameters or known.uuid:
+        return None
+    env_name = env_name_for_paths(known.env)
+    log_path = Path(known.log_folder) / known.algo
+    run_id = get_latest_run_id(log_path, env_name)
+    return log_path / f"{env_name}_{run_id}" if run_id > 0 else None
+
+
+def run_train(args: argparse.Namespace) -> int:
+    """
+    The ``train`` command: ``zoo train`` with :data:`TRAIN_DEFAULTS` (and ``-P``), then the learning curve.
+
+    :param args: the parsed command line; ``args.extra_args`` holds the zoo options
+    :return: exit status
+    """
+    argv = train_argv(getattr(args, "extra_args", []))
+    if any(arg in ("-h", "--help") for arg in argv):
+        print(
+            f"{_prog_name()} train = {_prog_name()} zoo train {' '.join(TRAIN_DEFAULTS)} -P [options below]\n"
+            "(--no-progress-bar drops -P; a learning_curve.png is written in the run folder). Options of rl_zoo3 train:\n"
+        )
+    status = run_zoo_script("train", argv, prog=f"{_prog_name()} train")
+    if status != 0:
+        return status
+    run_dir = _newest_run_dir(zoo_argv("train", argv))
+    if run_dir is not None and any(run_dir.glob("*monitor.csv")):
+        from sb3_trpo_replay.plotting import plot_learning_curve
+
+        known = _parse_train_options(argv)
+        assert known is not None
+        curve = plot_learning_curve(run_dir, run_dir / "learning_curve.png", title=f"{known.algo} on {known.env}")
+        print(f"Learning curve: {curve}")
+    return status
+
+
+TRAIN = Subcommand(
+    name="train",
+    help="train TRPOReplay: `zoo train --algo trpo_replay --seed 0 --device cpu -P` plus a learning-curve PNG",
+    add_arguments=add_train_arguments,
+    run=run_train,
+    pass_unknown_args=True,
+)
