@@ -15,6 +15,8 @@ STAMP = $(VENV)/.installed
 ENV ?= Walker2d-v5
 STEPS ?= 1000000
 SEED ?= 0
+# full checkpoints (exact resume with `python -m sb3_trpo_replay resume RUN_DIR`) every SAVE_FREQ steps
+SAVE_FREQ ?= 100000
 
 # Extra pytest arguments, e.g. `make test PYTEST_ARGS="-k cli -x"`
 PYTEST_ARGS ?=
@@ -55,7 +57,7 @@ format: install
 	$(BIN)/ruff check --fix .
 
 train: install
-	$(BIN)/python -m sb3_trpo_replay train --env $(ENV) --n-timesteps $(STEPS) --seed $(SEED)
+	$(BIN)/python -m sb3_trpo_replay train --env $(ENV) --n-timesteps $(STEPS) --seed $(SEED) --save-freq $(SAVE_FREQ)
 
 # Re-pin constraints.txt to what is installed in the venv now (keeps the comment header).
 constraints:

@@ -9,7 +9,8 @@ A checkpoint is a folder, written under a temporary name and renamed when comple
         replay_buffer.pkl    TRPOReplay.save_replay_buffer()
         rng.pkl              torch, numpy and random generator states
         env.pkl              the VecEnv (cloudpickle), when it pickles (a DummyVecEnv does; a SubprocVecEnv does not)
-        env_state.pkl        the simulator state of MuJoCo envs, which do not pickle it themselves
+        env_state.pkl        the simulator state of MuJoCo envs, which do not pickle it themselves, and the
+                             Monitor files (path and length at the checkpoint) to append to on resume
         meta.json            num_timesteps, whether env.pkl is there, versions
 
 Checkpoints are taken between iterations (after ``train()``, before the next collection), the only point where
@@ -26,9 +27,11 @@ import warnings
 from typing import Any
 
 import cloudpickle
+import gymnasium as gym
 import numpy as np
 import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.monitor import Monitor, ResultsWriter
 from stable_baselines3.common.save_util import load_from_pkl, save_to_pkl
 from stable_baselines3.common.vec_env import VecEnv
 
@@ -100,6 +103,58 @@ def set_mujoco_states(env: VecEnv, states: list[dict[str, Any] | None]) -> None:
         mujoco_env.np_random = state["np_random"]
 
 
+def _monitors(env: VecEnv) -> list[Monitor | None]:
+    """The Monitor wrapper of each env of a DummyVecEnv (``None`` where there is none)."""
+    found: list[Monitor | None] = []
+    for sub_env in getattr(env.unwrapped, "envs", []):
+        monitor = None
+        while isinstance(sub_env, gym.Wrapper):
+            if isinstance(sub_env, Monitor):
+                monitor = sub_env
+                break
+            sub_env = sub_env.env
+        found.append(monitor)
+    return found
+
+
+def _pickle_env(env: VecEnv) -> tuple[bytes, list[dict[str, Any] | None]]:
+    """
+    Pickle a VecEnv; Monitor log files (open file handles) are detached for it and described instead:
+    path, extra keys and length at this moment, so a resume appends to them from this point.
+    """
+    detached: list[tuple[Monitor, ResultsWriter]] = []
+    files: list[dict[str, Any] | None] = []
+    for monitor in _monitors(env):
+        writer = None if monitor is None else monitor.results_writer
+        if monitor is None or writer is None:
+            files.append(None)
+            continue
+        writer.file_handler.flush()
+        name = writer.file_handler.name
+        files.append(
+            dict(path=name, size=pathlib.Path(name).stat().st_size, extra_keys=tuple(list(writer.logger.fieldnames)[3:]))
+        )
+        detached.append((monitor, writer))
+        monitor.results_writer = None
+    try:
+        return cloudpickle.dumps(env), files
+    finally:
+        for monitor, writer in detached:
+            monitor.results_writer = writer
+
+
+def _reattach_monitor_files(env: VecEnv, files: list[dict[str, Any] | None]) -> None:
+    """Cut each Monitor file back to its length at the checkpoint (episodes after it will be run again) and append."""
+    for monitor, file in zip(_monitors(env), files, strict=True):
+        if monitor is None or file is None:
+            continue
+        path = pathlib.Path(file["path"])
+        if path.exists() and path.stat().st_size > file["size"]:
+            with open(path, "r+b") as handle:
+                handle.truncate(file["size"])
+        monitor.results_writer = ResultsWriter(str(path), extra_keys=file["extra_keys"], override_existing=False)
+
+
 def save_checkpoint(model: TRPOReplay, path: str | pathlib.Path, save_env: bool = True) -> pathlib.Path:
     """
     Save everything an exact resume needs into the folder ``path`` (crash-safe: all or nothing).
@@ -120,12 +175,12 @@ def save_checkpoint(model: TRPOReplay, path: str | pathlib.Path, save_env: bool 
         env = model.get_env()
         if save_env and env is not None:
             try:
-                payload = cloudpickle.dumps(env)
+                payload, monitor_files = _pickle_env(env)
             except Exception as error:  # e.g. SubprocVecEnv: pipes and processes do not pickle
                 warnings.warn(f"The VecEnv was not saved with the checkpoint ({error!r}); a resume starts fresh episodes")
             else:
                 (tmp / ENV_FILE).write_bytes(payload)
-                save_to_pkl(tmp / ENV_STATE_FILE, get_mujoco_states(env))
+                save_to_pkl(tmp / ENV_STATE_FILE, dict(mujoco=get_mujoco_states(env), monitor_files=monitor_files))
                 env_saved = True
         meta = {"num_timesteps": model.num_timesteps, "env_saved": env_saved, "n_updates": model._n_updates}
         (tmp / META_FILE).write_text(json.dumps(meta, indent=2))
@@ -149,7 +204,9 @@ def load_checkpoint(path: str | pathlib.Path, env: VecEnv | None = None, device:
         if not (path / ENV_FILE).is_file():
             raise ValueError(f"{path} holds no pickled env (see its {META_FILE}): pass env=... to load_checkpoint()")
         env = cloudpickle.loads((path / ENV_FILE).read_bytes())
-        set_mujoco_states(env, load_from_pkl(path / ENV_STATE_FILE))  # type: ignore[arg-type]
+        env_state = load_from_pkl(path / ENV_STATE_FILE)
+        set_mujoco_states(env, env_state["mujoco"])  # type: ignore[arg-type]
+        _reattach_monitor_files(env, env_state["monitor_files"])  # type: ignore[arg-type]
     # Loading without an env and setting it afterwards keeps the env's state: load() would reseed the env.
     model = TRPOReplay.load(path / MODEL_FILE, env=None, device=device)
     model.set_env(env, force_reset=not continue_episodes)  # type: ignore[arg-type]
@@ -189,6 +246,8 @@ class CheckpointCallback(BaseCallback):
     :param name_prefix: Prefix of the checkpoint folders
     :param save_env: Pickle the VecEnv too (see :func:`save_checkpoint`)
     :param keep_last: Keep only the newest ``keep_last`` checkpoints (``None``: keep all)
+    :param save_model_zip: Also save the model alone as ``{name_prefix}_{steps}_steps.zip`` beside the folder,
+        where SB3's ``CheckpointCallback`` puts it (what the RL-Zoo's ``enjoy --load-checkpoint`` reads)
     :param verbose: Verbosity level
     """
 
@@ -199,6 +258,7 @@ class CheckpointCallback(BaseCallback):
         name_prefix: str = "checkpoint",
         save_env: bool = True,
         keep_last: int | None = 2,
+        save_model_zip: bool = False,
         verbose: int = 0,
     ):
         super().__init__(verbose)
@@ -211,6 +271,7 @@ class CheckpointCallback(BaseCallback):
         self.name_prefix = name_prefix
         self.save_env = save_env
         self.keep_last = keep_last
+        self.save_model_zip = save_model_zip
         self._saved_calls = 0
 
     def _init_callback(self) -> None:
@@ -235,6 +296,8 @@ class CheckpointCallback(BaseCallback):
         """Write a checkpoint now (call it only between iterations) and prune old ones."""
         assert isinstance(self.model, TRPOReplay)
         path = save_checkpoint(self.model, self.save_path / f"{self.name_prefix}_{self.num_timesteps}_steps", self.save_env)
+        if self.save_model_zip:
+            self.model.save(self.save_path / f"{path.name}.zip")
         self._saved_calls = self.n_calls
         if self.verbose >= 1:
             print(f"Saving checkpoint to {path}")
@@ -251,3 +314,4 @@ class CheckpointCallback(BaseCallback):
                 found.append((int(match["steps"]), child))
         for _, child in sorted(found)[: -self.keep_last]:
             shutil.rmtree(child, ignore_errors=True)
+            child.with_name(f"{child.name}.zip").unlink(missing_ok=True)

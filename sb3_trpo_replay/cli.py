@@ -500,9 +500,10 @@ def get_subcommands() -> list[Subcommand]:
     :return: the subcommands, in ``--help`` order
     """
     from sb3_trpo_replay.benchmark.cli import BENCHMARK
+    from sb3_trpo_replay.resume_cli import RESUME
     from sb3_trpo_replay.zoo_cli import TRAIN, ZOO
 
-    return [TRAIN, ZOO, BENCHMARK]
+    return [TRAIN, RESUME, ZOO, BENCHMARK]
 
 
 def _version() -> str:

@@ -21,6 +21,7 @@ from __future__ import annotations
 import pathlib
 from typing import TYPE_CHECKING, Any
 
+from stable_baselines3.common.callbacks import BaseCallback
 from torch import nn
 
 from sb3_trpo_replay.trpo_replay import TRPOReplay
@@ -212,6 +213,59 @@ def convert_trpo_replay_params(sampled_params: dict[str, Any]) -> dict[str, Any]
 # ---------------------------------------------------------------------------------------------
 
 
+class DispatchingCheckpointCallback(BaseCallback):
+    """
+    Stands in for SB3's ``CheckpointCallback`` in the zoo: for a TRPOReplay model it writes the package's full
+    checkpoints (model, replay buffer, RNG states, env; see :mod:`sb3_trpo_replay.checkpoint`), for any other
+    algorithm SB3's own. Same arguments as SB3's.
+    """
+
+    def __init__(
+        self, save_freq: int, save_path: str, name_prefix: str = "rl_model", *args: Any, verbose: int = 0, **kwargs: Any
+    ):
+        super().__init__(verbose)
+        self._settings = (save_freq, save_path, name_prefix, args, kwargs)
+        self.inner: BaseCallback | None = None
+
+    def _init_callback(self) -> None:
+        from stable_baselines3.common.callbacks import CheckpointCallback as SB3CheckpointCallback
+
+        from sb3_trpo_replay.checkpoint import CheckpointCallback
+
+        save_freq, save_path, name_prefix, args, kwargs = self._settings
+        if isinstance(self.model, TRPOReplay):
+            self.inner = CheckpointCallback(
+                save_freq, save_path, name_prefix=name_prefix, keep_last=None, save_model_zip=True, verbose=self.verbose
+            )
+        else:
+            self.inner = SB3CheckpointCallback(save_freq, save_path, name_prefix, *args, verbose=self.verbose, **kwargs)  # type: ignore[misc]
+        self.inner.init_callback(self.model)
+
+    def _on_training_start(self) -> None:
+        assert self.inner is not None
+        self.inner.on_training_start(self.locals, self.globals)
+
+    def _on_rollout_start(self) -> None:
+        assert self.inner is not None
+        self.inner.on_rollout_start()
+
+    def _on_step(self) -> bool:
+        assert self.inner is not None
+        return self.inner.on_step()
+
+    def _on_rollout_end(self) -> None:
+        assert self.inner is not None
+        self.inner.on_rollout_end()
+
+    def _on_training_end(self) -> None:
+        assert self.inner is not None
+        self.inner.on_training_end()
+
+    def update_child_locals(self, locals_: dict[str, Any]) -> None:
+        if self.inner is not None:
+            self.inner.update_locals(locals_)
+
+
 def register(name: str = ALGO_NAME) -> None:
     """
     Register TRPOReplay in rl_zoo3 (idempotent): its class in ``rl_zoo3.utils.ALGOS``, its sampler and
@@ -228,6 +282,10 @@ def register(name: str = ALGO_NAME) -> None:
             f"the RL-Zoo is not installed ({error}); install it with: pip install -c constraints.txt -e '.[zoo]'"
         ) from error
 
+    from rl_zoo3 import exp_manager
+
+    # The zoo's --save-freq: full checkpoints (exact resume) for TRPOReplay, SB3's for every other algorithm
+    exp_manager.CheckpointCallback = DispatchingCheckpointCallback  # type: ignore[misc, assignment]
     utils.ALGOS[name] = ZooTRPOReplay
     hyperparams_opt.HYPERPARAMS_SAMPLER[name] = sample_trpo_replay_params
     hyperparams_opt.HYPERPARAMS_CONVERTER[name] = convert_trpo_replay_params

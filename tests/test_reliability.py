@@ -85,6 +85,29 @@ def test_mujoco_env_state_continues_exactly(tmp_path):
         np.testing.assert_array_equal(got[2], expected[2])
 
 
+def test_monitor_files_continue_from_the_checkpoint(tmp_path):
+    """Monitor log files are re-opened in append mode, cut back to the checkpoint: no episode is logged twice."""
+    env = make_vec_env("Pendulum-v1", n_envs=1, seed=0, monitor_dir=str(tmp_path / "monitor"))
+    straight = TRPOReplay("MlpPolicy", env, seed=0, **SMALL)
+    straight.learn(64 * 10)
+    env.close()
+    expected = (tmp_path / "monitor" / "0.monitor.csv").read_text().splitlines()
+
+    env = make_vec_env("Pendulum-v1", n_envs=1, seed=0, monitor_dir=str(tmp_path / "monitor2"))
+    model = TRPOReplay("MlpPolicy", env, seed=0, **SMALL)
+    model.learn(64 * 4)
+    save_checkpoint(model, tmp_path / "ckpt")
+    model.learn(64 * 3, reset_num_timesteps=False)  # "crashes" later: these episodes must not stay in the log
+    env.close()
+    resumed = load_checkpoint(tmp_path / "ckpt")
+    resumed.learn(64 * 6, reset_num_timesteps=False)
+    resumed.get_env().close()
+    got = (tmp_path / "monitor2" / "0.monitor.csv").read_text().splitlines()
+    assert len(got) == len(expected) == 2 + 64 * 10 // 200
+    for got_line, expected_line in zip(got[2:], expected[2:], strict=True):  # r, l, t (wall time differs)
+        assert got_line.split(",")[:2] == expected_line.split(",")[:2]
+
+
 def test_checkpoint_callback_saves_prunes_and_resumes(tmp_path):
     model = TRPOReplay("MlpPolicy", pendulum_env(), seed=0, **SMALL)
     callback = CheckpointCallback(save_freq=64 * 2, save_path=tmp_path, name_prefix="run", keep_last=2)
@@ -266,3 +289,36 @@ def test_memory_is_flat_over_200_iterations():
     assert model._n_updates == 220
     # generous bound: 1 MB of growth over 180 iterations (a leak of one segment per iteration would be far more)
     assert after_200 - after_20 < 1_000_000, (after_20, after_200)
+
+
+def test_killed_train_run_resumes_from_its_last_checkpoint(tmp_path):
+    """The documented workflow: `train --save-freq N`, the process dies, `resume RUN_DIR` finishes the run."""
+    command = [sys.executable, "-m", "sb3_trpo_replay", "train", "--env", "Pendulum-v1", "-n", "3000", "--seed", "0"]
+    command += ["-f", str(tmp_path / "logs"), "--save-freq", "400", "--no-progress-bar"]
+    command += ["-params", "n_steps:200", "n_vf_updates:5", "vf_batch_size:100", "n_policy_updates:3"]
+    process = subprocess.Popen(command, cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    run_dir = tmp_path / "logs" / "trpo_replay" / "Pendulum-v1_1"
+    deadline = time.time() + 240
+    while latest_checkpoint(run_dir, "rl_model") is None and time.time() < deadline and process.poll() is None:
+        time.sleep(0.2)
+    os.kill(process.pid, signal.SIGKILL)
+    process.wait()
+    checkpoint = latest_checkpoint(run_dir, "rl_model")
+    assert checkpoint is not None, "no checkpoint was written"
+    assert not (run_dir / "Pendulum-v1.zip").exists()
+
+    resumed = subprocess.run(
+        [sys.executable, "-m", "sb3_trpo_replay", "resume", str(run_dir), "--no-progress-bar"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert resumed.returncode == 0, resumed.stderr[-3000:]
+    assert f"from {checkpoint.name}" in resumed.stdout
+    model = TRPOReplay.load(run_dir / "Pendulum-v1.zip")
+    assert model.num_timesteps == 3000
+    assert (run_dir / "learning_curve.png").is_file()
+    monitor_lines = (run_dir / "0.monitor.csv").read_text().splitlines()
+    assert len(monitor_lines) == 2 + 3000 // 200  # every episode once, none twice

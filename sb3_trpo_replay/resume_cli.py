@@ -1,0 +1,97 @@
+"""
+``python -m sb3_trpo_replay resume RUN_DIR``: continue a ``train`` run from its newest checkpoint.
+
+``train --save-freq N`` (the zoo's option) writes full checkpoints (model, replay buffer, RNG states, the env
+and its Monitor files) into the run folder, ``RUN_DIR/rl_model_{steps}_steps/``. ``resume`` loads the newest
+complete one and trains on to the run's budget, checkpointing at the same frequency, then saves the final model
+as ``RUN_DIR/{ENV}.zip`` and redraws ``learning_curve.png``, as ``train`` does.
+"""
+
+import argparse
+import pathlib
+from typing import Any
+
+import yaml
+
+from sb3_trpo_replay.cli import CLIError, Subcommand
+
+#: Prefix of the checkpoint folders the zoo's ``--save-freq`` creates
+CHECKPOINT_PREFIX = "rl_model"
+
+
+def add_resume_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("run_dir", type=pathlib.Path, help="a run folder of `train`, e.g. logs/trpo_replay/Hopper-v5_1")
+    parser.add_argument(
+        "-n",
+        "--n-timesteps",
+        type=int,
+        default=None,
+        help="total budget of the run (default: the run's own, from its args.yml / config.yml)",
+    )
+    parser.add_argument(
+        "--save-freq", type=int, default=None, help="checkpoint every N steps (default: the run's own --save-freq)"
+    )
+    parser.add_argument("--no-progress-bar", action="store_true", help="no progress bar")
+
+
+def _run_settings(run_dir: pathlib.Path) -> tuple[str, dict[str, Any], dict[str, Any]]:
+    """The env id, the zoo's args.yml and the hyperparameters (config.yml) of a run folder."""
+    for params_dir in sorted(p for p in run_dir.iterdir() if p.is_dir() and (p / "args.yml").is_file()):
+        with open(params_dir / "args.yml") as file:
+            args = dict(yaml.load(file, Loader=yaml.UnsafeLoader))  # the zoo writes an OrderedDict
+        with open(params_dir / "config.yml") as file:
+            config = dict(yaml.load(file, Loader=yaml.UnsafeLoader))
+        return str(args["env"]), args, config
+    raise CLIError(f"{run_dir} is not a run folder of `train` (no */args.yml in it)")
+
+
+def run_resume(args: argparse.Namespace) -> int:
+    import torch as th
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from sb3_trpo_replay.checkpoint import CheckpointCallback, latest_checkpoint, load_checkpoint
+    from sb3_trpo_replay.plotting import plot_learning_curve
+
+    run_dir: pathlib.Path = args.run_dir
+    if not run_dir.is_dir():
+        raise CLIError(f"no run folder {run_dir}")
+    env_id, zoo_args, config = _run_settings(run_dir)
+    checkpoint = latest_checkpoint(run_dir, CHECKPOINT_PREFIX)
+    if checkpoint is None:
+        raise CLIError(f"no complete checkpoint in {run_dir} (train with --save-freq N to write them)")
+    total = args.n_timesteps
+    if total is None:
+        total = int(zoo_args.get("n_timesteps", -1))
+        if total <= 0:
+            total = int(float(config["n_timesteps"]))
+    save_freq = args.save_freq if args.save_freq is not None else int(zoo_args.get("save_freq", -1))
+
+    if int(zoo_args.get("num_threads", -1)) > 0:
+        th.set_num_threads(int(zoo_args["num_threads"]))
+    model = load_checkpoint(checkpoint, device=str(zoo_args.get("device", "auto")))
+    print(f"Resuming {run_dir} from {checkpoint.name} ({model.num_timesteps} of {total} steps)")
+    callbacks: list[BaseCallback] = []
+    if save_freq > 0:
+        callbacks.append(
+            CheckpointCallback(max(save_freq // model.n_envs, 1), run_dir, name_prefix=CHECKPOINT_PREFIX, verbose=1)
+        )
+    remaining = total - model.num_timesteps
+    if remaining > 0:
+        model.learn(remaining, callback=callbacks, reset_num_timesteps=False, progress_bar=not args.no_progress_bar)
+    model.save(run_dir / f"{env_id}.zip")
+    env = model.get_env()
+    if env is not None:
+        env.close()  # flushes the Monitor files
+    print(f"Saved agent to {run_dir / f'{env_id}.zip'}")
+    if any(run_dir.glob("*monitor.csv")):
+        curve = plot_learning_curve(run_dir, run_dir / "learning_curve.png", title=f"trpo_replay on {env_id}")
+        print(f"Learning curve: {curve}")
+    return 0
+
+
+RESUME = Subcommand(
+    name="resume",
+    help="continue a `train --save-freq N` run from its newest checkpoint, exactly",
+    add_arguments=add_resume_arguments,
+    run=run_resume,
+)
