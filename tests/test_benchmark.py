@@ -193,14 +193,15 @@ def test_shard_and_progress():
 # ---------------------------------------------------------------------------------------------
 
 
-def test_execute_run_trpo_replay_variant(tmp_path):
+def test_execute_run_trpo_replay_variant(tmp_path, monkeypatch):
     suite = make_custom_suite(
         "unit", ["trpo_replay-tiny"], ["Pendulum-v1"], [3], 600, path=write_suites_file(tmp_path / "s.yml", {})
     )
     (spec,) = suite.runs
-    run_dir = spec.run_dir(tmp_path / "results")
-    summary = execute_run(spec, run_dir, {"backend": "test"})
-    assert run_dir == tmp_path / "results" / "unit" / "trpo_replay-tiny" / "Pendulum-v1" / "seed_3"
+    monkeypatch.chdir(tmp_path)  # a relative results folder, as `--results docs/benchmarks/results` gives
+    summary = execute_run(spec, spec.run_dir(Path("results")), {"backend": "test"})
+    run_dir = tmp_path / "results" / "unit" / "trpo_replay-tiny" / "Pendulum-v1" / "seed_3"
+    assert sorted(p.name for p in run_dir.iterdir() if p.is_dir()) == ["monitor"]  # nothing nested
     for name in ("summary.json", "monitor.csv", "evaluations.npz", "model.zip", "config.yml"):
         assert (run_dir / name).is_file(), name
     assert json.loads((run_dir / "summary.json").read_text()) == summary

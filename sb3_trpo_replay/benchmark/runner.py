@@ -642,7 +642,7 @@ def execute_run(spec: RunSpec, run_dir: str | os.PathLike[str], sweep: dict[str,
     from stable_baselines3.common.utils import set_random_seed
     from stable_baselines3.common.vec_env import VecNormalize
 
-    run_dir = Path(run_dir)
+    run_dir = Path(run_dir).resolve()  # builders work inside run_dir: relative paths would nest
     run_dir.mkdir(parents=True, exist_ok=True)
     if spec.n_final_eval_episodes < spec.n_eval_episodes:
         raise ValueError("n_final_eval_episodes must be at least n_eval_episodes")
@@ -837,7 +837,7 @@ def run_and_record(
     :param file_descriptors: see :func:`redirect_output`
     :return: whether the run finished
     """
-    run_dir = Path(run_dir)
+    run_dir = Path(run_dir).resolve()
     run_dir.mkdir(parents=True, exist_ok=True)
     try:
         with redirect_output(run_dir / LOG_FILE, file_descriptors):
