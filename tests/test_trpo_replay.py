@@ -20,6 +20,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
 from sb3_trpo_replay import MultiPolicyRolloutBuffer, TRPOReplay
 from sb3_trpo_replay.kfac import KFACOptimizer
+from sb3_trpo_replay.policies import TRPOReplayPolicy
 
 SMALL = dict(n_steps=64, n_vf_updates=5, vf_batch_size=32, n_policy_updates=3)
 
@@ -328,3 +329,19 @@ def test_learns_cartpole():
     model.learn(20_000)
     mean_return, _ = evaluate_policy(model, make_vec_env("CartPole-v1", n_envs=1, seed=123), n_eval_episodes=10)
     assert mean_return >= 400
+
+
+def test_tensorboard_log(tmp_path):
+    model = TRPOReplay("MlpPolicy", "Pendulum-v1", seed=0, tensorboard_log=str(tmp_path), **SMALL)
+    model.learn(64 * 2, tb_log_name="run")
+    assert list(tmp_path.glob("run_1/events.out.tfevents.*"))
+
+
+def test_gpu_device_warns_like_sb3_for_mlp_policies(monkeypatch):
+    assert TRPOReplay("MlpPolicy", "Pendulum-v1", **SMALL).device == th.device("cpu")  # CPU by default
+    # No GPU here: pretend, to check that building the model on one gives SB3's warning for MLPs
+    model = TRPOReplay("MlpPolicy", "Pendulum-v1", _init_setup_model=False, **SMALL)
+    model.device = th.device("cuda")
+    monkeypatch.setattr(TRPOReplayPolicy, "to", lambda self, device: self)
+    with pytest.warns(UserWarning, match="primarily intended to run on the CPU"):
+        model._setup_model()
