@@ -415,3 +415,15 @@ def test_report_tables_and_plots(tmp_path):
     # trpo_replay is better than ppo on every seed of every task
     assert numbers["aggregate"]["probability_of_improvement"]["ppo"][0] == 1.0
     assert set(numbers["aggregate"]["iqm"]) == set(finals)
+
+
+def test_report_marks_partial_results(tmp_path):
+    results = tmp_path / "results"
+    for seed in range(3):
+        fake_run(results, "trpo_replay", "Hopper-v5", seed, 300.0 + seed, speed=500.0)
+    suite = {"envs": ["Hopper-v5", "Walker2d-v5"], "algos": ["trpo_replay", "ppo"], "seeds": [0, 1, 2], "n_timesteps": 100000}
+    suites_file = write_suites_file(tmp_path / "s.yml", {"fake": suite})
+    report_module.write_reports(results, tmp_path / "out", suites_file=suites_file, bootstrap_reps=50)
+    assert "**Partial results: 3 of the suite's 12 runs have finished**" in (tmp_path / "out" / "fake.md").read_text()
+    numbers = json.loads((tmp_path / "out" / "fake.json").read_text())
+    assert (numbers["finished_runs"], numbers["planned_runs"]) == (3, 12)

@@ -42,6 +42,7 @@ class SuiteResults:
     :param env_ids: tasks, in table order
     :param reference: the label compared with the others (``None``: no ratio, no probability of improvement)
     :param description: from the suite file
+    :param planned_runs: how many runs the suite file defines (``None``: unknown)
     """
 
     name: str
@@ -51,6 +52,7 @@ class SuiteResults:
     env_ids: list[str] = field(default_factory=list)
     reference: str | None = None
     description: str = ""
+    planned_runs: int | None = None
 
     def runs(self, label: str, env_id: str) -> list[dict[str, Any]]:
         """:return: the finished runs of one algorithm on one task, by seed"""
@@ -102,6 +104,7 @@ def _order(results: SuiteResults, suites_file: str | os.PathLike[str] | None) ->
         pass
     if definition is not None:
         results.description = definition.description
+        results.planned_runs = len(definition.runs)
         label_order = definition.labels
         env_order = list(dict.fromkeys(run.env_id for run in definition.runs))
         results.labels = [label for label in label_order if label in results.labels] + [
@@ -466,7 +469,20 @@ def write_suite_report(
         "(number of seeds); the best mean of each task in bold. Baselines use RL-Zoo's tuned hyper-parameters.",
         "",
     ]
-    numbers: dict[str, Any] = {"suite": results.name, "budgets": budgets, "seeds": seeds, "reference": results.reference}
+    if results.planned_runs is not None and len(results.summaries) < results.planned_runs:
+        lines += [
+            f"**Partial results: {len(results.summaries)} of the suite's {results.planned_runs} runs have finished**; "
+            "a task or algorithm missing below has no finished run yet.",
+            "",
+        ]
+    numbers: dict[str, Any] = {
+        "suite": results.name,
+        "budgets": budgets,
+        "seeds": seeds,
+        "reference": results.reference,
+        "finished_runs": len(results.summaries),
+        "planned_runs": results.planned_runs,
+    }
     sections = [("final", "Final evaluation return")]
     for checkpoint in CHECKPOINTS:
         if any(int(s["n_timesteps"]) >= checkpoint for s in results.summaries):
