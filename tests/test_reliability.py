@@ -298,8 +298,8 @@ def test_killed_train_run_resumes_from_its_last_checkpoint(tmp_path):
     command += ["-params", "n_steps:200", "n_vf_updates:5", "vf_batch_size:100", "n_policy_updates:3"]
     process = subprocess.Popen(command, cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     run_dir = tmp_path / "logs" / "trpo_replay" / "Pendulum-v1_1"
-    deadline = time.time() + 240
-    while latest_checkpoint(run_dir, "rl_model") is None and time.time() < deadline and process.poll() is None:
+    deadline = time.monotonic() + 240  # a polling limit, not a speed check
+    while latest_checkpoint(run_dir, "rl_model") is None and time.monotonic() < deadline and process.poll() is None:
         time.sleep(0.2)
     os.kill(process.pid, signal.SIGKILL)
     process.wait()
