@@ -20,6 +20,7 @@ optuna = pytest.importorskip("optuna")
 
 from rl_zoo3 import hyperparams_opt, utils  # noqa: E402
 from rl_zoo3.exp_manager import ExperimentManager  # noqa: E402
+from test_cli import MUJOCO_ENVS  # noqa: E402
 from torch import nn  # noqa: E402
 
 from sb3_trpo_replay import TRPOReplay  # noqa: E402
@@ -43,19 +44,6 @@ from sb3_trpo_replay.zoo_cli import (  # noqa: E402
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 HYPERPARAMS_FILE = REPO_ROOT / "hyperparams" / "trpo_replay.yml"
-MUJOCO_ENVS = [
-    "Ant-v5",
-    "HalfCheetah-v5",
-    "Hopper-v5",
-    "Humanoid-v5",
-    "HumanoidStandup-v5",
-    "InvertedPendulum-v5",
-    "InvertedDoublePendulum-v5",
-    "Pusher-v5",
-    "Reacher-v5",
-    "Swimmer-v5",
-    "Walker2d-v5",
-]
 BOX2D_ENVS = ["LunarLander-v3", "LunarLanderContinuous-v3"]
 #: The paper's hyper-parameters: TRPOReplay's constructor defaults
 PAPER_KWARGS = (
