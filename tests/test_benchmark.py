@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pandas as pd
 import pytest
 import torch as th
 import yaml
@@ -219,6 +220,10 @@ def test_execute_run_trpo_replay_variant(tmp_path, monkeypatch):
     assert evaluations["results"].shape == (3, 1) and evaluations["final_results"].shape == (2,)
     steps, returns = load_monitor(run_dir / "monitor.csv")
     assert len(returns) == 3 and list(steps) == [200, 400, 600]  # Pendulum episodes: 200 steps
+    # SB3's logger keys, one row per iteration (600 steps of 200)
+    progress = pd.read_csv(run_dir / "progress.csv")
+    assert len(progress) == 3 and list(progress["time/total_timesteps"]) == [200, 400, 600]
+    assert {"train/kl", "train/barrier_active", "train/std_mean", "rollout/ep_rew_mean"} <= set(progress.columns)
 
 
 def test_zoo_baseline_with_vecnormalize_has_frozen_synced_eval_env(tmp_path):
@@ -286,6 +291,8 @@ def test_local_sweep_resume_failure_and_report(tmp_path, capsys):
     assert not (failed_dir / "summary.json").exists()
     summary = json.loads((stale_dir / "summary.json").read_text())
     assert summary["sweep"]["jobs"] == 2 and summary["config"]["builder"].startswith("rl_zoo3")
+    # A baseline's SB3 log too (one PPO iteration: SB3 dumps before train(), so no train/* row yet)
+    assert list(pd.read_csv(stale_dir / "progress.csv")["time/total_timesteps"]) == [4096]
 
     # Resume: the finished runs are skipped (untouched), the crashed one runs again
     mtimes = [os.stat(run_dir / "summary.json").st_mtime_ns for run_dir in done]

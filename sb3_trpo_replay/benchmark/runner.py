@@ -60,6 +60,7 @@ FAILED_FILE = "FAILED.json"
 MONITOR_FILE = "monitor.csv"
 EVALUATIONS_FILE = "evaluations.npz"
 LOG_FILE = "log.txt"
+PROGRESS_FILE = "progress.csv"
 #: Budgets at which the summary (and the report) give the return
 CHECKPOINTS = (100_000, 300_000, 1_000_000)
 #: Window of the training-return summaries, in environment steps
@@ -639,6 +640,7 @@ def execute_run(spec: RunSpec, run_dir: str | os.PathLike[str], sweep: dict[str,
     :return: the summary
     """
     import torch as th
+    from stable_baselines3.common.logger import configure as configure_logger
     from stable_baselines3.common.utils import set_random_seed
     from stable_baselines3.common.vec_env import VecNormalize
 
@@ -654,6 +656,9 @@ def execute_run(spec: RunSpec, run_dir: str | os.PathLike[str], sweep: dict[str,
     with working_directory(run_dir):
         built = build_trpo_replay_run(spec, run_dir) if spec.algo == TRPO_REPLAY else build_zoo_run(spec, run_dir)
     model = built.model
+    # SB3's own logger keys (rollout/*, train/*, time/*) per iteration, as `progress.csv` in the run folder: the
+    # diagnostics of a run (KL, std, losses) beside its returns. Only the output changes, not the training.
+    model.set_logger(configure_logger(str(run_dir), ["csv"]))
     zoo_command = run_dir / "zoo" / "command.txt"
     if zoo_command.is_file() and sweep and sweep.get("command"):
         # RL-Zoo wrote this process's command line (a worker's); record the sweep's instead
