@@ -310,6 +310,53 @@ def test_local_sweep_resume_failure_and_report(tmp_path, capsys):
     assert (out / "tiny" / "curves_Pendulum-v1.png").read_bytes().startswith(PNG_SIGNATURE)
 
 
+def test_a_run_of_the_same_computation_is_reused(tmp_path, capsys):
+    # rs3 is the default: trpo_replay-tiny_rs3 is trpo_replay-tiny; tiny_rs1 is not
+    variants = {"tiny_rs3": {**TINY_TRPO_REPLAY, "replay_segments": 3}, "tiny_rs1": {**TINY_TRPO_REPLAY, "replay_segments": 1}}
+    common = {"n_timesteps": 400, "seeds": [0], "envs": ["Pendulum-v1"]}
+    suites = {
+        "first": {**common, "algos": ["trpo_replay-tiny"]},
+        "second": {**common, "algos": ["trpo_replay-tiny_rs3", "trpo_replay-tiny_rs1"]},
+    }
+    suites_file = write_suites_file(tmp_path / "suites.yml", suites, variants)
+    results = tmp_path / "results"
+    second = load_suite("second", suites_file)
+    rs3, rs1 = second.runs
+    assert rs3.training_key() == load_suite("first", suites_file).runs[0].training_key() != rs1.training_key()
+    assert rs3.fingerprint() != load_suite("first", suites_file).runs[0].fingerprint()
+
+    assert run_sweep(load_suite("first", suites_file), results, stream=io.StringIO()).done == 1
+    source_dir = results / "first" / "trpo_replay-tiny" / "Pendulum-v1" / "seed_0"
+    statuses = plan_sweep(second, results)
+    assert [s.reusable for s in statuses] == [source_dir, None]
+    assert [s.reusable for s in plan_sweep(second, results, reuse=False)] == [None, None]
+
+    argv = ["benchmark", "run", "--suite", "second", "--suites-file", str(suites_file), "--results", str(results)]
+    assert main(argv) == 0
+    assert "1 run(s) done, 1 reused, 0 failed, 0 done before" in capsys.readouterr().out
+    reused_dir = rs3.run_dir(results)
+    source, reused = (json.loads((d / "summary.json").read_text()) for d in (source_dir, reused_dir))
+    assert reused["reused_from"]["run_id"] == "first/trpo_replay-tiny/Pendulum-v1/seed_0"
+    assert (
+        reused["run_id"] == rs3.run_id
+        and reused["fingerprint"] == rs3.fingerprint()
+        and reused["label"] == "trpo_replay-tiny_rs3"
+    )
+    assert reused["final_eval"] == source["final_eval"] and (reused_dir / "monitor.csv").is_file()
+    assert [s.state for s in plan_sweep(second, results)] == ["done", "done"]  # a copy is a finished run
+
+    # The claim behind the copy: training that run gives the same results
+    trained = execute_run(rs3, tmp_path / "trained", {"backend": "test"})
+    assert trained["final_eval"]["returns"] == source["final_eval"]["returns"]
+    np.testing.assert_array_equal(
+        np.load(tmp_path / "trained" / "evaluations.npz")["results"], np.load(source_dir / "evaluations.npz")["results"]
+    )
+
+    out = tmp_path / "report"
+    assert main(["benchmark", "report", "--results", str(results), "--out", str(out), "--suites-file", str(suites_file)]) == 0
+    assert "second/trpo_replay-tiny_rs3/Pendulum-v1/seed_0 = first/trpo_replay-tiny" in (out / "second.md").read_text()
+
+
 def test_ray_backend(tmp_path):
     pytest.importorskip("ray")
     suites_file = write_suites_file(tmp_path / "suites.yml", {})

@@ -74,6 +74,12 @@ def add_benchmark_arguments(parser: argparse.ArgumentParser) -> None:
     run.add_argument("--eval-freq", type=_budget, default=None, help="evaluation period (runs named on the command line)")
     run.add_argument("--n-eval-episodes", type=int, default=None, help="episodes per periodic evaluation (idem)")
     run.add_argument("--n-final-eval-episodes", type=int, default=None, help="episodes of the final evaluation (idem)")
+    run.add_argument(
+        "--no-reuse",
+        action="store_true",
+        help="train every run not done, even one that is the same computation as a finished run of the results "
+        "folder (by default that run's files are copied, with reused_from in the summary)",
+    )
     run.add_argument("--dry-run", action="store_true", help="only show the runs and their status")
     run.add_argument("--progress-interval", type=float, default=60.0, help="seconds between status lines (60)")
     run.set_defaults(_benchmark=_run)
@@ -131,12 +137,18 @@ def _run(args: argparse.Namespace) -> int:
 
     suite = _load_suite(args)
     if args.dry_run:
-        statuses = select_shard(plan_sweep(suite, args.results), args.shard)
+        statuses = select_shard(plan_sweep(suite, args.results, reuse=not args.no_reuse), args.shard)
         for status in statuses:
             flag = " (stale: other configuration)" if status.stale else ""
+            if status.state != "done" and status.reusable is not None:
+                flag = f" (reusable: the same computation as {status.reusable})"
             print(f"{status.state:10s} {status.spec.run_id} ({status.spec.n_timesteps} steps){flag}")
         todo = sum(status.state != "done" for status in statuses)
-        print(f"{len(statuses)} runs, {len(statuses) - todo} done, {todo} to run, in {args.results / suite.name}")
+        copies = sum(status.state != "done" and status.reusable is not None for status in statuses)
+        print(
+            f"{len(statuses)} runs, {len(statuses) - todo} done, {copies} to copy, {todo - copies} to run, "
+            f"in {args.results / suite.name}"
+        )
         return 0
     progress = run_sweep(
         suite,
@@ -146,9 +158,11 @@ def _run(args: argparse.Namespace) -> int:
         address=args.address,
         shard=args.shard,
         progress_interval=args.progress_interval,
+        reuse=not args.no_reuse,
     )
+    reused = f", {progress.reused} reused" if progress.reused else ""
     print(
-        f"{suite.name}: {progress.done} run(s) done, {progress.failed} failed, {progress.skipped} done before; "
+        f"{suite.name}: {progress.done} run(s) done{reused}, {progress.failed} failed, {progress.skipped} done before; "
         f"results in {args.results / suite.name}"
     )
     if progress.failures:

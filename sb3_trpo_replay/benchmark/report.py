@@ -432,6 +432,16 @@ def _notes(results: SuiteResults) -> list[str]:
     notes.append("- Versions: " + ", ".join(f"{key} {versions.get(key)}" for key in keys) + ".")
     commits = sorted({str(s.get("versions", {}).get("git_commit"))[:10] for s in results.summaries})
     notes.append(f"- sb3-trpo-replay commit(s): {', '.join(commits)}.")
+    reused = sorted(
+        (s["run_id"], s["reused_from"]["run_id"]) for s in results.summaries if isinstance(s.get("reused_from"), dict)
+    )
+    if reused:
+        notes.append(
+            f"- {len(reused)} run(s) are copies of a finished run of the same computation (same code, configuration "
+            "and seeds; `reused_from` in their summary.json): "
+            + ", ".join(f"{run_id} = {source}" for run_id, source in reused)
+            + "."
+        )
     for failure in results.failures:
         notes.append(f"- FAILED: {failure.get('run_id')}: {failure.get('error')} (`{failure['_dir']}/{FAILED_FILE}`).")
     return notes

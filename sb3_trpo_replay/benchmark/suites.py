@@ -245,6 +245,24 @@ class RunSpec:
         data = {key: value for key, value in self.to_dict().items() if key not in ("hyperparams_file", "verbose")}
         return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
 
+    def training_key(self) -> str:
+        """
+        :return: a hash of what determines the run's training and evaluation: the fingerprint's data without the
+            suite and the variant's name, with a trpo_replay variant's overrides applied to its hyper-parameters.
+            Two runs with one key are the same computation (same code, configuration and seeds), so a finished
+            run can stand for another of its key (``trpo_replay-rs3`` of the ``replay`` suite is ``trpo_replay``
+            of ``core``, ``replay_segments: 3`` being the default).
+        """
+        data = {
+            key: value
+            for key, value in self.to_dict().items()
+            if key not in ("suite", "variant", "hyperparams_file", "verbose")
+        }
+        if data["hyperparams"] is not None and data["overrides"]:
+            merged = merge_overrides(data["hyperparams"], data["overrides"])
+            data["hyperparams"], data["overrides"] = json.loads(json.dumps(merged, default=str)), {}
+        return hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
 
 @dataclass
 class Suite:

@@ -10,6 +10,11 @@ Running a suite: which runs are already done (skipped), and two backends for the
 
 A run is done when its folder holds ``summary.json`` (written last, atomically). Any other run folder
 (``FAILED.json`` of a crash, or an interrupted run) is emptied and the run is started again from scratch.
+
+A run that is not done but has the :meth:`~sb3_trpo_replay.benchmark.suites.RunSpec.training_key` of a finished
+run elsewhere in the results folder (another suite, or a variant equal to the default) is the same computation:
+its files are copied from that run instead of training again (``reused_from`` in its summary says which), unless
+``reuse=False`` (``benchmark run --no-reuse``).
 """
 
 from __future__ import annotations
@@ -38,8 +43,10 @@ from sb3_trpo_replay.cli import CLIError
 __all__ = [
     "RunStatus",
     "SweepProgress",
+    "find_reusable_runs",
     "format_duration",
     "plan_sweep",
+    "reuse_run",
     "run_sweep",
     "select_shard",
 ]
@@ -57,19 +64,41 @@ class RunStatus:
     :param state: ``done`` (``summary.json``), ``failed`` (``FAILED.json`` of an earlier attempt),
         ``incomplete`` (a folder without either: interrupted or killed) or ``new``
     :param stale: ``done`` with another configuration than ``spec`` (its summary's fingerprint differs)
+    :param reusable: not done, but this finished run's folder is the same computation (see :func:`reuse_run`)
     """
 
     spec: RunSpec
     state: str
     stale: bool = False
+    reusable: Path | None = None
 
 
-def plan_sweep(suite: Suite, results_dir: str | os.PathLike[str]) -> list[RunStatus]:
+def find_reusable_runs(results_dir: str | os.PathLike[str]) -> dict[str, Path]:
+    """
+    :param results_dir: the results folder
+    :return: the folders of its finished runs by training key (:meth:`RunSpec.training_key`); a run whose summary
+        does not match its own spec (edited, or of an older schema) is left out
+    """
+    found: dict[str, Path] = {}
+    for summary_path in sorted(Path(results_dir).glob(f"*/*/*/seed_*/{SUMMARY_FILE}")):
+        try:
+            summary = json.loads(summary_path.read_text())
+            spec = RunSpec.from_dict(summary["spec"])
+        except (OSError, ValueError, KeyError, TypeError):
+            continue
+        if summary.get("status") == "done" and summary.get("fingerprint") == spec.fingerprint():
+            found.setdefault(spec.training_key(), summary_path.parent)
+    return found
+
+
+def plan_sweep(suite: Suite, results_dir: str | os.PathLike[str], reuse: bool = True) -> list[RunStatus]:
     """
     :param suite: the suite
     :param results_dir: the results folder
+    :param reuse: look for finished runs that are the same computation as a run not done (``reusable``)
     :return: the status of each of the suite's runs, in order
     """
+    reusable = find_reusable_runs(results_dir) if reuse else {}
     statuses = []
     for spec in suite.runs:
         run_dir = spec.run_dir(results_dir)
@@ -87,7 +116,54 @@ def plan_sweep(suite: Suite, results_dir: str | os.PathLike[str]) -> list[RunSta
             statuses.append(RunStatus(spec, "incomplete"))
         else:
             statuses.append(RunStatus(spec, "new"))
+        status = statuses[-1]
+        source = reusable.get(spec.training_key())
+        if status.state != "done" and source is not None and source.resolve() != run_dir.resolve():
+            status.reusable = source
     return statuses
+
+
+def reuse_run(spec: RunSpec, source_dir: Path, results_dir: Path) -> Path:
+    """
+    Make ``spec``'s run folder a copy of ``source_dir``, a finished run of the same training key: every file, and
+    its summary with this run's identity (``run_id``, ``suite``, ``label``, ``variant``, ``spec``,
+    ``fingerprint``) and ``reused_from`` (the source's ``run_id`` and fingerprint). The measurements (returns,
+    timing, versions, the sweep that ran it) are the source's.
+
+    :param spec: the run
+    :param source_dir: the finished run's folder
+    :param results_dir: the results folder
+    :return: the run's folder
+    """
+    summary = json.loads((source_dir / SUMMARY_FILE).read_text())
+    source_spec = RunSpec.from_dict(summary["spec"])
+    if source_spec.training_key() != spec.training_key():
+        raise ValueError(f"{source_dir} is not the same computation as {spec.run_id}")
+    run_dir = _fresh_run_dir(spec, results_dir)
+    for item in sorted(source_dir.iterdir()):
+        if item.name in (SUMMARY_FILE, FAILED_FILE):
+            continue
+        if item.is_dir():
+            shutil.copytree(item, run_dir / item.name)
+        else:
+            shutil.copy2(item, run_dir / item.name)
+    summary["reused_from"] = {
+        "run_id": summary["run_id"],
+        "fingerprint": summary["fingerprint"],
+        "training_key": spec.training_key(),
+    }
+    summary.update(
+        run_id=spec.run_id,
+        suite=spec.suite,
+        label=spec.label,
+        variant=spec.variant,
+        spec=spec.to_dict(),
+        fingerprint=spec.fingerprint(),
+    )
+    config = summary.get("config", {})
+    config.update(variant=spec.variant, variant_overrides=spec.overrides)
+    write_json_atomic(run_dir / SUMMARY_FILE, summary)
+    return run_dir
 
 
 def select_shard(runs: list[RunStatus], shard: str | None) -> list[RunStatus]:
@@ -130,6 +206,7 @@ class SweepProgress:
     :param name: the suite
     :param total: runs to do in this sweep
     :param skipped: runs already done
+    :param reused: runs copied from a finished run of the same computation
     :param jobs: concurrent runs
     :param stream: where to write (default: stderr)
     :param interval: seconds between status lines when nothing happens
@@ -138,6 +215,7 @@ class SweepProgress:
     name: str
     total: int
     skipped: int = 0
+    reused: int = 0
     jobs: int = 1
     stream: TextIO | None = None
     interval: float = 60.0
@@ -400,6 +478,7 @@ def run_sweep(
     shard: str | None = None,
     stream: TextIO | None = None,
     progress_interval: float = 60.0,
+    reuse: bool = True,
 ) -> SweepProgress:
     """
     Run the suite's runs that are not done yet.
@@ -412,6 +491,7 @@ def run_sweep(
     :param shard: ``K/N``: only this share of the suite (see :func:`select_shard`)
     :param stream: where the progress goes (default: stderr)
     :param progress_interval: seconds between status lines
+    :param reuse: copy a run not done from a finished run of the same computation (see :func:`reuse_run`)
     :return: the sweep's final progress (``failures`` lists the runs that crashed)
     """
     if backend not in ("local", "ray"):
@@ -421,13 +501,19 @@ def run_sweep(
     if backend == "local" and jobs is None:
         jobs = 1
     results_dir = Path(results_dir)
-    statuses = select_shard(plan_sweep(suite, results_dir), shard)
-    todo = [status.spec for status in statuses if status.state != "done"]
+    statuses = select_shard(plan_sweep(suite, results_dir, reuse=reuse), shard)
+    for status in statuses:
+        if status.state != "done" and status.reusable is not None:
+            reuse_run(status.spec, status.reusable, results_dir)
+            status.state = "reused"
+    todo = [status.spec for status in statuses if status.state not in ("done", "reused")]
+    reused = [status for status in statuses if status.state == "reused"]
     stale = [status.spec.run_id for status in statuses if status.stale]
     progress = SweepProgress(
         name=suite.name,
         total=len(todo),
-        skipped=len(statuses) - len(todo),
+        skipped=len(statuses) - len(todo) - len(reused),
+        reused=len(reused),
         jobs=jobs or max(1, len(todo)),
         stream=stream,
         interval=progress_interval,
@@ -437,6 +523,8 @@ def run_sweep(
             f"warning: {len(stale)} finished run(s) were made with another configuration than the suite's now; "
             "they are kept and skipped (delete their folders to rerun them): " + ", ".join(stale)
         )
+    for status in reused:
+        progress._write(f"  reused {status.spec.run_id}: the same computation as {status.reusable} (copied)")
     progress.begin()
     if not todo:
         return progress
