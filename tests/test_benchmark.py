@@ -356,6 +356,29 @@ def test_a_run_of_the_same_computation_is_reused(tmp_path, capsys):
     assert main(["benchmark", "report", "--results", str(results), "--out", str(out), "--suites-file", str(suites_file)]) == 0
     assert "second/trpo_replay-tiny_rs3/Pendulum-v1/seed_0 = first/trpo_replay-tiny" in (out / "second.md").read_text()
 
+    # One sweep over both suites (second named first): first's run is second's rs3 run's twin, copied after it
+    both = tmp_path / "both"
+    argv = ["benchmark", "run", "--suite", "second", "first", "--suites-file", str(suites_file), "--results", str(both)]
+    assert main([*argv, "--dry-run"]) == 0
+    assert (
+        "(the same computation as second/trpo_replay-tiny_rs3/Pendulum-v1/seed_0: copied after it)" in capsys.readouterr().out
+    )
+    assert main(argv) == 0
+    captured = capsys.readouterr()
+    assert "2 run(s) done, 1 reused, 0 failed" in captured.out and "twin   first/trpo_replay-tiny" in captured.err
+    copied = json.loads((both / "first" / "trpo_replay-tiny" / "Pendulum-v1" / "seed_0" / "summary.json").read_text())
+    assert copied["reused_from"]["run_id"] == rs3.run_id and copied["final_eval"] == source["final_eval"]
+
+
+def test_a_sweep_of_several_suites_goes_seed_by_seed(tmp_path, capsys):
+    argv = ["benchmark", "run", "--suite", "core", "replay", "--results", str(tmp_path), "--dry-run"]
+    assert main([*argv, "--seeds", "1", "2"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    seeds = [int(line.split("seed_")[1][0]) for line in lines[:-1]]
+    assert len(seeds) == 2 * (9 + 4) and seeds == sorted(seeds)
+    assert {line.split()[1].split("/")[0] for line in lines[:-1]} == {"core", "replay"}
+    assert lines[-1] == f"26 runs, 0 done, 4 to copy, 22 to run, in {tmp_path}"  # rs3 = core's trpo_replay
+
 
 def test_ray_backend(tmp_path):
     pytest.importorskip("ray")

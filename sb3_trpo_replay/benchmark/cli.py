@@ -59,7 +59,14 @@ def add_benchmark_arguments(parser: argparse.ArgumentParser) -> None:
         "other run folders are emptied and their runs start again.",
     )
     _add_common(run)
-    run.add_argument("--suite", default=None, help="suite of the suite file (core, replay, ddpg, ablations, smoke)")
+    run.add_argument(
+        "--suite",
+        nargs="+",
+        default=None,
+        metavar="NAME",
+        help="suite(s) of the suite file (core, replay, ddpg, ablations, smoke); several suites make one sweep, "
+        "its runs started seed by seed",
+    )
     run.add_argument("-j", "--jobs", type=int, default=None, help="concurrent runs (default: 1; ray: the cluster's CPUs)")
     run.add_argument("--backend", choices=("local", "ray"), default="local", help="local processes (default) or Ray")
     run.add_argument("--address", default=None, help="Ray cluster address (ray backend; default: start a local Ray)")
@@ -99,7 +106,7 @@ def add_benchmark_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _load_suite(args: argparse.Namespace):  # type: ignore[no-untyped-def]
-    from sb3_trpo_replay.benchmark.suites import load_suite, make_custom_suite
+    from sb3_trpo_replay.benchmark.suites import Suite, load_suite, make_custom_suite
 
     custom_settings = {
         key: value
@@ -118,37 +125,47 @@ def _load_suite(args: argparse.Namespace):  # type: ignore[no-untyped-def]
         )
     if args.n_timesteps is not None or custom_settings:
         raise CLIError("--n-timesteps and the evaluation options are set by the suite; use them without --suite")
-    suite = load_suite(args.suite, args.suites_file)
+    names = list(dict.fromkeys(args.suite))
+    suites = [load_suite(name, args.suites_file) for name in names]
     runs = [
         run
+        for suite in suites
         for run in suite.runs
         if (args.algo is None or run.label in args.algo)
         and (args.env is None or run.env_id in args.env)
         and (args.seeds is None or run.seed in args.seeds)
     ]
     if not runs:
-        raise CLIError(f"no run of suite {suite.name!r} matches --algo/--env/--seeds")
-    suite.runs = runs
-    return suite
+        raise CLIError(f"no run of suite(s) {', '.join(names)} matches --algo/--env/--seeds")
+    if len(suites) == 1:
+        suites[0].runs = runs
+        return suites[0]
+    # One sweep over several suites: seed by seed (all of seed 0 first), so that a partial sweep covers them all
+    runs.sort(key=lambda run: run.seed)
+    return Suite(name="+".join(names), runs=runs, description=", ".join(suite.description for suite in suites))
 
 
 def _run(args: argparse.Namespace) -> int:
-    from sb3_trpo_replay.benchmark.sweep import plan_sweep, run_sweep, select_shard
+    from sb3_trpo_replay.benchmark.sweep import mark_twins, plan_sweep, run_sweep, select_shard
 
     suite = _load_suite(args)
+    where = args.results / suite.name if "+" not in suite.name else args.results
     if args.dry_run:
         statuses = select_shard(plan_sweep(suite, args.results, reuse=not args.no_reuse), args.shard)
+        if not args.no_reuse:
+            mark_twins(statuses)
         for status in statuses:
             flag = " (stale: other configuration)" if status.stale else ""
             if status.state != "done" and status.reusable is not None:
                 flag = f" (reusable: the same computation as {status.reusable})"
+            elif status.twin_of is not None:
+                flag = f" (the same computation as {status.twin_of}: copied after it)"
             print(f"{status.state:10s} {status.spec.run_id} ({status.spec.n_timesteps} steps){flag}")
         todo = sum(status.state != "done" for status in statuses)
-        copies = sum(status.state != "done" and status.reusable is not None for status in statuses)
-        print(
-            f"{len(statuses)} runs, {len(statuses) - todo} done, {copies} to copy, {todo - copies} to run, "
-            f"in {args.results / suite.name}"
+        copies = sum(
+            status.state != "done" and (status.reusable is not None or status.twin_of is not None) for status in statuses
         )
+        print(f"{len(statuses)} runs, {len(statuses) - todo} done, {copies} to copy, {todo - copies} to run, in {where}")
         return 0
     progress = run_sweep(
         suite,
@@ -163,7 +180,7 @@ def _run(args: argparse.Namespace) -> int:
     reused = f", {progress.reused} reused" if progress.reused else ""
     print(
         f"{suite.name}: {progress.done} run(s) done{reused}, {progress.failed} failed, {progress.skipped} done before; "
-        f"results in {args.results / suite.name}"
+        f"results in {where}"
     )
     if progress.failures:
         print("Failed runs (FAILED.json has the traceback, log.txt the output):", file=sys.stderr)

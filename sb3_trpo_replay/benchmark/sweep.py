@@ -45,6 +45,7 @@ __all__ = [
     "SweepProgress",
     "find_reusable_runs",
     "format_duration",
+    "mark_twins",
     "plan_sweep",
     "reuse_run",
     "run_sweep",
@@ -65,12 +66,36 @@ class RunStatus:
         ``incomplete`` (a folder without either: interrupted or killed) or ``new``
     :param stale: ``done`` with another configuration than ``spec`` (its summary's fingerprint differs)
     :param reusable: not done, but this finished run's folder is the same computation (see :func:`reuse_run`)
+    :param twin_of: not done, and the same computation as this earlier run of the sweep, also to run: it is
+        copied from that run once it is done (see :func:`mark_twins`)
     """
 
     spec: RunSpec
     state: str
     stale: bool = False
     reusable: Path | None = None
+    twin_of: str | None = None
+
+
+def mark_twins(statuses: list[RunStatus]) -> list[RunStatus]:
+    """
+    Among the runs to train (not done, not reusable), mark each run that is the same computation as an earlier
+    one (a sweep over several suites: ``replay``'s ``trpo_replay-rs3`` and ``core``'s ``trpo_replay``) as its
+    twin, to be copied instead of trained.
+
+    :param statuses: the sweep's runs (modified)
+    :return: ``statuses``
+    """
+    first: dict[str, str] = {}
+    for status in statuses:
+        if status.state == "done" or status.reusable is not None:
+            continue
+        key = status.spec.training_key()
+        if key in first:
+            status.twin_of = first[key]
+        else:
+            first[key] = status.spec.run_id
+    return statuses
 
 
 def find_reusable_runs(results_dir: str | os.PathLike[str]) -> dict[str, Path]:
@@ -502,17 +527,20 @@ def run_sweep(
         jobs = 1
     results_dir = Path(results_dir)
     statuses = select_shard(plan_sweep(suite, results_dir, reuse=reuse), shard)
+    if reuse:
+        mark_twins(statuses)
     for status in statuses:
         if status.state != "done" and status.reusable is not None:
             reuse_run(status.spec, status.reusable, results_dir)
             status.state = "reused"
-    todo = [status.spec for status in statuses if status.state not in ("done", "reused")]
+    twins = [status for status in statuses if status.twin_of is not None]
+    todo = [status.spec for status in statuses if status.state not in ("done", "reused") and status.twin_of is None]
     reused = [status for status in statuses if status.state == "reused"]
     stale = [status.spec.run_id for status in statuses if status.stale]
     progress = SweepProgress(
         name=suite.name,
         total=len(todo),
-        skipped=len(statuses) - len(todo) - len(reused),
+        skipped=len(statuses) - len(todo) - len(reused) - len(twins),
         reused=len(reused),
         jobs=jobs or max(1, len(todo)),
         stream=stream,
@@ -525,6 +553,8 @@ def run_sweep(
         )
     for status in reused:
         progress._write(f"  reused {status.spec.run_id}: the same computation as {status.reusable} (copied)")
+    for status in twins:
+        progress._write(f"  twin   {status.spec.run_id}: the same computation as {status.twin_of} (copied after it)")
     progress.begin()
     if not todo:
         return progress
@@ -542,4 +572,22 @@ def run_sweep(
         _run_local(todo, results_dir, jobs, progress, sweep)
     else:
         _run_ray(todo, results_dir, jobs, progress, sweep, address)
+    _copy_twins(twins, suite, results_dir, progress)
     return progress
+
+
+def _copy_twins(twins: list[RunStatus], suite: Suite, results_dir: Path, progress: SweepProgress) -> None:
+    """Copy each twin from its run, now done; a twin of a failed run is reported as failed (not run)."""
+    specs = {spec.run_id: spec for spec in suite.runs}
+    for status in twins:
+        assert status.twin_of is not None
+        source = specs[status.twin_of].run_dir(results_dir)
+        if (source / SUMMARY_FILE).is_file():
+            reuse_run(status.spec, source, results_dir)
+            progress.reused += 1
+            progress._write(f"  reused {status.spec.run_id}: the same computation as {source} (copied)")
+        else:
+            progress.total += 1
+            progress.failed += 1
+            progress.failures.append(status.spec.run_id)
+            progress._write(f"  FAILED {status.spec.run_id}: not run, its twin {status.twin_of} failed")
