@@ -45,7 +45,14 @@ from sb3_trpo_replay.benchmark.suites import (
     merge_overrides,
     parse_algo_label,
 )
-from sb3_trpo_replay.benchmark.sweep import SweepProgress, format_duration, plan_sweep, run_sweep, select_shard
+from sb3_trpo_replay.benchmark.sweep import (
+    RUNNING_FILE,
+    SweepProgress,
+    format_duration,
+    plan_sweep,
+    run_sweep,
+    select_shard,
+)
 from sb3_trpo_replay.cli import CLIError, main
 
 th.set_num_threads(1)
@@ -284,6 +291,7 @@ def test_local_sweep_resume_failure_and_report(tmp_path, capsys):
     done = [results / "tiny" / "trpo_replay-tiny" / "Pendulum-v1" / "seed_0", stale_dir]
     for run_dir in done:
         assert (run_dir / "summary.json").is_file() and (run_dir / "log.txt").is_file()
+        assert not (run_dir / RUNNING_FILE).exists()  # the marker of a run in progress is gone
     assert not (stale_dir / "junk.txt").exists()
     failed_dir = results / "tiny" / "ddpg" / "CartPole-v1" / "seed_0"
     failure = json.loads((failed_dir / "FAILED.json").read_text())
@@ -380,6 +388,31 @@ def test_a_sweep_of_several_suites_goes_seed_by_seed(tmp_path, capsys):
     assert lines[-1] == f"26 runs, 0 done, 4 to copy, 22 to run, in {tmp_path}"  # rs3 = core's trpo_replay
 
 
+def test_a_run_in_progress_in_another_sweep_is_left_alone(tmp_path):
+    import socket
+    import subprocess
+
+    suites_file = write_suites_file(tmp_path / "s.yml", {})
+    suite = make_custom_suite("busy", ["ppo"], ["CartPole-v1"], [0], 256, path=suites_file)
+    run_dir = suite.runs[0].run_dir(tmp_path)
+    run_dir.mkdir(parents=True)
+    (run_dir / "monitor.csv").write_text("another sweep's run, half way\n")
+    dead = subprocess.Popen(["true"])
+    dead.wait()
+    cases = [
+        (os.getpid(), socket.gethostname(), "running"),  # a live process of this machine
+        (dead.pid, socket.gethostname(), "incomplete"),  # its process is gone: rerun it
+        (dead.pid, "another-machine", "running"),  # another machine's: cannot be checked, left alone
+    ]
+    for pid, hostname, state in cases:
+        (run_dir / RUNNING_FILE).write_text(json.dumps({"pid": pid, "hostname": hostname, "started_at": 0.0}))
+        assert plan_sweep(suite, tmp_path)[0].state == state, (pid, hostname)
+    stream = io.StringIO()
+    progress = run_sweep(suite, tmp_path, stream=stream)
+    assert progress.total == 0 and "running in another sweep (pid" in stream.getvalue()
+    assert (run_dir / "monitor.csv").read_text() == "another sweep's run, half way\n"  # nothing lost
+
+
 def test_ray_backend(tmp_path):
     pytest.importorskip("ray")
     suites_file = write_suites_file(tmp_path / "suites.yml", {})
@@ -391,6 +424,7 @@ def test_ray_backend(tmp_path):
     summary = json.loads((run_dir / "summary.json").read_text())
     assert summary["sweep"]["backend"] == "ray" and summary["num_timesteps"] >= 256
     assert (run_dir / "monitor.csv").is_file() and (run_dir / "evaluations.npz").is_file()
+    assert not (run_dir / RUNNING_FILE).exists()
     # Done: a second sweep skips it without starting Ray
     assert run_sweep(suite, tmp_path / "results", backend="ray", stream=stream).skipped == 1
 

@@ -211,7 +211,9 @@ def _list(args: argparse.Namespace) -> int:
     for name in content["suites"]:
         suite = load_suite(name, args.suites_file)
         states = [status.state for status in plan_sweep(suite, args.results)]
-        counts = ", ".join(f"{states.count(state)} {state}" for state in ("done", "failed", "incomplete") if state in states)
+        counts = ", ".join(
+            f"{states.count(state)} {state}" for state in ("done", "running", "failed", "incomplete") if state in states
+        )
         print(f"{name}: {len(states)} runs of {suite.n_timesteps} steps ({counts or 'none started'}) - {suite.description}")
         print(f"    algorithms: {', '.join(suite.labels)}; tasks: {', '.join(dict.fromkeys(r.env_id for r in suite.runs))}")
     return 0

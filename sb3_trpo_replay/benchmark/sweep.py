@@ -8,8 +8,10 @@ Running a suite: which runs are already done (skipped), and two backends for the
   (``address``), or on a local Ray instance when no address is given. Each task works in a temporary folder
   on its node and sends its files back; the driver writes them into the results folder.
 
-A run is done when its folder holds ``summary.json`` (written last, atomically). Any other run folder
-(``FAILED.json`` of a crash, or an interrupted run) is emptied and the run is started again from scratch.
+A run is done when its folder holds ``summary.json`` (written last, atomically). While a run goes, its folder
+holds ``RUNNING.json`` (the process that runs it, and the machine): another sweep on the same results folder
+leaves that run alone. Any other run folder (``FAILED.json`` of a crash, an interrupted run, or a
+``RUNNING.json`` whose process is gone) is emptied and the run is started again from scratch.
 
 A run that is not done but has the :meth:`~sb3_trpo_replay.benchmark.suites.RunSpec.training_key` of a finished
 run elsewhere in the results folder (another suite, or a variant equal to the default) is the same computation:
@@ -26,6 +28,7 @@ import multiprocessing
 import multiprocessing.connection
 import os
 import shutil
+import socket
 import sys
 import tempfile
 import time
@@ -41,6 +44,7 @@ from sb3_trpo_replay.benchmark.suites import RunSpec, Suite
 from sb3_trpo_replay.cli import CLIError
 
 __all__ = [
+    "RUNNING_FILE",
     "RunStatus",
     "SweepProgress",
     "find_reusable_runs",
@@ -49,8 +53,12 @@ __all__ = [
     "plan_sweep",
     "reuse_run",
     "run_sweep",
+    "running_elsewhere",
     "select_shard",
 ]
+
+#: Marker of a run in progress: ``{"pid", "hostname", "started_at"}`` of the process whose life covers the run
+RUNNING_FILE = "RUNNING.json"
 
 #: Environment of each run's process: one thread everywhere (torch's own setting is made in the process too)
 SINGLE_THREAD_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
@@ -62,8 +70,9 @@ class RunStatus:
     Where a run stands in the results folder.
 
     :param spec: the run
-    :param state: ``done`` (``summary.json``), ``failed`` (``FAILED.json`` of an earlier attempt),
-        ``incomplete`` (a folder without either: interrupted or killed) or ``new``
+    :param state: ``done`` (``summary.json``), ``failed`` (``FAILED.json`` of an earlier attempt), ``running``
+        (in another sweep: see :func:`running_elsewhere`), ``incomplete`` (a folder without any of these:
+        interrupted or killed) or ``new``
     :param stale: ``done`` with another configuration than ``spec`` (its summary's fingerprint differs)
     :param reusable: not done, but this finished run's folder is the same computation (see :func:`reuse_run`)
     :param twin_of: not done, and the same computation as this earlier run of the sweep, also to run: it is
@@ -88,7 +97,7 @@ def mark_twins(statuses: list[RunStatus]) -> list[RunStatus]:
     """
     first: dict[str, str] = {}
     for status in statuses:
-        if status.state == "done" or status.reusable is not None:
+        if status.state in ("done", "running") or status.reusable is not None:
             continue
         key = status.spec.training_key()
         if key in first:
@@ -96,6 +105,36 @@ def mark_twins(statuses: list[RunStatus]) -> list[RunStatus]:
         else:
             first[key] = status.spec.run_id
     return statuses
+
+
+def running_elsewhere(run_dir: Path) -> str | None:
+    """
+    :param run_dir: a run's folder
+    :return: who runs it (``pid P on HOST``) when its ``RUNNING.json`` names a live process of this machine or a
+        process of another machine (whose life cannot be checked from here); ``None`` when no process runs it
+    """
+    try:
+        marker = json.loads((run_dir / RUNNING_FILE).read_text())
+        pid, hostname = int(marker["pid"]), str(marker["hostname"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    if hostname == socket.gethostname():
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return None  # the process is gone (killed): the run is incomplete
+        except PermissionError:
+            pass  # alive, another user's
+    return f"pid {pid} on {hostname}"
+
+
+def _mark_running(run_dir: Path, pid: int) -> None:
+    write_json_atomic(run_dir / RUNNING_FILE, {"pid": pid, "hostname": socket.gethostname(), "started_at": time.time()})
+
+
+def _unmark_running(run_dir: Path) -> None:
+    with contextlib.suppress(OSError):
+        (run_dir / RUNNING_FILE).unlink()
 
 
 def find_reusable_runs(results_dir: str | os.PathLike[str]) -> dict[str, Path]:
@@ -137,13 +176,15 @@ def plan_sweep(suite: Suite, results_dir: str | os.PathLike[str], reuse: bool = 
             statuses.append(RunStatus(spec, "done", stale))
         elif (run_dir / FAILED_FILE).is_file():
             statuses.append(RunStatus(spec, "failed"))
+        elif running_elsewhere(run_dir) is not None:
+            statuses.append(RunStatus(spec, "running"))
         elif run_dir.exists():
             statuses.append(RunStatus(spec, "incomplete"))
         else:
             statuses.append(RunStatus(spec, "new"))
         status = statuses[-1]
         source = reusable.get(spec.training_key())
-        if status.state != "done" and source is not None and source.resolve() != run_dir.resolve():
+        if status.state not in ("done", "running") and source is not None and source.resolve() != run_dir.resolve():
             status.reusable = source
     return statuses
 
@@ -166,7 +207,7 @@ def reuse_run(spec: RunSpec, source_dir: Path, results_dir: Path) -> Path:
         raise ValueError(f"{source_dir} is not the same computation as {spec.run_id}")
     run_dir = _fresh_run_dir(spec, results_dir)
     for item in sorted(source_dir.iterdir()):
-        if item.name in (SUMMARY_FILE, FAILED_FILE):
+        if item.name in (SUMMARY_FILE, FAILED_FILE, RUNNING_FILE):
             continue
         if item.is_dir():
             shutil.copytree(item, run_dir / item.name)
@@ -373,6 +414,8 @@ def _run_local(runs: list[RunSpec], results_dir: Path, jobs: int, progress: Swee
                 )
                 with _child_environment():
                     process.start()
+                assert process.pid is not None
+                _mark_running(run_dir, process.pid)
                 running[process.sentinel] = (process, spec, run_dir)
                 progress.started(spec.run_id)
             ready = multiprocessing.connection.wait(list(running), timeout=min(progress.interval, 5.0))
@@ -385,16 +428,19 @@ def _run_local(runs: list[RunSpec], results_dir: Path, jobs: int, progress: Swee
                     error = f"the run's process ended with exit code {process.exitcode} without a result"
                     write_failure(spec, run_dir, error, None)
                     detail = error
+                _unmark_running(run_dir)
                 progress.finished(spec.run_id, ok, detail)
             progress.tick()
     finally:
         # Interrupted (or crashed): stop the runs still going; their folders have no summary, so they rerun
         for process, _, _ in running.values():
             process.terminate()
-        for process, _, _ in running.values():
+        for process, _, run_dir in running.values():
             process.join(timeout=30)
             if process.is_alive():
                 process.kill()
+                process.join(timeout=30)
+            _unmark_running(run_dir)
 
 
 def _ray_task(spec_data: dict[str, Any], sweep: dict[str, Any]) -> dict[str, bytes]:
@@ -467,7 +513,7 @@ def _run_ray(
         while pending or in_flight:
             while pending and len(in_flight) < limit:
                 spec = pending.popleft()
-                _fresh_run_dir(spec, results_dir)
+                _mark_running(_fresh_run_dir(spec, results_dir), os.getpid())  # this driver writes its files
                 in_flight[remote.remote(spec.to_dict(), sweep)] = spec
                 progress.started(spec.run_id)
             ready, _ = ray.wait(list(in_flight), num_returns=1, timeout=min(progress.interval, 5.0))
@@ -484,12 +530,14 @@ def _run_ray(
                     detail = f"{type(e).__name__}: {e}"
                     write_failure(spec, run_dir, f"Ray task failed: {detail}", traceback.format_exc())
                     ok = False
+                _unmark_running(run_dir)
                 progress.finished(spec.run_id, ok, detail.splitlines()[0] if detail else "")
             progress.tick()
     finally:
-        for ref in in_flight:
+        for ref, spec in in_flight.items():
             with contextlib.suppress(Exception):
                 ray.cancel(ref, force=True)
+            _unmark_running(spec.run_dir(results_dir))
         if started_here:
             ray.shutdown()
 
@@ -534,13 +582,14 @@ def run_sweep(
             reuse_run(status.spec, status.reusable, results_dir)
             status.state = "reused"
     twins = [status for status in statuses if status.twin_of is not None]
-    todo = [status.spec for status in statuses if status.state not in ("done", "reused") and status.twin_of is None]
+    busy = [status for status in statuses if status.state == "running"]
+    todo = [status.spec for status in statuses if status.state not in ("done", "reused", "running") and status.twin_of is None]
     reused = [status for status in statuses if status.state == "reused"]
     stale = [status.spec.run_id for status in statuses if status.stale]
     progress = SweepProgress(
         name=suite.name,
         total=len(todo),
-        skipped=len(statuses) - len(todo) - len(reused) - len(twins),
+        skipped=len(statuses) - len(todo) - len(reused) - len(twins) - len(busy),
         reused=len(reused),
         jobs=jobs or max(1, len(todo)),
         stream=stream,
@@ -553,6 +602,9 @@ def run_sweep(
         )
     for status in reused:
         progress._write(f"  reused {status.spec.run_id}: the same computation as {status.reusable} (copied)")
+    for status in busy:
+        who = running_elsewhere(status.spec.run_dir(results_dir))
+        progress._write(f"  busy   {status.spec.run_id}: running in another sweep ({who}); left alone")
     for status in twins:
         progress._write(f"  twin   {status.spec.run_id}: the same computation as {status.twin_of} (copied after it)")
     progress.begin()
