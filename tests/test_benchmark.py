@@ -316,6 +316,9 @@ def test_local_sweep_resume_failure_and_report(tmp_path, capsys):
     text = (out / "tiny.md").read_text()
     assert "| Pendulum-v1 |" in text and "FAILED: tiny/ddpg/CartPole-v1/seed_0" in text
     assert (out / "tiny" / "curves_Pendulum-v1.png").read_bytes().startswith(PNG_SIGNATURE)
+    # TRPOReplay's diagnostics from its progress.csv (the baselines' logs have other keys)
+    assert (out / "tiny" / "diagnostics_Pendulum-v1.png").read_bytes().startswith(PNG_SIGNATURE)
+    assert "Pendulum-v1: 1 of 1 TRPOReplay run(s) have a `progress.csv`." in text
 
 
 def test_a_run_of_the_same_computation_is_reused(tmp_path, capsys):

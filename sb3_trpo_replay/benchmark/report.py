@@ -331,6 +331,74 @@ def plot_learning_curves(results: SuiteResults, env_id: str, out_png: Path) -> d
     return {"window": window, "budget": budget}
 
 
+#: TRPOReplay's logger keys in the diagnostics plots: (key, panel title)
+DIAGNOSTIC_KEYS = (
+    ("train/kl", "KL(old || new) after the update"),
+    ("train/barrier_active", "share of policy steps with the barrier active"),
+    ("train/std_mean", "mean policy std (dashed: min)"),
+    ("train/explained_variance", "explained variance (critic before its fit)"),
+)
+
+
+def plot_diagnostics(results: SuiteResults, env_id: str, out_png: Path) -> dict[str, Any] | None:
+    """
+    TRPOReplay's training diagnostics from SB3's ``progress.csv`` of each of its runs on a task: the KL of each
+    update (with ``kl_radius``), the share of steps with the barrier active, the policy's std, the critic's
+    explained variance; one thin line per seed (a trailing mean over 20 iterations), one colour per label.
+
+    :param results: the suite
+    :param env_id: the task
+    :param out_png: the file to write
+    :return: how many runs had a ``progress.csv``, or ``None`` (nothing written) when none had
+    """
+    import pandas as pd
+
+    from sb3_trpo_replay.benchmark.runner import PROGRESS_FILE
+
+    labels = [label for label in results.labels if label.split("-")[0] == TRPO_REPLAY]
+    logs: dict[str, list[Any]] = defaultdict(list)
+    kl_radius = set()
+    n_runs = 0
+    for label in labels:
+        for run in results.runs(label, env_id):
+            n_runs += 1
+            path = Path(run["_dir"]) / PROGRESS_FILE
+            if path.is_file():
+                logs[label].append(pd.read_csv(path))
+                kl_radius.add(run.get("config", {}).get("algo_kwargs", {}).get("kl_radius"))
+    n_logs = sum(len(frames) for frames in logs.values())
+    if n_logs == 0:
+        return None
+    figure = _new_figure(11, 7)
+    colours = {label: f"C{index}" for index, label in enumerate(results.labels)}
+    for panel, (key, title) in enumerate(DIAGNOSTIC_KEYS, start=1):
+        axes = figure.add_subplot(2, 2, panel)
+        for label, frames in logs.items():
+            for index, frame in enumerate(frames):
+                if key not in frame or "time/total_timesteps" not in frame:
+                    continue
+                steps = frame["time/total_timesteps"].to_numpy()
+                values = frame[key].rolling(20, min_periods=1).mean().to_numpy()
+                name = f"{label} ({len(frames)} seed{'s' if len(frames) > 1 else ''})" if index == 0 else None
+                axes.plot(steps, values, color=colours[label], linewidth=1.0, alpha=0.8, label=name)
+                if key == "train/std_mean" and "train/std_min" in frame:
+                    low = frame["train/std_min"].rolling(20, min_periods=1).mean().to_numpy()
+                    axes.plot(steps, low, color=colours[label], linewidth=0.8, alpha=0.6, linestyle="--")
+        if key == "train/kl":
+            for radius in sorted(r for r in kl_radius if isinstance(r, (int, float))):
+                axes.axhline(radius, color="black", linewidth=0.8, linestyle=":", label=f"kl_radius {radius:g}")
+        axes.set_title(title, fontsize=10)
+        axes.set_xlabel("environment steps")
+        axes.grid(True, alpha=0.3)
+        if panel == 1:
+            axes.legend(loc="best", fontsize=8)
+    figure.suptitle(f"{env_id}: TRPOReplay diagnostics, suite {results.name} (trailing mean of 20 iterations)")
+    figure.tight_layout()
+    out_png.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(out_png)
+    return {"runs_with_progress": n_logs, "runs": n_runs}
+
+
 def aggregate(results: SuiteResults, reps: int = 2000) -> dict[str, Any] | None:
     """
     IQM of the per-task normalised final evaluation returns of each algorithm, and the probability of
@@ -517,6 +585,31 @@ def write_suite_report(
         numbers["curves"][env_id] = plot_learning_curves(results, env_id, png)
         written.append(png)
         lines += [f"![{env_id}]({results.name}/{png.name})", ""]
+
+    diagnostics = {}
+    for env_id in results.env_ids:
+        png = image_dir / f"diagnostics_{env_name_for_paths(env_id)}.png"
+        counts = plot_diagnostics(results, env_id, png)
+        if counts is not None:
+            diagnostics[env_id] = counts
+            written.append(png)
+    if diagnostics:
+        numbers["diagnostics"] = diagnostics
+        lines += [
+            "## TRPOReplay diagnostics",
+            "",
+            "From SB3's `progress.csv` of each run (runs made before the runner wrote it have none): the KL of "
+            "each policy update against `kl_radius`, how often the barrier was active, the policy's std (bounded "
+            "below by `min_std`) and the critic's explained variance, per seed.",
+            "",
+        ]
+        for env_id, counts in diagnostics.items():
+            lines += [
+                f"![{env_id} diagnostics]({results.name}/diagnostics_{env_name_for_paths(env_id)}.png)",
+                "",
+                f"{env_id}: {counts['runs_with_progress']} of {counts['runs']} TRPOReplay run(s) have a `progress.csv`.",
+                "",
+            ]
 
     aggregate_numbers = aggregate(results, reps=reps)
     if aggregate_numbers is not None:
