@@ -3,6 +3,8 @@
 #   make install   create .venv (only if missing) and install the project, editable, with all extras
 #   make test      lint + format check + mypy + pytest (what CI runs, see .ci/run)
 #   make train ENV=Hopper-v5 STEPS=1000000 SEED=0
+#   make benchmark JOBS=2 [SEEDS="0 1 2"]   the published suites into docs/benchmarks/results (resumable)
+#   make benchmark-report                    their tables and plots in docs/benchmarks
 #
 # Everything runs through $(VENV)/bin, so no venv needs to be activated.
 
@@ -18,10 +20,16 @@ SEED ?= 0
 # full checkpoints (exact resume with `python -m sb3_trpo_replay resume RUN_DIR`) every SAVE_FREQ steps
 SAVE_FREQ ?= 100000
 
+# `make benchmark` settings: the suites of docs/benchmarks (finished runs are skipped, so it resumes)
+SUITES ?= core replay ddpg
+SEEDS ?= 0 1 2
+JOBS ?= 2
+RESULTS ?= docs/benchmarks/results
+
 # Extra pytest arguments, e.g. `make test PYTEST_ARGS="-k cli -x"`
 PYTEST_ARGS ?=
 
-.PHONY: install test lint format type pytest train constraints clean distclean
+.PHONY: install test lint format type pytest train benchmark benchmark-report constraints clean distclean
 
 install: $(STAMP)
 
@@ -58,6 +66,12 @@ format: install
 
 train: install
 	$(BIN)/python -m sb3_trpo_replay train --env $(ENV) --n-timesteps $(STEPS) --seed $(SEED) --save-freq $(SAVE_FREQ)
+
+benchmark: install
+	$(BIN)/python -m sb3_trpo_replay benchmark run --suite $(SUITES) --seeds $(SEEDS) --jobs $(JOBS) --results $(RESULTS)
+
+benchmark-report: install
+	$(BIN)/python -m sb3_trpo_replay benchmark report --results $(RESULTS) --out docs/benchmarks
 
 # Re-pin constraints.txt to what is installed in the venv now (keeps the comment header).
 constraints:
