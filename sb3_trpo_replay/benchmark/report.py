@@ -505,8 +505,9 @@ def _notes(results: SuiteResults) -> list[str]:
     )
     if reused:
         notes.append(
-            f"- {len(reused)} run(s) are copies of a finished run of the same computation (same code, configuration "
-            "and seeds; `reused_from` in their summary.json): "
+            f"- {len(reused)} run(s) are copies of a finished run of the same computation (same algorithm, task, "
+            "seed, budget, evaluation settings and effective hyper-parameters; `reused_from` in their summary.json; "
+            "the copy keeps the source's code version): "
             + ", ".join(f"{run_id} = {source}" for run_id, source in reused)
             + "."
         )

@@ -249,9 +249,10 @@ class RunSpec:
         """
         :return: a hash of what determines the run's training and evaluation: the fingerprint's data without the
             suite and the variant's name, with a trpo_replay variant's overrides applied to its hyper-parameters.
-            Two runs with one key are the same computation (same code, configuration and seeds), so a finished
-            run can stand for another of its key (``trpo_replay-rs3`` of the ``replay`` suite is ``trpo_replay``
-            of ``core``, ``replay_segments: 3`` being the default).
+            With the same code, two runs with one key are the same computation, so a finished run can stand for
+            another of its key (``trpo_replay-rs3`` of the ``replay`` suite is ``trpo_replay`` of ``core``,
+            ``replay_segments: 3`` being the default). Like a finished run that a sweep skips, it is not checked
+            against newer code.
         """
         data = {
             key: value
