@@ -184,7 +184,7 @@ def plan_sweep(suite: Suite, results_dir: str | os.PathLike[str], reuse: bool = 
             statuses.append(RunStatus(spec, "new"))
         status = statuses[-1]
         source = reusable.get(spec.training_key())
-        if status.state not in ("done", "running") and source is not None and source.resolve() != run_dir.resolve():
+        if status.state not in ("done", "running") and source is not None:
             status.reusable = source
     return statuses
 
