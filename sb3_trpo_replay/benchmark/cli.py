@@ -142,14 +142,19 @@ def _load_suite(args: argparse.Namespace):  # type: ignore[no-untyped-def]
         return suites[0]
     # One sweep over several suites: seed by seed (all of seed 0 first), so that a partial sweep covers them all
     runs.sort(key=lambda run: run.seed)
-    return Suite(name="+".join(names), runs=runs, description=", ".join(suite.description for suite in suites))
+    return Suite(
+        name="+".join(names),
+        runs=runs,
+        description=", ".join(suite.description for suite in suites),
+        combined=True,
+    )
 
 
 def _run(args: argparse.Namespace) -> int:
     from sb3_trpo_replay.benchmark.sweep import mark_twins, plan_sweep, run_sweep, select_shard
 
     suite = _load_suite(args)
-    where = args.results / suite.name if "+" not in suite.name else args.results
+    where = args.results if suite.combined else args.results / suite.name
     if args.dry_run:
         statuses = select_shard(plan_sweep(suite, args.results, reuse=not args.no_reuse), args.shard)
         if not args.no_reuse:

@@ -54,6 +54,10 @@ class SuiteResults:
     description: str = ""
     planned_runs: int | None = None
 
+    def is_trpo_replay(self, label: str) -> bool:
+        """:return: whether a label's runs are TRPOReplay's (any variant), from the ``algo`` of their summaries"""
+        return any(s["label"] == label and s["algo"] == TRPO_REPLAY for s in self.summaries)
+
     def runs(self, label: str, env_id: str) -> list[dict[str, Any]]:
         """:return: the finished runs of one algorithm on one task, by seed"""
         found = [s for s in self.summaries if s["label"] == label and s["env_id"] == env_id]
@@ -64,7 +68,7 @@ class SuiteResults:
         """The labels the reference is compared with: the baselines (other algorithms), else the other variants."""
         if self.reference is None:
             return []
-        baselines = [label for label in self.labels if not label.startswith(TRPO_REPLAY)]
+        baselines = [label for label in self.labels if not self.is_trpo_replay(label)]
         return baselines or [label for label in self.labels if label != self.reference]
 
 
@@ -116,10 +120,10 @@ def _order(results: SuiteResults, suites_file: str | os.PathLike[str] | None) ->
         if definition.reference in results.labels:
             results.reference = definition.reference
     else:
-        results.labels.sort(key=lambda label: (not label.startswith(TRPO_REPLAY), label))
+        results.labels.sort(key=lambda label: (not results.is_trpo_replay(label), label))
         results.env_ids.sort()
     if results.reference is None:
-        candidates = [label for label in results.labels if label.startswith(TRPO_REPLAY)]
+        candidates = [label for label in results.labels if results.is_trpo_replay(label)]
         if TRPO_REPLAY in candidates:
             results.reference = TRPO_REPLAY
         elif candidates:
@@ -179,7 +183,7 @@ def _metric_table(results: SuiteResults, metric: str) -> tuple[list[str], dict[s
     others = results.others
     ratio_title = None
     if results.reference is not None and others:
-        kind = "best baseline" if any(not label.startswith(TRPO_REPLAY) for label in others) else "best other variant"
+        kind = "best baseline" if any(not results.is_trpo_replay(label) for label in others) else "best other variant"
         ratio_title = f"{results.reference} / {kind}"
     header = ["task", *results.labels] + ([ratio_title] if ratio_title else [])
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
@@ -355,7 +359,7 @@ def plot_diagnostics(results: SuiteResults, env_id: str, out_png: Path) -> dict[
 
     from sb3_trpo_replay.benchmark.runner import PROGRESS_FILE
 
-    labels = [label for label in results.labels if label.split("-")[0] == TRPO_REPLAY]
+    labels = [label for label in results.labels if results.is_trpo_replay(label)]
     logs: dict[str, list[Any]] = defaultdict(list)
     kl_radius = set()
     n_runs = 0

@@ -276,6 +276,7 @@ class Suite:
     :param reference: the label that the report compares with the baselines (default: the first ``trpo_replay``
         label)
     :param n_timesteps: the budget (for the report)
+    :param combined: several suites of the suite file run as one sweep (each run keeps its own suite's folder)
     """
 
     name: str
@@ -283,6 +284,7 @@ class Suite:
     description: str = ""
     reference: str | None = None
     n_timesteps: int | None = None
+    combined: bool = False
 
     @property
     def labels(self) -> list[str]:
