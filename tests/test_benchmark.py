@@ -319,6 +319,10 @@ def test_local_sweep_resume_failure_and_report(tmp_path, capsys):
     # TRPOReplay's diagnostics from its progress.csv (the baselines' logs have other keys)
     assert (out / "tiny" / "diagnostics_Pendulum-v1.png").read_bytes().startswith(PNG_SIGNATURE)
     assert "Pendulum-v1: 1 of 1 TRPOReplay run(s) have a `progress.csv`." in text
+    # ... and their numbers, one row per run, in the Markdown and in the JSON
+    per_run = json.loads((out / "tiny.json").read_text())["diagnostics"]["Pendulum-v1"]["per_run"]
+    assert [(run["label"], run["seed"]) for run in per_run] == [("trpo_replay-tiny", 0)]
+    assert "| Pendulum-v1 | trpo_replay-tiny | 0 | " in text
 
 
 def test_a_run_of_the_same_computation_is_reused(tmp_path, capsys):
@@ -444,6 +448,37 @@ def test_cli_errors(tmp_path, capsys):
 # ---------------------------------------------------------------------------------------------
 # Report and statistics
 # ---------------------------------------------------------------------------------------------
+
+
+def test_diagnostics_summary_against_a_hand_count():
+    # 10 iterations of 1000 steps; the first has no train/* keys yet (SB3 dumps before train())
+    nan = float("nan")
+    frame = pd.DataFrame(
+        {
+            "time/total_timesteps": np.arange(1, 11) * 1000,
+            "train/kl": [nan, 0.05, 0.3, 0.02, 0.12, 0.08, 0.2, 0.01, 0.09, 0.15],
+            "train/barrier_active": [nan, 0.0, 1.0, 0.0, 0.5, 0.0, 1.0, 0.0, 0.0, 0.5],
+            "train/explained_variance": [nan, -1.0, 0.1, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 0.99],
+            "train/std_min": [nan, 1.0, 0.5, 0.25, 0.209, 0.22, 0.201, 0.2, 0.2, 0.2],
+            "train/std_mean": [nan, 1.0, 0.8, 0.6, 0.5, 0.4, 0.3, 0.25, 0.22, 0.21],
+        }
+    )
+    summary = report_module.diagnostics_summary(frame, kl_radius=0.1, min_std=0.2, from_steps=4000)
+    # from 4000 steps on: kl 0.02 0.12 0.08 0.2 0.01 0.09 0.15, of which 3 are above 0.1
+    assert summary["iterations"] == 7
+    assert summary["kl_above_radius"] == pytest.approx(3 / 7)
+    assert summary["kl_max"] == pytest.approx(0.2)
+    assert summary["barrier_active"] == pytest.approx(2.0 / 7)
+    assert summary["explained_variance_median"] == pytest.approx(0.8)
+    # within 5% of 0.2 (<= 0.21), over the whole run: std_min at 5000 steps (0.209), std_mean at 10000 (0.21)
+    assert summary["std_min_near_floor"] == 5000
+    assert summary["std_mean_near_floor"] == 10000
+    # A std that never gets there, unknown bounds and a log without the keys
+    assert report_module.diagnostics_summary(frame.assign(**{"train/std_mean": 1.0}), 0.1, 0.2)["std_mean_near_floor"] is None
+    unknown = report_module.diagnostics_summary(frame, kl_radius=None, min_std=None, from_steps=0)
+    assert unknown["kl_above_radius"] is None and unknown["std_min_near_floor"] is None and unknown["iterations"] == 9
+    bare = report_module.diagnostics_summary(frame[["time/total_timesteps"]], 0.1, 0.2)
+    assert bare["iterations"] == 0 and bare["kl_max"] is None and bare["std_mean_near_floor"] is None
 
 
 def test_stats():

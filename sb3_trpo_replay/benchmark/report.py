@@ -343,6 +343,62 @@ DIAGNOSTIC_KEYS = (
     ("train/explained_variance", "explained variance (critic before its fit)"),
 )
 
+#: the diagnostics table counts the KL, barrier and explained variance from this many steps on (the first
+#: iterations, with a critic still untrained and the std far from its bound, would dominate otherwise)
+DIAGNOSTICS_FROM_STEPS = 50_000
+#: "near the floor": a std at most this fraction above ``min_std``
+NEAR_FLOOR = 0.05
+
+
+def diagnostics_summary(
+    frame: Any, kl_radius: float | None, min_std: float | None, from_steps: int = DIAGNOSTICS_FROM_STEPS
+) -> dict[str, Any]:
+    """
+    Summarise one TRPOReplay run's ``progress.csv``.
+
+    :param frame: the ``progress.csv`` as a pandas DataFrame (SB3's logger keys as columns)
+    :param kl_radius: the run's ``kl_radius`` (``None``: no share of iterations past it)
+    :param min_std: the run's ``min_std`` (``None``: no "near the floor" steps)
+    :param from_steps: the KL, barrier and explained-variance numbers count iterations from this many steps on
+    :return: ``iterations`` (counted from ``from_steps``); ``kl_above_radius`` (share of them whose
+        ``train/kl`` > ``kl_radius``), ``kl_max``, ``barrier_active`` (mean share of policy steps with the
+        barrier active), ``explained_variance_median`` (before the critic's fit); ``std_min_near_floor`` and
+        ``std_mean_near_floor``: the first step (over the whole run) at which the minimum and the mean of the
+        policy's std over the action dimensions are within ``NEAR_FLOOR`` of ``min_std``, ``None`` if never.
+        A value whose key is missing from the log is ``None``.
+    """
+    steps = frame["time/total_timesteps"].to_numpy(dtype=float)
+    late = steps >= from_steps
+
+    def column(key: str, rows: Any = None) -> Any:
+        if key not in frame:
+            return None
+        values = frame[key].to_numpy(dtype=float)
+        if rows is not None:
+            values = values[rows]
+        return values[np.isfinite(values)]
+
+    def first_near_floor(key: str) -> int | None:
+        if min_std is None or key not in frame:
+            return None
+        values = frame[key].to_numpy(dtype=float)
+        hits = np.flatnonzero(np.isfinite(values) & (values <= min_std * (1 + NEAR_FLOOR)))
+        return int(steps[hits[0]]) if hits.size else None
+
+    kl = column("train/kl", late)
+    barrier = column("train/barrier_active", late)
+    explained = column("train/explained_variance", late)
+    return {
+        "from_steps": from_steps,
+        "iterations": int(kl.size) if kl is not None else 0,
+        "kl_above_radius": float(np.mean(kl > kl_radius)) if kl is not None and kl.size and kl_radius is not None else None,
+        "kl_max": float(kl.max()) if kl is not None and kl.size else None,
+        "barrier_active": float(barrier.mean()) if barrier is not None and barrier.size else None,
+        "explained_variance_median": float(np.median(explained)) if explained is not None and explained.size else None,
+        "std_min_near_floor": first_near_floor("train/std_min"),
+        "std_mean_near_floor": first_near_floor("train/std_mean"),
+    }
+
 
 def plot_diagnostics(results: SuiteResults, env_id: str, out_png: Path) -> dict[str, Any] | None:
     """
@@ -353,7 +409,8 @@ def plot_diagnostics(results: SuiteResults, env_id: str, out_png: Path) -> dict[
     :param results: the suite
     :param env_id: the task
     :param out_png: the file to write
-    :return: how many runs had a ``progress.csv``, or ``None`` (nothing written) when none had
+    :return: how many runs had a ``progress.csv`` and, per run that had one, its ``diagnostics_summary``
+        (with ``label`` and ``seed``); ``None`` (nothing written) when none had
     """
     import pandas as pd
 
@@ -363,13 +420,19 @@ def plot_diagnostics(results: SuiteResults, env_id: str, out_png: Path) -> dict[
     logs: dict[str, list[Any]] = defaultdict(list)
     kl_radius = set()
     n_runs = 0
+    summaries = []
     for label in labels:
         for run in results.runs(label, env_id):
             n_runs += 1
             path = Path(run["_dir"]) / PROGRESS_FILE
             if path.is_file():
-                logs[label].append(pd.read_csv(path))
-                kl_radius.add(run.get("config", {}).get("algo_kwargs", {}).get("kl_radius"))
+                frame = pd.read_csv(path)
+                logs[label].append(frame)
+                algo_kwargs = run.get("config", {}).get("algo_kwargs", {})
+                radius = algo_kwargs.get("kl_radius")
+                kl_radius.add(radius)
+                min_std = (algo_kwargs.get("policy_kwargs") or {}).get("min_std")
+                summaries.append({"label": label, "seed": run["seed"], **diagnostics_summary(frame, radius, min_std)})
     n_logs = sum(len(frames) for frames in logs.values())
     if n_logs == 0:
         return None
@@ -400,7 +463,40 @@ def plot_diagnostics(results: SuiteResults, env_id: str, out_png: Path) -> dict[
     figure.tight_layout()
     out_png.parent.mkdir(parents=True, exist_ok=True)
     figure.savefig(out_png)
-    return {"runs_with_progress": n_logs, "runs": n_runs}
+    return {"runs_with_progress": n_logs, "runs": n_runs, "per_run": summaries}
+
+
+def _diagnostics_table(diagnostics: dict[str, dict[str, Any]]) -> list[str]:
+    """The per-run numbers of ``diagnostics_summary`` as a Markdown table (one row per run)."""
+    rows = [(env_id, run) for env_id, counts in diagnostics.items() for run in counts["per_run"]]
+    if not rows:
+        return []
+
+    def share(value: float | None) -> str:
+        return "n/a" if value is None else f"{100 * value:.1f}%"
+
+    def number(value: float | None) -> str:
+        return "n/a" if value is None else f"{value:.3g}"
+
+    def step(value: int | None) -> str:
+        return "never" if value is None else _budget_text(value)
+
+    lines = [
+        f"Per run: the KL, barrier and explained-variance columns count the iterations from "
+        f"{_budget_text(DIAGNOSTICS_FROM_STEPS)} steps on; the std columns give the first step at which the "
+        f"minimum and the mean of the std over the action dimensions are within {NEAR_FLOOR:.0%} of `min_std`.",
+        "",
+        "| task | algorithm | seed | iterations | KL > kl_radius | max KL | barrier active | median explained "
+        "variance | std min near floor | std mean near floor |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for env_id, run in rows:
+        lines.append(
+            f"| {env_id} | {run['label']} | {run['seed']} | {run['iterations']} | {share(run['kl_above_radius'])} "
+            f"| {number(run['kl_max'])} | {share(run['barrier_active'])} | {number(run['explained_variance_median'])} "
+            f"| {step(run['std_min_near_floor'])} | {step(run['std_mean_near_floor'])} |"
+        )
+    return [*lines, ""]
 
 
 def aggregate(results: SuiteResults, reps: int = 2000) -> dict[str, Any] | None:
@@ -615,6 +711,7 @@ def write_suite_report(
                 f"{env_id}: {counts['runs_with_progress']} of {counts['runs']} TRPOReplay run(s) have a `progress.csv`.",
                 "",
             ]
+        lines += _diagnostics_table(diagnostics)
 
     aggregate_numbers = aggregate(results, reps=reps)
     if aggregate_numbers is not None:
