@@ -8,6 +8,7 @@ touched (``docs/benchmarks/README.md`` stays as written).
 
 from __future__ import annotations
 
+import inspect
 import json
 import os
 from collections import defaultdict
@@ -26,6 +27,8 @@ from sb3_trpo_replay.benchmark.stats import (
 )
 from sb3_trpo_replay.benchmark.suites import TRPO_REPLAY
 from sb3_trpo_replay.cli import CLIError, env_name_for_paths
+from sb3_trpo_replay.policies import TRPOReplayPolicy
+from sb3_trpo_replay.trpo_replay import TRPOReplay
 
 __all__ = ["SuiteResults", "load_results", "write_reports", "write_suite_report"]
 
@@ -400,6 +403,11 @@ def diagnostics_summary(
     }
 
 
+def _default(cls: type, name: str) -> Any:
+    """:return: the default of a keyword argument of ``cls`` (what a run whose configuration omits it used)"""
+    return inspect.signature(cls).parameters[name].default
+
+
 def plot_diagnostics(results: SuiteResults, env_id: str, out_png: Path) -> dict[str, Any] | None:
     """
     TRPOReplay's training diagnostics from SB3's ``progress.csv`` of each of its runs on a task: the KL of each
@@ -429,9 +437,9 @@ def plot_diagnostics(results: SuiteResults, env_id: str, out_png: Path) -> dict[
                 frame = pd.read_csv(path)
                 logs[label].append(frame)
                 algo_kwargs = run.get("config", {}).get("algo_kwargs", {})
-                radius = algo_kwargs.get("kl_radius")
+                radius = algo_kwargs.get("kl_radius", _default(TRPOReplay, "kl_radius"))
                 kl_radius.add(radius)
-                min_std = (algo_kwargs.get("policy_kwargs") or {}).get("min_std")
+                min_std = (algo_kwargs.get("policy_kwargs") or {}).get("min_std", _default(TRPOReplayPolicy, "min_std"))
                 summaries.append({"label": label, "seed": run["seed"], **diagnostics_summary(frame, radius, min_std)})
     n_logs = sum(len(frames) for frames in logs.values())
     if n_logs == 0:
