@@ -373,12 +373,11 @@ def diagnostics_summary(
     steps = frame["time/total_timesteps"].to_numpy(dtype=float)
     late = steps >= from_steps
 
-    def column(key: str, rows: Any = None) -> Any:
+    def column(key: str) -> np.ndarray:
+        """The finite values of a key from ``from_steps`` on (empty when the log lacks the key)."""
         if key not in frame:
-            return None
-        values = frame[key].to_numpy(dtype=float)
-        if rows is not None:
-            values = values[rows]
+            return np.empty(0)
+        values = frame[key].to_numpy(dtype=float)[late]
         return values[np.isfinite(values)]
 
     def first_near_floor(key: str) -> int | None:
@@ -388,16 +387,16 @@ def diagnostics_summary(
         hits = np.flatnonzero(np.isfinite(values) & (values <= min_std * (1 + NEAR_FLOOR)))
         return int(steps[hits[0]]) if hits.size else None
 
-    kl = column("train/kl", late)
-    barrier = column("train/barrier_active", late)
-    explained = column("train/explained_variance", late)
+    kl = column("train/kl")
+    barrier = column("train/barrier_active")
+    explained = column("train/explained_variance")
     return {
         "from_steps": from_steps,
-        "iterations": int(kl.size) if kl is not None else 0,
-        "kl_above_radius": float(np.mean(kl > kl_radius)) if kl is not None and kl.size and kl_radius is not None else None,
-        "kl_max": float(kl.max()) if kl is not None and kl.size else None,
-        "barrier_active": float(barrier.mean()) if barrier is not None and barrier.size else None,
-        "explained_variance_median": float(np.median(explained)) if explained is not None and explained.size else None,
+        "iterations": int(kl.size),
+        "kl_above_radius": float(np.mean(kl > kl_radius)) if kl.size and kl_radius is not None else None,
+        "kl_max": float(kl.max()) if kl.size else None,
+        "barrier_active": float(barrier.mean()) if barrier.size else None,
+        "explained_variance_median": float(np.median(explained)) if explained.size else None,
         "std_min_near_floor": first_near_floor("train/std_min"),
         "std_mean_near_floor": first_near_floor("train/std_mean"),
     }
