@@ -29,6 +29,45 @@ variants:
     state_independent_std: {policy_kwargs: {state_dependent_std: false}}  # learned std, not an actor output
     adam: {preconditioner: adam}                               # Adam instead of K-FAC
     no_barrier: {barrier_coef: 0.0}                            # no KL barrier (plain replayed policy gradient)
+    # The paper's exact recipe, spelled out (sb3_trpo_replay.PAPER_KWARGS): stays the paper whatever the defaults
+    paper:
+      importance_weighting: none
+      advantage_estimator: gae
+      reset_momentum: false
+      scale_rewards: false
+      min_segment_ess: 0.0
+      kfac_kwargs: {kl_clip: 0.01, momentum: 0.9}
+      policy_kwargs: {min_std: 0.2, max_std: 5.0, std_parametrization: sigmoid}
+    # Off-policy corrections of the replayed segments (issue 11), screened in the `tuning` suite.
+    # Each name lists its changes from the paper: trunc = truncated importance weights min(1, pi/mu) on the
+    # score function, logstd = clamped log-std head (not absorbing at the floor), rs = reward scaling,
+    # vt = V-trace targets and advantages, geppo = GePPO's clipped surrogate, mr = K-FAC momentum reset each
+    # iteration, kl3 = K-FAC kl_clip 0.03 (larger steps)
+    trunc: {importance_weighting: truncated}
+    trunc_logstd: {importance_weighting: truncated, policy_kwargs: {std_parametrization: log_clamp}}
+    trunc_logstd_rs: {importance_weighting: truncated, scale_rewards: true, policy_kwargs: {std_parametrization: log_clamp}}
+    trunc_logstd_rs_vt:
+      importance_weighting: truncated
+      advantage_estimator: vtrace
+      scale_rewards: true
+      policy_kwargs: {std_parametrization: log_clamp}
+    geppo_logstd_rs_vt:
+      importance_weighting: clip
+      advantage_estimator: vtrace
+      scale_rewards: true
+      policy_kwargs: {std_parametrization: log_clamp}
+    trunc_logstd_rs_vt_mr:
+      importance_weighting: truncated
+      advantage_estimator: vtrace
+      scale_rewards: true
+      reset_momentum: true
+      policy_kwargs: {std_parametrization: log_clamp}
+    trunc_logstd_rs_vt_kl3:
+      importance_weighting: truncated
+      advantage_estimator: vtrace
+      scale_rewards: true
+      kfac_kwargs: {kl_clip: 0.03}
+      policy_kwargs: {std_parametrization: log_clamp}
 
 suites:
   core:
@@ -60,6 +99,24 @@ suites:
     envs: [Hopper-v5, Walker2d-v5]
     algos: [trpo_replay, trpo_replay-rs5, trpo_replay-state_independent_std, trpo_replay-adam, trpo_replay-no_barrier]
     reference: trpo_replay
+
+  tuning:
+    description: >-
+      screening of the off-policy corrections of TRPOReplay (issue 11) at 300k steps on tuning seeds only
+      (>= 100; the evaluation seeds 0-4 are never tuned on)
+    n_timesteps: !!float 3e5
+    seeds: [101, 102]
+    envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5]
+    algos:
+      - trpo_replay-trunc_logstd_rs_vt
+      - trpo_replay-geppo_logstd_rs_vt
+      - trpo_replay-trunc_logstd_rs
+      - trpo_replay-trunc_logstd
+      - trpo_replay-paper
+      - trpo_replay-trunc
+      - trpo_replay-trunc_logstd_rs_vt_mr
+      - trpo_replay-trunc_logstd_rs_vt_kl3
+    reference: trpo_replay-paper
 
   smoke:
     description: a quick check of the whole pipeline (a few thousand steps; the numbers mean nothing)

@@ -226,18 +226,40 @@ class MultiPolicyRolloutBuffer(BaseBuffer):
     # --- targets ---
 
     def compute_returns_and_advantage(  # type: ignore[override]
-        self, predict_values: Callable[[PyTorchObs], th.Tensor], chunk_size: int = 1 << 16
+        self,
+        predict_values: Callable[[PyTorchObs], th.Tensor],
+        chunk_size: int = 1 << 16,
+        reward_scale: float = 1.0,
+        predict_log_prob: Callable[[PyTorchObs, th.Tensor], th.Tensor] | None = None,
+        rho_bar: float = 1.0,
+        c_bar: float = 1.0,
     ) -> None:
         """
-        Values, TD(lambda) returns and GAE(gamma, lambda) for every stored segment, from one batched pass of
-        ``predict_values`` over all stored observations, segment-end observations and terminal observations
+        Values, returns (the critic's targets) and advantages for every stored segment, from one batched pass
+        of ``predict_values`` over all stored observations, segment-end observations and terminal observations
         of time-outs.
+
+        Without ``predict_log_prob``: TD(lambda) returns and GAE(gamma, lambda), as SB3's ``RolloutBuffer``.
+        With it: V-trace (Espeholt et al. 2018) relative to each step's behaviour policy, with
+        ``rho = min(rho_bar, pi / mu)`` and ``c = lambda * min(c_bar, pi / mu)``::
+
+            v_t - V(s_t) = rho_t * delta_t + gamma * c_t * (v_{t+1} - V(s_{t+1}))       (the critic's targets v_t)
+            A_t = delta_t + gamma * lambda * (v_{t+1} - V(s_{t+1}))                       (the advantages)
+
+        ``A_t`` is the lambda-return of the action actually taken (its own ratio belongs to the policy term),
+        with the later steps corrected by V-trace; on-policy (``pi = mu``, ``rho_bar, c_bar >= 1``) both
+        reduce exactly to TD(lambda) and GAE.
 
         The step after a time-out is bootstrapped with the value of its terminal observation; a termination
         bootstraps zero; each segment's last step bootstraps with the value of the observation after it.
 
         :param predict_values: The critic: observations (normalised by the caller if needed) -> values
         :param chunk_size: Maximum rows per critic call (bounds peak memory, not the result)
+        :param reward_scale: Factor applied to the stored (raw) rewards, e.g. the inverse running std of the
+            discounted return
+        :param predict_log_prob: ``(observations, actions) -> log pi(a|s)`` of the current policy, for V-trace
+        :param rho_bar: V-trace truncation of the importance weight of the TD errors
+        :param c_bar: V-trace truncation of the traces
         """
         if self.n_segments == 0:
             raise RuntimeError("the buffer holds no finished segment")
@@ -260,16 +282,33 @@ class MultiPolicyRolloutBuffer(BaseBuffer):
         next_values[:, -1] = last_values
         next_values *= 1.0 - dones
         next_values[truncated] = terminal_values
-        deltas = self.rewards[slots] + self.gamma * next_values - values
+        deltas = self.rewards[slots] * np.float32(reward_scale) + self.gamma * next_values - values
+        not_done = 1.0 - dones
         advantages = np.zeros_like(values)
-        last_gae_lam = np.zeros((n_seg, n_envs), dtype=np.float32)
-        for step in reversed(range(n)):
-            last_gae_lam = deltas[:, step] + self.gamma * self.gae_lambda * (1.0 - dones[:, step]) * last_gae_lam
-            advantages[:, step] = last_gae_lam
+        if predict_log_prob is None:
+            last_gae_lam = np.zeros((n_seg, n_envs), dtype=np.float32)
+            for step in reversed(range(n)):
+                last_gae_lam = deltas[:, step] + self.gamma * self.gae_lambda * not_done[:, step] * last_gae_lam
+                advantages[:, step] = last_gae_lam
+            # TD(lambda) estimator, as SB3's RolloutBuffer
+            returns = advantages + values
+        else:
+            actions = self.actions[slots].reshape(n_obs, self.action_dim)
+            log_prob = self._predict_log_prob(predict_log_prob, obs, actions, chunk_size).reshape(n_seg, n, n_envs)
+            ratios = np.exp(np.minimum(log_prob - self.log_probs[slots], 50.0))
+            rhos = np.minimum(rho_bar, ratios)
+            traces = self.gae_lambda * np.minimum(c_bar, ratios)
+            corrections = np.zeros_like(values)  # v_t - V(s_t)
+            next_correction = np.zeros((n_seg, n_envs), dtype=np.float32)
+            for step in reversed(range(n)):
+                future = self.gamma * not_done[:, step] * next_correction
+                advantages[:, step] = deltas[:, step] + self.gae_lambda * future
+                next_correction = rhos[:, step] * deltas[:, step] + traces[:, step] * future
+                corrections[:, step] = next_correction
+            returns = corrections + values
         self.values[slots] = values
         self.advantages[slots] = advantages
-        # TD(lambda) estimator, as SB3's RolloutBuffer
-        self.returns[slots] = advantages + values
+        self.returns[slots] = returns
 
         ages = np.broadcast_to((n_seg - 1 - np.arange(n_seg))[:, None, None], (n_seg, n, n_envs))
         flat = {
@@ -293,6 +332,21 @@ class MultiPolicyRolloutBuffer(BaseBuffer):
                 chunk = _map(lambda x, start=start: self.to_torch(x[start : start + chunk_size]), batch)
                 out.append(predict_values(chunk).reshape(-1).cpu().numpy())
         return np.concatenate(out).astype(np.float32) if out else np.zeros(0, dtype=np.float32)
+
+    def _predict_log_prob(
+        self,
+        predict_log_prob: Callable[[PyTorchObs, th.Tensor], th.Tensor],
+        obs: Any,
+        actions: np.ndarray,
+        chunk_size: int,
+    ) -> np.ndarray:
+        out = []
+        with th.no_grad():
+            for start in range(0, len(actions), chunk_size):
+                chunk = _map(lambda x, start=start: self.to_torch(x[start : start + chunk_size]), obs)
+                chunk_actions = self.to_torch(actions[start : start + chunk_size]).float()
+                out.append(predict_log_prob(chunk, chunk_actions).reshape(-1).cpu().numpy())
+        return np.concatenate(out).astype(np.float32)
 
     # --- reading ---
 

@@ -20,29 +20,51 @@ def kl_divergence_per_state(dist_true: Distribution, dist_pred: Distribution) ->
     return kl.sum(dim=1) if kl.dim() > 1 else kl
 
 
+STD_PARAMETRIZATIONS = ("sigmoid", "log_clamp")
+
+
 class BoundedStdGaussianDistribution(DiagGaussianDistribution):
     """
-    Diagonal Gaussian whose std is ``min_std + (max_std - min_std) * sigmoid(raw)``.
+    Diagonal Gaussian whose std is kept in ``[min_std, max_std]`` by one of two parametrisations of the raw
+    output ``raw`` of the std head:
 
-    The sigmoid keeps every std element inside ``[min_std, max_std]`` with a non-zero gradient everywhere,
-    unlike the authors' ``clip(o**2, min, max)``, which started at the floor and passed no gradient.
+    - ``"sigmoid"`` (the default, the paper's bound made smooth): ``std = min_std + (max_std - min_std) *
+      sigmoid(raw)``. Every std element stays in the range with a non-zero gradient everywhere, unlike the
+      authors' ``clip(o**2, min, max)``, which started at the floor and passed no gradient. Its gradient
+      vanishes near the bounds, though: at the floor ``d log(std) / d raw`` tends to zero, so a std that
+      reaches ``min_std`` stays there.
+    - ``"log_clamp"``: ``raw`` is the log-std, clamped to ``[log min_std, log max_std]`` with a straight-through
+      gradient (``log std = raw + (clamp(raw) - raw).detach()``): the value is bounded, and
+      ``d log(std) / d raw = 1`` everywhere, so the Fisher of ``raw`` never vanishes and a std at a bound
+      comes back as soon as the policy gradient says so.
 
     :param action_dim: Dimension of the action space
     :param min_std: Lower bound of each std element (paper: MIN_COV_EL)
     :param max_std: Upper bound of each std element (paper: MAX_COV_EL)
+    :param std_parametrization: ``"sigmoid"`` or ``"log_clamp"`` (see above)
     """
 
-    def __init__(self, action_dim: int, min_std: float = 0.2, max_std: float = 5.0):
+    def __init__(self, action_dim: int, min_std: float = 0.2, max_std: float = 5.0, std_parametrization: str = "sigmoid"):
         super().__init__(action_dim)
+        if std_parametrization not in STD_PARAMETRIZATIONS:
+            raise ValueError(f"Unknown std_parametrization {std_parametrization!r}; choose one of {STD_PARAMETRIZATIONS}")
         self.min_std = min_std
         self.max_std = max_std
+        self.std_parametrization = std_parametrization
+        self.log_min_std = math.log(min_std)
+        self.log_max_std = math.log(max_std)
 
     def raw_std_init(self, std_init: float) -> float:
-        """The raw (pre-sigmoid) value that gives ``std_init``."""
+        """The raw value of the std head that gives ``std_init``."""
+        if self.std_parametrization == "log_clamp":
+            return math.log(std_init)
         fraction = (std_init - self.min_std) / (self.max_std - self.min_std)
         return math.log(fraction / (1.0 - fraction))
 
     def std_from_raw(self, raw_std: th.Tensor) -> th.Tensor:
+        if self.std_parametrization == "log_clamp":
+            clamped = raw_std.clamp(self.log_min_std, self.log_max_std)
+            return th.exp(raw_std + (clamped - raw_std).detach())
         return self.min_std + (self.max_std - self.min_std) * th.sigmoid(raw_std)
 
     def proba_distribution_from_std(self, mean_actions: th.Tensor, std: th.Tensor) -> "BoundedStdGaussianDistribution":

@@ -28,7 +28,7 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, Combine
 from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
 from torch import nn
 
-from sb3_trpo_replay.distributions import BoundedStdGaussianDistribution, distribution_param_dim
+from sb3_trpo_replay.distributions import STD_PARAMETRIZATIONS, BoundedStdGaussianDistribution, distribution_param_dim
 
 
 class StateIndependentStd(nn.Module):
@@ -136,6 +136,9 @@ class TRPOReplayPolicy(ActorCriticPolicy):
     :param std_init: Initial std of every action dimension
     :param min_std: Lower bound of each std element (paper: MIN_COV_EL)
     :param max_std: Upper bound of each std element (paper: MAX_COV_EL)
+    :param std_parametrization: How the std head's output is bounded: ``"sigmoid"`` (the paper's bound, smooth;
+        absorbing at the floor) or ``"log_clamp"`` (a clamped log-std with a straight-through gradient); see
+        :class:`~sb3_trpo_replay.distributions.BoundedStdGaussianDistribution`
     :param normalize_observations: Normalise observations inside the policy with running statistics
         (updated while collecting, frozen while training, saved with the model)
     :param clip_obs: Normalised observations are clipped to ``[-clip_obs, clip_obs]``
@@ -154,6 +157,7 @@ class TRPOReplayPolicy(ActorCriticPolicy):
         std_init: float = 1.0,
         min_std: float = 0.2,
         max_std: float = 5.0,
+        std_parametrization: str = "sigmoid",
         normalize_observations: bool = True,
         clip_obs: float = 10.0,
         features_extractor_class: type[BaseFeaturesExtractor] = FlattenExtractor,
@@ -171,7 +175,10 @@ class TRPOReplayPolicy(ActorCriticPolicy):
             raise ValueError(f"min_std must be < max_std, got min_std={min_std}, max_std={max_std}")
         if not min_std < std_init < max_std:
             raise ValueError(f"std_init must lie strictly between min_std and max_std, got {std_init}")
+        if std_parametrization not in STD_PARAMETRIZATIONS:
+            raise ValueError(f"Unknown std_parametrization {std_parametrization!r}; choose one of {STD_PARAMETRIZATIONS}")
         self.state_dependent_std = state_dependent_std
+        self.std_parametrization = std_parametrization
         self.std_init = std_init
         self.min_std = min_std
         self.max_std = max_std
@@ -203,6 +210,7 @@ class TRPOReplayPolicy(ActorCriticPolicy):
                 std_init=self.std_init,
                 min_std=self.min_std,
                 max_std=self.max_std,
+                std_parametrization=self.std_parametrization,
                 normalize_observations=self.normalize_observations,
                 clip_obs=self.clip_obs,
                 share_features_extractor=self.share_features_extractor,
@@ -217,7 +225,7 @@ class TRPOReplayPolicy(ActorCriticPolicy):
 
         if isinstance(self.action_space, spaces.Box):
             action_dim = int(np.prod(self.action_space.shape))
-            self.action_dist = BoundedStdGaussianDistribution(action_dim, self.min_std, self.max_std)
+            self.action_dist = BoundedStdGaussianDistribution(action_dim, self.min_std, self.max_std, self.std_parametrization)
             raw_init = self.action_dist.raw_std_init(self.std_init)
             self.action_net = nn.Linear(latent_dim_pi, action_dim)
             if self.state_dependent_std:

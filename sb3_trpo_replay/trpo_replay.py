@@ -14,6 +14,7 @@ from stable_baselines3.common.buffers import RolloutBuffer
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.running_mean_std import RunningMeanStd
 from stable_baselines3.common.save_util import load_from_pkl, save_to_pkl
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
 from stable_baselines3.common.utils import FloatSchedule, explained_variance, obs_as_tensor, update_learning_rate
@@ -32,6 +33,30 @@ SUPPORTED_ACTION_SPACES = (spaces.Box, spaces.Discrete, spaces.MultiDiscrete, sp
 SUPPORTED_OBSERVATION_SPACES = (spaces.Box, spaces.Discrete, spaces.MultiDiscrete, spaces.MultiBinary)
 PRECONDITIONERS = ("kfac", "adam")
 BARRIER_KL_STATES = ("buffer", "newest")
+IMPORTANCE_WEIGHTINGS = ("none", "ratio", "truncated", "clip")
+ADVANTAGE_ESTIMATORS = ("gae", "vtrace")
+
+#: The paper's exact recipe (Kangin & Pugeault, Algorithm 1 and its table), as keyword arguments of
+#: :class:`TRPOReplay`: ``TRPOReplay("MlpPolicy", env, **PAPER_KWARGS)``. The constructor's defaults are this set.
+PAPER_KWARGS: dict[str, Any] = dict(
+    learning_rate=1e-2,
+    n_steps=1000,
+    replay_segments=3,
+    gamma=0.99,
+    gae_lambda=0.97,
+    vf_learning_rate=1e-3,
+    n_vf_updates=100,
+    vf_batch_size=1000,
+    n_policy_updates=10,
+    kl_radius=0.1,
+    barrier_coef=100.0,
+    barrier_kl_states="buffer",
+    importance_weighting="none",
+    advantage_estimator="gae",
+    reset_momentum=False,
+    scale_rewards=False,
+    policy_kwargs=dict(min_std=0.2, max_std=5.0, std_parametrization="sigmoid"),
+)
 
 
 class TRPOReplay(OnPolicyAlgorithm):
@@ -61,6 +86,27 @@ class TRPOReplay(OnPolicyAlgorithm):
     :param barrier_kl_states: Where the barrier's KL is measured: ``"buffer"`` (all stored states, against a
         frozen copy of the pre-update policy) or ``"newest"`` (the newest segment's states, against the stored
         behaviour distribution, as the authors' code did)
+    :param importance_weighting: How the policy term weighs a sample against its behaviour policy ``mu`` (the
+        policy that collected its segment): ``"none"`` (the paper's: ``-A * log pi``, no ratio), ``"ratio"``
+        (the importance-sampled surrogate ``-A * pi / mu``), ``"truncated"`` (``-A * min(rho_max, pi / mu) * log
+        pi``, the truncated weight held constant: V-trace / ACER's policy term) or ``"clip"`` (GePPO's
+        generalised clipping: ``-min(r A, clip(r, c - eps, c + eps) A)`` with ``r = pi / mu``,
+        ``c = pi_old / mu`` and ``eps = clip_range * 2 / (n_segments + 1)``)
+    :param rho_max: Truncation of the importance weight for ``importance_weighting="truncated"``
+    :param clip_range: PPO's clip range that ``importance_weighting="clip"`` scales to the number of segments
+    :param advantage_estimator: ``"gae"`` (the paper's: TD(lambda) targets and GAE, no correction for the older
+        policies) or ``"vtrace"`` (V-trace targets and advantages relative to each sample's behaviour policy;
+        see :meth:`MultiPolicyRolloutBuffer.compute_returns_and_advantage`)
+    :param vtrace_rho_bar: V-trace's truncation of the TD errors' weights
+    :param vtrace_c_bar: V-trace's truncation of the traces
+    :param min_segment_ess: A replayed segment whose effective sample size (``(sum w)^2 / (n sum w^2)`` of its
+        ratios ``pi / mu`` before the update) is below this value is left out of the policy term (the critic
+        still fits it); 0 keeps every segment
+    :param reset_momentum: Forget K-FAC's momentum at the start of each iteration, so that no step of an earlier
+        iteration's data carries into this one (the paper's and ACKTR's carry it over)
+    :param scale_rewards: Divide the rewards by the running std of the discounted return (VecNormalize's
+        ``norm_reward`` rule, without clipping); the raw rewards stay in the buffer and the current scale is
+        applied at every reuse
     :param normalize_advantage: Whether to normalise the advantages over the whole buffer
     :param preconditioner: ``"kfac"`` (the paper's) or ``"adam"`` (ablation)
     :param kfac_kwargs: K-FAC settings: ``damping`` (1e-2), ``stat_decay`` (0.99), ``kl_clip`` (0.01),
@@ -104,6 +150,15 @@ class TRPOReplay(OnPolicyAlgorithm):
         kl_radius: float = 0.1,
         barrier_coef: float = 100.0,
         barrier_kl_states: str = "buffer",
+        importance_weighting: str = "none",
+        rho_max: float = 1.0,
+        clip_range: float = 0.2,
+        advantage_estimator: str = "gae",
+        vtrace_rho_bar: float = 1.0,
+        vtrace_c_bar: float = 1.0,
+        min_segment_ess: float = 0.0,
+        reset_momentum: bool = False,
+        scale_rewards: bool = False,
         normalize_advantage: bool = True,
         preconditioner: str = "kfac",
         kfac_kwargs: dict[str, Any] | None = None,
@@ -130,6 +185,14 @@ class TRPOReplay(OnPolicyAlgorithm):
             kl_radius=kl_radius,
             barrier_coef=barrier_coef,
             barrier_kl_states=barrier_kl_states,
+            importance_weighting=importance_weighting,
+            rho_max=rho_max,
+            clip_range=clip_range,
+            advantage_estimator=advantage_estimator,
+            vtrace_rho_bar=vtrace_rho_bar,
+            vtrace_c_bar=vtrace_c_bar,
+            min_segment_ess=min_segment_ess,
+            reset_momentum=reset_momentum,
             preconditioner=preconditioner,
             kfac_kwargs=kfac_kwargs,
             rollout_buffer_class=rollout_buffer_class,
@@ -164,6 +227,15 @@ class TRPOReplay(OnPolicyAlgorithm):
         self.kl_radius = kl_radius
         self.barrier_coef = barrier_coef
         self.barrier_kl_states = barrier_kl_states
+        self.importance_weighting = importance_weighting
+        self.rho_max = rho_max
+        self.clip_range = clip_range
+        self.advantage_estimator = advantage_estimator
+        self.vtrace_rho_bar = vtrace_rho_bar
+        self.vtrace_c_bar = vtrace_c_bar
+        self.min_segment_ess = min_segment_ess
+        self.reset_momentum = reset_momentum
+        self.scale_rewards = scale_rewards
         self.normalize_advantage = normalize_advantage
         self.preconditioner = preconditioner
         self.kfac_kwargs = dict(kfac_kwargs or {})
@@ -204,6 +276,10 @@ class TRPOReplay(OnPolicyAlgorithm):
             self.observation_space, self.action_space, self.vf_lr_schedule, **self.policy_kwargs
         )
         self.policy = self.policy.to(self.device)
+        if getattr(self, "return_rms", None) is None:  # kept when load() sets up a saved model
+            # Running statistics of the discounted return, for scale_rewards (VecNormalize's rule)
+            self.return_rms = RunningMeanStd(shape=())
+            self._discounted_returns = np.zeros(self.n_envs, dtype=np.float64)
         self._maybe_recommend_cpu(mlp_class_name=TRPOReplayPolicy.__name__)
 
         if self.preconditioner == "kfac":
@@ -356,6 +432,8 @@ class TRPOReplay(OnPolicyAlgorithm):
                 raise
             self._check_finite("observation", new_obs, n_steps)
             self._check_finite("reward", rewards, n_steps)
+            if self.scale_rewards:
+                self._update_return_rms(rewards, dones)
 
             self.num_timesteps += env.num_envs
 
@@ -399,6 +477,21 @@ class TRPOReplay(OnPolicyAlgorithm):
         callback.on_rollout_end()
         return True
 
+    def _update_return_rms(self, rewards: np.ndarray, dones: np.ndarray) -> None:
+        """Fold the discounted return of every env into ``return_rms`` (as VecNormalize does)."""
+        if self._discounted_returns.shape != rewards.shape:
+            self._discounted_returns = np.zeros(rewards.shape, dtype=np.float64)
+        self._discounted_returns = self._discounted_returns * self.gamma + rewards
+        self.return_rms.update(self._discounted_returns)
+        self._discounted_returns[dones.astype(bool)] = 0.0
+
+    @property
+    def reward_scale(self) -> float:
+        """The factor applied to the stored rewards: 1, or the inverse running std of the discounted return."""
+        if not self.scale_rewards:
+            return 1.0
+        return float(1.0 / np.sqrt(self.return_rms.var + 1e-8))
+
     def _check_finite(self, name: str, values: Any, step: int, env_index: int | None = None) -> None:
         """Stop with a clear error before a NaN or inf from the env reaches the buffer."""
         items = values.items() if isinstance(values, dict) else [(None, values)]
@@ -427,18 +520,20 @@ class TRPOReplay(OnPolicyAlgorithm):
         update_learning_rate(self.actor_optimizer, learning_rate)
         update_learning_rate(self.policy.optimizer, vf_learning_rate)
 
-        # Stage 3: TD(lambda) targets for every stored segment with the current critic, then the critic fit.
-        buffer.compute_returns_and_advantage(self.policy.predict_values)
+        # Stage 3: targets for every stored segment with the current critic, then the critic fit.
+        self._compute_targets()
         data = buffer.all_samples()
         explained_var = explained_variance(data.old_values.cpu().numpy(), data.returns.cpu().numpy())
         value_losses = self._fit_critic()
 
-        # Stage 4: values and GAE for every stored segment with the fitted critic (eq. 21).
-        buffer.compute_returns_and_advantage(self.policy.predict_values)
+        # Stage 4: values and advantages for every stored segment with the fitted critic (eq. 21).
+        self._compute_targets()
         data = buffer.all_samples()
         explained_var_fitted = explained_variance(data.old_values.cpu().numpy(), data.returns.cpu().numpy())
 
         # Stage 5: policy steps on the barrier objective (eq. 22-23).
+        if self.reset_momentum and isinstance(self.actor_optimizer, KFACOptimizer):
+            self.actor_optimizer.reset_momentum()
         policy_stats = self._update_policy(data)
 
         self._n_updates += 1
@@ -446,11 +541,27 @@ class TRPOReplay(OnPolicyAlgorithm):
         self.logger.record("train/explained_variance", float(explained_var))
         self.logger.record("train/explained_variance_fitted", float(explained_var_fitted))
         for key, value in policy_stats.items():
-            self.logger.record(f"train/{key}", value)
+            self.logger.record(key if "/" in key else f"train/{key}", value)
         self.logger.record("train/n_segments", buffer.n_segments)
         self.logger.record("train/learning_rate", learning_rate)
         self.logger.record("train/vf_learning_rate", vf_learning_rate)
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+
+    def _compute_targets(self) -> None:
+        """Values, returns and advantages of the whole buffer with the current critic (and policy, for V-trace)."""
+        self.rollout_buffer.compute_returns_and_advantage(
+            self.policy.predict_values,
+            reward_scale=self.reward_scale,
+            predict_log_prob=self._log_prob if self.advantage_estimator == "vtrace" else None,
+            rho_bar=self.vtrace_rho_bar,
+            c_bar=self.vtrace_c_bar,
+        )
+
+    def _log_prob(self, observations: Any, actions: th.Tensor) -> th.Tensor:
+        """log pi(a|s) of the current policy for buffered (float) actions."""
+        if isinstance(self.action_space, spaces.Discrete):
+            actions = actions.long().flatten()
+        return self.policy.get_distribution(observations).log_prob(actions)
 
     def _fit_critic(self) -> list[float]:
         """Adam on the squared error to the TD(lambda) targets, minibatches drawn across all segments."""
@@ -484,14 +595,21 @@ class TRPOReplay(OnPolicyAlgorithm):
             advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
 
         # pi_old: the policy before this update, frozen for the n_policy_updates steps.
+        with th.no_grad():
+            old_distribution_now = self.policy.get_distribution(observations)
+            old_log_prob = old_distribution_now.log_prob(actions)
+            replay_stats, sample_weights = self._replay_diagnostics(data, old_distribution_now, old_log_prob)
         if self.barrier_kl_states == "newest":
             kl_mask = data.segment_ages == 0
             old_params = data.behaviour_params[kl_mask]
         else:
             kl_mask = None
-            with th.no_grad():
-                old_params = self.policy.distribution_params(self.policy.get_distribution(observations))
+            old_params = self.policy.distribution_params(old_distribution_now)
         old_distribution = self.policy.distribution_from_params(old_params)
+        n_segments = int(data.segment_ages.max().item()) + 1
+        clip_eps = self.clip_range * 2.0 / (n_segments + 1)
+        # c = pi_old / mu, the centre of GePPO's clipping interval
+        clip_centre = th.exp(old_log_prob - data.old_log_prob)
 
         kfac = self.actor_optimizer if isinstance(self.actor_optimizer, KFACOptimizer) else None
         policy_losses, kls, barrier_active, step_scales, fallbacks = [], [], [], [], 0
@@ -509,8 +627,11 @@ class TRPOReplay(OnPolicyAlgorithm):
             else:
                 distribution = self.policy.get_distribution(observations)
             log_prob = distribution.log_prob(actions)
-            # No importance ratio: the score-function gradient at the newest parameters (Theorem 1, eq. 22).
-            policy_loss = -(advantages * log_prob).mean()
+            per_sample = self._policy_objective(log_prob, data.old_log_prob, advantages, clip_centre, clip_eps)
+            if sample_weights is None:
+                policy_loss = -per_sample.mean()
+            else:
+                policy_loss = -(per_sample * sample_weights).sum() / sample_weights.sum()
             kl = self._kl(old_distribution, self.policy.distribution_params(distribution), kl_mask)
             barrier = F.relu(kl - self.kl_radius)
             loss = policy_loss + self.barrier_coef * barrier
@@ -532,6 +653,10 @@ class TRPOReplay(OnPolicyAlgorithm):
             distribution = self.policy.get_distribution(observations)
             final_kl = self._kl(old_distribution, self.policy.distribution_params(distribution), kl_mask).item()
             std = self.policy.std_stats(distribution)
+            if self.importance_weighting == "clip":
+                ratio = th.exp(distribution.log_prob(actions) - data.old_log_prob)
+                outside = (ratio - clip_centre).abs() > clip_eps
+                replay_stats["replay/clip_fraction"] = outside.float().mean().item()
         stats = {
             "policy_loss": float(np.mean(policy_losses)),
             "kl": final_kl,
@@ -541,7 +666,57 @@ class TRPOReplay(OnPolicyAlgorithm):
             stats.update(std_mean=std.mean().item(), std_min=std.min().item(), std_max=std.max().item())
         if kfac is not None:
             stats.update(kfac_step_scale=float(np.mean(step_scales)), kfac_fallbacks=float(fallbacks))
+        stats.update(replay_stats)
         return stats
+
+    def _policy_objective(
+        self,
+        log_prob: th.Tensor,
+        behaviour_log_prob: th.Tensor,
+        advantages: th.Tensor,
+        clip_centre: th.Tensor,
+        clip_eps: float,
+    ) -> th.Tensor:
+        """The per-sample policy objective (to maximise) of ``importance_weighting``."""
+        if self.importance_weighting == "none":
+            # No importance ratio: the score-function gradient at the newest parameters (Theorem 1, eq. 22).
+            return advantages * log_prob
+        ratio = th.exp(log_prob - behaviour_log_prob)
+        if self.importance_weighting == "ratio":
+            return advantages * ratio
+        if self.importance_weighting == "truncated":
+            return advantages * ratio.clamp(max=self.rho_max).detach() * log_prob
+        # GePPO: the ratio clipped around pi_old / mu
+        clipped = th.clamp(ratio, clip_centre - clip_eps, clip_centre + clip_eps)
+        return th.min(ratio * advantages, clipped * advantages)
+
+    def _replay_diagnostics(
+        self, data: MultiPolicyRolloutBufferSamples, current: Any, log_prob: th.Tensor
+    ) -> tuple[dict[str, float], th.Tensor | None]:
+        """
+        Before the update, per segment age k (0 = newest): KL(mu_k || pi), the effective sample size of the
+        ratios pi / mu_k, their mean and the share above ``rho_max`` (whatever ``importance_weighting``); and
+        the per-sample weights of the policy term (0 for a segment whose effective sample size is below
+        ``min_segment_ess``; ``None`` when every sample counts).
+        """
+        behaviour = self.policy.distribution_from_params(data.behaviour_params)
+        kl = kl_divergence_per_state(behaviour, current)
+        ratios = th.exp(log_prob - data.old_log_prob)
+        weights = th.ones_like(ratios)
+        stats: dict[str, float] = {}
+        for age in range(int(data.segment_ages.max().item()) + 1):
+            mask = data.segment_ages == age
+            ratio = ratios[mask]
+            ess = (ratio.sum() ** 2 / (len(ratio) * (ratio**2).sum())).item()
+            stats[f"replay/kl_age{age}"] = kl[mask].mean().item()
+            stats[f"replay/ess_age{age}"] = ess
+            stats[f"replay/ratio_mean_age{age}"] = ratio.mean().item()
+            # (a relative tolerance keeps float rounding of ratios that are 1 in exact arithmetic out of the count)
+            stats[f"replay/truncated_age{age}"] = (ratio > self.rho_max * (1 + 1e-4)).float().mean().item()
+            if age > 0 and ess < self.min_segment_ess:
+                weights[mask] = 0.0
+        stats["replay/segments_used"] = float(len(th.unique(data.segment_ages[weights > 0])))
+        return stats, (None if bool((weights > 0).all()) else weights)
 
     def _kl(self, old_distribution: Any, new_params: th.Tensor, kl_mask: th.Tensor | None) -> th.Tensor:
         """Mean KL(pi_old || pi) over the barrier's states."""
@@ -651,6 +826,14 @@ def _check_hyperparameters(
     kl_radius: float,
     barrier_coef: float,
     barrier_kl_states: str,
+    importance_weighting: str,
+    rho_max: float,
+    clip_range: float,
+    advantage_estimator: str,
+    vtrace_rho_bar: float,
+    vtrace_c_bar: float,
+    min_segment_ess: float,
+    reset_momentum: bool,
     preconditioner: str,
     kfac_kwargs: dict[str, Any] | None,
     rollout_buffer_class: type | None,
@@ -679,6 +862,17 @@ def _check_hyperparameters(
         raise ValueError(f"Unknown preconditioner {preconditioner!r}; choose one of {PRECONDITIONERS}")
     if barrier_kl_states not in BARRIER_KL_STATES:
         raise ValueError(f"Unknown barrier_kl_states {barrier_kl_states!r}; choose one of {BARRIER_KL_STATES}")
+    _check_replay_correction(
+        importance_weighting=importance_weighting,
+        rho_max=rho_max,
+        clip_range=clip_range,
+        advantage_estimator=advantage_estimator,
+        vtrace_rho_bar=vtrace_rho_bar,
+        vtrace_c_bar=vtrace_c_bar,
+        min_segment_ess=min_segment_ess,
+        reset_momentum=reset_momentum,
+        preconditioner=preconditioner,
+    )
     unknown = set(kfac_kwargs or {}) - set(KFAC_DEFAULTS) - {"eigen_eps"}
     if unknown:
         raise TypeError(f"Unknown kfac_kwargs {sorted(unknown)}; valid keys: {sorted(KFAC_DEFAULTS)} and 'eigen_eps'")
@@ -695,3 +889,30 @@ def _check_hyperparameters(
                 else ""
             )
         )
+
+
+def _check_replay_correction(
+    *,
+    importance_weighting: str,
+    rho_max: float,
+    clip_range: float,
+    advantage_estimator: str,
+    vtrace_rho_bar: float,
+    vtrace_c_bar: float,
+    min_segment_ess: float,
+    reset_momentum: bool,
+    preconditioner: str,
+) -> None:
+    """Clear errors for bad settings of the off-policy corrections of the replayed segments."""
+    if importance_weighting not in IMPORTANCE_WEIGHTINGS:
+        raise ValueError(f"Unknown importance_weighting {importance_weighting!r}; choose one of {IMPORTANCE_WEIGHTINGS}")
+    if advantage_estimator not in ADVANTAGE_ESTIMATORS:
+        raise ValueError(f"Unknown advantage_estimator {advantage_estimator!r}; choose one of {ADVANTAGE_ESTIMATORS}")
+    bounds = dict(rho_max=rho_max, clip_range=clip_range, vtrace_rho_bar=vtrace_rho_bar, vtrace_c_bar=vtrace_c_bar)
+    for name, bound in bounds.items():
+        if not bound > 0:
+            raise ValueError(f"{name} must be > 0, got {bound}")
+    if not 0.0 <= min_segment_ess <= 1.0:
+        raise ValueError(f"min_segment_ess must be in [0, 1], got {min_segment_ess}")
+    if reset_momentum and preconditioner != "kfac":
+        raise ValueError(f"reset_momentum=True resets K-FAC's momentum, but preconditioner={preconditioner!r}")

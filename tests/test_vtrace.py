@@ -1,0 +1,117 @@
+"""V-trace targets and advantages of the multi-policy buffer against a slow reference written from the sums of
+IMPALA's definition (Espeholt et al. 2018, eq. 1), and reward scaling against scaled rewards."""
+
+import numpy as np
+import pytest
+import torch as th
+from test_buffers import GAMMA, LAMBDA, fill, make_buffer, random_segment, reference_gae, value_fn, value_np
+
+
+def log_prob_fn(shift: float):
+    """A fixed, non-trivial 'current policy': log pi(a|s) that differs from the stored behaviour log-probs."""
+
+    def predict_log_prob(obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
+        return -(actions - shift * th.tanh(obs[:, :2])).square().sum(dim=1)
+
+    return predict_log_prob
+
+
+def reference_vtrace(seg: dict, log_pi: np.ndarray, rho_bar: float, c_bar: float, scale: float = 1.0):
+    """
+    v_s = V(x_s) + sum_{t >= s} gamma^(t-s) (prod_{s <= i < t} c_i) rho_t delta_t, the sum stopping at the end of
+    the episode or the segment; A_s = delta_s + gamma * lambda * (v_{s+1} - V(x_{s+1})) within the episode.
+    """
+    n_steps, n_envs = seg["rewards"].shape
+    values = value_np(seg["obs"])
+    ratio = np.exp(log_pi - seg["log_probs"])
+    rho = np.minimum(rho_bar, ratio)
+    c = LAMBDA * np.minimum(c_bar, ratio)
+    delta = np.zeros((n_steps, n_envs))
+    for e in range(n_envs):
+        for t in range(n_steps):
+            if seg["dones"][t, e]:
+                next_value = float(value_np(seg["terminal_obs"][t, e])) if seg["truncated"][t, e] else 0.0
+            elif t + 1 < n_steps:
+                next_value = values[t + 1, e]
+            else:
+                next_value = float(value_np(seg["last_obs"][e]))
+            delta[t, e] = scale * seg["rewards"][t, e] + GAMMA * next_value - values[t, e]
+    targets = np.zeros((n_steps, n_envs))
+    advantages = np.zeros((n_steps, n_envs))
+    for e in range(n_envs):
+        for s in range(n_steps):
+            total, product = 0.0, 1.0
+            for t in range(s, n_steps):
+                total += GAMMA ** (t - s) * product * rho[t, e] * delta[t, e]
+                if seg["dones"][t, e]:
+                    break
+                product *= c[t, e]
+            targets[s, e] = values[s, e] + total
+    for e in range(n_envs):
+        for s in range(n_steps):
+            later = 0.0
+            if not seg["dones"][s, e] and s + 1 < n_steps:
+                later = targets[s + 1, e] - values[s + 1, e]
+            advantages[s, e] = delta[s, e] + GAMMA * LAMBDA * later
+    return targets, advantages
+
+
+def stored_log_pi(seg: dict, shift: float) -> np.ndarray:
+    obs = th.as_tensor(seg["obs"]).reshape(-1, 3)
+    actions = th.as_tensor(seg["actions"]).reshape(-1, 2)
+    return log_prob_fn(shift)(obs, actions).numpy().reshape(seg["rewards"].shape)
+
+
+@pytest.mark.parametrize("rho_bar, c_bar", [(1.0, 1.0), (2.0, 0.5), (100.0, 100.0)])
+def test_vtrace_equals_reference_on_every_segment(rho_bar, c_bar):
+    rng = np.random.default_rng(3)
+    n_steps, n_envs = 9, 3
+    buffer = make_buffer(n_steps, n_envs, replay_segments=2)
+    segments = [random_segment(rng, n_steps, n_envs, p_done=0.2, p_trunc=0.5) for _ in range(3)]
+    for seg in segments:
+        seg["log_probs"] = stored_log_pi(seg, shift=0.0) + rng.normal(scale=0.5, size=seg["log_probs"].shape)
+        fill(buffer, seg)
+    buffer.compute_returns_and_advantage(value_fn, predict_log_prob=log_prob_fn(0.3), rho_bar=rho_bar, c_bar=c_bar)
+    for slot, seg in zip(buffer.segment_slots, segments[1:], strict=True):  # the first segment left the ring
+        targets, advantages = reference_vtrace(seg, stored_log_pi(seg, 0.3), rho_bar, c_bar)
+        np.testing.assert_allclose(buffer.returns[slot], targets, rtol=1e-4, atol=1e-4)
+        np.testing.assert_allclose(buffer.advantages[slot], advantages, rtol=1e-4, atol=1e-4)
+    ratio = np.exp(stored_log_pi(segments[-1], 0.3) - segments[-1]["log_probs"])
+    assert (ratio < 1).any() and (ratio > 1).any()
+    if rho_bar < 100:
+        assert (ratio > min(rho_bar, c_bar)).any()  # a truncation was exercised
+
+
+def test_vtrace_on_policy_is_gae():
+    """pi = mu: V-trace's targets are the TD(lambda) returns and its advantages are GAE."""
+    rng = np.random.default_rng(4)
+    n_steps, n_envs = 10, 2
+    seg = random_segment(rng, n_steps, n_envs, p_done=0.25, p_trunc=0.5)
+    seg["log_probs"] = stored_log_pi(seg, 0.3)
+    buffer = make_buffer(n_steps, n_envs)
+    fill(buffer, seg)
+    buffer.compute_returns_and_advantage(value_fn, predict_log_prob=log_prob_fn(0.3))
+    advantages, returns = reference_gae(seg)
+    slot = buffer.segment_slots[0]
+    np.testing.assert_allclose(buffer.advantages[slot], advantages, rtol=1e-4, atol=1e-5)
+    np.testing.assert_allclose(buffer.returns[slot], returns, rtol=1e-4, atol=1e-5)
+
+
+def test_reward_scale_scales_the_stored_rewards_only():
+    rng = np.random.default_rng(5)
+    seg = random_segment(rng, 8, 2, p_done=0.2, p_trunc=0.5)
+    buffer = make_buffer(8, 2)
+    fill(buffer, seg)
+    buffer.compute_returns_and_advantage(value_fn, reward_scale=0.25)
+    scaled = dict(seg, rewards=seg["rewards"] * 0.25)
+    advantages, returns = reference_gae(scaled)
+    slot = buffer.segment_slots[0]
+    np.testing.assert_allclose(buffer.advantages[slot], advantages, rtol=1e-4, atol=1e-5)
+    np.testing.assert_allclose(buffer.returns[slot], returns, rtol=1e-4, atol=1e-5)
+    np.testing.assert_array_equal(buffer.rewards[slot], seg["rewards"])  # the raw rewards are kept
+    # V-trace with off-policy samples scales the rewards the same way
+    buffer.compute_returns_and_advantage(value_fn, reward_scale=0.25, predict_log_prob=log_prob_fn(0.3))
+    targets, vtrace_advantages = reference_vtrace(seg, stored_log_pi(seg, 0.3), 1.0, 1.0, scale=0.25)
+    buffer2 = buffer
+    np.testing.assert_allclose(buffer2.returns[buffer2.segment_slots[0]], targets, rtol=1e-4, atol=1e-4)
+    np.testing.assert_allclose(buffer2.advantages[buffer2.segment_slots[0]], vtrace_advantages, rtol=1e-4, atol=1e-4)
