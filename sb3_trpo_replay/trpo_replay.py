@@ -32,7 +32,7 @@ SelfTRPOReplay = TypeVar("SelfTRPOReplay", bound="TRPOReplay")
 SUPPORTED_ACTION_SPACES = (spaces.Box, spaces.Discrete, spaces.MultiDiscrete, spaces.MultiBinary)
 SUPPORTED_OBSERVATION_SPACES = (spaces.Box, spaces.Discrete, spaces.MultiDiscrete, spaces.MultiBinary)
 PRECONDITIONERS = ("kfac", "adam")
-BARRIER_KL_STATES = ("buffer", "newest")
+BARRIER_KL_STATES = ("buffer", "newest", "behaviour")
 IMPORTANCE_WEIGHTINGS = ("none", "ratio", "truncated", "clip")
 ADVANTAGE_ESTIMATORS = ("gae", "vtrace")
 
@@ -84,8 +84,10 @@ class TRPOReplay(OnPolicyAlgorithm):
     :param kl_radius: Trust-region radius of the barrier (paper: DELTA)
     :param barrier_coef: Slope of the linear KL barrier (paper: alpha)
     :param barrier_kl_states: Where the barrier's KL is measured: ``"buffer"`` (all stored states, against a
-        frozen copy of the pre-update policy) or ``"newest"`` (the newest segment's states, against the stored
-        behaviour distribution, as the authors' code did)
+        frozen copy of the pre-update policy), ``"newest"`` (the newest segment's states, against the stored
+        behaviour distribution, as the authors' code did) or ``"behaviour"`` (a trust region around every
+        stored policy: per segment of age k, 0 the newest, ``KL(mu_k || pi)`` on its states with the radius
+        ``kl_radius * (k + 1)``; the barrier is the mean over the segments of each one's excess)
     :param importance_weighting: How the policy term weighs a sample against its behaviour policy ``mu`` (the
         policy that collected its segment): ``"none"`` (the paper's: ``-A * log pi``, no ratio), ``"ratio"``
         (the importance-sampled surrogate ``-A * pi / mu``), ``"truncated"`` (``-A * min(rho_max, pi / mu) * log
@@ -606,6 +608,7 @@ class TRPOReplay(OnPolicyAlgorithm):
             kl_mask = None
             old_params = self.policy.distribution_params(old_distribution_now)
         old_distribution = self.policy.distribution_from_params(old_params)
+        behaviour = self.policy.distribution_from_params(data.behaviour_params)
         n_segments = int(data.segment_ages.max().item()) + 1
         clip_eps = self.clip_range * 2.0 / (n_segments + 1)
         # c = pi_old / mu, the centre of GePPO's clipping interval
@@ -632,9 +635,9 @@ class TRPOReplay(OnPolicyAlgorithm):
                 policy_loss = -per_sample.mean()
             else:
                 policy_loss = -(per_sample * sample_weights).sum() / sample_weights.sum()
-            kl = self._kl(old_distribution, self.policy.distribution_params(distribution), kl_mask)
-            barrier = F.relu(kl - self.kl_radius)
-            loss = policy_loss + self.barrier_coef * barrier
+            params = self.policy.distribution_params(distribution)
+            kl, excess = self._trust_region_excess(params, old_distribution, kl_mask, behaviour, data.segment_ages)
+            loss = policy_loss + self.barrier_coef * excess
             if not th.isfinite(loss):
                 raise RuntimeError(
                     f"Non-finite policy loss (policy term {policy_loss.item()}, KL {kl.item()}); the policy was not "
@@ -644,7 +647,7 @@ class TRPOReplay(OnPolicyAlgorithm):
             self.actor_optimizer.step()
             policy_losses.append(policy_loss.item())
             kls.append(kl.item())
-            barrier_active.append(float(kl.item() > self.kl_radius))
+            barrier_active.append(float(excess.item() > 0))
             if kfac is not None:
                 step_scales.append(kfac.last_step_scale)
                 fallbacks += int(kfac.last_fallback or kfac.last_skipped)
@@ -717,6 +720,28 @@ class TRPOReplay(OnPolicyAlgorithm):
                 weights[mask] = 0.0
         stats["replay/segments_used"] = float(len(th.unique(data.segment_ages[weights > 0])))
         return stats, (None if bool((weights > 0).all()) else weights)
+
+    def _trust_region_excess(
+        self,
+        params: th.Tensor,
+        old_distribution: Any,
+        kl_mask: th.Tensor | None,
+        behaviour: Any,
+        segment_ages: th.Tensor,
+    ) -> tuple[th.Tensor, th.Tensor]:
+        """
+        The KL the barrier measures (``barrier_kl_states``) and its excess over the radius (0 inside the trust
+        region); with ``"behaviour"``, the first is the KL on the buffer against pi_old, for the logs.
+        """
+        kl = self._kl(old_distribution, params, kl_mask)
+        if self.barrier_kl_states != "behaviour":
+            return kl, F.relu(kl - self.kl_radius)
+        per_state = kl_divergence_per_state(behaviour, self.policy.distribution_from_params(params))
+        n_segments = int(segment_ages.max().item()) + 1
+        counts = th.bincount(segment_ages, minlength=n_segments).to(per_state.dtype)
+        per_segment = th.zeros(n_segments, dtype=per_state.dtype).index_add_(0, segment_ages, per_state) / counts
+        radii = self.kl_radius * th.arange(1, n_segments + 1, dtype=per_state.dtype)
+        return kl, F.relu(per_segment - radii).mean()
 
     def _kl(self, old_distribution: Any, new_params: th.Tensor, kl_mask: th.Tensor | None) -> th.Tensor:
         """Mean KL(pi_old || pi) over the barrier's states."""

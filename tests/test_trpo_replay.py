@@ -106,7 +106,7 @@ def _logged_values(model: TRPOReplay, steps: int) -> dict:
 def test_logger_keys():
     model = TRPOReplay("MlpPolicy", "Pendulum-v1", seed=0, **SMALL)
     model.set_logger(configure(None, []))
-    values = _logged_values(model, 64 * 3)
+    values = _logged_values(model, 64 * 4)  # values are read at the start of each rollout: 3 full-buffer updates
     expected = {
         "train/value_loss",
         "train/explained_variance",
@@ -122,6 +122,8 @@ def test_logger_keys():
         "train/learning_rate",
         "train/vf_learning_rate",
         "train/n_updates",
+        "replay/segments_used",
+        *(f"replay/{name}_age{age}" for name in ("kl", "ess", "ratio_mean", "truncated") for age in (0, 1, 2)),
     }
     assert expected <= set(values)
     assert 0.2 <= values["train/std_min"] <= values["train/std_mean"] <= values["train/std_max"] <= 5.0
@@ -299,6 +301,14 @@ def test_non_finite_env_output_stops_training_with_step_and_env_index(what):
         (dict(policy_kwargs=dict(min_std=0.0)), ValueError, "min_std"),
         (dict(policy_kwargs=dict(min_std=2.0, max_std=1.0)), ValueError, "min_std"),
         (dict(rollout_buffer_class=object), TypeError, "MultiPolicyRolloutBuffer"),
+        (dict(importance_weighting="vtrace"), ValueError, "importance_weighting"),
+        (dict(advantage_estimator="retrace"), ValueError, "advantage_estimator"),
+        (dict(rho_max=0.0), ValueError, "rho_max"),
+        (dict(clip_range=-0.2), ValueError, "clip_range"),
+        (dict(vtrace_c_bar=0.0), ValueError, "vtrace_c_bar"),
+        (dict(min_segment_ess=1.5), ValueError, "min_segment_ess"),
+        (dict(reset_momentum=True, preconditioner="adam"), ValueError, "reset_momentum"),
+        (dict(policy_kwargs=dict(std_parametrization="exp")), ValueError, "std_parametrization"),
     ],
 )
 def test_bad_hyperparameters(kwargs, error, match):

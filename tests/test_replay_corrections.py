@@ -1,0 +1,254 @@
+"""The off-policy corrections of the replayed segments against slow, obvious references: the policy term of each
+importance weighting, the per-age diagnostics, the segment ESS threshold, the trust region around every stored
+policy, the std parametrisations, K-FAC's momentum reset and the reward scaling."""
+
+import math
+
+import numpy as np
+import pytest
+import torch as th
+from stable_baselines3.common.envs import IdentityEnv
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+from sb3_trpo_replay import PAPER_KWARGS, TRPOReplay
+from sb3_trpo_replay.distributions import BoundedStdGaussianDistribution
+from sb3_trpo_replay.kfac import KFACOptimizer
+
+SMALL = dict(n_steps=64, n_vf_updates=5, vf_batch_size=32, n_policy_updates=3)
+
+
+def trained(**kwargs) -> tuple[TRPOReplay, object]:
+    """A model that has trained on 3 segments, with its buffer's targets recomputed."""
+    model = TRPOReplay("MlpPolicy", "Pendulum-v1", seed=0, **{**SMALL, **kwargs})
+    model.learn(64 * 4)
+    model._compute_targets()
+    return model, model.rollout_buffer.all_samples()
+
+
+def gaussian_kl(mean_p, std_p, mean_q, std_q) -> float:
+    """KL(p || q) of two diagonal Gaussians, summed over the dimensions (closed form, one state)."""
+    return float(
+        sum(
+            math.log(sq / sp) + (sp**2 + (mp - mq) ** 2) / (2 * sq**2) - 0.5
+            for mp, sp, mq, sq in zip(mean_p, std_p, mean_q, std_q, strict=True)
+        )
+    )
+
+
+@pytest.mark.parametrize("weighting", ["none", "ratio", "truncated", "clip"])
+def test_policy_objective_gradient_equals_reference(weighting):
+    model = TRPOReplay("MlpPolicy", "Pendulum-v1", importance_weighting=weighting, rho_max=1.3, **SMALL)
+    gen = th.Generator().manual_seed(0)
+    n = 200
+    log_prob = th.randn(n, generator=gen, dtype=th.float64).requires_grad_(True)
+    behaviour = log_prob.detach() + 0.7 * th.randn(n, generator=gen, dtype=th.float64)
+    advantages = th.randn(n, generator=gen, dtype=th.float64)
+    centre = th.exp(0.3 * th.randn(n, generator=gen, dtype=th.float64))
+    eps = 0.15
+    objective = model._policy_objective(log_prob, behaviour, advantages, centre, eps)
+    objective.sum().backward()
+
+    expected = np.zeros(n)
+    for i in range(n):
+        a, ratio = float(advantages[i]), math.exp(float(log_prob[i].detach() - behaviour[i]))
+        if weighting == "none":
+            expected[i] = a  # d(A log pi) / d log pi
+        elif weighting == "ratio":
+            expected[i] = a * ratio  # d(A pi/mu) / d log pi
+        elif weighting == "truncated":
+            expected[i] = a * min(1.3, ratio)
+        else:  # the unclipped term is the minimum, unless the ratio left [c - eps, c + eps] on the improving side
+            c = float(centre[i])
+            improving_side_out = (a > 0 and ratio > c + eps) or (a < 0 and ratio < c - eps)
+            expected[i] = 0.0 if improving_side_out else a * ratio
+    np.testing.assert_allclose(log_prob.grad.numpy(), expected, rtol=1e-10, atol=1e-12)
+    if weighting == "truncated":
+        assert (th.exp(log_prob - behaviour) > 1.3).any()
+    if weighting == "clip":
+        assert (expected == 0).any() and (expected != 0).any()
+
+
+def test_replay_diagnostics_equal_reference():
+    model, data = trained(rho_max=1.1, min_segment_ess=0.0)
+    with th.no_grad():
+        current = model.policy.get_distribution(data.observations)
+        log_prob = current.log_prob(data.actions)
+        stats, weights = model._replay_diagnostics(data, current, log_prob)
+    assert weights is None
+    params = model.policy.distribution_params(current).numpy()
+    behaviour = data.behaviour_params.numpy()
+    ages = data.segment_ages.numpy()
+    ratios = np.exp(log_prob.numpy().astype(np.float64) - data.old_log_prob.numpy())
+    dim = params.shape[1] // 2
+    assert sorted(set(ages)) == [0, 1, 2]
+    for age in (0, 1, 2):
+        rows = np.flatnonzero(ages == age)
+        kls = [gaussian_kl(behaviour[i, :dim], behaviour[i, dim:], params[i, :dim], params[i, dim:]) for i in rows]
+        r = ratios[rows]
+        assert stats[f"replay/kl_age{age}"] == pytest.approx(np.mean(kls), rel=1e-4, abs=1e-7)
+        assert stats[f"replay/ess_age{age}"] == pytest.approx(r.sum() ** 2 / (len(r) * (r**2).sum()), rel=1e-5)
+        assert stats[f"replay/ratio_mean_age{age}"] == pytest.approx(r.mean(), rel=1e-5)
+        assert stats[f"replay/truncated_age{age}"] == pytest.approx(np.mean(r > 1.1 * (1 + 1e-4)), abs=1e-6)
+    # the newest segment was collected by the current policy (up to the observation statistics' update)
+    assert stats["replay/kl_age0"] < stats["replay/kl_age2"]
+    assert stats["replay/segments_used"] == 3
+
+
+def test_segments_below_the_ess_threshold_leave_the_policy_term():
+    model, data = trained()
+    with th.no_grad():
+        current = model.policy.get_distribution(data.observations)
+        stats, _ = model._replay_diagnostics(data, current, current.log_prob(data.actions))
+    threshold = (stats["replay/ess_age1"] + stats["replay/ess_age2"]) / 2
+    assert stats["replay/ess_age2"] < threshold < stats["replay/ess_age1"]  # the oldest is the least on-policy
+    model.min_segment_ess = threshold
+    with th.no_grad():
+        stats, weights = model._replay_diagnostics(data, current, current.log_prob(data.actions))
+    assert weights is not None
+    ages = data.segment_ages
+    assert (weights[ages == 2] == 0).all() and (weights[ages < 2] == 1).all()
+    assert stats["replay/segments_used"] == 2
+    # the newest segment always counts, whatever its ESS
+    model.min_segment_ess = 1.0
+    with th.no_grad():
+        _, weights = model._replay_diagnostics(data, current, current.log_prob(data.actions))
+    assert (weights[ages == 0] == 1).all() and (weights[ages > 0] == 0).all()
+
+
+def test_trust_region_around_every_stored_policy_equals_reference():
+    model, data = trained(barrier_kl_states="behaviour", kl_radius=0.002)
+    with th.no_grad():
+        model.policy.action_net.bias.add_(0.3)  # move the policy out of some radii
+        params = model.policy.distribution_params(model.policy.get_distribution(data.observations))
+        old = model.policy.distribution_from_params(params.clone())
+        behaviour = model.policy.distribution_from_params(data.behaviour_params)
+        _, excess = model._trust_region_excess(params, old, None, behaviour, data.segment_ages)
+    p, b, ages = params.numpy(), data.behaviour_params.numpy(), data.segment_ages.numpy()
+    dim = p.shape[1] // 2
+    excesses = []
+    for age in (0, 1, 2):
+        rows = np.flatnonzero(ages == age)
+        kl = np.mean([gaussian_kl(b[i, :dim], b[i, dim:], p[i, :dim], p[i, dim:]) for i in rows])
+        excesses.append(max(0.0, kl - 0.002 * (age + 1)))
+    assert excess.item() == pytest.approx(np.mean(excesses), rel=1e-4)
+    assert excess.item() > 0
+
+
+@pytest.mark.parametrize("parametrization", ["sigmoid", "log_clamp"])
+def test_std_parametrizations(parametrization):
+    dist = BoundedStdGaussianDistribution(2, min_std=0.2, max_std=5.0, std_parametrization=parametrization)
+    assert dist.std_from_raw(th.tensor([dist.raw_std_init(0.7)])).item() == pytest.approx(0.7)
+    raw = th.tensor([-30.0, -3.0, 0.0, 1.0, 30.0], requires_grad=True)
+    std = dist.std_from_raw(raw)
+    assert ((std >= 0.2 - 1e-6) & (std <= 5.0 + 1e-6)).all()
+    th.log(std).sum().backward()
+    if parametrization == "log_clamp":
+        # the value is clamped, but d log(std) / d raw = 1 everywhere (straight-through): never absorbing
+        np.testing.assert_allclose(std.detach().numpy(), np.exp(np.clip(raw.detach().numpy(), math.log(0.2), math.log(5))))
+        np.testing.assert_allclose(raw.grad.numpy(), np.ones(5))
+    else:
+        assert raw.grad[0].item() < 1e-10  # at the floor the sigmoid passes (almost) no gradient
+    with pytest.raises(ValueError, match="std_parametrization"):
+        BoundedStdGaussianDistribution(2, std_parametrization="softplus")
+
+
+def test_log_clamp_policy_starts_at_std_init_and_saves(tmp_path):
+    model = TRPOReplay("MlpPolicy", "Pendulum-v1", seed=0, policy_kwargs=dict(std_parametrization="log_clamp", std_init=0.5))
+    obs = th.as_tensor(model.env.reset(), dtype=th.float32)
+    std = model.policy.get_distribution(obs).distribution.stddev
+    assert std.detach().numpy() == pytest.approx(0.5, rel=0.05)
+    model.save(tmp_path / "model")
+    loaded = TRPOReplay.load(tmp_path / "model")
+    assert loaded.policy.action_dist.std_parametrization == "log_clamp"
+
+
+def test_kfac_momentum_reset():
+    layer = th.nn.Linear(3, 2)
+    opt = KFACOptimizer([layer], lr=0.1, momentum=0.9, kl_clip=1e6, stat_decay=0.0)
+    x = th.randn(16, 3)
+
+    def step() -> None:
+        opt.zero_grad()
+        with opt.record_statistics():
+            layer(x).sum().backward()
+        opt.zero_grad()
+        layer(x).square().sum().backward()
+        opt.step()
+
+    step()
+    step()
+    assert "momentum_buffer" in opt.state[layer.weight]
+    opt.reset_momentum()
+    assert all("momentum_buffer" not in opt.state[p] for p in layer.parameters())
+    before = layer.weight.detach().clone()
+    step()  # a fresh buffer: the move is lr * (1 - momentum) * this step's own direction
+    buf = opt.state[layer.weight]["momentum_buffer"]
+    np.testing.assert_allclose((before - layer.weight.detach()).numpy(), (0.1 * 0.1 * buf).numpy(), rtol=1e-5, atol=1e-7)
+
+
+def test_reset_momentum_resets_once_per_iteration(monkeypatch):
+    calls = []
+    monkeypatch.setattr(KFACOptimizer, "reset_momentum", lambda self: calls.append(1))
+    TRPOReplay("MlpPolicy", "Pendulum-v1", seed=0, reset_momentum=True, **SMALL).learn(64 * 3)
+    assert len(calls) == 3
+    calls.clear()
+    TRPOReplay("MlpPolicy", "Pendulum-v1", seed=0, **SMALL).learn(64 * 3)
+    assert calls == []
+
+
+def test_scale_rewards_uses_the_running_std_of_the_discounted_return(tmp_path):
+    model = TRPOReplay("MlpPolicy", "Pendulum-v1", seed=0, scale_rewards=True, gamma=0.9, **SMALL)
+    model.learn(64 * 3)
+    buffer = model.rollout_buffer
+    # reference: discounted returns of the stored reward stream (one env), VecNormalize's rule
+    rewards = np.concatenate([buffer.rewards[slot, :, 0] for slot in buffer.segment_slots])
+    dones = np.concatenate([buffer.dones[slot, :, 0] for slot in buffer.segment_slots])
+    running, seen = 0.0, []
+    for reward, done in zip(rewards, dones, strict=True):
+        running = running * 0.9 + reward
+        seen.append(running)
+        if done:
+            running = 0.0
+    assert model.return_rms.count == pytest.approx(len(seen), abs=1e-3)
+    assert model.return_rms.var == pytest.approx(np.var(seen), rel=1e-3)
+    assert model.reward_scale == pytest.approx(1 / math.sqrt(np.var(seen)), rel=1e-3)
+    # the raw rewards stay in the buffer; the targets use the scaled ones
+    model._compute_targets()
+    assert np.abs(buffer.returns[buffer.segment_slots]).max() < 0.2 * np.abs(rewards).max() / (1 - 0.9)
+    model.save(tmp_path / "model")
+    loaded = TRPOReplay.load(tmp_path / "model")
+    assert loaded.return_rms.var == pytest.approx(model.return_rms.var)
+    assert TRPOReplay("MlpPolicy", "Pendulum-v1").reward_scale == 1.0
+
+
+@pytest.mark.parametrize("weighting", ["none", "ratio", "truncated", "clip"])
+@pytest.mark.parametrize("estimator", ["gae", "vtrace"])
+@pytest.mark.parametrize("env", ["Pendulum-v1", "identity"])
+def test_every_correction_trains(weighting, estimator, env):
+    env = DummyVecEnv([lambda: IdentityEnv(4, ep_length=50)]) if env == "identity" else env
+    model = TRPOReplay(
+        "MlpPolicy",
+        env,
+        seed=0,
+        importance_weighting=weighting,
+        advantage_estimator=estimator,
+        barrier_kl_states="behaviour",
+        min_segment_ess=0.5,
+        reset_momentum=True,
+        scale_rewards=True,
+        **SMALL,
+    )
+    model.learn(64 * 4)
+    assert all(th.isfinite(p).all() for p in model.policy.parameters())
+
+
+def test_paper_kwargs_are_the_defaults():
+    paper = TRPOReplay("MlpPolicy", "Pendulum-v1", **PAPER_KWARGS, _init_setup_model=False)
+    default = TRPOReplay("MlpPolicy", "Pendulum-v1", _init_setup_model=False)
+    for key, value in PAPER_KWARGS.items():
+        if key == "policy_kwargs":
+            continue
+        assert getattr(default, key if key != "learning_rate" else "learning_rate") == getattr(paper, key) == value
+    policy = TRPOReplay("MlpPolicy", "Pendulum-v1").policy
+    for key, value in PAPER_KWARGS["policy_kwargs"].items():
+        assert getattr(policy, key) == value
