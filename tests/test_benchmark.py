@@ -479,6 +479,20 @@ def test_diagnostics_summary_against_a_hand_count():
     assert unknown["kl_above_radius"] is None and unknown["std_min_near_floor"] is None and unknown["iterations"] == 9
     bare = report_module.diagnostics_summary(frame[["time/total_timesteps"]], 0.1, 0.2)
     assert bare["iterations"] == 0 and bare["kl_max"] is None and bare["std_mean_near_floor"] is None
+    assert bare["replay_kl_oldest"] is None and bare["replay_ess_oldest"] is None
+    # the replay diagnostics of the oldest segment age in the log (age 2 here, age 1 ignored)
+    replay = frame.assign(
+        **{
+            "replay/kl_age1": 9.0,
+            "replay/kl_age2": [nan, 0.5, 0.4, 0.3, 0.2, 0.25, 0.35, 0.1, 0.15, 0.05],
+            "replay/ess_age2": [nan, 0.1, 0.2, 0.9, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3],
+        }
+    )
+    summary = report_module.diagnostics_summary(replay, 0.1, 0.2, from_steps=4000)
+    assert summary["replay_kl_oldest"] == pytest.approx(0.2)  # median of 0.3 0.2 0.25 0.35 0.1 0.15 0.05
+    assert summary["replay_ess_oldest"] == pytest.approx(0.6)  # median of 0.9 0.8 0.7 0.6 0.5 0.4 0.3
+    assert report_module.oldest_age_key(replay, "replay/ess_age*") == "replay/ess_age2"
+    assert report_module.oldest_age_key(replay, "replay/clip_fraction") is None
 
 
 def test_stats():

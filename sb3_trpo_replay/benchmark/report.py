@@ -344,6 +344,8 @@ DIAGNOSTIC_KEYS = (
     ("train/barrier_active", "share of policy steps with the barrier active"),
     ("train/std_mean", "mean policy std (dashed: min)"),
     ("train/explained_variance", "explained variance (critic before its fit)"),
+    ("replay/kl_age*", "KL(behaviour || pi) of the oldest segment, before the update"),
+    ("replay/ess_age*", "effective sample size of the oldest segment's ratios"),
 )
 
 #: the diagnostics table counts the KL, barrier and explained variance from this many steps on (the first
@@ -351,6 +353,24 @@ DIAGNOSTIC_KEYS = (
 DIAGNOSTICS_FROM_STEPS = 50_000
 #: "near the floor": a std at most this fraction above ``min_std``
 NEAR_FLOOR = 0.05
+
+
+def oldest_age_key(frame: Any, key: str) -> str | None:
+    """
+    ``replay/kl_age*`` -> the column of the oldest segment age in the log (``replay/kl_age2`` with 3 segments);
+    a key without ``*`` is returned as it is if the log has it.
+
+    :param frame: a ``progress.csv`` as a DataFrame
+    :param key: a logger key, ``*`` standing for the segment age
+    :return: the column, ``None`` if the log has none
+    """
+    if not key.endswith("*"):
+        return key if key in frame else None
+    prefix = key[:-1]
+    ages = [
+        int(column[len(prefix) :]) for column in frame.columns if column.startswith(prefix) and column[len(prefix) :].isdigit()
+    ]
+    return f"{prefix}{max(ages)}" if ages else None
 
 
 def diagnostics_summary(
@@ -367,7 +387,9 @@ def diagnostics_summary(
         ``train/kl`` > ``kl_radius``), ``kl_max``, ``barrier_active`` (mean share of policy steps with the
         barrier active), ``explained_variance_median`` (before the critic's fit); ``std_min_near_floor`` and
         ``std_mean_near_floor``: the first step (over the whole run) at which the minimum and the mean of the
-        policy's std over the action dimensions are within ``NEAR_FLOOR`` of ``min_std``, ``None`` if never.
+        policy's std over the action dimensions are within ``NEAR_FLOOR`` of ``min_std``, ``None`` if never;
+        ``replay_kl_oldest`` and ``replay_ess_oldest``: the medians (from ``from_steps``) of KL(behaviour || pi)
+        and of the ratios' effective sample size of the oldest segment in the buffer, before each update.
         A value whose key is missing from the log is ``None``.
     """
     steps = frame["time/total_timesteps"].to_numpy(dtype=float)
@@ -390,6 +412,8 @@ def diagnostics_summary(
     kl = column("train/kl")
     barrier = column("train/barrier_active")
     explained = column("train/explained_variance")
+    replay_kl = column(oldest_age_key(frame, "replay/kl_age*") or "")
+    replay_ess = column(oldest_age_key(frame, "replay/ess_age*") or "")
     return {
         "from_steps": from_steps,
         "iterations": int(kl.size),
@@ -399,6 +423,8 @@ def diagnostics_summary(
         "explained_variance_median": float(np.median(explained)) if explained.size else None,
         "std_min_near_floor": first_near_floor("train/std_min"),
         "std_mean_near_floor": first_near_floor("train/std_mean"),
+        "replay_kl_oldest": float(np.median(replay_kl)) if replay_kl.size else None,
+        "replay_ess_oldest": float(np.median(replay_ess)) if replay_ess.size else None,
     }
 
 
@@ -443,22 +469,23 @@ def plot_diagnostics(results: SuiteResults, env_id: str, out_png: Path) -> dict[
     n_logs = sum(len(frames) for frames in logs.values())
     if n_logs == 0:
         return None
-    figure = _new_figure(11, 7)
-    colours = {label: f"C{index}" for index, label in enumerate(results.labels)}
-    for panel, (key, title) in enumerate(DIAGNOSTIC_KEYS, start=1):
-        axes = figure.add_subplot(2, 2, panel)
+    figure = _new_figure(15, 7)
+    colours = {label: f"C{index % 10}" for index, label in enumerate(results.labels)}
+    for panel, (panel_key, title) in enumerate(DIAGNOSTIC_KEYS, start=1):
+        axes = figure.add_subplot(2, 3, panel)
         for label, frames in logs.items():
             for index, frame in enumerate(frames):
-                if key not in frame or "time/total_timesteps" not in frame:
+                key = oldest_age_key(frame, panel_key)
+                if key is None or "time/total_timesteps" not in frame:
                     continue
                 steps = frame["time/total_timesteps"].to_numpy()
                 values = frame[key].rolling(20, min_periods=1).mean().to_numpy()
                 name = f"{label} ({len(frames)} seed{'s' if len(frames) > 1 else ''})" if index == 0 else None
                 axes.plot(steps, values, color=colours[label], linewidth=1.0, alpha=0.8, label=name)
-                if key == "train/std_mean" and "train/std_min" in frame:
+                if panel_key == "train/std_mean" and "train/std_min" in frame:
                     low = frame["train/std_min"].rolling(20, min_periods=1).mean().to_numpy()
                     axes.plot(steps, low, color=colours[label], linewidth=0.8, alpha=0.6, linestyle="--")
-        if key == "train/kl":
+        if panel_key == "train/kl":
             for radius in sorted(r for r in kl_radius if isinstance(r, (int, float))):
                 axes.axhline(radius, color="black", linewidth=0.8, linestyle=":", label=f"kl_radius {radius:g}")
         axes.set_title(title, fontsize=10)
@@ -493,15 +520,19 @@ def _diagnostics_table(diagnostics: dict[str, dict[str, Any]]) -> list[str]:
         f"{_budget_text(DIAGNOSTICS_FROM_STEPS)} steps on; the std columns give the first step at which the "
         f"minimum and the mean of the std over the action dimensions are within {NEAR_FLOOR:.0%} of `min_std`.",
         "",
+        "The last two columns are the medians of KL(behaviour || pi) and of the ratios' effective sample size of "
+        "the oldest segment in the buffer, measured before each update (runs made before these were logged: n/a).",
+        "",
         "| task | algorithm | seed | iterations | KL > kl_radius | max KL | barrier active | median explained "
-        "variance | std min near floor | std mean near floor |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "variance | std min near floor | std mean near floor | oldest segment KL | oldest segment ESS |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for env_id, run in rows:
         lines.append(
             f"| {env_id} | {run['label']} | {run['seed']} | {run['iterations']} | {share(run['kl_above_radius'])} "
             f"| {number(run['kl_max'])} | {share(run['barrier_active'])} | {number(run['explained_variance_median'])} "
-            f"| {step(run['std_min_near_floor'])} | {step(run['std_mean_near_floor'])} |"
+            f"| {step(run['std_min_near_floor'])} | {step(run['std_mean_near_floor'])} "
+            f"| {number(run.get('replay_kl_oldest'))} | {number(run.get('replay_ess_oldest'))} |"
         )
     return [*lines, ""]
 
