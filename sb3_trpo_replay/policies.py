@@ -9,6 +9,7 @@ Differences from SB3's :class:`~stable_baselines3.common.policies.ActorCriticPol
 """
 
 import copy
+import math
 from functools import partial
 from typing import Any
 
@@ -27,6 +28,7 @@ from stable_baselines3.common.preprocessing import is_image_space, preprocess_ob
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, CombinedExtractor, FlattenExtractor
 from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
 from torch import nn
+from torch.nn import functional as F
 
 from sb3_trpo_replay.distributions import STD_PARAMETRIZATIONS, BoundedStdGaussianDistribution, distribution_param_dim
 
@@ -119,6 +121,10 @@ class RunningObsNormalizer(nn.Module):
         return th.clamp((obs.float() - mean) / std, -self.clip_obs, self.clip_obs)
 
 
+#: Activation modules the lean collection path calls as they are (element-wise, no state)
+LEAN_ACTIVATIONS = (nn.Tanh, nn.ReLU, nn.ELU, nn.LeakyReLU, nn.SiLU, nn.GELU, nn.Sigmoid, nn.Identity)
+
+
 class TRPOReplayPolicy(ActorCriticPolicy):
     """
     Policy class (actor and critic) for :class:`~sb3_trpo_replay.TRPOReplay`.
@@ -184,6 +190,7 @@ class TRPOReplayPolicy(ActorCriticPolicy):
         self.max_std = max_std
         self.normalize_observations = normalize_observations
         self.clip_obs = clip_obs
+        self._rollout_plan: tuple[Any, ...] | None = None
         super().__init__(
             observation_space,
             action_space,
@@ -287,6 +294,79 @@ class TRPOReplayPolicy(ActorCriticPolicy):
     def get_distribution(self, obs: PyTorchObs) -> Distribution:
         latent_pi = self.mlp_extractor.forward_actor(self._features(obs, self.pi_features_extractor))
         return self._get_action_dist_from_latent(latent_pi)
+
+    def rollout_step(self, obs: PyTorchObs) -> tuple[th.Tensor, th.Tensor, th.Tensor]:
+        """
+        Sample the actions of one collection step: ``(actions, log-probabilities, distribution parameters)``.
+
+        The same values, bit for bit, and the same use of torch's random generator as ``get_distribution(obs)``
+        followed by ``get_actions()``, ``log_prob()`` and ``distribution_params()``, in one pass that builds no
+        ``torch.distributions`` object (no argument validation) and dispatches no module: a Gaussian policy on
+        a flat ``Box`` observation takes this lean path, any other policy the reference path. Call it without
+        autograd (``torch.inference_mode()``). The lean path holds the actor's tensors and the observation
+        statistics from its first call until :meth:`set_training_mode` is called (SB3 calls it at the start of
+        every collection and every training phase), so the parameters must not change in between.
+        """
+        if self._rollout_plan is None:
+            self._rollout_plan = self._make_rollout_plan()
+        plan = self._rollout_plan
+        if not plan or not isinstance(obs, th.Tensor):
+            distribution = self.get_distribution(obs)
+            actions = distribution.get_actions()
+            return actions, distribution.log_prob(actions), self.distribution_params(distribution)
+        obs_mean, obs_std, clip_obs, layers, action_net, std_head, std_from_raw = plan
+        latent = obs.float()
+        if obs_mean is not None:  # RunningObsNormalizer._normalize
+            latent = th.clamp((latent - obs_mean) / obs_std, -clip_obs, clip_obs)
+        latent = latent.float().flatten(start_dim=1)  # preprocess_obs (Box) and FlattenExtractor
+        for layer in layers:
+            latent = layer[0](latent) if len(layer) == 1 else F.linear(latent, layer[0], layer[1])
+        mean = F.linear(latent, action_net[0], action_net[1])
+        raw_std = std_head[0](latent) if len(std_head) == 1 else F.linear(latent, std_head[0], std_head[1])
+        std = std_from_raw(raw_std)
+        # torch.distributions.Normal: rsample() and log_prob(), then SB3's sum over the action dimensions
+        actions = mean + th.empty(mean.shape, dtype=mean.dtype, device=mean.device).normal_() * std
+        log_prob = -((actions - mean) ** 2) / (2 * std**2) - std.log() - math.log(math.sqrt(2 * math.pi))
+        return actions, log_prob.sum(dim=1), th.cat([mean, std], dim=1)
+
+    def set_training_mode(self, mode: bool) -> None:
+        super().set_training_mode(mode)
+        self._rollout_plan = None  # rebuilt from the current parameters by the next rollout_step()
+
+    def _make_rollout_plan(self) -> tuple[Any, ...]:
+        """The tensors and functions of :meth:`rollout_step`'s lean path; ``()`` where it does not apply."""
+        layers = list(self.mlp_extractor.policy_net)
+        lean = (
+            isinstance(self.action_dist, BoundedStdGaussianDistribution)
+            and type(self.pi_features_extractor) is FlattenExtractor
+            and isinstance(self.observation_space, spaces.Box)
+            and not is_image_space(self.observation_space, check_channels=False)
+            and isinstance(self.action_net, nn.Linear)
+            and all(isinstance(layer, (nn.Linear, *LEAN_ACTIVATIONS)) for layer in layers)
+        )
+        if not lean:
+            return ()
+        assert isinstance(self.action_dist, BoundedStdGaussianDistribution)
+
+        def step(module: nn.Module) -> tuple[Any, ...]:
+            if isinstance(module, nn.Linear):
+                return (module.weight, module.bias)
+            return (th.tanh,) if type(module) is nn.Tanh else (module,)
+
+        obs_mean: th.Tensor | None = None
+        obs_std: th.Tensor | None = None
+        if self.normalize_observations and self.obs_normalizer.keys:
+            obs_mean = self.obs_normalizer.get_buffer("obs_mean").float()
+            obs_std = th.sqrt(self.obs_normalizer.get_buffer("obs_var").float() + self.obs_normalizer.epsilon)
+        return (
+            obs_mean,
+            obs_std,
+            self.obs_normalizer.clip_obs,
+            [step(layer) for layer in layers],
+            step(self.action_net),
+            step(self.std_net),
+            self.action_dist.std_from_raw,
+        )
 
     def predict_values(self, obs: PyTorchObs) -> th.Tensor:
         latent_vf = self.mlp_extractor.forward_critic(self._features(obs, self.vf_features_extractor))

@@ -415,17 +415,15 @@ class TRPOReplay(OnPolicyAlgorithm):
         self._check_finite("observation", self._last_obs, n_steps)
 
         while n_steps < n_rollout_steps:
-            with th.no_grad():
+            with th.inference_mode():
                 obs_tensor = obs_as_tensor(self._last_obs, self.device)  # type: ignore[arg-type]
-                distribution = self.policy.get_distribution(obs_tensor)
-                actions_tensor = distribution.get_actions()
-                log_probs = distribution.log_prob(actions_tensor)
-                behaviour_params = self.policy.distribution_params(distribution)
+                actions_tensor, log_probs, behaviour_params = self.policy.rollout_step(obs_tensor)
             actions: np.ndarray = actions_tensor.cpu().numpy().reshape((-1, *self.action_space.shape))  # type: ignore[misc, arg-type]
 
             clipped_actions = actions
             if isinstance(self.action_space, spaces.Box):
-                clipped_actions = np.clip(actions, self.action_space.low, self.action_space.high)
+                # np.clip's values, without its dispatch overhead
+                clipped_actions = np.minimum(np.maximum(actions, self.action_space.low), self.action_space.high)
 
             try:
                 new_obs, rewards, dones, infos = env.step(clipped_actions)
@@ -496,6 +494,8 @@ class TRPOReplay(OnPolicyAlgorithm):
 
     def _check_finite(self, name: str, values: Any, step: int, env_index: int | None = None) -> None:
         """Stop with a clear error before a NaN or inf from the env reaches the buffer."""
+        if isinstance(values, np.ndarray) and (values.dtype.kind != "f" or np.isfinite(values).all()):
+            return  # one vectorised check in the common case; the details below only on failure
         items = values.items() if isinstance(values, dict) else [(None, values)]
         for key, array in items:
             array = np.asarray(array)
