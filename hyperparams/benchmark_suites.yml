@@ -42,7 +42,7 @@ variants:
     # Each name lists its changes from the paper: trunc = truncated importance weights min(1, pi/mu) on the
     # score function, logstd = clamped log-std head (not absorbing at the floor), rs = reward scaling,
     # vt = V-trace targets and advantages, geppo = GePPO's clipped surrogate, mr = K-FAC momentum reset each
-    # iteration, kl3 = K-FAC kl_clip 0.03 (larger steps)
+    # iteration, kl3 / kl10 = K-FAC kl_clip 0.03 / 0.1 (larger steps; the paper's is 0.01)
     trunc: {importance_weighting: truncated}
     trunc_logstd: {importance_weighting: truncated, policy_kwargs: {std_parametrization: log_clamp}}
     trunc_logstd_rs: {importance_weighting: truncated, scale_rewards: true, policy_kwargs: {std_parametrization: log_clamp}}
@@ -66,6 +66,27 @@ variants:
       importance_weighting: truncated
       advantage_estimator: vtrace
       scale_rewards: true
+      kfac_kwargs: {kl_clip: 0.03}
+      policy_kwargs: {std_parametrization: log_clamp}
+    trunc_logstd_rs_vt_kl10:
+      importance_weighting: truncated
+      advantage_estimator: vtrace
+      scale_rewards: true
+      kfac_kwargs: {kl_clip: 0.1}
+      policy_kwargs: {std_parametrization: log_clamp}
+    trunc_logstd_rs_vt_kl3_mr:
+      importance_weighting: truncated
+      advantage_estimator: vtrace
+      scale_rewards: true
+      reset_momentum: true
+      kfac_kwargs: {kl_clip: 0.03}
+      policy_kwargs: {std_parametrization: log_clamp}
+    # beh = the barrier on KL(behaviour_k || pi) of every stored segment, radius kl_radius * (age + 1)
+    trunc_logstd_rs_vt_kl3_beh:
+      importance_weighting: truncated
+      advantage_estimator: vtrace
+      scale_rewards: true
+      barrier_kl_states: behaviour
       kfac_kwargs: {kl_clip: 0.03}
       policy_kwargs: {std_parametrization: log_clamp}
 
@@ -109,13 +130,16 @@ suites:
     envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5]
     algos:
       - trpo_replay-trunc_logstd_rs_vt
+      - trpo_replay-trunc_logstd_rs_vt_kl3
       - trpo_replay-geppo_logstd_rs_vt
+      - trpo_replay-paper
+      - trpo_replay-trunc_logstd_rs_vt_kl10
+      - trpo_replay-trunc_logstd_rs_vt_kl3_mr
+      - trpo_replay-trunc_logstd_rs_vt_kl3_beh
+      - trpo_replay-trunc
       - trpo_replay-trunc_logstd_rs
       - trpo_replay-trunc_logstd
-      - trpo_replay-paper
-      - trpo_replay-trunc
       - trpo_replay-trunc_logstd_rs_vt_mr
-      - trpo_replay-trunc_logstd_rs_vt_kl3
     reference: trpo_replay-paper
 
   smoke:
