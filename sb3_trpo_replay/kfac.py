@@ -9,7 +9,8 @@ and ``G = Q_G diag(d_G) Q_G^T``,
     (A kron G + damping I)^-1 vec(X) = vec(Q_G [(Q_G^T X Q_A) / (d_G d_A^T + damping)] Q_A^T).
 
 Parameters outside ``nn.Linear`` layers (a state-independent std, for example) use the plain gradient.
-The direction is rescaled so that ``lr^2 * g^T F^-1 g <= kl_clip`` and applied with momentum in OpenAI
+The direction is rescaled so that ``lr0^2 * g^T F^-1 g <= kl_clip``, ``lr0`` the step size the optimiser was
+built with (so a schedule that lowers ``lr`` shrinks clipped steps too, in proportion), and applied with momentum in OpenAI
 Baselines' convention (``tf.train.MomentumOptimizer(lr * (1 - momentum), momentum)``): the parameters move by
 ``lr * (1 - momentum) * buf`` with ``buf = momentum * buf + direction``, so a steady direction moves them by
 ``lr * direction`` per step and the KL clip bounds the steady-state step, as in ACKTR, whose settings the
@@ -67,7 +68,7 @@ class KFACOptimizer(th.optim.Optimizer):
     :param lr: Step size (paper: PL_STEP_SIZE)
     :param damping: Tikhonov damping (epsilon)
     :param stat_decay: Decay of the running Kronecker factors
-    :param kl_clip: Bound on ``lr^2 * g^T F^-1 g``
+    :param kl_clip: Bound on ``lr0^2 * g^T F^-1 g``, ``lr0`` = ``lr`` at construction
     :param momentum: Momentum of the (clipped) natural-gradient step (Baselines' convention, see the module)
     :param update_freq: Recompute the eigen-decompositions every ``update_freq`` steps
     :param eigen_eps: Eigenvalues below it are set to zero (then only the damping remains)
@@ -106,6 +107,7 @@ class KFACOptimizer(th.optim.Optimizer):
             update_freq=int(update_freq),
             eigen_eps=eigen_eps,
             kfac_steps=0,
+            initial_lr=lr,
         )
         super().__init__(params, defaults)
         self.layers: list[nn.Linear] = []
@@ -259,7 +261,9 @@ class KFACOptimizer(th.optim.Optimizer):
         group["kfac_steps"] += 1
         lr = group["lr"]
         vg = sum(float((direction * param.grad).sum()) for param, direction in directions.items())  # type: ignore[operator]
-        vg *= lr**2
+        # The clip is set at the initial step size: a schedule of lr then scales every step, clipped or not
+        # (state saved before this key existed: the current lr, as then).
+        vg *= group.get("initial_lr", lr) ** 2
         scale = min(1.0, (group["kl_clip"] / vg) ** 0.5) if vg > 0 else 1.0
         finite = vg == vg and all(bool(th.isfinite(d).all()) for d in directions.values())
         self.last_fallback, self.last_skipped, self.last_step_scale = fallback, not finite, scale

@@ -207,3 +207,22 @@ def test_bad_settings():
             KFACOptimizer([layer], **kwargs)
     with pytest.raises(ValueError, match="closure"):
         KFACOptimizer([layer]).step(lambda: 0.0)
+
+
+def test_a_lower_learning_rate_shrinks_a_clipped_step_in_proportion():
+    """The KL clip is set at the initial step size: halving lr (an SB3 schedule) halves a clipped step."""
+    moves = []
+    for factor in (1.0, 0.5):
+        th.manual_seed(0)
+        layer, opt, x = setup_layer(kl_clip=1e-6, momentum=0.0, lr=0.1)
+        opt.param_groups[0]["lr"] = 0.1 * factor  # what update_learning_rate does
+        before = layer.weight.detach().clone()
+        opt.zero_grad()
+        with opt.record_statistics():
+            layer(x).sum().backward()
+        opt.zero_grad()
+        layer(x).square().sum().backward()
+        opt.step()
+        assert opt.last_step_scale < 1  # the clip is active
+        moves.append(layer.weight.detach() - before)
+    th.testing.assert_close(moves[1], 0.5 * moves[0])
