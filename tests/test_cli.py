@@ -452,3 +452,31 @@ def test_train_end_to_end(tmp_path: Path) -> None:
     model = TRPOReplay.load(model_path, device="cpu")
     action, _ = model.predict(np.zeros(4, dtype=np.float32), deterministic=True)
     assert gym.spaces.Discrete(2).contains(int(action))
+
+
+@pytest.mark.parametrize("command", [["--help"], ["benchmark", "--help"], ["benchmark", "run", "--help"], ["zoo", "--help"]])
+def test_help_imports_no_torch(command: list[str]) -> None:
+    """The package's names load on first use (PEP 562): asking for help loads no ML library."""
+    probe = (
+        "import sys, runpy\n"
+        f"sys.argv = ['sb3_trpo_replay', *{command!r}]\n"
+        "try:\n"
+        "    runpy.run_module('sb3_trpo_replay', run_name='__main__')\n"
+        "except SystemExit:\n"
+        "    pass\n"
+        "heavy = [name for name in ('torch', 'stable_baselines3', 'gymnasium', 'matplotlib') if name in sys.modules]\n"
+        "print('HEAVY', heavy, file=sys.stderr)\n"
+    )
+    result = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120, env=_subprocess_env())
+    assert "usage:" in result.stdout
+    assert "HEAVY []" in result.stderr
+
+
+def test_public_names_load_on_first_use() -> None:
+    import sb3_trpo_replay
+    from sb3_trpo_replay.trpo_replay import TRPOReplay
+
+    assert sb3_trpo_replay.TRPOReplay is TRPOReplay
+    assert set(sb3_trpo_replay.__all__) <= set(dir(sb3_trpo_replay))
+    with pytest.raises(AttributeError, match="no attribute 'NoSuchName'"):
+        _ = sb3_trpo_replay.NoSuchName  # type: ignore[attr-defined]
