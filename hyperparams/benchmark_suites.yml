@@ -81,6 +81,42 @@ variants:
       reset_momentum: true
       kfac_kwargs: {kl_clip: 0.03}
       policy_kwargs: {std_parametrization: log_clamp}
+    geppo_logstd_rs_vt_kl3:
+      importance_weighting: clip
+      advantage_estimator: vtrace
+      scale_rewards: true
+      kfac_kwargs: {kl_clip: 0.03}
+      policy_kwargs: {std_parametrization: log_clamp}
+    # the same without replay (1 segment) and with the authors' 5
+    trunc_logstd_rs_vt_kl3_rs1:
+      replay_segments: 1
+      importance_weighting: truncated
+      advantage_estimator: vtrace
+      scale_rewards: true
+      kfac_kwargs: {kl_clip: 0.03}
+      policy_kwargs: {std_parametrization: log_clamp}
+    trunc_logstd_rs_vt_kl3_rs5:
+      replay_segments: 5
+      importance_weighting: truncated
+      advantage_estimator: vtrace
+      scale_rewards: true
+      kfac_kwargs: {kl_clip: 0.03}
+      policy_kwargs: {std_parametrization: log_clamp}
+    # lin = the policy step size decays linearly to 0 (with the clip set at the initial step, every step shrinks)
+    trunc_logstd_rs_vt_kl3_lin:
+      learning_rate: lin_1e-2
+      importance_weighting: truncated
+      advantage_estimator: vtrace
+      scale_rewards: true
+      kfac_kwargs: {kl_clip: 0.03}
+      policy_kwargs: {std_parametrization: log_clamp}
+    # minstd05 = a lower std floor, 0.05
+    trunc_logstd_rs_vt_kl3_minstd05:
+      importance_weighting: truncated
+      advantage_estimator: vtrace
+      scale_rewards: true
+      kfac_kwargs: {kl_clip: 0.03}
+      policy_kwargs: {std_parametrization: log_clamp, min_std: 0.05}
     # beh = the barrier on KL(behaviour_k || pi) of every stored segment, radius kl_radius * (age + 1)
     trunc_logstd_rs_vt_kl3_beh:
       importance_weighting: truncated
@@ -131,11 +167,16 @@ suites:
     algos:
       - trpo_replay-trunc_logstd_rs_vt
       - trpo_replay-trunc_logstd_rs_vt_kl3
-      - trpo_replay-geppo_logstd_rs_vt
       - trpo_replay-paper
+      - trpo_replay-geppo_logstd_rs_vt_kl3
+      - trpo_replay-trunc_logstd_rs_vt_kl3_rs1
       - trpo_replay-trunc_logstd_rs_vt_kl10
-      - trpo_replay-trunc_logstd_rs_vt_kl3_mr
+      - trpo_replay-trunc_logstd_rs_vt_kl3_lin
       - trpo_replay-trunc_logstd_rs_vt_kl3_beh
+      - trpo_replay-trunc_logstd_rs_vt_kl3_mr
+      - trpo_replay-trunc_logstd_rs_vt_kl3_minstd05
+      - trpo_replay-trunc_logstd_rs_vt_kl3_rs5
+      - trpo_replay-geppo_logstd_rs_vt
       - trpo_replay-trunc
       - trpo_replay-trunc_logstd_rs
       - trpo_replay-trunc_logstd
