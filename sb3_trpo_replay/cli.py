@@ -318,6 +318,28 @@ def eval_expression(name: str, expression: str) -> Any:
         raise CLIError(f"could not evaluate {name}={expression!r}: {type(e).__name__}: {e}") from e
 
 
+def linear_schedule(name: str, value: str) -> Any:
+    """
+    RL-Zoo's schedule string ``lin_<initial>`` as the zoo's ``ExperimentManager`` reads it (a linear decay from
+    ``<initial>`` to 0 over the training budget).
+
+    :param name: the hyperparameter's name (for the error message)
+    :param value: the string
+    :return: ``rl_zoo3.utils.SimpleLinearSchedule(initial)``
+    :raises CLIError: for any other string
+    """
+    from rl_zoo3.utils import SimpleLinearSchedule
+
+    schedule, _, initial = value.partition("_")
+    try:
+        initial_value = float(initial)
+    except ValueError:
+        initial_value = float("nan")
+    if schedule != "lin" or not initial_value > 0:
+        raise CLIError(f"{name}={value!r}: a schedule string must be lin_<initial value > 0> (as RL-Zoo's), e.g. lin_1e-2")
+    return SimpleLinearSchedule(initial_value)
+
+
 def split_hyperparams(hyperparams: dict[str, Any]) -> TrainConfig:
     """
     Take the zoo keys out of merged hyperparameters and evaluate string expressions;
@@ -347,6 +369,8 @@ def split_hyperparams(hyperparams: dict[str, Any]) -> TrainConfig:
     for key in EVAL_KEYS:
         if isinstance(algo_kwargs.get(key), str):
             algo_kwargs[key] = eval_expression(key, algo_kwargs[key])
+    if isinstance(algo_kwargs.get("learning_rate"), str):
+        algo_kwargs["learning_rate"] = linear_schedule("learning_rate", algo_kwargs["learning_rate"])
     return TrainConfig(n_timesteps=n_timesteps, policy=policy, n_envs=n_envs, algo_kwargs=algo_kwargs)
 
 

@@ -480,3 +480,16 @@ def test_public_names_load_on_first_use() -> None:
     assert set(sb3_trpo_replay.__all__) <= set(dir(sb3_trpo_replay))
     with pytest.raises(AttributeError, match="no attribute 'NoSuchName'"):
         _ = sb3_trpo_replay.NoSuchName  # type: ignore[attr-defined]
+
+
+def test_schedule_strings_become_rl_zoo_schedules() -> None:
+    """The benchmark reads `learning_rate: lin_1e-2` as RL-Zoo's ExperimentManager (and so `train`) does."""
+    config = cli.split_hyperparams(cli.prepare_hyperparams({"n_timesteps": 1000, "learning_rate": "lin_1e-2"}))
+    schedule = config.algo_kwargs["learning_rate"]
+    assert schedule(1.0) == pytest.approx(1e-2) and schedule(0.25) == pytest.approx(2.5e-3)
+    assert cli.split_hyperparams(cli.prepare_hyperparams({"n_timesteps": 1000, "learning_rate": 0.01})).algo_kwargs[
+        "learning_rate"
+    ] == pytest.approx(0.01)
+    for bad in ("exp_1e-2", "lin_", "lin_-1", "lin_x"):
+        with pytest.raises(CLIError, match="lin_<initial"):
+            cli.split_hyperparams(cli.prepare_hyperparams({"n_timesteps": 1000, "learning_rate": bad}))
