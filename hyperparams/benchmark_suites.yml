@@ -68,7 +68,17 @@ variants:
       scale_rewards: true
       kfac_kwargs: {kl_clip: 0.03}
       policy_kwargs: {std_parametrization: log_clamp}
-    trunc_logstd_rs_vt_kl10:
+    # lr3 = policy step size 0.03: with kl_clip 0.03 the K-FAC clip rarely binds after the first 50k steps
+    # (kfac_step_scale 1, KL per iteration ~0.01 on Walker2d), so the step size itself limits the steps
+    trunc_logstd_rs_vt_lr3_kl3:
+      learning_rate: 0.03
+      importance_weighting: truncated
+      advantage_estimator: vtrace
+      scale_rewards: true
+      kfac_kwargs: {kl_clip: 0.03}
+      policy_kwargs: {std_parametrization: log_clamp}
+    trunc_logstd_rs_vt_lr3_kl10:
+      learning_rate: 0.03
       importance_weighting: truncated
       advantage_estimator: vtrace
       scale_rewards: true
@@ -168,9 +178,10 @@ suites:
       - trpo_replay-trunc_logstd_rs_vt
       - trpo_replay-trunc_logstd_rs_vt_kl3
       - trpo_replay-paper
+      - trpo_replay-trunc_logstd_rs_vt_lr3_kl3
+      - trpo_replay-trunc_logstd_rs_vt_lr3_kl10
       - trpo_replay-geppo_logstd_rs_vt_kl3
       - trpo_replay-trunc_logstd_rs_vt_kl3_rs1
-      - trpo_replay-trunc_logstd_rs_vt_kl10
       - trpo_replay-trunc_logstd_rs_vt_kl3_lin
       - trpo_replay-trunc_logstd_rs_vt_kl3_beh
       - trpo_replay-trunc_logstd_rs_vt_kl3_mr
