@@ -2,7 +2,9 @@ advantage_estimator: vtrace
 barrier_coef: 100.0
 gae_lambda: 0.97
 gamma: 0.99
-importance_weighting: clip
+importance_weighting: truncated
+kfac_kwargs:
+  kl_clip: 0.03
 kl_radius: 0.1
 learning_rate: 0.01
 n_envs: 1
