@@ -615,7 +615,7 @@ class TRPOReplay(OnPolicyAlgorithm):
         clip_centre = th.exp(old_log_prob - data.old_log_prob)
 
         kfac = self.actor_optimizer if isinstance(self.actor_optimizer, KFACOptimizer) else None
-        policy_losses, kls, barrier_active, step_scales, fallbacks = [], [], [], [], 0
+        policy_losses, barrier_active, step_scales, fallbacks = [], [], [], 0
         for _ in range(self.n_policy_updates):
             self.actor_optimizer.zero_grad()
             if kfac is not None:
@@ -646,7 +646,6 @@ class TRPOReplay(OnPolicyAlgorithm):
             loss.backward()
             self.actor_optimizer.step()
             policy_losses.append(policy_loss.item())
-            kls.append(kl.item())
             barrier_active.append(float(excess.item() > 0))
             if kfac is not None:
                 step_scales.append(kfac.last_step_scale)
@@ -730,18 +729,18 @@ class TRPOReplay(OnPolicyAlgorithm):
         segment_ages: th.Tensor,
     ) -> tuple[th.Tensor, th.Tensor]:
         """
-        The KL the barrier measures (``barrier_kl_states``) and its excess over the radius (0 inside the trust
-        region); with ``"behaviour"``, the first is the KL on the buffer against pi_old, for the logs.
+        The KL the barrier measures (``barrier_kl_states``; with ``"behaviour"``, the largest of the segments')
+        and its excess over the radius (0 inside the trust region).
         """
-        kl = self._kl(old_distribution, params, kl_mask)
         if self.barrier_kl_states != "behaviour":
+            kl = self._kl(old_distribution, params, kl_mask)
             return kl, F.relu(kl - self.kl_radius)
         per_state = kl_divergence_per_state(behaviour, self.policy.distribution_from_params(params))
         n_segments = int(segment_ages.max().item()) + 1
         counts = th.bincount(segment_ages, minlength=n_segments).to(per_state.dtype)
         per_segment = th.zeros(n_segments, dtype=per_state.dtype).index_add_(0, segment_ages, per_state) / counts
         radii = self.kl_radius * th.arange(1, n_segments + 1, dtype=per_state.dtype)
-        return kl, F.relu(per_segment - radii).mean()
+        return per_segment.max(), F.relu(per_segment - radii).mean()
 
     def _kl(self, old_distribution: Any, new_params: th.Tensor, kl_mask: th.Tensor | None) -> th.Tensor:
         """Mean KL(pi_old || pi) over the barrier's states."""
