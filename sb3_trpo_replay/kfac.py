@@ -8,7 +8,14 @@ and ``G = Q_G diag(d_G) Q_G^T``,
 
     (A kron G + damping I)^-1 vec(X) = vec(Q_G [(Q_G^T X Q_A) / (d_G d_A^T + damping)] Q_A^T).
 
-Parameters outside ``nn.Linear`` layers (a state-independent std, for example) use the plain gradient.
+For a convolution ``nn.Conv2d`` (Grosse & Martens 2016, "A Kronecker-factored approximate Fisher matrix for
+convolution layers", as ACKTR uses it), ``a`` is an input patch (``F.unfold``, with the homogeneous 1 for the
+bias) and ``g`` the gradient at one output position: ``A`` is averaged over samples and positions, ``G`` summed
+over positions and averaged over samples (spatial homogeneity and uncorrelated positions make the Fisher
+``A kron G`` again), and the weight is handled as the matrix ``(out, in * kh * kw)``.
+
+Parameters outside these layers (a state-independent std, a LayerNorm, a grouped convolution) use the plain
+gradient.
 The direction is rescaled so that ``lr0^2 * g^T F^-1 g <= kl_clip``, ``lr0`` the step size the optimiser was
 built with (so a schedule that lowers ``lr`` shrinks clipped steps too, in proportion), and applied with momentum in OpenAI
 Baselines' convention (``tf.train.MomentumOptimizer(lr * (1 - momentum), momentum)``): the parameters move by
@@ -20,10 +27,11 @@ paper took.
 import warnings
 from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
-from typing import Any
+from typing import Any, TypeGuard
 
 import torch as th
 from torch import nn
+from torch.nn import functional as F
 
 KFAC_DEFAULTS: dict[str, float] = dict(damping=1e-2, stat_decay=0.99, kl_clip=0.01, momentum=0.9, update_freq=2)
 
@@ -53,6 +61,18 @@ def kfac_direction(
     return direction[:, :-1], direction[:, -1]
 
 
+def _is_kfac_layer(module: nn.Module) -> TypeGuard[nn.Linear | nn.Conv2d]:
+    """``nn.Linear``, or an ``nn.Conv2d`` whose patches ``F.unfold`` reproduces (zero padding, one group)."""
+    if isinstance(module, nn.Linear):
+        return True
+    return (
+        isinstance(module, nn.Conv2d)
+        and module.groups == 1
+        and module.padding_mode == "zeros"
+        and not isinstance(module.padding, str)
+    )
+
+
 class KFACOptimizer(th.optim.Optimizer):
     """
     K-FAC natural-gradient optimiser with ACKTR's KL clipping and momentum.
@@ -64,7 +84,7 @@ class KFACOptimizer(th.optim.Optimizer):
     If a Kronecker factor is not finite or an eigen-decomposition fails, that step uses the plain gradient and
     a warning is issued; a step whose direction is not finite is skipped, so parameters never become NaN.
 
-    :param modules: The modules to optimise; their ``nn.Linear`` layers are preconditioned
+    :param modules: The modules to optimise; their ``nn.Linear`` and ``nn.Conv2d`` layers are preconditioned
     :param lr: Step size (paper: PL_STEP_SIZE)
     :param damping: Tikhonov damping (epsilon)
     :param stat_decay: Decay of the running Kronecker factors
@@ -110,12 +130,13 @@ class KFACOptimizer(th.optim.Optimizer):
             initial_lr=lr,
         )
         super().__init__(params, defaults)
-        self.layers: list[nn.Linear] = []
+        self.layers: list[nn.Linear | nn.Conv2d] = []
         for module in modules:
-            self.layers.extend(m for m in module.modules() if isinstance(m, nn.Linear) and m not in self.layers)
+            self.layers.extend(m for m in module.modules() if _is_kfac_layer(m) and m not in self.layers)
         self._recording = False
-        self._inputs: dict[nn.Linear, list[th.Tensor]] = {}
-        self._grads: dict[nn.Linear, list[th.Tensor]] = {}
+        self._inputs: dict[nn.Module, list[th.Tensor]] = {}
+        self._grads: dict[nn.Module, list[th.Tensor]] = {}
+        self._n_samples: dict[nn.Module, int] = {}
         for layer in self.layers:
             layer.register_forward_hook(self._forward_hook)
         #: Rescaling factor of the last step (1 when the KL clip was not active), for logging
@@ -130,26 +151,40 @@ class KFACOptimizer(th.optim.Optimizer):
     def _forward_hook(self, module: nn.Module, inputs: tuple[th.Tensor, ...], output: th.Tensor) -> None:
         if not self._recording or not output.requires_grad:
             return
-        assert isinstance(module, nn.Linear)
-        self._inputs.setdefault(module, []).append(inputs[0].detach().reshape(-1, module.in_features))
+        if isinstance(module, nn.Conv2d):
+            # input patches, one row per (sample, output position)
+            patches = F.unfold(
+                inputs[0].detach(),
+                module.kernel_size,
+                dilation=module.dilation,
+                padding=module.padding,  # type: ignore[arg-type]
+                stride=module.stride,
+            )
+            self._inputs.setdefault(module, []).append(patches.transpose(1, 2).reshape(-1, patches.shape[1]))
+            self._n_samples[module] = self._n_samples.get(module, 0) + inputs[0].shape[0]
+        else:
+            assert isinstance(module, nn.Linear)
+            self._inputs.setdefault(module, []).append(inputs[0].detach().reshape(-1, module.in_features))
 
         def save_grad(grad: th.Tensor) -> None:
             if self._recording:
-                self._grads.setdefault(module, []).append(grad.detach().reshape(-1, module.out_features))
+                if isinstance(module, nn.Conv2d):  # (N, out, H, W) -> one row per (sample, position)
+                    grad = grad.permute(0, 2, 3, 1)
+                self._grads.setdefault(module, []).append(grad.detach().reshape(-1, grad.shape[-1]))
 
         output.register_hook(save_grad)
 
     @contextmanager
     def record_statistics(self) -> Iterator[None]:
         """Record layer inputs (forward) and pre-activation gradients (backward), then update the factors."""
-        self._inputs, self._grads = {}, {}
+        self._inputs, self._grads, self._n_samples = {}, {}, {}
         self._recording = True
         try:
             yield
         finally:
             self._recording = False
         self._update_factors()
-        self._inputs, self._grads = {}, {}
+        self._inputs, self._grads, self._n_samples = {}, {}, {}
 
     def _update_factors(self) -> None:
         group = self.param_groups[0]
@@ -158,13 +193,21 @@ class KFACOptimizer(th.optim.Optimizer):
                 continue
             a = th.cat(self._inputs[layer])
             g = th.cat(self._grads[layer])
-            n_samples = a.shape[0]
+            n_rows = a.shape[0]
             if layer.bias is not None:
-                a = th.cat([a, a.new_ones(n_samples, 1)], dim=1)
-            # The loss is a mean over the batch: per-sample gradients are n_samples times the recorded ones.
-            g = g * g.shape[0]
-            a_batch = a.T @ a / n_samples
-            g_batch = g.T @ g / g.shape[0]
+                a = th.cat([a, a.new_ones(n_rows, 1)], dim=1)
+            if isinstance(layer, nn.Conv2d):
+                # A: mean over samples and positions; G: sum over positions, mean over samples, of the per-sample
+                # gradients (the loss is a mean over the batch: they are n_samples times the recorded ones)
+                n_samples = self._n_samples[layer]
+                g = g * n_samples
+                a_batch = a.T @ a / n_rows
+                g_batch = g.T @ g / n_samples
+            else:
+                # The loss is a mean over the batch: per-sample gradients are n_samples times the recorded ones.
+                g = g * g.shape[0]
+                a_batch = a.T @ a / n_rows
+                g_batch = g.T @ g / g.shape[0]
             state = self.state[layer.weight]
             for name, batch in (("A", a_batch), ("G", g_batch)):
                 if not th.isfinite(batch).all():
@@ -240,9 +283,12 @@ class KFACOptimizer(th.optim.Optimizer):
             state = self.state[layer.weight]
             bias_grad = None if layer.bias is None or layer.bias.grad is None else layer.bias.grad
             weight_dir, bias_dir = kfac_direction(
-                layer.weight.grad, bias_grad, (state["QA"], state["dA"], state["QG"], state["dG"]), group["damping"]
+                layer.weight.grad.reshape(layer.weight.shape[0], -1),
+                bias_grad,
+                (state["QA"], state["dA"], state["QG"], state["dG"]),
+                group["damping"],
             )
-            directions[layer.weight] = weight_dir
+            directions[layer.weight] = weight_dir.reshape(layer.weight.shape)
             if bias_dir is not None and layer.bias is not None:
                 directions[layer.bias] = bias_dir
         return directions, False
