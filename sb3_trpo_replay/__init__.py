@@ -15,6 +15,7 @@ _EXPORTS = {
     "DictMultiPolicyRolloutBuffer": "sb3_trpo_replay.buffers",
     "MultiPolicyRolloutBuffer": "sb3_trpo_replay.buffers",
     "KFACOptimizer": "sb3_trpo_replay.kfac",
+    "CnnPolicy": "sb3_trpo_replay.policies",
     "MlpPolicy": "sb3_trpo_replay.policies",
     "MultiInputPolicy": "sb3_trpo_replay.policies",
     "PAPER_KWARGS": "sb3_trpo_replay.trpo_replay",
@@ -24,7 +25,7 @@ _EXPORTS = {
 if TYPE_CHECKING:
     from sb3_trpo_replay.buffers import DictMultiPolicyRolloutBuffer, MultiPolicyRolloutBuffer
     from sb3_trpo_replay.kfac import KFACOptimizer
-    from sb3_trpo_replay.policies import MlpPolicy, MultiInputPolicy
+    from sb3_trpo_replay.policies import CnnPolicy, MlpPolicy, MultiInputPolicy
     from sb3_trpo_replay.trpo_replay import PAPER_KWARGS, TRPOReplay
 
 
@@ -42,6 +43,7 @@ def __dir__() -> list[str]:
 
 __all__ = [
     "PAPER_KWARGS",
+    "CnnPolicy",
     "DictMultiPolicyRolloutBuffer",
     "KFACOptimizer",
     "MlpPolicy",

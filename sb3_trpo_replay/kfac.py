@@ -92,6 +92,9 @@ class KFACOptimizer(th.optim.Optimizer):
     :param momentum: Momentum of the (clipped) natural-gradient step (Baselines' convention, see the module)
     :param update_freq: Recompute the eigen-decompositions every ``update_freq`` steps
     :param eigen_eps: Eigenvalues below it are set to zero (then only the damping remains)
+    :param precondition_conv: Precondition ``nn.Conv2d`` layers too (off by default: on a small image task their
+        Kronecker factors, which assume uncorrelated output positions, underestimated the Fisher so much that
+        the KL-clipped steps still blew the policy up; the convolutions then get the plain gradient)
     """
 
     def __init__(
@@ -104,6 +107,7 @@ class KFACOptimizer(th.optim.Optimizer):
         momentum: float = KFAC_DEFAULTS["momentum"],
         update_freq: int = int(KFAC_DEFAULTS["update_freq"]),
         eigen_eps: float = 1e-6,
+        precondition_conv: bool = False,
     ):
         modules = list(modules)
         for name, value in dict(lr=lr, damping=damping, kl_clip=kl_clip).items():
@@ -132,7 +136,11 @@ class KFACOptimizer(th.optim.Optimizer):
         super().__init__(params, defaults)
         self.layers: list[nn.Linear | nn.Conv2d] = []
         for module in modules:
-            self.layers.extend(m for m in module.modules() if _is_kfac_layer(m) and m not in self.layers)
+            self.layers.extend(
+                m
+                for m in module.modules()
+                if _is_kfac_layer(m) and (precondition_conv or not isinstance(m, nn.Conv2d)) and m not in self.layers
+            )
         self._recording = False
         self._inputs: dict[nn.Module, list[th.Tensor]] = {}
         self._grads: dict[nn.Module, list[th.Tensor]] = {}

@@ -25,7 +25,7 @@ from stable_baselines3.common.distributions import (
 )
 from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.preprocessing import is_image_space, preprocess_obs
-from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, CombinedExtractor, FlattenExtractor
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, CombinedExtractor, FlattenExtractor, NatureCNN
 from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
 from torch import nn
 from torch.nn import functional as F
@@ -415,6 +415,32 @@ class TRPOReplayPolicy(ActorCriticPolicy):
         return None
 
 
+class CnnTRPOReplayPolicy(TRPOReplayPolicy):
+    """
+    :class:`TRPOReplayPolicy` for image observations: SB3's ``NatureCNN`` features by default (separate for the
+    actor and the critic unless ``share_features_extractor=True``); K-FAC preconditions its convolutions.
+    Images are not normalised by the running statistics (only divided by 255, ``normalize_images``).
+    """
+
+    def __init__(
+        self,
+        observation_space: spaces.Space,
+        action_space: spaces.Space,
+        lr_schedule: Schedule,
+        *args: Any,
+        features_extractor_class: type[BaseFeaturesExtractor] = NatureCNN,
+        **kwargs: Any,
+    ):
+        super().__init__(
+            observation_space,
+            action_space,
+            lr_schedule,
+            *args,
+            features_extractor_class=features_extractor_class,  # type: ignore[misc]
+            **kwargs,
+        )
+
+
 class MultiInputTRPOReplayPolicy(TRPOReplayPolicy):
     """:class:`TRPOReplayPolicy` for ``Dict`` observation spaces (``CombinedExtractor`` by default)."""
 
@@ -438,4 +464,5 @@ class MultiInputTRPOReplayPolicy(TRPOReplayPolicy):
 
 
 MlpPolicy = TRPOReplayPolicy
+CnnPolicy = CnnTRPOReplayPolicy
 MultiInputPolicy = MultiInputTRPOReplayPolicy

@@ -25,7 +25,7 @@ from sb3_trpo_replay.atomic import atomic_path
 from sb3_trpo_replay.buffers import DictMultiPolicyRolloutBuffer, MultiPolicyRolloutBuffer, MultiPolicyRolloutBufferSamples
 from sb3_trpo_replay.distributions import kl_divergence_per_state
 from sb3_trpo_replay.kfac import KFAC_DEFAULTS, KFACOptimizer
-from sb3_trpo_replay.policies import MultiInputTRPOReplayPolicy, TRPOReplayPolicy
+from sb3_trpo_replay.policies import CnnTRPOReplayPolicy, MultiInputTRPOReplayPolicy, TRPOReplayPolicy
 
 SelfTRPOReplay = TypeVar("SelfTRPOReplay", bound="TRPOReplay")
 
@@ -69,7 +69,7 @@ class TRPOReplay(OnPolicyAlgorithm):
     fitted critic (one generalised value function for the mixture of policies), and takes ``n_policy_updates``
     K-FAC steps on ``-mean(A * log pi(a|s)) + barrier_coef * max(0, KL(pi_old || pi) - kl_radius)``.
 
-    :param policy: The policy model to use (``MlpPolicy``, ``MultiInputPolicy``)
+    :param policy: The policy model to use (``MlpPolicy``, ``CnnPolicy``, ``MultiInputPolicy``)
     :param env: The environment to learn from (if registered in Gym, can be str)
     :param learning_rate: Step size of the policy preconditioner (paper: PL_STEP_SIZE); a float or a schedule
         of the remaining progress (from 1 to 0)
@@ -130,6 +130,7 @@ class TRPOReplay(OnPolicyAlgorithm):
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
         "MlpPolicy": TRPOReplayPolicy,
+        "CnnPolicy": CnnTRPOReplayPolicy,
         "MultiInputPolicy": MultiInputTRPOReplayPolicy,
     }
     policy: TRPOReplayPolicy
@@ -897,9 +898,11 @@ def _check_hyperparameters(
         reset_momentum=reset_momentum,
         preconditioner=preconditioner,
     )
-    unknown = set(kfac_kwargs or {}) - set(KFAC_DEFAULTS) - {"eigen_eps"}
+    unknown = set(kfac_kwargs or {}) - set(KFAC_DEFAULTS) - {"eigen_eps", "precondition_conv"}
     if unknown:
-        raise TypeError(f"Unknown kfac_kwargs {sorted(unknown)}; valid keys: {sorted(KFAC_DEFAULTS)} and 'eigen_eps'")
+        raise TypeError(
+            f"Unknown kfac_kwargs {sorted(unknown)}; valid keys: {sorted(KFAC_DEFAULTS)}, 'eigen_eps' and 'precondition_conv'"
+        )
     if kfac_kwargs and preconditioner != "kfac":
         raise ValueError(f"kfac_kwargs were given but preconditioner={preconditioner!r}")
     if rollout_buffer_class is not None and not (

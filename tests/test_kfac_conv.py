@@ -17,7 +17,7 @@ def gaussian_nll(out: th.Tensor, target: th.Tensor) -> th.Tensor:
 
 
 def record(conv: nn.Conv2d, x: th.Tensor, target: th.Tensor) -> KFACOptimizer:
-    opt = KFACOptimizer([conv], lr=0.1, damping=1e-2, kl_clip=1e6, momentum=0.0, stat_decay=0.0)
+    opt = KFACOptimizer([conv], lr=0.1, damping=1e-2, kl_clip=1e6, momentum=0.0, stat_decay=0.0, precondition_conv=True)
     with opt.record_statistics():
         gaussian_nll(conv(x), target).mean().backward()  # a mean over the batch, as TRPOReplay's Fisher loss
     return opt
@@ -100,10 +100,11 @@ def test_unsupported_layers_get_the_plain_gradient():
     grouped = nn.Conv2d(2, 2, kernel_size=2, groups=2)
     circular = nn.Conv2d(2, 2, kernel_size=2, padding=1, padding_mode="circular")
     norm = nn.LayerNorm(2)
-    opt = KFACOptimizer([grouped, circular, norm], lr=0.1, kl_clip=1e6, momentum=0.0)
+    opt = KFACOptimizer([grouped, circular, norm], lr=0.1, kl_clip=1e6, momentum=0.0, precondition_conv=True)
     assert opt.layers == []
     model = nn.Sequential(nn.Conv2d(1, 2, kernel_size=2), grouped)
-    opt = KFACOptimizer([model], lr=0.1, kl_clip=1e6, momentum=0.0, stat_decay=0.0)
+    assert KFACOptimizer([model], lr=0.1).layers == []  # convolutions are preconditioned only on request
+    opt = KFACOptimizer([model], lr=0.1, kl_clip=1e6, momentum=0.0, stat_decay=0.0, precondition_conv=True)
     assert opt.layers == [model[0]]
     x = th.randn(3, 1, 4, 4)
     with opt.record_statistics():
