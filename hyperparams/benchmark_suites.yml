@@ -127,6 +127,13 @@ variants:
       scale_rewards: true
       kfac_kwargs: {kl_clip: 0.03}
       policy_kwargs: {std_parametrization: log_clamp, min_std: 0.05}
+    # sistd = a learned state-independent std (the paper's trainable covariance is state-dependent)
+    trunc_logstd_rs_vt_kl3_sistd:
+      importance_weighting: truncated
+      advantage_estimator: vtrace
+      scale_rewards: true
+      kfac_kwargs: {kl_clip: 0.03}
+      policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
     # beh = the barrier on KL(behaviour_k || pi) of every stored segment, radius kl_radius * (age + 1)
     trunc_logstd_rs_vt_kl3_beh:
       importance_weighting: truncated
@@ -179,13 +186,14 @@ suites:
       - trpo_replay-trunc_logstd_rs_vt_kl3
       - trpo_replay-paper
       - trpo_replay-trunc_logstd_rs_vt_lr3_kl3
-      - trpo_replay-trunc_logstd_rs_vt_lr3_kl10
-      - trpo_replay-geppo_logstd_rs_vt_kl3
+      - trpo_replay-trunc_logstd_rs_vt_kl3_sistd
       - trpo_replay-trunc_logstd_rs_vt_kl3_rs1
+      - trpo_replay-geppo_logstd_rs_vt_kl3
       - trpo_replay-trunc_logstd_rs_vt_kl3_lin
-      - trpo_replay-trunc_logstd_rs_vt_kl3_beh
-      - trpo_replay-trunc_logstd_rs_vt_kl3_mr
       - trpo_replay-trunc_logstd_rs_vt_kl3_minstd05
+      - trpo_replay-trunc_logstd_rs_vt_kl3_mr
+      - trpo_replay-trunc_logstd_rs_vt_kl3_beh
+      - trpo_replay-trunc_logstd_rs_vt_lr3_kl10
       - trpo_replay-trunc_logstd_rs_vt_kl3_rs5
       - trpo_replay-geppo_logstd_rs_vt
       - trpo_replay-trunc
