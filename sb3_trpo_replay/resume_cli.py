@@ -13,7 +13,8 @@ from typing import Any
 
 import yaml
 
-from sb3_trpo_replay.cli import CLIError, Subcommand
+from sb3_trpo_replay.cli import Subcommand
+from sb3_trpo_replay.hyperparams import ALGO_NAME, ConfigError, as_int
 
 #: Prefix of the checkpoint folders the zoo's ``--save-freq`` creates
 CHECKPOINT_PREFIX = "rl_model"
@@ -42,7 +43,7 @@ def _run_settings(run_dir: pathlib.Path) -> tuple[str, dict[str, Any], dict[str,
         with open(params_dir / "config.yml") as file:
             config = dict(yaml.load(file, Loader=yaml.UnsafeLoader))
         return str(args["env"]), args, config
-    raise CLIError(f"{run_dir} is not a run folder of `train` (no */args.yml in it)")
+    raise ConfigError(f"{run_dir} is not a run folder of `train` (no */args.yml in it)")
 
 
 def run_resume(args: argparse.Namespace) -> int:
@@ -54,16 +55,16 @@ def run_resume(args: argparse.Namespace) -> int:
 
     run_dir: pathlib.Path = args.run_dir
     if not run_dir.is_dir():
-        raise CLIError(f"no run folder {run_dir}")
+        raise ConfigError(f"no run folder {run_dir}")
     env_id, zoo_args, config = _run_settings(run_dir)
     checkpoint = latest_checkpoint(run_dir, CHECKPOINT_PREFIX)
     if checkpoint is None:
-        raise CLIError(f"no complete checkpoint in {run_dir} (train with --save-freq N to write them)")
+        raise ConfigError(f"no complete checkpoint in {run_dir} (train with --save-freq N to write them)")
     total = args.n_timesteps
     if total is None:
         total = int(zoo_args.get("n_timesteps", -1))
         if total <= 0:
-            total = int(float(config["n_timesteps"]))
+            total = as_int("n_timesteps", config["n_timesteps"])
     save_freq = args.save_freq if args.save_freq is not None else int(zoo_args.get("save_freq", -1))
 
     if int(zoo_args.get("num_threads", -1)) > 0:
@@ -84,7 +85,7 @@ def run_resume(args: argparse.Namespace) -> int:
         env.close()  # flushes the Monitor files
     print(f"Saved agent to {run_dir / f'{env_id}.zip'}")
     if any(run_dir.glob("*monitor.csv")):
-        curve = plot_learning_curve(run_dir, run_dir / "learning_curve.png", title=f"trpo_replay on {env_id}")
+        curve = plot_learning_curve(run_dir, run_dir / "learning_curve.png", title=f"{ALGO_NAME} on {env_id}")
         print(f"Learning curve: {curve}")
     return 0
 

@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING, Any
 from stable_baselines3.common.callbacks import BaseCallback
 from torch import nn
 
+from sb3_trpo_replay.hyperparams import ALGO_NAME
 from sb3_trpo_replay.trpo_replay import TRPOReplay
 
 if TYPE_CHECKING:
@@ -38,9 +39,6 @@ __all__ = [
     "register",
     "sample_trpo_replay_params",
 ]
-
-#: The algorithm's name in the zoo (``--algo``, ``logs/<name>/``, ``hyperparams/<name>.yml``)
-ALGO_NAME = "trpo_replay"
 
 #: ``net_arch`` choices of the search space (separate actor and critic, as TRPOReplay's policy)
 NET_ARCHS: dict[str, dict[str, list[int]]] = {

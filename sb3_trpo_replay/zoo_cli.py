@@ -32,14 +32,12 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from sb3_trpo_replay.cli import (
-    CLIError,
-    Subcommand,
-    check_env_id,
+from sb3_trpo_replay.cli import Subcommand, check_env_id
+from sb3_trpo_replay.hyperparams import (
+    ALGO_NAME,
+    ConfigError,
     default_hyperparams_file,
-    env_name_for_paths,
     get_env_hyperparams,
-    get_latest_run_id,
     load_hyperparams_file,
 )
 
@@ -54,9 +52,6 @@ __all__ = [
     "train_argv",
     "zoo_argv",
 ]
-
-#: The zoo's algorithm name of TRPOReplay (same as :data:`sb3_trpo_replay.zoo.ALGO_NAME`, without importing it)
-ALGO_NAME = "trpo_replay"
 
 #: The zoo scripts this command runs, with a one line description
 SCRIPTS: dict[str, str] = {
@@ -141,7 +136,9 @@ def default_study_name(env_id: str) -> str:
     :param env_id: the environment id
     :return: the default study name, ``trpo_replay-ENV``
     """
-    return f"{ALGO_NAME}-{env_name_for_paths(env_id)}"
+    from huggingface_sb3 import EnvironmentName
+
+    return f"{ALGO_NAME}-{EnvironmentName(env_id)}"
 
 
 def zoo_argv(script: str, argv: Sequence[str]) -> list[str]:
@@ -193,7 +190,7 @@ def _check_train(argv: Sequence[str]) -> None:
     Only for ``--algo trpo_replay`` (other algorithms are left to the zoo).
 
     :param argv: the options for the zoo (with the defaults)
-    :raises CLIError: for any of those mistakes
+    :raises ConfigError: for any of those mistakes
     """
     known = _parse_train_options(argv)
     if known is None or known.help or known.algo != ALGO_NAME:
@@ -204,7 +201,7 @@ def _check_train(argv: Sequence[str]) -> None:
         try:
             importlib.import_module(module)
         except ImportError as error:
-            raise CLIError(f"could not import gym package {module!r}: {error}") from error
+            raise ConfigError(f"could not import gym package {module!r}: {error}") from error
     conf_file = known.conf_file
     if conf_file is not None and conf_file.endswith((".yml", ".yaml")):
         entries = load_hyperparams_file(conf_file)
@@ -240,14 +237,14 @@ def _entry_point(script: str) -> Callable[[], Any]:
         from rl_zoo3 import plots
 
         return getattr(plots, script)  # type: ignore[no-any-return]
-    raise CLIError(f"unknown zoo script {script!r}; choose one of {', '.join(SCRIPTS)}")
+    raise ConfigError(f"unknown zoo script {script!r}; choose one of {', '.join(SCRIPTS)}")
 
 
 def _pop_save_figures(argv: list[str]) -> tuple[list[str], Path | None]:
     """
     :param argv: options of a plot script
     :return: the options without ``--save-figures DIR`` / ``--save-figures=DIR``, and ``DIR`` (None if absent)
-    :raises CLIError: when ``--save-figures`` has no value
+    :raises ConfigError: when ``--save-figures`` has no value
     """
     out: list[str] = []
     folder: Path | None = None
@@ -256,7 +253,7 @@ def _pop_save_figures(argv: list[str]) -> tuple[list[str], Path | None]:
         if arg == "--save-figures":
             value = next(items, None)
             if value is None:
-                raise CLIError("--save-figures needs a folder")
+                raise ConfigError("--save-figures needs a folder")
             folder = Path(value)
         elif arg.startswith("--save-figures="):
             folder = Path(arg.split("=", 1)[1])
@@ -294,16 +291,16 @@ def run_zoo_script(script: str, argv: Sequence[str], prog: str | None = None) ->
     :param argv: the zoo options
     :param prog: program name in the zoo's usage and help messages
     :return: exit status (the zoo's argparse exit status for ``--help`` or bad options)
-    :raises CLIError: for an unknown script, or a mistake found by the checks of ``train``
+    :raises ConfigError: for an unknown script, or a mistake found by the checks of ``train``
     """
     if script not in SCRIPTS:
-        raise CLIError(f"unknown zoo script {script!r}; choose one of {', '.join(SCRIPTS)}")
+        raise ConfigError(f"unknown zoo script {script!r}; choose one of {', '.join(SCRIPTS)}")
     from sb3_trpo_replay.zoo import register
 
     try:
         register()
     except ImportError as error:
-        raise CLIError(str(error)) from error
+        raise ConfigError(str(error)) from error
 
     argv = zoo_argv(script, argv)
     figures_folder = None
@@ -425,9 +422,13 @@ def _newest_run_dir(argv: Sequence[str]) -> Path | None:
     known = _parse_train_options(argv)
     if known is None or known.help or known.optimize_hyperparameters or known.uuid:
         return None
-    env_name = env_name_for_paths(known.env)
+    from huggingface_sb3 import EnvironmentName
+    from rl_zoo3.utils import get_latest_run_id
+
+    # The zoo's own functions, so that this is the folder the zoo chose
+    env_name = EnvironmentName(known.env)
     log_path = Path(known.log_folder) / known.algo
-    run_id = get_latest_run_id(log_path, env_name)
+    run_id = get_latest_run_id(str(log_path), env_name)
     return log_path / f"{env_name}_{run_id}" if run_id > 0 else None
 
 

@@ -42,7 +42,6 @@ from sb3_trpo_replay.benchmark.suites import (
     default_suites_file,
     load_suite,
     make_custom_suite,
-    merge_overrides,
     parse_algo_label,
 )
 from sb3_trpo_replay.benchmark.sweep import (
@@ -53,7 +52,8 @@ from sb3_trpo_replay.benchmark.sweep import (
     run_sweep,
     select_shard,
 )
-from sb3_trpo_replay.cli import CLIError, main
+from sb3_trpo_replay.cli import main
+from sb3_trpo_replay.hyperparams import ConfigError, merge_overrides
 
 th.set_num_threads(1)
 
@@ -116,7 +116,7 @@ def test_suite_file_defines_the_suites_of_the_issue():
 
 
 def test_suite_errors(tmp_path):
-    with pytest.raises(CLIError, match="unknown algorithm"):
+    with pytest.raises(ConfigError, match="unknown algorithm"):
         parse_algo_label("dqn_x")
     path = write_suites_file(
         tmp_path / "suites.yml",
@@ -144,15 +144,15 @@ def test_suite_errors(tmp_path):
             },
         },
     )
-    with pytest.raises(CLIError, match="unknown variant"):
+    with pytest.raises(ConfigError, match="unknown variant"):
         load_suite("bad_variant", path)
-    with pytest.raises(CLIError, match="must not be training seeds"):
+    with pytest.raises(ConfigError, match="must not be training seeds"):
         load_suite("seed_clash", path)
-    with pytest.raises(CLIError, match="twice"):
+    with pytest.raises(ConfigError, match="twice"):
         load_suite("twice", path)
-    with pytest.raises(CLIError, match="needs a `variant` name"):
+    with pytest.raises(ConfigError, match="needs a `variant` name"):
         load_suite("unnamed", path)
-    with pytest.raises(CLIError, match="unknown suite"):
+    with pytest.raises(ConfigError, match="unknown suite"):
         load_suite("missing", path)
     (run,) = load_suite("inline", path).runs
     assert run.label == "ppo-short" and run.overrides == {"n_steps": 8} and run.env_id == "Pendulum-v1"
@@ -181,7 +181,7 @@ def test_shard_and_progress():
     suite = make_custom_suite("custom", ["ppo"], ["CartPole-v1"], [0, 1, 2, 3, 4], 100, path=default_suites_file())
     statuses = plan_sweep(suite, "/nonexistent")
     assert [s.spec.seed for s in select_shard(statuses, "1/2")] == [1, 3]
-    with pytest.raises(CLIError):
+    with pytest.raises(ConfigError):
         select_shard(statuses, "2/2")
     assert format_duration(3725) == "1:02:05" and format_duration(None) == "?"
     stream = io.StringIO()

@@ -19,20 +19,14 @@ import pytest
 import yaml
 
 from sb3_trpo_replay import TRPOReplay, cli
-from sb3_trpo_replay.cli import (
+from sb3_trpo_replay.cli import Subcommand, build_parser, main
+from sb3_trpo_replay.hyperparams import (
     ZOO_KEYS,
-    CLIError,
-    Subcommand,
-    build_parser,
-    create_run_dir,
+    ConfigError,
+    as_int,
     default_hyperparams_file,
-    env_name_for_paths,
     eval_expression,
-    get_latest_run_id,
     load_hyperparams_file,
-    main,
-    parse_hyperparams_overrides,
-    parse_value,
     prepare_hyperparams,
     split_hyperparams,
 )
@@ -151,66 +145,21 @@ def test_documented_kwargs_exist_in_trpo_replay() -> None:
 
 
 def test_load_hyperparams_file_errors(tmp_path: Path) -> None:
-    with pytest.raises(CLIError, match="not found"):
+    with pytest.raises(ConfigError, match="not found"):
         load_hyperparams_file(tmp_path / "missing.yml")
     bad = tmp_path / "bad.yml"
     bad.write_text("- a\n- b\n")
-    with pytest.raises(CLIError, match="must map environment ids"):
+    with pytest.raises(ConfigError, match="must map environment ids"):
         load_hyperparams_file(bad)
     broken = tmp_path / "broken.yml"
     broken.write_text("CartPole-v1: {n_steps: [1, 2\n")
-    with pytest.raises(CLIError, match="could not parse"):
+    with pytest.raises(ConfigError, match="could not parse"):
         load_hyperparams_file(broken)
 
 
 # ------------------------------------------------------------------------------------------------
-# (b) --hyperparams parsing and the preparation of hyperparameters
+# (b) The preparation of hyperparameters
 # ------------------------------------------------------------------------------------------------
-
-
-@pytest.mark.parametrize(
-    ("text", "expected"),
-    [
-        ("250", 250),
-        ("0.99", 0.99),
-        ("1e6", 1e6),
-        ("True", True),
-        ("None", None),
-        ("[64, 64]", [64, 64]),
-        ("{'damping': 0.01}", {"damping": 0.01}),
-        ("'adam'", "adam"),
-        ("adam", "adam"),
-        ("dict(net_arch=[64, 64])", "dict(net_arch=[64, 64])"),
-        ("", ""),
-    ],
-)
-def test_parse_value(text: str, expected: Any) -> None:
-    assert parse_value(text) == expected
-
-
-def test_parse_hyperparams_overrides() -> None:
-    overrides = parse_hyperparams_overrides(
-        [
-            "n_steps=250",
-            "gamma=0.995",
-            "preconditioner=adam",
-            "policy_kwargs=dict(net_arch=[32], activation_fn=nn.Tanh)",
-            "x=a=b",
-        ]
-    )
-    assert overrides == {
-        "n_steps": 250,
-        "gamma": 0.995,
-        "preconditioner": "adam",
-        "policy_kwargs": "dict(net_arch=[32], activation_fn=nn.Tanh)",
-        "x": "a=b",
-    }
-    # Later items win
-    assert parse_hyperparams_overrides(["n_steps=1", "n_steps=2"]) == {"n_steps": 2}
-    with pytest.raises(ValueError, match="key=value"):
-        parse_hyperparams_overrides(["n_steps"])
-    with pytest.raises(ValueError, match="invalid hyperparameter name"):
-        parse_hyperparams_overrides(["n-steps=3"])
 
 
 def test_parser_passes_unknown_options_to_passthrough_subcommands(
@@ -269,13 +218,13 @@ def test_prepare_and_split_hyperparams() -> None:
     assert isinstance(config.n_timesteps, int)
     assert config.n_envs == 4
 
-    with pytest.raises(CLIError, match="n_timesteps"):
+    with pytest.raises(ConfigError, match="n_timesteps"):
         prepare_hyperparams({"policy": "MlpPolicy"})
-    with pytest.raises(CLIError, match="positive integer"):
+    with pytest.raises(ConfigError, match="integer >= 1"):
         split_hyperparams(prepare_hyperparams({"n_timesteps": 1.5}))
-    with pytest.raises(CLIError, match="--seed"):
+    with pytest.raises(ConfigError, match="--seed"):
         split_hyperparams(prepare_hyperparams({"n_timesteps": 10, "seed": 1}))
-    with pytest.raises(CLIError, match="normalize"):
+    with pytest.raises(ConfigError, match="normalize"):
         split_hyperparams(prepare_hyperparams({"n_timesteps": 10, "normalize": True}))
 
 
@@ -287,14 +236,14 @@ def test_eval_expression() -> None:
     assert value == {"net_arch": {"pi": [64, 64], "vf": [64, 64]}, "activation_fn": nn.Tanh}
     assert eval_expression("kfac_kwargs", "dict(dtype=th.float64)") == {"dtype": th.float64}
     # No builtins in scope
-    with pytest.raises(CLIError, match="could not evaluate"):
+    with pytest.raises(ConfigError, match="could not evaluate"):
         eval_expression("policy_kwargs", "__import__('os').getcwd()")
-    with pytest.raises(CLIError, match="could not evaluate"):
+    with pytest.raises(ConfigError, match="could not evaluate"):
         eval_expression("policy_kwargs", "open('/etc/passwd')")
 
 
 # ------------------------------------------------------------------------------------------------
-# (c) Errors reported clearly, run folders
+# (c) Errors reported clearly, integers
 # ------------------------------------------------------------------------------------------------
 
 
@@ -342,21 +291,19 @@ def test_no_subcommand(capsys: pytest.CaptureFixture[str]) -> None:
     assert "train" in capsys.readouterr().err
 
 
-def test_run_ids(tmp_path: Path) -> None:
-    assert get_latest_run_id(tmp_path / "missing", "CartPole-v1") == 0
-    for name in ["CartPole-v1_1", "CartPole-v1_3", "CartPole-v1_x", "CartPole-v1_extra_7", "MyCartPole-v1_9", "Other-v0_5"]:
-        (tmp_path / name).mkdir()
-    (tmp_path / "CartPole-v1_8").write_text("a file, not a run folder")
-    assert get_latest_run_id(tmp_path, "CartPole-v1") == 3
-    assert create_run_dir(tmp_path, "CartPole-v1") == tmp_path / "CartPole-v1_4"
-    assert create_run_dir(tmp_path, "CartPole-v1") == tmp_path / "CartPole-v1_5"
-    assert create_run_dir(tmp_path / "new", "Hopper-v5") == tmp_path / "new" / "Hopper-v5_1"
+@pytest.mark.parametrize(
+    ("value", "minimum", "expected"),
+    [(1e6, 1, 1_000_000), ("1e6", 1, 1_000_000), (250, 1, 250), ("0", 0, 0), (3.0, 1, 3)],
+)
+def test_as_int(value: Any, minimum: int, expected: int) -> None:
+    assert as_int("n", value, minimum) == expected
+    assert isinstance(as_int("n", value, minimum), int)
 
 
-def test_env_name_for_paths() -> None:
-    assert env_name_for_paths("Walker2d-v5") == "Walker2d-v5"
-    assert env_name_for_paths("ALE/Pong-v5") == "ALE-Pong-v5"
-    assert env_name_for_paths("my_package:MyEnv-v0") == "MyEnv-v0"
+@pytest.mark.parametrize("value", [1.5, "1.5", 0, True, None, "x", float("inf"), float("nan"), [1]])
+def test_as_int_refuses(value: Any) -> None:
+    with pytest.raises(ConfigError, match="n must be an integer >= 1"):
+        as_int("n", value)
 
 
 # ------------------------------------------------------------------------------------------------
@@ -484,12 +431,12 @@ def test_public_names_load_on_first_use() -> None:
 
 def test_schedule_strings_become_rl_zoo_schedules() -> None:
     """The benchmark reads `learning_rate: lin_1e-2` as RL-Zoo's ExperimentManager (and so `train`) does."""
-    config = cli.split_hyperparams(cli.prepare_hyperparams({"n_timesteps": 1000, "learning_rate": "lin_1e-2"}))
+    config = split_hyperparams(prepare_hyperparams({"n_timesteps": 1000, "learning_rate": "lin_1e-2"}))
     schedule = config.algo_kwargs["learning_rate"]
     assert schedule(1.0) == pytest.approx(1e-2) and schedule(0.25) == pytest.approx(2.5e-3)
-    assert cli.split_hyperparams(cli.prepare_hyperparams({"n_timesteps": 1000, "learning_rate": 0.01})).algo_kwargs[
+    assert split_hyperparams(prepare_hyperparams({"n_timesteps": 1000, "learning_rate": 0.01})).algo_kwargs[
         "learning_rate"
     ] == pytest.approx(0.01)
     for bad in ("exp_1e-2", "lin_", "lin_-1", "lin_x"):
-        with pytest.raises(CLIError, match="lin_<initial"):
-            cli.split_hyperparams(cli.prepare_hyperparams({"n_timesteps": 1000, "learning_rate": bad}))
+        with pytest.raises(ConfigError, match="lin_<initial"):
+            split_hyperparams(prepare_hyperparams({"n_timesteps": 1000, "learning_rate": bad}))

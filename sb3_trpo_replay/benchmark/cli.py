@@ -14,7 +14,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from sb3_trpo_replay.cli import CLIError, Subcommand
+from sb3_trpo_replay.cli import Subcommand
+from sb3_trpo_replay.hyperparams import ConfigError, as_int
 
 __all__ = ["BENCHMARK", "DEFAULT_RESULTS_DIR", "add_benchmark_arguments", "run_benchmark"]
 
@@ -27,12 +28,9 @@ DEFAULT_REPORT_DIR = Path("docs") / "benchmarks"
 def _budget(text: str) -> int:
     """``1e6`` or ``1000000`` as an int (for ``--n-timesteps``)."""
     try:
-        value = float(text)
-    except ValueError as e:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from e
-    if not value.is_integer() or value < 1:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
-    return int(value)
+        return as_int("the value", text)
+    except ConfigError as e:
+        raise argparse.ArgumentTypeError(str(e)) from e
 
 
 def _add_common(parser: argparse.ArgumentParser) -> None:
@@ -119,12 +117,12 @@ def _load_suite(args: argparse.Namespace):  # type: ignore[no-untyped-def]
     }
     if args.suite is None:
         if not args.algo or not args.env or args.n_timesteps is None:
-            raise CLIError("give --suite NAME, or --algo, --env and --n-timesteps (and --seeds, default 0)")
+            raise ConfigError("give --suite NAME, or --algo, --env and --n-timesteps (and --seeds, default 0)")
         return make_custom_suite(
             args.name, args.algo, args.env, args.seeds or [0], args.n_timesteps, custom_settings, path=args.suites_file
         )
     if args.n_timesteps is not None or custom_settings:
-        raise CLIError("--n-timesteps and the evaluation options are set by the suite; use them without --suite")
+        raise ConfigError("--n-timesteps and the evaluation options are set by the suite; use them without --suite")
     names = list(dict.fromkeys(args.suite))
     suites = [load_suite(name, args.suites_file) for name in names]
     runs = [
@@ -136,7 +134,7 @@ def _load_suite(args: argparse.Namespace):  # type: ignore[no-untyped-def]
         and (args.seeds is None or run.seed in args.seeds)
     ]
     if not runs:
-        raise CLIError(f"no run of suite(s) {', '.join(names)} matches --algo/--env/--seeds")
+        raise ConfigError(f"no run of suite(s) {', '.join(names)} matches --algo/--env/--seeds")
     if len(suites) == 1:
         suites[0].runs = runs
         return suites[0]
@@ -202,7 +200,7 @@ def _report(args: argparse.Namespace) -> int:
         args.results, args.out, suites=args.suite, suites_file=args.suites_file, bootstrap_reps=args.bootstrap_reps
     )
     if not written:
-        raise CLIError(f"no finished run under {args.results}")
+        raise ConfigError(f"no finished run under {args.results}")
     for path in written:
         print(f"wrote {path}")
     return 0
@@ -233,7 +231,7 @@ def run_benchmark(args: argparse.Namespace) -> int:
     """
     action = getattr(args, "_benchmark", None)
     if action is None:
-        raise CLIError("choose an action: run, report or list (see --help)")
+        raise ConfigError("choose an action: run, report or list (see --help)")
     return int(action(args))
 
 

@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from huggingface_sb3 import EnvironmentName
 
 from sb3_trpo_replay.benchmark.runner import CHECKPOINTS, FAILED_FILE, MONITOR_FILE, SUMMARY_FILE, load_monitor
 from sb3_trpo_replay.benchmark.stats import (
@@ -25,8 +26,7 @@ from sb3_trpo_replay.benchmark.stats import (
     mean_and_standard_error,
     normalize_per_task,
 )
-from sb3_trpo_replay.benchmark.suites import TRPO_REPLAY
-from sb3_trpo_replay.cli import CLIError, env_name_for_paths
+from sb3_trpo_replay.hyperparams import ALGO_NAME, ConfigError
 from sb3_trpo_replay.policies import TRPOReplayPolicy
 from sb3_trpo_replay.trpo_replay import TRPOReplay
 
@@ -59,7 +59,7 @@ class SuiteResults:
 
     def is_trpo_replay(self, label: str) -> bool:
         """:return: whether a label's runs are TRPOReplay's (any variant), from the ``algo`` of their summaries"""
-        return any(s["label"] == label and s["algo"] == TRPO_REPLAY for s in self.summaries)
+        return any(s["label"] == label and s["algo"] == ALGO_NAME for s in self.summaries)
 
     def runs(self, label: str, env_id: str) -> list[dict[str, Any]]:
         """:return: the finished runs of one algorithm on one task, by seed"""
@@ -107,7 +107,7 @@ def _order(results: SuiteResults, suites_file: str | os.PathLike[str] | None) ->
     definition = None
     try:
         definition = load_suite(results.name, suites_file)
-    except CLIError:
+    except ConfigError:
         pass
     if definition is not None:
         results.description = definition.description
@@ -127,8 +127,8 @@ def _order(results: SuiteResults, suites_file: str | os.PathLike[str] | None) ->
         results.env_ids.sort()
     if results.reference is None:
         candidates = [label for label in results.labels if results.is_trpo_replay(label)]
-        if TRPO_REPLAY in candidates:
-            results.reference = TRPO_REPLAY
+        if ALGO_NAME in candidates:
+            results.reference = ALGO_NAME
         elif candidates:
             results.reference = candidates[0]
 
@@ -720,14 +720,14 @@ def write_suite_report(
     lines += ["## Learning curves", ""]
     numbers["curves"] = {}
     for env_id in results.env_ids:
-        png = image_dir / f"curves_{env_name_for_paths(env_id)}.png"
+        png = image_dir / f"curves_{EnvironmentName(env_id)}.png"
         numbers["curves"][env_id] = plot_learning_curves(results, env_id, png)
         written.append(png)
         lines += [f"![{env_id}]({results.name}/{png.name})", ""]
 
     diagnostics = {}
     for env_id in results.env_ids:
-        png = image_dir / f"diagnostics_{env_name_for_paths(env_id)}.png"
+        png = image_dir / f"diagnostics_{EnvironmentName(env_id)}.png"
         counts = plot_diagnostics(results, env_id, png)
         if counts is not None:
             diagnostics[env_id] = counts
@@ -744,7 +744,7 @@ def write_suite_report(
         ]
         for env_id, counts in diagnostics.items():
             lines += [
-                f"![{env_id} diagnostics]({results.name}/diagnostics_{env_name_for_paths(env_id)}.png)",
+                f"![{env_id} diagnostics]({results.name}/diagnostics_{EnvironmentName(env_id)}.png)",
                 "",
                 f"{env_id}: {counts['runs_with_progress']} of {counts['runs']} TRPOReplay run(s) have a `progress.csv`.",
                 "",
@@ -819,7 +819,7 @@ def write_reports(
     if suites:
         missing = sorted(set(suites) - set(found))
         if missing:
-            raise CLIError(f"no results of suite(s) {', '.join(missing)} under {results_dir}")
+            raise ConfigError(f"no results of suite(s) {', '.join(missing)} under {results_dir}")
         found = {name: found[name] for name in suites}
     written = []
     for results in found.values():

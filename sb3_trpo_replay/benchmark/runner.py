@@ -37,7 +37,9 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.vec_env import sync_envs_normalization
 
-from sb3_trpo_replay.benchmark.suites import TRPO_REPLAY, RunSpec, merge_overrides
+from sb3_trpo_replay.atomic import json_safe, write_json_atomic
+from sb3_trpo_replay.benchmark.suites import RunSpec
+from sb3_trpo_replay.hyperparams import ALGO_NAME, merge_overrides
 
 __all__ = [
     "CHECKPOINTS",
@@ -52,7 +54,6 @@ __all__ = [
     "load_monitor",
     "run_and_record",
     "write_failure",
-    "write_json_atomic",
 ]
 
 SUMMARY_FILE = "summary.json"
@@ -83,52 +84,6 @@ VERSION_PACKAGES = (
 # ---------------------------------------------------------------------------------------------
 # Small helpers
 # ---------------------------------------------------------------------------------------------
-
-
-def json_safe(value: Any) -> Any:
-    """
-    Make a value JSON-compatible: classes become ``module.Name``, numpy values Python numbers, other objects
-    their ``repr``.
-
-    :param value: any value
-    :return: the converted value
-    """
-    if isinstance(value, dict):
-        return {str(key): json_safe(item) for key, item in value.items()}
-    if isinstance(value, list | tuple | set):
-        return [json_safe(item) for item in value]
-    if value is None or isinstance(value, bool | int | str):
-        return value
-    if isinstance(value, float):
-        return value if np.isfinite(value) else str(value)
-    if isinstance(value, np.generic):
-        return json_safe(value.item())
-    if isinstance(value, np.ndarray):
-        return json_safe(value.tolist())
-    if isinstance(value, type):
-        return f"{value.__module__}.{value.__qualname__}"
-    if isinstance(value, os.PathLike):
-        return os.fspath(value)
-    text = repr(value)
-    attributes = getattr(value, "__dict__", None)
-    if " at 0x" in text and isinstance(attributes, dict):
-        # e.g. SB3 schedules: show their parameters instead of an address
-        simple = {key: item for key, item in attributes.items() if isinstance(item, bool | int | float | str)}
-        text = f"{type(value).__name__}({', '.join(f'{key}={item!r}' for key, item in simple.items())})"
-    return text
-
-
-def write_json_atomic(path: str | os.PathLike[str], data: dict[str, Any]) -> None:
-    """
-    Write JSON through a temporary file and ``os.replace``, so that the file is either absent or complete.
-
-    :param path: the destination
-    :param data: JSON-compatible data
-    """
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(data, indent=2, sort_keys=False) + "\n")
-    os.replace(tmp, path)
 
 
 def collect_versions() -> dict[str, Any]:
@@ -465,8 +420,9 @@ def build_zoo_run(spec: RunSpec, run_dir: Path) -> BuiltRun:
 
 def build_trpo_replay_run(spec: RunSpec, run_dir: Path) -> BuiltRun:
     """
-    Build TRPOReplay as ``python -m sb3_trpo_replay train`` does (the same functions read the entry), with the
-    variant's overrides applied.
+    Build TRPOReplay from the task's entry of ``hyperparams/trpo_replay.yml`` (the file ``train`` reads), with the
+    variant's overrides applied, by :func:`~sb3_trpo_replay.hyperparams.split_hyperparams` (not by RL-Zoo's
+    ``ExperimentManager``, as ``train`` does: ``normalize``, ``env_wrapper`` and ``frame_stack`` are refused).
 
     :param spec: the run (``spec.hyperparams``: the task's entry of ``hyperparams/trpo_replay.yml``)
     :param run_dir: its folder
@@ -475,7 +431,7 @@ def build_trpo_replay_run(spec: RunSpec, run_dir: Path) -> BuiltRun:
     from stable_baselines3.common.env_util import make_vec_env
 
     from sb3_trpo_replay import TRPOReplay
-    from sb3_trpo_replay.cli import check_algo_kwargs, prepare_hyperparams, split_hyperparams
+    from sb3_trpo_replay.hyperparams import check_algo_kwargs, prepare_hyperparams, split_hyperparams
 
     if spec.hyperparams is None:
         raise ValueError(f"{spec.run_id}: the trpo_replay entry was not resolved")
@@ -494,7 +450,7 @@ def build_trpo_replay_run(spec: RunSpec, run_dir: Path) -> BuiltRun:
             env.close()
 
     run_config = {
-        "builder": "sb3_trpo_replay.cli (prepare_hyperparams, split_hyperparams), as `train`",
+        "builder": "sb3_trpo_replay.hyperparams (prepare_hyperparams, split_hyperparams)",
         "hyperparams_file": spec.hyperparams_file,
         "hyperparams_entry": spec.env_id,
         "hyperparams_entry_note": None,
@@ -654,7 +610,7 @@ def execute_run(spec: RunSpec, run_dir: str | os.PathLike[str], sweep: dict[str,
 
     set_random_seed(spec.seed)
     with working_directory(run_dir):
-        built = build_trpo_replay_run(spec, run_dir) if spec.algo == TRPO_REPLAY else build_zoo_run(spec, run_dir)
+        built = build_trpo_replay_run(spec, run_dir) if spec.algo == ALGO_NAME else build_zoo_run(spec, run_dir)
     model = built.model
     # SB3's own logger keys (rollout/*, train/*, time/*) per iteration, as `progress.csv` in the run folder: the
     # diagnostics of a run (KL, std, losses) beside its returns. Only the output changes, not the training.

@@ -24,10 +24,8 @@ defines it inline; ``envs`` replaces the suite's task list for that entry).
 
 from __future__ import annotations
 
-import copy
 import hashlib
 import json
-import math
 import os
 import re
 from dataclasses import asdict, dataclass, field, fields
@@ -36,12 +34,14 @@ from typing import Any
 
 import yaml
 
-from sb3_trpo_replay.cli import (
-    CLIError,
+from sb3_trpo_replay.hyperparams import (
+    ALGO_NAME,
+    ConfigError,
+    as_int,
     default_hyperparams_file,
-    env_name_for_paths,
     get_env_hyperparams,
     load_hyperparams_file,
+    merge_overrides,
 )
 
 __all__ = [
@@ -55,16 +55,13 @@ __all__ = [
     "load_suite",
     "load_suites_file",
     "make_custom_suite",
-    "merge_overrides",
     "parse_algo_label",
 ]
 
-#: This project's algorithm
-TRPO_REPLAY = "trpo_replay"
 #: Baselines, built by RL-Zoo (``rl_zoo3.utils.ALGOS``) with its tuned hyper-parameters
 ZOO_ALGORITHMS = ("ppo", "trpo", "a2c", "ddpg", "td3", "sac")
 #: Every algorithm a suite may name
-ALGORITHMS = (TRPO_REPLAY, *ZOO_ALGORITHMS)
+ALGORITHMS = (ALGO_NAME, *ZOO_ALGORITHMS)
 #: Name of the suite file under ``hyperparams/``
 SUITES_FILE_NAME = "benchmark_suites.yml"
 
@@ -88,8 +85,6 @@ DEFAULT_SETTINGS: dict[str, Any] = {
 SUITE_KEYS = ("description", "n_timesteps", "seeds", "envs", "algos", "reference")
 #: Keys of a mapping entry of ``algos``
 ALGO_ENTRY_KEYS = ("algo", "variant", "hyperparams", "envs")
-#: Hyper-parameters given as dicts (or as Python expressions in strings) that variants merge into, key by key
-DICT_KWARGS = ("policy_kwargs", "kfac_kwargs", "env_kwargs", "normalize_kwargs", "replay_buffer_kwargs")
 
 
 def default_suites_file() -> Path:
@@ -99,66 +94,20 @@ def default_suites_file() -> Path:
     return default_hyperparams_file().parent / SUITES_FILE_NAME
 
 
-def _as_int(name: str, value: Any, minimum: int = 1) -> int:
-    """
-    Convert ``1e6``-style numbers (and strings such as ``"1e6"``) to ``int``.
-
-    :param name: name of the setting, for the error message
-    :param value: its value
-    :param minimum: smallest value allowed
-    :return: the value as an ``int``
-    :raises CLIError: when it is not an integer of at least ``minimum``
-    """
-    try:
-        number = float(value) if isinstance(value, str) else value
-        as_int = int(number)
-        ok = not isinstance(value, bool) and math.isfinite(float(number)) and as_int == number and as_int >= minimum
-    except (TypeError, ValueError, OverflowError):
-        ok = False
-    if not ok:
-        raise CLIError(f"{name} must be an integer >= {minimum}, got {value!r}")
-    return as_int
-
-
 def parse_algo_label(label: str) -> tuple[str, str | None]:
     """
     Split ``ALGO[-VARIANT]`` (``trpo_replay-rs1`` -> ``("trpo_replay", "rs1")``).
 
     :param label: the label
     :return: the algorithm and the variant (``None`` without one)
-    :raises CLIError: for an unknown algorithm
+    :raises ConfigError: for an unknown algorithm
     """
     algo, sep, variant = label.partition("-")
     if algo not in ALGORITHMS:
-        raise CLIError(f"unknown algorithm {algo!r} in {label!r}; known: {', '.join(ALGORITHMS)}")
+        raise ConfigError(f"unknown algorithm {algo!r} in {label!r}; known: {', '.join(ALGORITHMS)}")
     if sep and not variant:
-        raise CLIError(f"empty variant name in {label!r}")
+        raise ConfigError(f"empty variant name in {label!r}")
     return algo, (variant or None)
-
-
-def merge_overrides(base: dict[str, Any], overrides: dict[str, Any]) -> dict[str, Any]:
-    """
-    Apply a variant's hyper-parameters to an entry. Dict-valued keyword arguments (``policy_kwargs``, ...) are
-    merged key by key, so that ``{policy_kwargs: {state_dependent_std: false}}`` keeps the entry's network;
-    an entry's string expression (``"dict(net_arch=...)"``) is evaluated first (as RL-Zoo and ``train`` do).
-
-    :param base: the entry (not modified)
-    :param overrides: the variant's values
-    :return: the merged hyper-parameters
-    """
-    from sb3_trpo_replay.cli import eval_expression
-
-    merged = copy.deepcopy(base)
-    for key, value in overrides.items():
-        if key in DICT_KWARGS and isinstance(value, dict) and key in merged and merged[key] is not None:
-            current = merged[key]
-            if isinstance(current, str):
-                current = eval_expression(key, current)
-            if isinstance(current, dict):
-                merged[key] = {**current, **copy.deepcopy(value)}
-                continue
-        merged[key] = copy.deepcopy(value)
-    return merged
 
 
 @dataclass
@@ -215,7 +164,9 @@ class RunSpec:
     @property
     def run_id(self) -> str:
         """``SUITE/ALGO[-VARIANT]/ENV/seed_S``, the run's folder relative to the results folder."""
-        return f"{self.suite}/{self.label}/{env_name_for_paths(self.env_id)}/seed_{self.seed}"
+        from huggingface_sb3 import EnvironmentName  # RL-Zoo's file name of a task id (imports SB3: not at the top)
+
+        return f"{self.suite}/{self.label}/{EnvironmentName(self.env_id)}/seed_{self.seed}"
 
     def run_dir(self, results_dir: str | os.PathLike[str]) -> Path:
         """
@@ -298,24 +249,24 @@ def load_suites_file(path: str | os.PathLike[str] | None = None) -> dict[str, An
 
     :param path: the YAML file (default: :func:`default_suites_file`)
     :return: its content, with ``defaults``, ``variants`` and ``suites`` keys (missing ones empty)
-    :raises CLIError: when the file is missing or malformed
+    :raises ConfigError: when the file is missing or malformed
     """
     path = Path(path) if path is not None else default_suites_file()
     if not path.is_file():
-        raise CLIError(f"suite file not found: {path}")
+        raise ConfigError(f"suite file not found: {path}")
     try:
         content = yaml.safe_load(path.read_text()) or {}
     except yaml.YAMLError as e:
-        raise CLIError(f"could not parse {path}: {e}") from e
+        raise ConfigError(f"could not parse {path}: {e}") from e
     if not isinstance(content, dict):
-        raise CLIError(f"{path}: expected a mapping with `defaults`, `variants` and `suites`")
+        raise ConfigError(f"{path}: expected a mapping with `defaults`, `variants` and `suites`")
     unknown = sorted(set(content) - {"defaults", "variants", "suites"})
     if unknown:
-        raise CLIError(f"{path}: unknown top-level key(s) {', '.join(unknown)} (expected defaults, variants, suites)")
+        raise ConfigError(f"{path}: unknown top-level key(s) {', '.join(unknown)} (expected defaults, variants, suites)")
     for key in ("defaults", "variants", "suites"):
         content[key] = content.get(key) or {}
         if not isinstance(content[key], dict):
-            raise CLIError(f"{path}: `{key}` must be a mapping")
+            raise ConfigError(f"{path}: `{key}` must be a mapping")
     return content
 
 
@@ -333,12 +284,12 @@ def _settings(raw: dict[str, Any], where: str) -> dict[str, Any]:
             continue
         value = raw[key]
         if key in ("eval_freq", "n_eval_episodes", "n_final_eval_episodes", "eval_seed_offset"):
-            value = _as_int(f"{where}: {key}", value, minimum=1)
+            value = as_int(f"{where}: {key}", value, minimum=1)
         elif key == "verbose":
-            value = _as_int(f"{where}: {key}", value, minimum=0)
+            value = as_int(f"{where}: {key}", value, minimum=0)
         elif key == "save_model":
             if not isinstance(value, bool):
-                raise CLIError(f"{where}: save_model must be true or false, got {value!r}")
+                raise ConfigError(f"{where}: save_model must be true or false, got {value!r}")
         else:
             value = str(value)
         settings[key] = value
@@ -358,16 +309,16 @@ def _variant_overrides(variants: dict[str, Any], algo: str, variant: str | None,
     known = variants.get(algo) or {}
     if variant not in known:
         names = ", ".join(sorted(known)) or "(none)"
-        raise CLIError(f"{where}: unknown variant {variant!r} of {algo}; defined in `variants.{algo}`: {names}")
+        raise ConfigError(f"{where}: unknown variant {variant!r} of {algo}; defined in `variants.{algo}`: {names}")
     overrides = known[variant] or {}
     if not isinstance(overrides, dict):
-        raise CLIError(f"{where}: variant {algo}-{variant} must be a mapping of hyper-parameters")
+        raise ConfigError(f"{where}: variant {algo}-{variant} must be a mapping of hyper-parameters")
     return dict(overrides)
 
 
 def _check_env_ids(env_ids: list[str], where: str) -> list[str]:
     if not env_ids or not all(isinstance(env_id, str) and env_id for env_id in env_ids):
-        raise CLIError(f"{where}: envs must be a non-empty list of Gymnasium ids, got {env_ids!r}")
+        raise ConfigError(f"{where}: envs must be a non-empty list of Gymnasium ids, got {env_ids!r}")
     return list(env_ids)
 
 
@@ -401,19 +352,19 @@ def _make_runs(
     :return: the runs
     """
     if settings["n_final_eval_episodes"] < settings["n_eval_episodes"]:
-        raise CLIError(f"suite {suite_name!r}: n_final_eval_episodes must be at least n_eval_episodes")
+        raise ConfigError(f"suite {suite_name!r}: n_final_eval_episodes must be at least n_eval_episodes")
     if not re.fullmatch(r"[A-Za-z0-9_.-]+", suite_name):
-        raise CLIError(f"suite name {suite_name!r}: only letters, digits, `_`, `.` and `-` (it names a folder)")
+        raise ConfigError(f"suite name {suite_name!r}: only letters, digits, `_`, `.` and `-` (it names a folder)")
     for variant_name in {variant for _, variant, _, _ in entries if variant is not None}:
         if not re.fullmatch(r"[A-Za-z0-9_.]+", variant_name):
-            raise CLIError(f"variant name {variant_name!r}: only letters, digits, `_` and `.` (it names a folder)")
+            raise ConfigError(f"variant name {variant_name!r}: only letters, digits, `_` and `.` (it names a folder)")
     cache: dict[str, Any] = {}
     runs = []
     seen: set[str] = set()
     for algo, variant, overrides, env_ids in entries:
         for env_id in env_ids:
             hyperparams = hyperparams_file = None
-            if algo == TRPO_REPLAY:
+            if algo == ALGO_NAME:
                 hyperparams, hyperparams_file = _trpo_replay_entry(env_id, cache)
             for seed in seeds:
                 run = RunSpec(
@@ -429,7 +380,7 @@ def _make_runs(
                     **settings,
                 )
                 if run.run_id in seen:
-                    raise CLIError(f"suite {suite_name!r} names the run {run.run_id} twice")
+                    raise ConfigError(f"suite {suite_name!r} names the run {run.run_id} twice")
                 seen.add(run.run_id)
                 runs.append(run)
     return runs
@@ -437,13 +388,13 @@ def _make_runs(
 
 def _check_seeds(seeds: Any, eval_seed_offset: int, where: str) -> list[int]:
     if not isinstance(seeds, list) or not seeds:
-        raise CLIError(f"{where}: seeds must be a non-empty list of integers, got {seeds!r}")
-    seeds = [_as_int(f"{where}: seed", seed, minimum=0) for seed in seeds]
+        raise ConfigError(f"{where}: seeds must be a non-empty list of integers, got {seeds!r}")
+    seeds = [as_int(f"{where}: seed", seed, minimum=0) for seed in seeds]
     if len(set(seeds)) != len(seeds):
-        raise CLIError(f"{where}: repeated seeds in {seeds}")
+        raise ConfigError(f"{where}: repeated seeds in {seeds}")
     clash = sorted({seed + eval_seed_offset for seed in seeds} & set(seeds))
     if clash:
-        raise CLIError(f"{where}: evaluation seeds (seed + {eval_seed_offset}) must not be training seeds: {clash}")
+        raise ConfigError(f"{where}: evaluation seeds (seed + {eval_seed_offset}) must not be training seeds: {clash}")
     return seeds
 
 
@@ -463,19 +414,19 @@ def _parse_algo_entry(
         algo, variant = parse_algo_label(item)
         return algo, variant, _variant_overrides(variants, algo, variant, where), env_ids
     if not isinstance(item, dict):
-        raise CLIError(f"{where}: bad algos entry {item!r}")
+        raise ConfigError(f"{where}: bad algos entry {item!r}")
     bad = sorted(set(item) - set(ALGO_ENTRY_KEYS))
     if bad or "algo" not in item:
-        raise CLIError(f"{where}: an algos mapping needs `algo` and may have {', '.join(ALGO_ENTRY_KEYS[1:])}")
+        raise ConfigError(f"{where}: an algos mapping needs `algo` and may have {', '.join(ALGO_ENTRY_KEYS[1:])}")
     algo, label_variant = parse_algo_label(str(item["algo"]))
     if label_variant is not None:
-        raise CLIError(f"{where}: write {item['algo']!r} as `algo: {algo}` plus `variant: {label_variant}`")
+        raise ConfigError(f"{where}: write {item['algo']!r} as `algo: {algo}` plus `variant: {label_variant}`")
     variant = None if item.get("variant") is None else str(item["variant"])
     inline = item.get("hyperparams") or {}
     if not isinstance(inline, dict):
-        raise CLIError(f"{where}: hyperparams of {algo} must be a mapping")
+        raise ConfigError(f"{where}: hyperparams of {algo} must be a mapping")
     if inline and variant is None:
-        raise CLIError(f"{where}: {algo} with hyperparams needs a `variant` name (it names the results folder)")
+        raise ConfigError(f"{where}: {algo} with hyperparams needs a `variant` name (it names the results folder)")
     # A named variant comes from `variants` (and `hyperparams` extends it), unless `hyperparams` defines it here
     defined_here = bool(inline) and variant not in (variants.get(algo) or {})
     base = {} if defined_here else _variant_overrides(variants, algo, variant, where)
@@ -490,41 +441,41 @@ def load_suite(name: str, path: str | os.PathLike[str] | None = None) -> Suite:
     :param name: the suite's name
     :param path: the suite file (default: :func:`default_suites_file`)
     :return: the suite with all its runs
-    :raises CLIError: for an unknown suite or an invalid definition
+    :raises ConfigError: for an unknown suite or an invalid definition
     """
     content = load_suites_file(path)
     suites = content["suites"]
     if name not in suites:
-        raise CLIError(f"unknown suite {name!r}; defined: {', '.join(sorted(suites)) or '(none)'}")
+        raise ConfigError(f"unknown suite {name!r}; defined: {', '.join(sorted(suites)) or '(none)'}")
     raw = suites[name] or {}
     where = f"suite {name!r}"
     if not isinstance(raw, dict):
-        raise CLIError(f"{where} must be a mapping")
+        raise ConfigError(f"{where} must be a mapping")
     unknown = sorted(set(raw) - set(SUITE_KEYS) - set(DEFAULT_SETTINGS))
     if unknown:
-        raise CLIError(f"{where}: unknown key(s) {', '.join(unknown)}")
+        raise ConfigError(f"{where}: unknown key(s) {', '.join(unknown)}")
     for key in ("n_timesteps", "seeds", "envs", "algos"):
         if key not in raw:
-            raise CLIError(f"{where}: `{key}` is missing")
+            raise ConfigError(f"{where}: `{key}` is missing")
     unknown_defaults = sorted(set(content["defaults"]) - set(DEFAULT_SETTINGS))
     if unknown_defaults:
-        raise CLIError(f"suite file `defaults`: unknown key(s) {', '.join(unknown_defaults)}")
+        raise ConfigError(f"suite file `defaults`: unknown key(s) {', '.join(unknown_defaults)}")
     settings = {
         **DEFAULT_SETTINGS,
         **_settings(content["defaults"], "suite file `defaults`"),
         **_settings(raw, where),
     }
-    n_timesteps = _as_int(f"{where}: n_timesteps", raw["n_timesteps"])
+    n_timesteps = as_int(f"{where}: n_timesteps", raw["n_timesteps"])
     seeds = _check_seeds(raw["seeds"], settings["eval_seed_offset"], where)
     env_ids = _check_env_ids(raw["envs"], where)
     if not isinstance(raw["algos"], list) or not raw["algos"]:
-        raise CLIError(f"{where}: algos must be a non-empty list")
+        raise ConfigError(f"{where}: algos must be a non-empty list")
     entries = [_parse_algo_entry(item, content["variants"], env_ids, where) for item in raw["algos"]]
     runs = _make_runs(name, entries, seeds, n_timesteps, settings)
     reference = raw.get("reference")
     labels = list(dict.fromkeys(run.label for run in runs))
     if reference is not None and reference not in labels:
-        raise CLIError(f"{where}: reference {reference!r} is not one of its algorithms ({', '.join(labels)})")
+        raise ConfigError(f"{where}: reference {reference!r} is not one of its algorithms ({', '.join(labels)})")
     return Suite(
         name=name,
         runs=runs,
@@ -564,7 +515,7 @@ def make_custom_suite(
         **_settings(content["defaults"], "suite file `defaults`"),
         **_settings(settings or {}, where),
     }
-    budget = _as_int("--n-timesteps", n_timesteps)
+    budget = as_int("--n-timesteps", n_timesteps)
     seeds = _check_seeds(list(seeds), all_settings["eval_seed_offset"], where)
     env_ids = _check_env_ids(list(env_ids), where)
     entries = []

@@ -39,9 +39,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO, cast
 
-from sb3_trpo_replay.benchmark.runner import FAILED_FILE, SUMMARY_FILE, write_failure, write_json_atomic
+from sb3_trpo_replay.atomic import write_json_atomic
+from sb3_trpo_replay.benchmark.runner import FAILED_FILE, SUMMARY_FILE, write_failure
 from sb3_trpo_replay.benchmark.suites import RunSpec, Suite
-from sb3_trpo_replay.cli import CLIError
+from sb3_trpo_replay.hyperparams import ConfigError
 
 __all__ = [
     "RUNNING_FILE",
@@ -247,7 +248,7 @@ def select_shard(runs: list[RunStatus], shard: str | None) -> list[RunStatus]:
     except ValueError:
         ok = False
     if not ok:
-        raise CLIError(f"--shard must be K/N with 0 <= K < N, got {shard!r}")
+        raise ConfigError(f"--shard must be K/N with 0 <= K < N, got {shard!r}")
     return [run for position, run in enumerate(runs) if position % count == index]
 
 
@@ -492,7 +493,7 @@ def _run_ray(
     try:
         import ray
     except ImportError as e:
-        raise CLIError("the ray backend needs Ray: pip install 'sb3-trpo-replay[dist]'") from e
+        raise ConfigError("the ray backend needs Ray: pip install 'sb3-trpo-replay[dist]'") from e
 
     started_here = not ray.is_initialized()
     if started_here:
@@ -568,9 +569,9 @@ def run_sweep(
     :return: the sweep's final progress (``failures`` lists the runs that crashed)
     """
     if backend not in ("local", "ray"):
-        raise CLIError(f"unknown backend {backend!r} (local or ray)")
+        raise ConfigError(f"unknown backend {backend!r} (local or ray)")
     if jobs is not None and jobs < 1:
-        raise CLIError(f"--jobs must be at least 1, got {jobs}")
+        raise ConfigError(f"--jobs must be at least 1, got {jobs}")
     if backend == "local" and jobs is None:
         jobs = 1
     results_dir = Path(results_dir)
