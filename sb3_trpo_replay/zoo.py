@@ -13,7 +13,7 @@ points (``rl_zoo3.train.train``, ``rl_zoo3.enjoy.enjoy``, ``rl_zoo3/record_video
   which turns a stored trial's parameters back into hyperparameters (``--trial-id``).
 
 Nothing else of the zoo is changed: its other algorithms keep their classes, samplers and converters.
-The command line around it (``python -m sb3_trpo_replay zoo ...``) is :mod:`sb3_trpo_replay.zoo_cli`.
+The command line around it (``python -m sb3_trpo_replay zoo ...``) is :mod:`sb3_trpo_replay.cli.zoo`.
 """
 
 from __future__ import annotations

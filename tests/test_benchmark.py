@@ -52,7 +52,7 @@ from sb3_trpo_replay.benchmark.sweep import (
     run_sweep,
     select_shard,
 )
-from sb3_trpo_replay.cli import main
+from sb3_trpo_replay.cli.main import main
 from sb3_trpo_replay.hyperparams import ConfigError, merge_overrides
 
 th.set_num_threads(1)

@@ -18,8 +18,10 @@ import numpy as np
 import pytest
 import yaml
 
-from sb3_trpo_replay import TRPOReplay, cli
-from sb3_trpo_replay.cli import Subcommand, build_parser, main
+import sb3_trpo_replay.cli.main as cli_main
+from sb3_trpo_replay import TRPOReplay
+from sb3_trpo_replay.cli.base import Subcommand
+from sb3_trpo_replay.cli.main import build_parser, main
 from sb3_trpo_replay.hyperparams import (
     ZOO_KEYS,
     ConfigError,
@@ -180,7 +182,7 @@ def test_parser_passes_unknown_options_to_passthrough_subcommands(
 
     strict = Subcommand(name="strict", help="h", add_arguments=lambda parser: parser.add_argument("--a"), run=run)
     loose = Subcommand(name="loose", help="h", add_arguments=lambda parser: None, run=run, pass_unknown_args=True)
-    monkeypatch.setattr(cli, "get_subcommands", lambda: [strict, loose])
+    monkeypatch.setattr(cli_main, "get_subcommands", lambda: [strict, loose])
     assert main(["loose", "--anything", "1", "-h"]) == 0
     assert seen["loose"] == ["--anything", "1", "-h"]
     assert main(["strict", "--a", "1"]) == 0

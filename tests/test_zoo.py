@@ -24,7 +24,14 @@ from test_cli import MUJOCO_ENVS  # noqa: E402
 from torch import nn  # noqa: E402
 
 from sb3_trpo_replay import TRPOReplay  # noqa: E402
-from sb3_trpo_replay.cli import main  # noqa: E402
+from sb3_trpo_replay.cli.main import main  # noqa: E402
+from sb3_trpo_replay.cli.zoo import (  # noqa: E402
+    TRAIN_DEFAULTS,
+    default_storage,
+    default_study_name,
+    train_argv,
+    zoo_argv,
+)
 from sb3_trpo_replay.zoo import (  # noqa: E402
     ALGO_NAME,
     TrainingDivergedError,
@@ -33,13 +40,6 @@ from sb3_trpo_replay.zoo import (  # noqa: E402
     is_registered,
     register,
     sample_trpo_replay_params,
-)
-from sb3_trpo_replay.zoo_cli import (  # noqa: E402
-    TRAIN_DEFAULTS,
-    default_storage,
-    default_study_name,
-    train_argv,
-    zoo_argv,
 )
 
 REPO_ROOT = Path(__file__).resolve().parent.parent

@@ -6,7 +6,8 @@ RL-Zoo with its tuned hyper-parameters, under one evaluation protocol.
 - :mod:`~sb3_trpo_replay.benchmark.runner`: one run (build, train, time, evaluate, write its results)
 - :mod:`~sb3_trpo_replay.benchmark.sweep`: a suite's runs on local processes or on Ray, skipping finished ones
 - :mod:`~sb3_trpo_replay.benchmark.report`: Markdown tables and plots; :mod:`~sb3_trpo_replay.benchmark.stats`
-- :mod:`~sb3_trpo_replay.benchmark.cli`: ``python -m sb3_trpo_replay benchmark run|report|list``
+The command line, ``python -m sb3_trpo_replay benchmark run|report|list``, is :mod:`sb3_trpo_replay.cli.benchmark`
+(this package imports nothing of the command line).
 
 See ``docs/benchmarks/README.md``.
 """

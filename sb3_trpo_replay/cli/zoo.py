@@ -25,6 +25,7 @@ drops ``-P``. After a training run it also writes ``learning_curve.png`` in the 
 from __future__ import annotations
 
 import argparse
+import importlib
 import os
 import re
 import sys
@@ -32,7 +33,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from sb3_trpo_replay.cli import Subcommand, check_env_id
+from sb3_trpo_replay.cli.base import Subcommand, prog_name
 from sb3_trpo_replay.hyperparams import (
     ALGO_NAME,
     ConfigError,
@@ -183,6 +184,27 @@ def train_argv(argv: Sequence[str]) -> list[str]:
     return [*TRAIN_DEFAULTS, *(["-P"] if progress_bar else []), *argv]
 
 
+def check_env_id(env_id: str) -> None:
+    """
+    Check that Gymnasium knows an environment id (importing ``module`` first for ``module:EnvId``).
+
+    :param env_id: the environment id
+    :raises ConfigError: with Gymnasium's explanation when it does not
+    """
+    import gymnasium as gym
+
+    module, _, name = env_id.rpartition(":")
+    if module:
+        try:
+            importlib.import_module(module)
+        except ImportError as e:
+            raise ConfigError(f"could not import {module!r} to register {env_id!r}: {e}") from e
+    try:
+        gym.spec(name)
+    except gym.error.Error as e:
+        raise ConfigError(f"unknown Gymnasium environment {env_id!r}: {e}") from e
+
+
 def _check_train(argv: Sequence[str]) -> None:
     """
     Report, before the zoo starts, the mistakes that the zoo would only report with a traceback: a
@@ -195,8 +217,6 @@ def _check_train(argv: Sequence[str]) -> None:
     known = _parse_train_options(argv)
     if known is None or known.help or known.algo != ALGO_NAME:
         return
-    import importlib
-
     for module in known.gym_packages:
         try:
             importlib.import_module(module)
@@ -316,7 +336,7 @@ def run_zoo_script(script: str, argv: Sequence[str], prog: str | None = None) ->
 
     entry_point = _entry_point(script)
     saved_argv = sys.argv
-    sys.argv = [prog or f"{_prog_name()} zoo {script}", *argv]
+    sys.argv = [prog or f"{prog_name()} zoo {script}", *argv]
     try:
         entry_point()
     except SystemExit as exit_:
@@ -328,15 +348,6 @@ def run_zoo_script(script: str, argv: Sequence[str], prog: str | None = None) ->
         for path in _save_open_figures(figures_folder):
             print(f"Saved {path}")
     return 0
-
-
-def _prog_name() -> str:
-    """
-    :return: the program name for usage messages (``python -m sb3_trpo_replay`` or the script's name)
-    """
-    from sb3_trpo_replay.cli import _prog_name as cli_prog_name
-
-    return cli_prog_name()
 
 
 # ---------------------------------------------------------------------------------------------
@@ -383,7 +394,7 @@ def run_zoo(args: argparse.Namespace) -> int:
     :return: exit status
     """
     extra_args: list[str] = list(getattr(args, "extra_args", []))
-    prog = f"{_prog_name()} zoo"
+    prog = f"{prog_name()} zoo"
     if args.script is None or args.script in ("help", "-h", "--help"):
         wants_help = args.script is not None or any(arg in ("-h", "--help") for arg in extra_args)
         print(_zoo_usage(prog), file=sys.stdout if wants_help else sys.stderr)
@@ -442,10 +453,10 @@ def run_train(args: argparse.Namespace) -> int:
     argv = train_argv(getattr(args, "extra_args", []))
     if any(arg in ("-h", "--help") for arg in argv):
         print(
-            f"{_prog_name()} train = {_prog_name()} zoo train {' '.join(TRAIN_DEFAULTS)} -P [options below]\n"
+            f"{prog_name()} train = {prog_name()} zoo train {' '.join(TRAIN_DEFAULTS)} -P [options below]\n"
             "(--no-progress-bar drops -P; a learning_curve.png is written in the run folder). Options of rl_zoo3 train:\n"
         )
-    status = run_zoo_script("train", argv, prog=f"{_prog_name()} train")
+    status = run_zoo_script("train", argv, prog=f"{prog_name()} train")
     if status != 0:
         return status
     run_dir = _newest_run_dir(zoo_argv("train", argv))

@@ -14,7 +14,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from sb3_trpo_replay.cli import Subcommand
+from sb3_trpo_replay.cli.base import Subcommand
 from sb3_trpo_replay.hyperparams import ConfigError, as_int
 
 __all__ = ["BENCHMARK", "DEFAULT_RESULTS_DIR", "add_benchmark_arguments", "run_benchmark"]

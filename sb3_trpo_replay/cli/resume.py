@@ -13,7 +13,7 @@ from typing import Any
 
 import yaml
 
-from sb3_trpo_replay.cli import Subcommand
+from sb3_trpo_replay.cli.base import Subcommand
 from sb3_trpo_replay.hyperparams import ALGO_NAME, ConfigError, as_int
 
 #: Prefix of the checkpoint folders the zoo's ``--save-freq`` creates

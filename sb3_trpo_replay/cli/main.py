@@ -1,10 +1,10 @@
 """
-Command line interface of sb3-trpo-replay.
+The entry point of the command line: ``main`` parses the subcommand and runs it.
 
 Run as ``python -m sb3_trpo_replay SUBCOMMAND ...`` or, once installed, ``trpo-replay SUBCOMMAND ...``.
 ``zoo SCRIPT ...`` runs an RL-Zoo script (``train``, ``enjoy``, ``record_video``, the plots) with
 TRPOReplay registered, and ``train ...`` is ``zoo train --algo trpo_replay`` with this project's defaults
-(see :mod:`sb3_trpo_replay.zoo_cli` and ``docs/zoo.md``). Runs land in the RL-Zoo folder layout::
+(see :mod:`sb3_trpo_replay.cli.zoo` and ``docs/zoo.md``). Runs land in the RL-Zoo folder layout::
 
     {log_folder}/trpo_replay/{ENV}_{N}/
         {ENV}.zip              the trained agent
@@ -18,7 +18,7 @@ TRPOReplay registered, and ``train ...`` is ``zoo train --algo trpo_replay`` wit
 The hyper-parameter files are read by :mod:`sb3_trpo_replay.hyperparams`; a :class:`ConfigError` raised by a
 subcommand is reported without a traceback, with exit status 2.
 
-Adding a subcommand (``benchmark``, ``zoo``, ...): write a module exposing a :class:`Subcommand`
+Adding a subcommand: write a module of this package exposing a :class:`~sb3_trpo_replay.cli.base.Subcommand`
 (keep its heavy imports inside ``run`` so that ``--help`` stays fast) and append it in
 :func:`get_subcommands`.
 """
@@ -26,74 +26,24 @@ Adding a subcommand (``benchmark``, ``zoo``, ...): write a module exposing a :cl
 from __future__ import annotations
 
 import argparse
-import importlib
-import os
 import sys
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 
+from sb3_trpo_replay.cli.base import Subcommand, prog_name
+from sb3_trpo_replay.cli.benchmark import BENCHMARK
+from sb3_trpo_replay.cli.resume import RESUME
+from sb3_trpo_replay.cli.zoo import TRAIN, ZOO
 from sb3_trpo_replay.hyperparams import ConfigError
 
-__all__ = ["Subcommand", "build_parser", "check_env_id", "get_subcommands", "main"]
-
-
-@dataclass(frozen=True)
-class Subcommand:
-    """
-    One subcommand of the command line interface.
-
-    :param name: name on the command line (``train``)
-    :param help: one line description, shown by ``--help``
-    :param add_arguments: adds the subcommand's options to its (sub)parser
-    :param run: runs the subcommand with the parsed arguments, returns the exit status
-    :param pass_unknown_args: the subcommand takes options it does not declare (it hands them to another
-        parser, e.g. the RL-Zoo's): they are passed in ``args.extra_args`` instead of being refused, and
-        its parser has no ``-h`` of its own
-    """
-
-    name: str
-    help: str
-    add_arguments: Callable[[argparse.ArgumentParser], None]
-    run: Callable[[argparse.Namespace], int]
-    pass_unknown_args: bool = False
-
-
-def check_env_id(env_id: str) -> None:
-    """
-    Check that Gymnasium knows an environment id (importing ``module`` first for ``module:EnvId``).
-
-    :param env_id: the environment id
-    :raises ConfigError: with Gymnasium's explanation when it does not
-    """
-    import gymnasium as gym
-
-    module, _, name = env_id.rpartition(":")
-    if module:
-        try:
-            importlib.import_module(module)
-        except ImportError as e:
-            raise ConfigError(f"could not import {module!r} to register {env_id!r}: {e}") from e
-    try:
-        gym.spec(name)
-    except gym.error.Error as e:
-        raise ConfigError(f"unknown Gymnasium environment {env_id!r}: {e}") from e
-
-
-# ---------------------------------------------------------------------------------------------
-# Entry point
-# ---------------------------------------------------------------------------------------------
+__all__ = ["build_parser", "get_subcommands", "main"]
 
 
 def get_subcommands() -> list[Subcommand]:
     """
-    The available subcommands; new ones (``benchmark``, ``zoo``) are imported and appended here.
+    The available subcommands; a new one is imported and appended here.
 
     :return: the subcommands, in ``--help`` order
     """
-    from sb3_trpo_replay.benchmark.cli import BENCHMARK
-    from sb3_trpo_replay.resume_cli import RESUME
-    from sb3_trpo_replay.zoo_cli import TRAIN, ZOO
-
     return [TRAIN, RESUME, ZOO, BENCHMARK]
 
 
@@ -114,16 +64,6 @@ def _version() -> str:
             return "unknown"
 
 
-def _prog_name() -> str:
-    """
-    :return: the program name for usage messages (``python -m sb3_trpo_replay`` or the script's name)
-    """
-    argv0 = sys.argv[0] if sys.argv and sys.argv[0] else ""
-    if not argv0 or os.path.basename(argv0) == "__main__.py":
-        return "python -m sb3_trpo_replay"
-    return os.path.basename(argv0)
-
-
 def build_parser() -> argparse.ArgumentParser:
     """
     The command line parser, with one sub-parser per subcommand.
@@ -131,7 +71,7 @@ def build_parser() -> argparse.ArgumentParser:
     :return: the parser
     """
     parser = argparse.ArgumentParser(
-        prog=_prog_name(),
+        prog=prog_name(),
         description="TRPOReplay (trust region policy optimisation with replay buffers) for Stable-Baselines3",
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
