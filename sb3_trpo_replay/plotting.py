@@ -1,12 +1,63 @@
-"""Learning-curve plot from Stable-Baselines3 ``Monitor`` logs."""
+"""
+Learning curves from Stable-Baselines3 ``Monitor`` logs, on one step axis: the environment steps of the whole run
+when an episode ended (see :func:`monitor_episodes`), for ``train``'s ``learning_curve.png`` and the benchmark's
+files and plots alike.
+"""
 
 from __future__ import annotations
 
+import json
 import os
+import time
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-__all__ = ["plot_learning_curve", "rolling_mean"]
+__all__ = ["monitor_episodes", "plot_learning_curve", "rolling_mean"]
+
+
+def monitor_episodes(monitor_dir: str | os.PathLike[str], n_envs: int | None = None) -> Any:
+    """
+    The episodes of the ``N.monitor.csv`` files of one ``VecEnv`` (one file per env), in the order they ended.
+    Besides Monitor's ``r`` (return), ``l`` (length) and ``t`` (seconds since the first env started), the frame has
+    ``env`` (the env's index) and ``steps``: the environment steps of the whole run when the episode ended,
+    ``n_envs * steps of that env`` (exact, since a ``VecEnv`` steps its envs together).
+
+    SB3's ``monitor.load_results`` merges the files too, but drops which env each episode came from, which the exact
+    step count needs: the files are read one by one here.
+
+    :param monitor_dir: the folder of the Monitor files
+    :param n_envs: the number of envs (default: the number of files)
+    :return: a pandas DataFrame with columns ``r, l, t, steps, env`` (then any other column of the files);
+        ``frame.attrs["t_start"]`` is the earliest ``t_start`` of the files
+    """
+    import pandas as pd
+
+    paths = sorted(Path(monitor_dir).glob("*monitor.csv"))
+    n_envs = len(paths) if n_envs is None else n_envs
+    frames: list[Any] = []
+    t_starts: list[float] = []
+    for path in paths:
+        with path.open() as file:
+            first = file.readline()
+            header = json.loads(first[1:]) if first.startswith("#") else {}
+            frame = pd.read_csv(file, index_col=None)
+        t_start = float(header.get("t_start", 0.0))
+        t_starts.append(t_start)
+        index = int(path.name.split(".")[0]) if path.name.split(".")[0].isdigit() else len(frames)
+        frames.append(
+            frame.assign(t=frame["t"].astype(float) + t_start, steps=n_envs * frame["l"].astype(np.int64).cumsum(), env=index)
+        )
+    columns = ["r", "l", "t", "steps", "env"]
+    merged = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=columns)
+    t0 = min(t_starts, default=time.time())
+    if len(merged):
+        merged = merged.sort_values(["t", "steps"], kind="stable").reset_index(drop=True)
+        merged["t"] = merged["t"] - t0
+    merged = merged[columns + [c for c in merged.columns if c not in columns]]
+    merged.attrs["t_start"] = t0
+    return merged
 
 
 def rolling_mean(values: np.ndarray, window: int) -> np.ndarray:
@@ -36,8 +87,8 @@ def plot_learning_curve(
 ) -> str:
     """
     Plot episode return against environment steps from the ``*.monitor.csv`` files in a folder
-    and write it as a PNG. Episodes of all monitor files (one per env of a ``VecEnv``) are merged in
-    wall-clock order; the x-axis is the cumulative number of environment steps.
+    and write it as a PNG. Episodes of all monitor files (one per env of a ``VecEnv``) are merged; the x-axis is
+    the environment steps of the run when each episode ended (:func:`monitor_episodes`).
 
     Uses matplotlib's Agg canvas directly (no ``pyplot``), so it never needs a display and does not
     change the global matplotlib backend.
@@ -52,12 +103,11 @@ def plot_learning_curve(
     # Imported here: matplotlib and pandas are only needed when a plot is made
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
-    from stable_baselines3.common.results_plotter import X_TIMESTEPS, load_results, ts2xy
 
-    data_frame = load_results(str(monitor_dir))
-    steps, returns = ts2xy(data_frame, X_TIMESTEPS)
-    steps = np.asarray(steps, dtype=np.float64)
-    returns = np.asarray(returns, dtype=np.float64)
+    episodes = monitor_episodes(monitor_dir)
+    steps = episodes["steps"].to_numpy(dtype=np.float64)
+    order = np.argsort(steps, kind="stable")
+    steps, returns = steps[order], episodes["r"].to_numpy(dtype=np.float64)[order]
 
     fig = Figure(figsize=(8, 5), dpi=100)
     FigureCanvasAgg(fig)

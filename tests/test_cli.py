@@ -32,7 +32,7 @@ from sb3_trpo_replay.hyperparams import (
     prepare_hyperparams,
     split_hyperparams,
 )
-from sb3_trpo_replay.plotting import plot_learning_curve, rolling_mean
+from sb3_trpo_replay.plotting import monitor_episodes, plot_learning_curve, rolling_mean
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 HYPERPARAMS_FILE = REPO_ROOT / "hyperparams" / "trpo_replay.yml"
@@ -332,6 +332,18 @@ def test_plot_learning_curve(tmp_path: Path) -> None:
     data = out_png.read_bytes()
     assert data.startswith(PNG_SIGNATURE)
     assert len(data) > 5_000
+
+
+def test_monitor_episodes_count_the_steps_of_all_envs(tmp_path: Path) -> None:
+    # Two envs of one VecEnv: an episode of env 1 ending after 30 of its own steps ends at step 60 of the run
+    write_monitor_csv(tmp_path / "0.monitor.csv", [(1.0, 10, 0.5), (2.0, 40, 2.0)])
+    write_monitor_csv(tmp_path / "1.monitor.csv", [(3.0, 30, 1.0)], t_start=1_700_000_000.5)
+    episodes = monitor_episodes(tmp_path)
+    assert list(episodes["env"]) == [0, 1, 0]  # in the order they ended
+    assert list(episodes["steps"]) == [20, 60, 100]
+    assert list(episodes["r"]) == [1.0, 3.0, 2.0]
+    assert list(episodes["t"]) == pytest.approx([0.5, 1.5, 2.0])
+    assert list(monitor_episodes(tmp_path, n_envs=4)["steps"]) == [40, 120, 200]
 
 
 def test_plot_learning_curve_without_episodes(tmp_path: Path) -> None:

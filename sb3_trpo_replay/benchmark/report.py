@@ -654,22 +654,8 @@ def _notes(results: SuiteResults) -> list[str]:
     return notes
 
 
-def write_suite_report(
-    results: SuiteResults, out_dir: str | os.PathLike[str], reps: int = 2000, suites_file: str | os.PathLike[str] | None = None
-) -> list[Path]:
-    """
-    Write ``OUT/SUITE.md``, ``OUT/SUITE.json`` and ``OUT/SUITE/*.png``.
-
-    :param results: the suite's results
-    :param out_dir: the output folder
-    :param reps: bootstrap samples of the aggregate intervals
-    :param suites_file: the suite file (order of tasks and algorithms, reference)
-    :return: the written files
-    """
-    _order(results, suites_file)
-    out_dir = Path(out_dir)
-    image_dir = out_dir / results.name
-    written: list[Path] = []
+def _header(results: SuiteResults) -> list[str]:
+    """The title, the budget, the seeds, the evaluation protocol and a warning for partial results."""
     budgets = sorted({int(s["n_timesteps"]) for s in results.summaries})
     seeds = sorted({int(s["seed"]) for s in results.summaries})
     first = results.summaries[0]["config"]["evaluation"]
@@ -692,39 +678,44 @@ def write_suite_report(
             "a task or algorithm missing below has no finished run yet.",
             "",
         ]
-    numbers: dict[str, Any] = {
-        "suite": results.name,
-        "budgets": budgets,
-        "seeds": seeds,
-        "reference": results.reference,
-        "finished_runs": len(results.summaries),
-        "planned_runs": results.planned_runs,
-    }
+    return lines
+
+
+def _tables_section(results: SuiteResults) -> tuple[list[str], dict[str, Any]]:
+    """One table per metric: the final evaluation, the evaluations at the checkpoints, the training return."""
     sections = [("final", "Final evaluation return")]
     for checkpoint in CHECKPOINTS:
         if any(int(s["n_timesteps"]) >= checkpoint for s in results.summaries):
             sections.append((str(checkpoint), f"Evaluation return at {_budget_text(checkpoint)} steps"))
     sections.append(("train_last_100k", "Mean training episode return over the last 100k steps"))
-    numbers["tables"] = {}
+    lines: list[str] = []
+    numbers = {}
     for metric, title in sections:
-        table, table_numbers = _metric_table(results, metric)
+        table, numbers[metric] = _metric_table(results, metric)
         lines += [f"## {title}", "", *table, ""]
-        numbers["tables"][metric] = table_numbers
     if results.reference is not None and results.others:
         lines += [
             f"The last column is the ratio of {results.reference}'s mean to the best mean of the others "
             "(n/a when one of them is not positive).",
             "",
         ]
+    return lines, numbers
 
-    lines += ["## Learning curves", ""]
-    numbers["curves"] = {}
+
+def _curves_section(results: SuiteResults, image_dir: Path, written: list[Path]) -> tuple[list[str], dict[str, Any]]:
+    """The learning curves of each task (their files are appended to ``written``)."""
+    lines = ["## Learning curves", ""]
+    numbers = {}
     for env_id in results.env_ids:
         png = image_dir / f"curves_{EnvironmentName(env_id)}.png"
-        numbers["curves"][env_id] = plot_learning_curves(results, env_id, png)
+        numbers[env_id] = plot_learning_curves(results, env_id, png)
         written.append(png)
         lines += [f"![{env_id}]({results.name}/{png.name})", ""]
+    return lines, numbers
 
+
+def _diagnostics_section(results: SuiteResults, image_dir: Path, written: list[Path]) -> tuple[list[str], dict[str, Any]]:
+    """TRPOReplay's diagnostics plots and table, for the tasks where its runs have a ``progress.csv``."""
     diagnostics = {}
     for env_id in results.env_ids:
         png = image_dir / f"diagnostics_{EnvironmentName(env_id)}.png"
@@ -732,51 +723,91 @@ def write_suite_report(
         if counts is not None:
             diagnostics[env_id] = counts
             written.append(png)
-    if diagnostics:
-        numbers["diagnostics"] = diagnostics
+    if not diagnostics:
+        return [], {}
+    lines = [
+        "## TRPOReplay diagnostics",
+        "",
+        "From SB3's `progress.csv` of each run (runs made before the runner wrote it have none): the KL of "
+        "each policy update against `kl_radius`, how often the barrier was active, the policy's std (bounded "
+        "below by `min_std`) and the critic's explained variance, per seed.",
+        "",
+    ]
+    for env_id, counts in diagnostics.items():
         lines += [
-            "## TRPOReplay diagnostics",
+            f"![{env_id} diagnostics]({results.name}/diagnostics_{EnvironmentName(env_id)}.png)",
             "",
-            "From SB3's `progress.csv` of each run (runs made before the runner wrote it have none): the KL of "
-            "each policy update against `kl_radius`, how often the barrier was active, the policy's std (bounded "
-            "below by `min_std`) and the critic's explained variance, per seed.",
+            f"{env_id}: {counts['runs_with_progress']} of {counts['runs']} TRPOReplay run(s) have a `progress.csv`.",
             "",
         ]
-        for env_id, counts in diagnostics.items():
-            lines += [
-                f"![{env_id} diagnostics]({results.name}/diagnostics_{EnvironmentName(env_id)}.png)",
-                "",
-                f"{env_id}: {counts['runs_with_progress']} of {counts['runs']} TRPOReplay run(s) have a `progress.csv`.",
-                "",
-            ]
-        lines += _diagnostics_table(diagnostics)
+    return lines + _diagnostics_table(diagnostics), diagnostics
 
-    aggregate_numbers = aggregate(results, reps=reps)
+
+def _aggregate_section(
+    results: SuiteResults, image_dir: Path, written: list[Path], reps: int
+) -> tuple[list[str], dict[str, Any] | None]:
+    """The IQM and probability of improvement over the tasks, with their plot."""
+    numbers = aggregate(results, reps=reps)
+    if numbers is None:
+        return [], None
+    png = image_dir / "aggregate.png"
+    plot_aggregate(results, numbers, png)
+    written.append(png)
+    lines = [
+        "## Aggregate over tasks",
+        "",
+        "Final evaluation returns normalised per task (0: the worst run of any algorithm on the task, 1: the "
+        f"best), over {len(numbers['tasks'])} task(s); 95% stratified-bootstrap intervals "
+        f"({reps} samples), as rliable computes them.",
+        "",
+        "| algorithm | IQM [95% CI] |" + (f" P({results.reference} > algorithm) [95% CI] |" if results.reference else ""),
+        "|---|---|" + ("---|" if results.reference else ""),
+    ]
+    for label in results.labels:
+        point, low, high = numbers["iqm"][label]
+        row = f"| {label} | {point:.2f} [{low:.2f}, {high:.2f}] |"
+        if results.reference:
+            improvement = numbers["probability_of_improvement"].get(label)
+            row += f" {improvement[0]:.2f} [{improvement[1]:.2f}, {improvement[2]:.2f}] |" if improvement else " |"
+        lines.append(row)
+    return [*lines, "", f"![aggregate]({results.name}/{png.name})", ""], numbers
+
+
+def write_suite_report(
+    results: SuiteResults, out_dir: str | os.PathLike[str], reps: int = 2000, suites_file: str | os.PathLike[str] | None = None
+) -> list[Path]:
+    """
+    Write ``OUT/SUITE.md``, ``OUT/SUITE.json`` and ``OUT/SUITE/*.png``.
+
+    :param results: the suite's results
+    :param out_dir: the output folder
+    :param reps: bootstrap samples of the aggregate intervals
+    :param suites_file: the suite file (order of tasks and algorithms, reference)
+    :return: the written files
+    """
+    _order(results, suites_file)
+    out_dir = Path(out_dir)
+    image_dir = out_dir / results.name
+    written: list[Path] = []
+    numbers: dict[str, Any] = {
+        "suite": results.name,
+        "budgets": sorted({int(s["n_timesteps"]) for s in results.summaries}),
+        "seeds": sorted({int(s["seed"]) for s in results.summaries}),
+        "reference": results.reference,
+        "finished_runs": len(results.summaries),
+        "planned_runs": results.planned_runs,
+    }
+    lines = _header(results)
+    tables, numbers["tables"] = _tables_section(results)
+    curves, numbers["curves"] = _curves_section(results, image_dir, written)
+    diagnostics, diagnostics_numbers = _diagnostics_section(results, image_dir, written)
+    if diagnostics_numbers:
+        numbers["diagnostics"] = diagnostics_numbers
+    aggregate_lines, aggregate_numbers = _aggregate_section(results, image_dir, written, reps)
     if aggregate_numbers is not None:
-        png = image_dir / "aggregate.png"
-        plot_aggregate(results, aggregate_numbers, png)
-        written.append(png)
-        lines += [
-            "## Aggregate over tasks",
-            "",
-            "Final evaluation returns normalised per task (0: the worst run of any algorithm on the task, 1: the "
-            f"best), over {len(aggregate_numbers['tasks'])} task(s); 95% stratified-bootstrap intervals "
-            f"({reps} samples), as rliable computes them.",
-            "",
-            "| algorithm | IQM [95% CI] |" + (f" P({results.reference} > algorithm) [95% CI] |" if results.reference else ""),
-            "|---|---|" + ("---|" if results.reference else ""),
-        ]
-        for label in results.labels:
-            point, low, high = aggregate_numbers["iqm"][label]
-            row = f"| {label} | {point:.2f} [{low:.2f}, {high:.2f}] |"
-            if results.reference:
-                improvement = aggregate_numbers["probability_of_improvement"].get(label)
-                row += f" {improvement[0]:.2f} [{improvement[1]:.2f}, {improvement[2]:.2f}] |" if improvement else " |"
-            lines.append(row)
-        lines += ["", f"![aggregate]({results.name}/{png.name})", ""]
         numbers["aggregate"] = aggregate_numbers
-
-    throughput, throughput_numbers = _throughput_tables(results)
+    throughput, numbers["throughput"] = _throughput_tables(results)
+    lines += [*tables, *curves, *diagnostics, *aggregate_lines]
     lines += [
         "## Throughput",
         "",
@@ -787,7 +818,6 @@ def write_suite_report(
         *throughput,
         "",
     ]
-    numbers["throughput"] = throughput_numbers
     lines += ["## Notes", "", *_notes(results), ""]
 
     out_dir.mkdir(parents=True, exist_ok=True)

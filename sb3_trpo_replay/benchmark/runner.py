@@ -33,13 +33,14 @@ from typing import Any
 
 import numpy as np
 import yaml
-from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.callbacks import EvalCallback
 from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.vec_env import sync_envs_normalization
 
 from sb3_trpo_replay.atomic import json_safe, write_json_atomic
 from sb3_trpo_replay.benchmark.suites import RunSpec
 from sb3_trpo_replay.hyperparams import ALGO_NAME, merge_overrides
+from sb3_trpo_replay.plotting import monitor_episodes
 
 __all__ = [
     "CHECKPOINTS",
@@ -201,13 +202,17 @@ def instrument(model: Any, timers: PhaseTimers) -> Iterator[None]:
         del model.train
 
 
-class BenchmarkEvalCallback(BaseCallback):
+class BenchmarkEvalCallback(EvalCallback):
     """
-    Deterministic evaluation on a separate env every ``eval_freq`` environment steps (all envs together), except
-    at or after the budget: :meth:`evaluate` is called once more after training, with more episodes. Before each
-    evaluation the training env's ``VecNormalize`` statistics are copied into the evaluation env, whose own are
-    frozen (``training=False``, ``norm_reward=False``, as RL-Zoo builds it); TRPOReplay keeps its observation
-    statistics in its policy, which does not update them when it predicts.
+    SB3's ``EvalCallback`` on the benchmark's protocol: a deterministic evaluation on a separate env every
+    ``eval_freq`` environment steps (all envs together, where SB3 counts calls of the callback), except at or after
+    the budget: :meth:`evaluate` is called once more after training, with more episodes. Before each evaluation the
+    training env's ``VecNormalize`` statistics are copied into the evaluation env, whose own are frozen
+    (``training=False``, ``norm_reward=False``, as RL-Zoo builds it); TRPOReplay keeps its observation statistics in
+    its policy, which does not update them when it predicts. The results are kept in SB3's lists
+    (``evaluations_timesteps``, ``evaluations_results``, ``evaluations_length``); nothing is written to the model's
+    logger (its ``progress.csv`` holds the training iterations only) nor to ``evaluations.npz`` (written with the
+    final evaluation).
 
     :param eval_env: the evaluation env
     :param eval_freq: evaluation period in environment steps
@@ -217,16 +222,10 @@ class BenchmarkEvalCallback(BaseCallback):
     """
 
     def __init__(self, eval_env: Any, eval_freq: int, n_eval_episodes: int, total_timesteps: int, timers: PhaseTimers) -> None:
-        super().__init__(verbose=0)
-        self.eval_env = eval_env
-        self.eval_freq = eval_freq
-        self.n_eval_episodes = n_eval_episodes
+        super().__init__(eval_env, n_eval_episodes=n_eval_episodes, eval_freq=eval_freq, deterministic=True, verbose=0)
         self.total_timesteps = total_timesteps
         self.timers = timers
         self.next_eval = eval_freq
-        self.timesteps: list[int] = []
-        self.results: list[list[float]] = []
-        self.ep_lengths: list[list[int]] = []
 
     def _on_step(self) -> bool:
         if self.next_eval <= self.num_timesteps < self.total_timesteps:
@@ -244,13 +243,19 @@ class BenchmarkEvalCallback(BaseCallback):
         if self.training_env is not None:
             sync_envs_normalization(self.training_env, self.eval_env)
         returns, lengths = evaluate_policy(
-            self.model, self.eval_env, n_eval_episodes=n_episodes, deterministic=True, return_episode_rewards=True
+            self.model,
+            self.eval_env,
+            n_eval_episodes=n_episodes,
+            deterministic=self.deterministic,
+            return_episode_rewards=True,
+            warn=self.warn,
         )
         returns_list = [float(r) for r in np.asarray(returns).ravel()]
         lengths_list = [int(n) for n in np.asarray(lengths).ravel()]
-        self.timesteps.append(int(self.num_timesteps))
-        self.results.append(returns_list)
-        self.ep_lengths.append(lengths_list)
+        self.evaluations_timesteps.append(int(self.num_timesteps))
+        self.evaluations_results.append(returns_list)
+        self.evaluations_length.append(lengths_list)
+        self.last_mean_reward = float(np.mean(returns_list))
         return returns_list, lengths_list
 
 
@@ -316,23 +321,12 @@ def zoo_config_file(algo: str) -> Path:
     return Path(rl_zoo3.__file__).resolve().parent / "hyperparams" / f"{algo}.yml"
 
 
-def build_zoo_run(spec: RunSpec, run_dir: Path) -> BuiltRun:
+def _zoo_entry(spec: RunSpec) -> tuple[Path, str, str | None, dict[str, Any] | None]:
     """
-    Build a baseline exactly as ``python -m rl_zoo3.train --algo ALGO --env ENV -n N --seed S`` would (RL-Zoo's
-    ``ExperimentManager``: its hyper-parameter file, schedules, ``normalize``, ``policy_kwargs``, ``n_envs``,
-    ``frame_stack``, wrappers, action noise, callbacks), but on ``spec.env_id`` with the entry chosen by
-    :func:`find_zoo_entry`, no evaluation callback of its own, and the run folder as its log folder.
-
-    :param spec: the run
-    :param run_dir: its folder
-    :return: the agent
+    :param spec: a baseline's run
+    :return: RL-Zoo's hyper-parameter file of the algorithm, the entry that serves the task (:func:`find_zoo_entry`)
+        and its note, and the variant's values as ``--hyperparams`` (dict kwargs merged into the entry's)
     """
-    import argparse
-
-    from huggingface_sb3 import EnvironmentName
-    from rl_zoo3.exp_manager import ExperimentManager
-    from stable_baselines3.common.vec_env import VecNormalize
-
     config_path = zoo_config_file(spec.algo)
     entries = yaml.safe_load(config_path.read_text()) or {}
     entry_id, entry_note = find_zoo_entry(entries, spec.env_id)
@@ -340,6 +334,18 @@ def build_zoo_run(spec: RunSpec, run_dir: Path) -> BuiltRun:
     if spec.overrides:
         merged = merge_overrides(dict(entries[entry_id]), spec.overrides)
         custom = {key: merged[key] for key in spec.overrides}
+    return config_path, entry_id, entry_note, custom
+
+
+def _zoo_manager(spec: RunSpec, run_dir: Path, config_path: Path, entry_id: str, custom: dict[str, Any] | None) -> Any:
+    """
+    RL-Zoo's ``ExperimentManager`` as ``rl_zoo3.train`` makes it, reading ``entry_id`` instead of the task's own
+    entry, with its Monitor files in ``RUN_DIR/monitor`` and its config files in ``RUN_DIR/zoo``.
+    """
+    import argparse
+
+    from huggingface_sb3 import EnvironmentName
+    from rl_zoo3.exp_manager import ExperimentManager
 
     class Manager(ExperimentManager):
         def read_hyperparameters(self) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -386,6 +392,24 @@ def build_zoo_run(spec: RunSpec, run_dir: Path) -> BuiltRun:
     # RL-Zoo's layout inside the run folder: Monitor files in monitor/, its config files in zoo/
     manager.save_path = str(run_dir / "monitor")
     manager.params_path = str(run_dir / "zoo")
+    return manager
+
+
+def build_zoo_run(spec: RunSpec, run_dir: Path) -> BuiltRun:
+    """
+    Build a baseline exactly as ``python -m rl_zoo3.train --algo ALGO --env ENV -n N --seed S`` would (RL-Zoo's
+    ``ExperimentManager``: its hyper-parameter file, schedules, ``normalize``, ``policy_kwargs``, ``n_envs``,
+    ``frame_stack``, wrappers, action noise, callbacks), but on ``spec.env_id`` with the entry chosen by
+    :func:`find_zoo_entry`, no evaluation callback of its own, and the run folder as its log folder.
+
+    :param spec: the run
+    :param run_dir: its folder
+    :return: the agent
+    """
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    config_path, entry_id, entry_note, custom = _zoo_entry(spec)
+    manager = _zoo_manager(spec, run_dir, config_path, entry_id, custom)
     setup = manager.setup_experiment()
     assert setup is not None
     model, saved_hyperparams = setup
@@ -471,22 +495,10 @@ def build_trpo_replay_run(spec: RunSpec, run_dir: Path) -> BuiltRun:
 # ---------------------------------------------------------------------------------------------
 
 
-def _read_monitor_file(path: Path) -> tuple[dict[str, Any], Any]:
-    import pandas as pd
-
-    with path.open() as file:
-        first = file.readline()
-        header = json.loads(first[1:]) if first.startswith("#") else {}
-        frame = pd.read_csv(file, index_col=None)
-    return header, frame
-
-
 def merge_monitor_files(monitor_dir: Path, out: Path, env_id: str, n_envs: int) -> Any:
     """
-    Merge the per-env Monitor files of a run into one file, in the order the episodes ended. Besides Monitor's
-    ``r`` (return), ``l`` (length) and ``t`` (seconds since the first env started), it has ``env`` (the env's
-    index) and ``steps``: the environment steps of the whole run when the episode ended
-    (``n_envs * steps of that env``, exact since a ``VecEnv`` steps its envs together).
+    Merge the per-env Monitor files of a run into one file in SB3's Monitor format, in the order the episodes
+    ended, with the columns ``steps`` and ``env`` of :func:`sb3_trpo_replay.plotting.monitor_episodes`.
 
     :param monitor_dir: the folder of ``N.monitor.csv`` files
     :param out: the merged file
@@ -494,44 +506,26 @@ def merge_monitor_files(monitor_dir: Path, out: Path, env_id: str, n_envs: int) 
     :param n_envs: number of training envs
     :return: the merged data frame
     """
-    import pandas as pd
-
-    frames: list[Any] = []
-    t_starts: list[float] = []
-    for path in sorted(monitor_dir.glob("*.monitor.csv")):
-        header, frame = _read_monitor_file(path)
-        t_start = float(header.get("t_start", 0.0))
-        t_starts.append(t_start)
-        index = int(path.name.split(".")[0]) if path.name.split(".")[0].isdigit() else len(frames)
-        frame = frame.assign(
-            t=frame["t"].astype(float) + t_start,
-            steps=n_envs * frame["l"].astype(np.int64).cumsum(),
-            env=index,
-        )
-        frames.append(frame)
-    t0 = min(t_starts, default=time.time())
-    merged = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=["r", "l", "t", "steps", "env"])
-    if len(merged):
-        merged = merged.sort_values(["t", "steps"], kind="stable").reset_index(drop=True)
-        merged["t"] = merged["t"] - t0
-    columns = ["r", "l", "t", "steps", "env"] + [c for c in merged.columns if c not in ("r", "l", "t", "steps", "env")]
-    merged = merged[columns]
+    merged = monitor_episodes(monitor_dir, n_envs)
     with out.open("w") as file:
-        file.write("#" + json.dumps({"t_start": t0, "env_id": env_id, "n_envs": n_envs}) + "\n")
+        file.write("#" + json.dumps({"t_start": merged.attrs["t_start"], "env_id": env_id, "n_envs": n_envs}) + "\n")
         merged.to_csv(file, index=False)
     return merged
 
 
 def load_monitor(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray]:
     """
-    Training episodes of a run's ``monitor.csv``.
+    Training episodes of a run's ``monitor.csv`` (read by SB3's ``monitor.load_results``: it is the only
+    ``*monitor.csv`` file of the run's folder).
 
     :param path: the file
-    :return: the environment steps at the end of each episode and its return, in order
+    :return: the environment steps at the end of each episode and its return, in order of steps
     """
-    _, frame = _read_monitor_file(Path(path))
+    from stable_baselines3.common.monitor import load_results
+
+    frame = load_results(str(Path(path).parent))
     returns = frame["r"].to_numpy(dtype=np.float64)
-    steps = frame["steps"].to_numpy(dtype=np.float64) if "steps" in frame else np.cumsum(frame["l"].to_numpy(np.float64))
+    steps = frame["steps"].to_numpy(dtype=np.float64) if "steps" in frame else np.zeros(0)
     order = np.argsort(steps, kind="stable")
     return steps[order], returns[order]
 
@@ -585,6 +579,136 @@ def _rusage() -> tuple[float, float]:
     return usage.ru_utime + usage.ru_stime, usage.ru_maxrss / 1024.0  # Linux: KiB
 
 
+def _build(spec: RunSpec, run_dir: Path, sweep: dict[str, Any] | None) -> BuiltRun:
+    """
+    Seed everything, build the agent inside its folder and point SB3's logger at ``progress.csv``.
+
+    :param spec: the run
+    :param run_dir: its folder (absolute)
+    :param sweep: facts about the sweep (its command line replaces the worker's in RL-Zoo's ``command.txt``)
+    :return: the agent
+    """
+    from stable_baselines3.common.logger import configure as configure_logger
+    from stable_baselines3.common.utils import set_random_seed
+
+    set_random_seed(spec.seed)
+    with working_directory(run_dir):
+        built = build_trpo_replay_run(spec, run_dir) if spec.algo == ALGO_NAME else build_zoo_run(spec, run_dir)
+    # SB3's own logger keys (rollout/*, train/*, time/*) per iteration, as `progress.csv` in the run folder: the
+    # diagnostics of a run (KL, std, losses) beside its returns. Only the output changes, not the training.
+    built.model.set_logger(configure_logger(str(run_dir), ["csv"]))
+    zoo_command = run_dir / "zoo" / "command.txt"
+    if zoo_command.is_file() and sweep and sweep.get("command"):
+        # RL-Zoo wrote this process's command line (a worker's); record the sweep's instead
+        zoo_command.write_text(str(sweep["command"]) + "\n")
+    return built
+
+
+def _train(built: BuiltRun, spec: RunSpec, timers: PhaseTimers) -> tuple[BenchmarkEvalCallback, float]:
+    """
+    Train for the budget with the periodic evaluations, timing the phases.
+
+    :return: the evaluation callback (its results so far) and the time of ``learn()``
+    :raises RuntimeError: when training stopped before the budget
+    """
+    callback = BenchmarkEvalCallback(built.eval_env, spec.eval_freq, spec.n_eval_episodes, spec.n_timesteps, timers)
+    start = time.perf_counter()
+    with instrument(built.model, timers):
+        built.learn(callback)
+    learn_time = time.perf_counter() - start
+    if built.model.num_timesteps < spec.n_timesteps:
+        raise RuntimeError(f"training stopped at {built.model.num_timesteps} of {spec.n_timesteps} steps (interrupted?)")
+    return callback, learn_time
+
+
+def _final_evaluation(built: BuiltRun, callback: BenchmarkEvalCallback, n_episodes: int, timers: PhaseTimers) -> Any:
+    """
+    The evaluation after training (at the model's final step), then the evaluation env is closed.
+
+    :return: the episodes' returns and lengths
+    """
+    start = time.perf_counter()
+    callback.num_timesteps = int(built.model.num_timesteps)
+    final = callback.evaluate(n_episodes)
+    timers.final_eval = time.perf_counter() - start
+    built.eval_env.close()
+    return final
+
+
+def _save_model(model: Any, run_dir: Path) -> None:
+    """``model.zip``, and ``vecnormalize.pkl`` for an agent trained on a ``VecNormalize`` env."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    model.save(run_dir / "model.zip")
+    vec_normalize = model.get_vec_normalize_env()
+    if isinstance(vec_normalize, VecNormalize):
+        vec_normalize.save(str(run_dir / "vecnormalize.pkl"))
+
+
+def _write_evaluations(path: Path, callback: BenchmarkEvalCallback, n_eval: int) -> None:
+    """
+    ``evaluations.npz``: RL-Zoo's arrays need as many episodes in every row; the final row holds the first
+    ``n_eval`` episodes of the final evaluation (the last one of the callback), all of them are in ``final_*``.
+    """
+    np.savez(
+        path,
+        timesteps=np.asarray(callback.evaluations_timesteps, dtype=np.int64),
+        results=np.asarray([row[:n_eval] for row in callback.evaluations_results], dtype=np.float64).reshape(-1, n_eval),
+        ep_lengths=np.asarray([row[:n_eval] for row in callback.evaluations_length], dtype=np.int64).reshape(-1, n_eval),
+        final_timestep=np.int64(callback.evaluations_timesteps[-1]),
+        final_results=np.asarray(callback.evaluations_results[-1], dtype=np.float64),
+        final_ep_lengths=np.asarray(callback.evaluations_length[-1], dtype=np.int64),
+    )
+
+
+def _timing(timers: PhaseTimers, setup_time: float, learn_time: float, wall_time: float, cpu_time: float, steps: int) -> Any:
+    """The summary's ``timing``: the phases of ``learn()`` without the periodic evaluations."""
+    collect = max(timers.collect - timers.periodic_eval, 0.0)
+    training_time = max(learn_time - timers.periodic_eval, 1e-12)
+    other = max(training_time - collect - timers.train, 0.0)
+    return {
+        "wall_time_s": wall_time,
+        "setup_time_s": setup_time,
+        "learn_time_s": learn_time,
+        "collect_time_s": collect,
+        "train_time_s": timers.train,
+        "other_time_s": other,
+        "periodic_eval_time_s": timers.periodic_eval,
+        "final_eval_time_s": timers.final_eval,
+        "collect_share": collect / training_time,
+        "train_share": timers.train / training_time,
+        "other_share": other / training_time,
+        "env_steps_per_second": steps / training_time,
+        "cpu_time_s": cpu_time,
+        "n_collect_calls": timers.n_collect_calls,
+        "n_train_calls": timers.n_train_calls,
+        "definition": "times of learn() without the periodic evaluations; collect: model.collect_rollouts, "
+        "train: model.train, other: the rest of learn() (logging, setup); env_steps_per_second: "
+        "num_timesteps / (learn time - evaluation time)",
+    }
+
+
+def _run_config(spec: RunSpec, built: BuiltRun) -> dict[str, Any]:
+    """The summary's ``config``: the run's settings and the builder's exact configuration."""
+    return {
+        "algo": spec.algo,
+        "variant": spec.variant,
+        "env_id": spec.env_id,
+        "seed": spec.seed,
+        "eval_seed": spec.eval_seed,
+        "n_timesteps": spec.n_timesteps,
+        "device": spec.device,
+        "evaluation": {
+            "eval_freq": spec.eval_freq,
+            "n_eval_episodes": spec.n_eval_episodes,
+            "n_final_eval_episodes": spec.n_final_eval_episodes,
+            "deterministic": True,
+            "eval_seed": spec.eval_seed,
+        },
+        **built.config,
+    }
+
+
 def execute_run(spec: RunSpec, run_dir: str | os.PathLike[str], sweep: dict[str, Any] | None = None) -> dict[str, Any]:
     """
     Train and evaluate one run and write its files (``summary.json`` last, atomically). Exceptions propagate
@@ -596,9 +720,6 @@ def execute_run(spec: RunSpec, run_dir: str | os.PathLike[str], sweep: dict[str,
     :return: the summary
     """
     import torch as th
-    from stable_baselines3.common.logger import configure as configure_logger
-    from stable_baselines3.common.utils import set_random_seed
-    from stable_baselines3.common.vec_env import VecNormalize
 
     run_dir = Path(run_dir).resolve()  # builders work inside run_dir: relative paths would nest
     run_dir.mkdir(parents=True, exist_ok=True)
@@ -608,63 +729,20 @@ def execute_run(spec: RunSpec, run_dir: str | os.PathLike[str], sweep: dict[str,
     wall_start = time.perf_counter()
     cpu_start, _ = _rusage()
 
-    set_random_seed(spec.seed)
-    with working_directory(run_dir):
-        built = build_trpo_replay_run(spec, run_dir) if spec.algo == ALGO_NAME else build_zoo_run(spec, run_dir)
-    model = built.model
-    # SB3's own logger keys (rollout/*, train/*, time/*) per iteration, as `progress.csv` in the run folder: the
-    # diagnostics of a run (KL, std, losses) beside its returns. Only the output changes, not the training.
-    model.set_logger(configure_logger(str(run_dir), ["csv"]))
-    zoo_command = run_dir / "zoo" / "command.txt"
-    if zoo_command.is_file() and sweep and sweep.get("command"):
-        # RL-Zoo wrote this process's command line (a worker's); record the sweep's instead
-        zoo_command.write_text(str(sweep["command"]) + "\n")
+    built = _build(spec, run_dir, sweep)
     setup_time = time.perf_counter() - wall_start
-
     timers = PhaseTimers()
-    callback = BenchmarkEvalCallback(built.eval_env, spec.eval_freq, spec.n_eval_episodes, spec.n_timesteps, timers)
-    learn_start = time.perf_counter()
-    with instrument(model, timers):
-        built.learn(callback)
-    learn_time = time.perf_counter() - learn_start
-    num_timesteps = int(model.num_timesteps)
-    if num_timesteps < spec.n_timesteps:
-        raise RuntimeError(f"training stopped at {num_timesteps} of {spec.n_timesteps} steps (interrupted?)")
-
-    start = time.perf_counter()
-    callback.num_timesteps = num_timesteps
-    final_returns, final_lengths = callback.evaluate(spec.n_final_eval_episodes)
-    timers.final_eval = time.perf_counter() - start
-    built.eval_env.close()
-
+    callback, learn_time = _train(built, spec, timers)
+    num_timesteps = int(built.model.num_timesteps)
+    final_returns, final_lengths = _final_evaluation(built, callback, spec.n_final_eval_episodes, timers)
     if spec.save_model:
-        model.save(run_dir / "model.zip")
-        vec_normalize = model.get_vec_normalize_env()
-        if isinstance(vec_normalize, VecNormalize):
-            vec_normalize.save(str(run_dir / "vecnormalize.pkl"))
-
-    # evaluations.npz: RL-Zoo's arrays need as many episodes in every row; the final row holds the first
-    # n_eval_episodes episodes of the final evaluation, all of them are in final_results
-    n_eval = spec.n_eval_episodes
-    np.savez(
-        run_dir / EVALUATIONS_FILE,
-        timesteps=np.asarray(callback.timesteps, dtype=np.int64),
-        results=np.asarray([row[:n_eval] for row in callback.results], dtype=np.float64).reshape(-1, n_eval),
-        ep_lengths=np.asarray([row[:n_eval] for row in callback.ep_lengths], dtype=np.int64).reshape(-1, n_eval),
-        final_timestep=np.int64(num_timesteps),
-        final_results=np.asarray(final_returns, dtype=np.float64),
-        final_ep_lengths=np.asarray(final_lengths, dtype=np.int64),
-    )
+        _save_model(built.model, run_dir)
+    _write_evaluations(run_dir / EVALUATIONS_FILE, callback, spec.n_eval_episodes)
     episodes = merge_monitor_files(run_dir / "monitor", run_dir / MONITOR_FILE, spec.env_id, built.n_envs)
     steps = episodes["steps"].to_numpy(dtype=np.float64)
-    returns = episodes["r"].to_numpy(dtype=np.float64)
     order = np.argsort(steps, kind="stable")
-
     cpu_end, peak_memory_mb = _rusage()
-    wall_time = time.perf_counter() - wall_start
-    collect = max(timers.collect - timers.periodic_eval, 0.0)
-    training_time = max(learn_time - timers.periodic_eval, 1e-12)
-    other = max(training_time - collect - timers.train, 0.0)
+
     summary: dict[str, Any] = {
         "schema_version": 1,
         "status": "done",
@@ -686,52 +764,19 @@ def execute_run(spec: RunSpec, run_dir: str | os.PathLike[str], sweep: dict[str,
             "returns": final_returns,
             "lengths": final_lengths,
         },
-        "eval_return_at": eval_return_at(callback.timesteps, callback.results, spec.n_timesteps),
-        "n_evaluations": len(callback.timesteps),
-        **training_return_stats(steps[order], returns[order], num_timesteps),
-        "timing": {
-            "wall_time_s": wall_time,
-            "setup_time_s": setup_time,
-            "learn_time_s": learn_time,
-            "collect_time_s": collect,
-            "train_time_s": timers.train,
-            "other_time_s": other,
-            "periodic_eval_time_s": timers.periodic_eval,
-            "final_eval_time_s": timers.final_eval,
-            "collect_share": collect / training_time,
-            "train_share": timers.train / training_time,
-            "other_share": other / training_time,
-            "env_steps_per_second": num_timesteps / training_time,
-            "cpu_time_s": cpu_end - cpu_start,
-            "n_collect_calls": timers.n_collect_calls,
-            "n_train_calls": timers.n_train_calls,
-            "definition": "times of learn() without the periodic evaluations; collect: model.collect_rollouts, "
-            "train: model.train, other: the rest of learn() (logging, setup); env_steps_per_second: "
-            "num_timesteps / (learn time - evaluation time)",
-        },
+        "eval_return_at": eval_return_at(callback.evaluations_timesteps, callback.evaluations_results, spec.n_timesteps),
+        "n_evaluations": len(callback.evaluations_timesteps),
+        **training_return_stats(steps[order], episodes["r"].to_numpy(dtype=np.float64)[order], num_timesteps),
+        "timing": _timing(
+            timers, setup_time, learn_time, time.perf_counter() - wall_start, cpu_end - cpu_start, num_timesteps
+        ),
         "peak_memory_mb": peak_memory_mb,
         "peak_memory_source": "resource.getrusage(RUSAGE_SELF).ru_maxrss of the process that ran the training",
         "torch_threads": th.get_num_threads(),
         "versions": collect_versions(),
         "host": host_info(),
         "sweep": json_safe(sweep or {}),
-        "config": {
-            "algo": spec.algo,
-            "variant": spec.variant,
-            "env_id": spec.env_id,
-            "seed": spec.seed,
-            "eval_seed": spec.eval_seed,
-            "n_timesteps": spec.n_timesteps,
-            "device": spec.device,
-            "evaluation": {
-                "eval_freq": spec.eval_freq,
-                "n_eval_episodes": spec.n_eval_episodes,
-                "n_final_eval_episodes": spec.n_final_eval_episodes,
-                "deterministic": True,
-                "eval_seed": spec.eval_seed,
-            },
-            **built.config,
-        },
+        "config": _run_config(spec, built),
         "spec": spec.to_dict(),
         "fingerprint": spec.fingerprint(),
         "started_at": started_at,

@@ -317,19 +317,20 @@ class SweepProgress:
             f"| ETA {format_duration(self.eta())}"
         )
 
-    def _write(self, text: str) -> None:
+    def write(self, text: str) -> None:
+        """:param text: a line for the display"""
         stream = self.stream if self.stream is not None else sys.stderr
         print(text, file=stream, flush=True)
         self.last_line = time.monotonic()
 
     def begin(self) -> None:
         """Announce the sweep."""
-        self._write(self.status_line())
+        self.write(self.status_line())
 
     def started(self, run_id: str) -> None:
         """:param run_id: a run that started"""
         self.running[run_id] = time.monotonic()
-        self._write(f"  start  {run_id}")
+        self.write(f"  start  {run_id}")
 
     def finished(self, run_id: str, ok: bool, detail: str = "") -> None:
         """
@@ -346,13 +347,13 @@ class SweepProgress:
             self.failed += 1
             self.failures.append(run_id)
         word = "done  " if ok else "FAILED"
-        self._write(f"  {word} {run_id} in {format_duration(duration)}{' ' + detail if detail else ''}")
-        self._write(self.status_line())
+        self.write(f"  {word} {run_id} in {format_duration(duration)}{' ' + detail if detail else ''}")
+        self.write(self.status_line())
 
     def tick(self) -> None:
         """Write the status line if nothing was written for ``interval`` seconds."""
         if time.monotonic() - self.last_line >= self.interval:
-            self._write(self.status_line())
+            self.write(self.status_line())
 
 
 def _outcome(run_dir: Path) -> tuple[bool, str]:
@@ -578,37 +579,9 @@ def run_sweep(
     statuses = select_shard(plan_sweep(suite, results_dir, reuse=reuse), shard)
     if reuse:
         mark_twins(statuses)
-    for status in statuses:
-        if status.state != "done" and status.reusable is not None:
-            reuse_run(status.spec, status.reusable, results_dir)
-            status.state = "reused"
-    twins = [status for status in statuses if status.twin_of is not None]
-    busy = [status for status in statuses if status.state == "running"]
+    _copy_reusable(statuses, results_dir)
     todo = [status.spec for status in statuses if status.state not in ("done", "reused", "running") and status.twin_of is None]
-    reused = [status for status in statuses if status.state == "reused"]
-    stale = [status.spec.run_id for status in statuses if status.stale]
-    progress = SweepProgress(
-        name=suite.name,
-        total=len(todo),
-        skipped=len(statuses) - len(todo) - len(reused) - len(twins) - len(busy),
-        reused=len(reused),
-        jobs=jobs or max(1, len(todo)),
-        stream=stream,
-        interval=progress_interval,
-    )
-    if stale:
-        progress._write(
-            f"warning: {len(stale)} finished run(s) were made with another configuration than the suite's now; "
-            "they are kept and skipped (delete their folders to rerun them): " + ", ".join(stale)
-        )
-    for status in reused:
-        progress._write(f"  reused {status.spec.run_id}: the same computation as {status.reusable} (copied)")
-    for status in busy:
-        who = running_elsewhere(status.spec.run_dir(results_dir))
-        progress._write(f"  busy   {status.spec.run_id}: running in another sweep ({who}); left alone")
-    for status in twins:
-        progress._write(f"  twin   {status.spec.run_id}: the same computation as {status.twin_of} (copied after it)")
-    progress.begin()
+    progress = _announce(suite, statuses, results_dir, len(todo), jobs or max(1, len(todo)), stream, progress_interval)
     if not todo:
         return progress
     results_dir.mkdir(parents=True, exist_ok=True)
@@ -625,7 +598,58 @@ def run_sweep(
         _run_local(todo, results_dir, jobs, progress, sweep)
     else:
         _run_ray(todo, results_dir, jobs, progress, sweep, address)
-    _copy_twins(twins, suite, results_dir, progress)
+    _copy_twins([status for status in statuses if status.twin_of is not None], suite, results_dir, progress)
+    return progress
+
+
+def _copy_reusable(statuses: list[RunStatus], results_dir: Path) -> None:
+    """Copy each run not done that has a finished run of the same computation (its state becomes ``reused``)."""
+    for status in statuses:
+        if status.state != "done" and status.reusable is not None:
+            reuse_run(status.spec, status.reusable, results_dir)
+            status.state = "reused"
+
+
+def _announce(
+    suite: Suite,
+    statuses: list[RunStatus],
+    results_dir: Path,
+    n_todo: int,
+    jobs: int,
+    stream: TextIO | None,
+    interval: float,
+) -> SweepProgress:
+    """
+    The sweep's progress display, after a line for each run that is stale, reused, busy in another sweep or a twin.
+
+    :return: the progress of the ``n_todo`` runs to train
+    """
+    twins = [status for status in statuses if status.twin_of is not None]
+    busy = [status for status in statuses if status.state == "running"]
+    reused = [status for status in statuses if status.state == "reused"]
+    stale = [status.spec.run_id for status in statuses if status.stale]
+    progress = SweepProgress(
+        name=suite.name,
+        total=n_todo,
+        skipped=len(statuses) - n_todo - len(reused) - len(twins) - len(busy),
+        reused=len(reused),
+        jobs=jobs,
+        stream=stream,
+        interval=interval,
+    )
+    if stale:
+        progress.write(
+            f"warning: {len(stale)} finished run(s) were made with another configuration than the suite's now; "
+            "they are kept and skipped (delete their folders to rerun them): " + ", ".join(stale)
+        )
+    for status in reused:
+        progress.write(f"  reused {status.spec.run_id}: the same computation as {status.reusable} (copied)")
+    for status in busy:
+        who = running_elsewhere(status.spec.run_dir(results_dir))
+        progress.write(f"  busy   {status.spec.run_id}: running in another sweep ({who}); left alone")
+    for status in twins:
+        progress.write(f"  twin   {status.spec.run_id}: the same computation as {status.twin_of} (copied after it)")
+    progress.begin()
     return progress
 
 
@@ -638,9 +662,9 @@ def _copy_twins(twins: list[RunStatus], suite: Suite, results_dir: Path, progres
         if (source / SUMMARY_FILE).is_file():
             reuse_run(status.spec, source, results_dir)
             progress.reused += 1
-            progress._write(f"  reused {status.spec.run_id}: the same computation as {source} (copied)")
+            progress.write(f"  reused {status.spec.run_id}: the same computation as {source} (copied)")
         else:
             progress.total += 1
             progress.failed += 1
             progress.failures.append(status.spec.run_id)
-            progress._write(f"  FAILED {status.spec.run_id}: not run, its twin {status.twin_of} failed")
+            progress.write(f"  FAILED {status.spec.run_id}: not run, its twin {status.twin_of} failed")
