@@ -17,6 +17,7 @@ import pandas as pd
 import pytest
 import torch as th
 import yaml
+from conftest import PNG_SIGNATURE, subprocess_env
 
 from sb3_trpo_replay.benchmark import report as report_module
 from sb3_trpo_replay.benchmark.runner import (
@@ -57,7 +58,6 @@ from sb3_trpo_replay.hyperparams import ConfigError, merge_overrides
 
 th.set_num_threads(1)
 
-PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 #: A TRPOReplay small enough for a test (a segment of 200 steps, few critic and policy steps)
 TINY_TRPO_REPLAY = {"n_steps": 200, "n_vf_updates": 2, "vf_batch_size": 100, "n_policy_updates": 2}
 #: Evaluation settings of the test suites
@@ -418,6 +418,55 @@ def test_a_run_in_progress_in_another_sweep_is_left_alone(tmp_path):
     progress = run_sweep(suite, tmp_path, stream=stream)
     assert progress.total == 0 and "running in another sweep (pid" in stream.getvalue()
     assert (run_dir / "monitor.csv").read_text() == "another sweep's run, half way\n"  # nothing lost
+
+
+def test_two_overlapping_sweeps_on_one_folder_lose_nothing(tmp_path, monkeypatch):
+    """
+    Sweep A was planned (both runs new) before sweep B, another process, finished the first run and started the
+    second: when A gets to them it checks again under the folder's lock and leaves both alone.
+    """
+    import subprocess
+    import sys
+    import time
+
+    from sb3_trpo_replay.benchmark import sweep as sweep_module
+
+    suites_file = write_suites_file(
+        tmp_path / "s.yml", {"overlap": {"n_timesteps": 256, "seeds": [0, 1], "envs": ["CartPole-v1"], "algos": ["ppo"]}}
+    )
+    results = tmp_path / "results"
+    suite = load_suite("overlap", suites_file)
+    first, second = (spec.run_dir(results) for spec in suite.runs)
+    stale_plan = plan_sweep(suite, results)
+    assert [status.state for status in stale_plan] == ["new", "new"]
+
+    command = [sys.executable, "-m", "sb3_trpo_replay", "benchmark", "run", "--suite", "overlap", "--jobs", "1"]
+    command += ["--suites-file", str(suites_file), "--results", str(results)]
+    other = subprocess.Popen(command, cwd=tmp_path, env=subprocess_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    try:
+        deadline = time.monotonic() + 240  # a polling limit, not a speed check
+        while not ((first / "summary.json").is_file() and (second / RUNNING_FILE).is_file()):
+            assert other.poll() is None and time.monotonic() < deadline, "sweep B did not get to its second run"
+            time.sleep(0.05)
+        finished = (first / "summary.json").stat().st_mtime_ns
+
+        monkeypatch.setattr(sweep_module, "plan_sweep", lambda *args, **kwargs: stale_plan)
+        stream = io.StringIO()
+        progress = run_sweep(suite, results, stream=stream)
+        assert (progress.total, progress.done, progress.failed, progress.skipped) == (0, 0, 0, 2), stream.getvalue()
+        assert "finished by another sweep since this sweep was planned; left alone" in stream.getvalue()
+        assert "running in another sweep (pid" in stream.getvalue()
+        output, _ = other.communicate(timeout=240)
+    finally:
+        if other.poll() is None:
+            other.kill()
+    assert other.returncode == 0, output.decode()[-3000:]
+    assert (first / "summary.json").stat().st_mtime_ns == finished
+    for run_dir, spec in zip((first, second), suite.runs, strict=True):
+        summary = json.loads((run_dir / "summary.json").read_text())
+        assert summary["fingerprint"] == spec.fingerprint() and summary["sweep"]["command"].endswith(str(results))
+        assert not (run_dir / "FAILED.json").exists() and not (run_dir / RUNNING_FILE).exists()
+        assert (run_dir / "monitor.csv").is_file() and (run_dir / "evaluations.npz").is_file()
 
 
 def test_ray_backend(tmp_path):

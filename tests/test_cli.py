@@ -5,9 +5,6 @@ The ``zoo`` subcommand and the RL-Zoo's reading of the hyperparameter file are t
 
 from __future__ import annotations
 
-import inspect
-import json
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -17,6 +14,15 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import yaml
+from conftest import (
+    DOCUMENTED_KWARGS,
+    HYPERPARAMS_FILE,
+    MUJOCO_ENVS,
+    PNG_SIGNATURE,
+    subprocess_env,
+    trpo_replay_kwargs,
+    write_monitor_csv,
+)
 
 import sb3_trpo_replay.cli.main as cli_main
 from sb3_trpo_replay import TRPOReplay
@@ -33,67 +39,6 @@ from sb3_trpo_replay.hyperparams import (
     split_hyperparams,
 )
 from sb3_trpo_replay.plotting import monitor_episodes, plot_learning_curve, rolling_mean
-
-REPO_ROOT = Path(__file__).resolve().parent.parent
-HYPERPARAMS_FILE = REPO_ROOT / "hyperparams" / "trpo_replay.yml"
-PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
-
-#: Constructor arguments of TRPOReplay that the hyperparameter file may use (from the paper's settings)
-DOCUMENTED_KWARGS = {
-    "learning_rate",
-    "n_steps",
-    "replay_segments",
-    "gamma",
-    "gae_lambda",
-    "vf_learning_rate",
-    "n_vf_updates",
-    "vf_batch_size",
-    "n_policy_updates",
-    "kl_radius",
-    "barrier_coef",
-    "normalize_advantage",
-    "preconditioner",
-    "kfac_kwargs",
-    "policy_kwargs",
-}
-#: Set by the command line, never by the hyperparameter file
-CLI_ONLY_KWARGS = {"env", "seed", "verbose", "device", "tensorboard_log"}
-
-MUJOCO_ENVS = [
-    "Ant-v5",
-    "HalfCheetah-v5",
-    "Hopper-v5",
-    "Humanoid-v5",
-    "HumanoidStandup-v5",
-    "InvertedPendulum-v5",
-    "InvertedDoublePendulum-v5",
-    "Pusher-v5",
-    "Reacher-v5",
-    "Swimmer-v5",
-    "Walker2d-v5",
-]
-
-
-def trpo_replay_kwargs() -> set[str]:
-    """
-    :return: keyword arguments of ``TRPOReplay.__init__`` usable from a hyperparameter file
-    """
-    parameters = inspect.signature(TRPOReplay.__init__).parameters
-    return {name for name in parameters if not name.startswith("_")} - {"self", "policy"} - CLI_ONLY_KWARGS
-
-
-def write_monitor_csv(path: Path, rows: list[tuple[float, int, float]], t_start: float = 1_700_000_000.0) -> None:
-    """
-    Write a file in the format of ``stable_baselines3.common.monitor.Monitor``.
-
-    :param path: the ``*.monitor.csv`` file
-    :param rows: (episode return, episode length, seconds since t_start) for each episode
-    :param t_start: wall-clock start time of the monitor
-    """
-    header = json.dumps({"t_start": t_start, "env_id": "CartPole-v1"})
-    lines = [f"#{header}", "r,l,t"] + [f"{r},{length},{t}" for r, length, t in rows]
-    path.write_text("\n".join(lines) + "\n")
-
 
 # ------------------------------------------------------------------------------------------------
 # (a) The hyperparameter file
@@ -282,7 +227,7 @@ def test_missing_env_subprocess(tmp_path: Path) -> None:
         capture_output=True,
         text=True,
         timeout=120,
-        env=_subprocess_env(),
+        env=subprocess_env(),
     )
     assert result.returncode != 0
     assert "Known environment ids" in result.stderr
@@ -358,16 +303,6 @@ def test_plot_learning_curve_without_episodes(tmp_path: Path) -> None:
 # ------------------------------------------------------------------------------------------------
 
 
-def _subprocess_env() -> dict[str, str]:
-    """
-    :return: the environment for a ``python -m sb3_trpo_replay`` child, finding the package even
-        when it is not installed
-    """
-    env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(REPO_ROOT), env.get("PYTHONPATH", "")]))
-    return env
-
-
 def test_train_end_to_end(tmp_path: Path) -> None:
     # `train` is `zoo train --algo trpo_replay --seed 0 --device cpu -P`, plus the learning curve
     log_folder = tmp_path / "logs"
@@ -375,7 +310,7 @@ def test_train_end_to_end(tmp_path: Path) -> None:
     command += ["--log-folder", str(log_folder), "--eval-freq", "500", "--eval-episodes", "1", "--num-threads", "1"]
     command += ["-params", "n_steps:250", "n_vf_updates:5"]
     # Run from another directory: the hyperparameter file is found relative to the package
-    result = subprocess.run(command, capture_output=True, text=True, timeout=300, cwd=tmp_path, env=_subprocess_env())
+    result = subprocess.run(command, capture_output=True, text=True, timeout=300, cwd=tmp_path, env=subprocess_env())
     assert result.returncode == 0, f"stdout:\n{result.stdout}\nstderr:\n{result.stderr}"
 
     run_dir = log_folder / "trpo_replay" / "CartPole-v1_1"
@@ -428,7 +363,7 @@ def test_help_imports_no_torch(command: list[str]) -> None:
         "heavy = [name for name in ('torch', 'stable_baselines3', 'gymnasium', 'matplotlib') if name in sys.modules]\n"
         "print('HEAVY', heavy, file=sys.stderr)\n"
     )
-    result = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120, env=_subprocess_env())
+    result = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120, env=subprocess_env())
     assert "usage:" in result.stdout
     assert "HEAVY []" in result.stderr
 

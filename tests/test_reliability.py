@@ -14,6 +14,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch as th
+from conftest import subprocess_env
 from gymnasium import spaces
 from stable_baselines3 import PPO
 from stable_baselines3.common.env_util import make_vec_env
@@ -33,7 +34,13 @@ def pendulum_env() -> DummyVecEnv:
 
 def run_python(code: str, cwd, timeout: float = 300) -> str:
     result = subprocess.run(
-        [sys.executable, "-c", textwrap.dedent(code)], cwd=cwd, capture_output=True, text=True, timeout=timeout, check=False
+        [sys.executable, "-c", textwrap.dedent(code)],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        check=False,
+        env=subprocess_env(),
     )
     assert result.returncode == 0, result.stderr[-3000:]
     return result.stdout
@@ -139,34 +146,62 @@ def test_replay_buffer_save_load_and_mismatch(tmp_path):
         TRPOReplay("MlpPolicy", "Pendulum-v1", n_steps=32, n_vf_updates=1).load_replay_buffer(tmp_path / "buffer.pkl")
 
 
-def test_killed_during_saves_leaves_the_previous_files_intact(tmp_path):
-    """SIGKILL a process that saves in a loop, at several moments: the newest complete files always load."""
+@pytest.mark.parametrize("kill_at", [1, 2, 3, 4, 5])
+def test_killed_during_saves_leaves_the_previous_files_intact(tmp_path, kill_at):
+    """
+    SIGKILL a process inside an atomic write, right before its ``kill_at``-th rename of a save round (the model,
+    the checkpoint's files in its temporary folder, the old checkpoint moved aside, the new one moved in): the
+    newest complete files always load.
+    """
     code = f"""
+        import os, signal
         import torch as th
         th.set_num_threads(1)
         from sb3_trpo_replay import TRPOReplay
         from sb3_trpo_replay.checkpoint import save_checkpoint
         model = TRPOReplay("MlpPolicy", "Pendulum-v1", seed=0, **{SMALL_SRC})
         model.learn(64)
-        for i in range(100000):
+
+        def save_round(i):
             model.save("model.zip")
             save_checkpoint(model, "ckpt_dir/checkpoint_%d_steps" % (i % 3))
-            print(i, flush=True)
+
+        for i in range(3):
+            save_round(i)
+        # The 4th round replaces existing files; the kill lands after a temporary file is complete, before it is renamed
+        replace, calls = os.replace, []
+
+        def killing_replace(source, target):
+            calls.append(target)
+            if len(calls) == {kill_at}:
+                print("killed before", target, flush=True)
+                os.kill(os.getpid(), signal.SIGKILL)
+            return replace(source, target)
+
+        os.replace = killing_replace
+        save_round(3)
+        print("not killed", calls)
     """
-    for delay in (0.0, 0.013, 0.031, 0.057):
-        process = subprocess.Popen(
-            [sys.executable, "-c", textwrap.dedent(code)], cwd=tmp_path, stdout=subprocess.PIPE, text=True
-        )
-        assert process.stdout is not None
-        for _ in range(3):  # three complete rounds of saves
-            assert process.stdout.readline() != ""
-        time.sleep(delay)
-        os.kill(process.pid, signal.SIGKILL)
-        process.wait()
-        TRPOReplay.load(tmp_path / "model.zip")
-        latest = latest_checkpoint(tmp_path / "ckpt_dir")
-        assert latest is not None
-        load_checkpoint(latest)
+    result = subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(code)],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env=subprocess_env(),
+    )
+    assert result.returncode == -signal.SIGKILL, result.stdout + result.stderr[-3000:]
+    assert "killed before" in result.stdout
+    leftovers = [path.name for path in tmp_path.rglob(".*") if ".tmp-" in path.name or ".old-" in path.name]
+    assert leftovers, "the kill did not land inside an atomic write"
+    TRPOReplay.load(tmp_path / "model.zip")
+    latest = latest_checkpoint(tmp_path / "ckpt_dir")
+    assert latest is not None and latest.name == "checkpoint_2_steps"
+    load_checkpoint(latest)
+    if (tmp_path / "ckpt_dir" / "checkpoint_0_steps").exists():  # gone only when killed between the two renames
+        load_checkpoint(tmp_path / "ckpt_dir" / "checkpoint_0_steps")
+    else:
+        assert kill_at == 5
 
 
 class RaisingEnv(gym.Env):
@@ -296,7 +331,9 @@ def test_killed_train_run_resumes_from_its_last_checkpoint(tmp_path):
     command = [sys.executable, "-m", "sb3_trpo_replay", "train", "--env", "Pendulum-v1", "-n", "3000", "--seed", "0"]
     command += ["-f", str(tmp_path / "logs"), "--save-freq", "400", "--no-progress-bar"]
     command += ["-params", "n_steps:200", "n_vf_updates:5", "vf_batch_size:100", "n_policy_updates:3"]
-    process = subprocess.Popen(command, cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    process = subprocess.Popen(
+        command, cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=subprocess_env()
+    )
     run_dir = tmp_path / "logs" / "trpo_replay" / "Pendulum-v1_1"
     deadline = time.monotonic() + 240  # a polling limit, not a speed check
     while latest_checkpoint(run_dir, "rl_model") is None and time.monotonic() < deadline and process.poll() is None:
@@ -314,6 +351,7 @@ def test_killed_train_run_resumes_from_its_last_checkpoint(tmp_path):
         text=True,
         timeout=300,
         check=False,
+        env=subprocess_env(),
     )
     assert resumed.returncode == 0, resumed.stderr[-3000:]
     assert f"from {checkpoint.name}" in resumed.stdout

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import inspect
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -18,9 +17,9 @@ import yaml
 pytest.importorskip("rl_zoo3")
 optuna = pytest.importorskip("optuna")
 
+from conftest import HYPERPARAMS_FILE, MUJOCO_ENVS, REPO_ROOT, subprocess_env  # noqa: E402
 from rl_zoo3 import hyperparams_opt, utils  # noqa: E402
 from rl_zoo3.exp_manager import ExperimentManager  # noqa: E402
-from test_cli import MUJOCO_ENVS  # noqa: E402
 from torch import nn  # noqa: E402
 
 from sb3_trpo_replay import TRPOReplay  # noqa: E402
@@ -42,8 +41,6 @@ from sb3_trpo_replay.zoo import (  # noqa: E402
     sample_trpo_replay_params,
 )
 
-REPO_ROOT = Path(__file__).resolve().parent.parent
-HYPERPARAMS_FILE = REPO_ROOT / "hyperparams" / "trpo_replay.yml"
 BOX2D_ENVS = ["LunarLander-v3", "LunarLanderContinuous-v3"]
 #: The paper's hyper-parameters: TRPOReplay's constructor defaults
 PAPER_KWARGS = (
@@ -63,17 +60,6 @@ PAPER_KWARGS = (
 ZOO_ALGOS = ("a2c", "ddpg", "dqn", "ppo", "sac", "td3", "ars", "crossq", "qrdqn", "tqc", "trpo", "ppo_lstm")
 
 
-def _subprocess_env() -> dict[str, str]:
-    """
-    :return: the environment of a ``python -m sb3_trpo_replay`` child (one torch thread, the package found
-        even when it is not installed)
-    """
-    env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(REPO_ROOT), env.get("PYTHONPATH", "")]))
-    env["OMP_NUM_THREADS"] = "1"
-    return env
-
-
 def _run_cli(args: list[str], cwd: Path) -> subprocess.CompletedProcess[str]:
     """
     Run ``python -m sb3_trpo_replay ARGS`` as a new user would.
@@ -88,7 +74,7 @@ def _run_cli(args: list[str], cwd: Path) -> subprocess.CompletedProcess[str]:
         text=True,
         timeout=300,
         cwd=cwd,
-        env=_subprocess_env(),
+        env=subprocess_env(),
     )
     assert result.returncode == 0, f"{args}\nstdout:\n{result.stdout[-4000:]}\nstderr:\n{result.stderr[-4000:]}"
     return result

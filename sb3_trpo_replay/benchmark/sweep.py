@@ -11,7 +11,10 @@ Running a suite: which runs are already done (skipped), and two backends for the
 A run is done when its folder holds ``summary.json`` (written last, atomically). While a run goes, its folder
 holds ``RUNNING.json`` (the process that runs it, and the machine): another sweep on the same results folder
 leaves that run alone. Any other run folder (``FAILED.json`` of a crash, an interrupted run, or a
-``RUNNING.json`` whose process is gone) is emptied and the run is started again from scratch.
+``RUNNING.json`` whose process is gone) is emptied and the run is started again from scratch. Sweeps that overlap
+on one results folder take turns under its lock file (``.sweep.lock``, :mod:`filelock`) to claim a run: the
+state is checked again there, right before the folder is emptied (a run that another sweep started or finished
+since this one was planned is left alone), and the claim is marked before the lock is released.
 
 A run that is not done but has the :meth:`~sb3_trpo_replay.benchmark.suites.RunSpec.training_key` of a finished
 run elsewhere in the results folder (another suite, or a variant equal to the default) is the same computation:
@@ -60,6 +63,9 @@ __all__ = [
 
 #: Marker of a run in progress: ``{"pid", "hostname", "started_at"}`` of the process whose life covers the run
 RUNNING_FILE = "RUNNING.json"
+
+#: Lock file of a results folder (see the module's docstring)
+LOCK_FILE = ".sweep.lock"
 
 #: Environment of each run's process: one thread everywhere (torch's own setting is made in the process too)
 SINGLE_THREAD_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
@@ -138,6 +144,38 @@ def _unmark_running(run_dir: Path) -> None:
         (run_dir / RUNNING_FILE).unlink()
 
 
+def _results_lock(results_dir: Path) -> Any:
+    """The lock that sweeps on one results folder take to check and claim a run (held for milliseconds)."""
+    from filelock import FileLock
+
+    results_dir.mkdir(parents=True, exist_ok=True)
+    return FileLock(results_dir / LOCK_FILE)
+
+
+def _taken(run_dir: Path) -> str | None:
+    """:return: why another sweep owns the run (finished, or running), ``None`` when it is free to (re)start"""
+    if (run_dir / SUMMARY_FILE).is_file():
+        return "finished by another sweep"
+    who = running_elsewhere(run_dir)
+    return f"running in another sweep ({who})" if who is not None else None
+
+
+def _claim(spec: RunSpec, results_dir: Path, pid: int) -> tuple[Path | None, str | None]:
+    """
+    Check again, under the results folder's lock, that no other sweep owns the run; then empty its folder and
+    mark it as run by ``pid`` (this process, whose life covers the start of the run).
+
+    :return: the fresh folder (``None`` when another sweep owns the run) and why it was left alone
+    """
+    with _results_lock(results_dir):
+        taken = _taken(spec.run_dir(results_dir))
+        if taken is not None:
+            return None, taken
+        run_dir = _fresh_run_dir(spec, results_dir)
+        _mark_running(run_dir, pid)
+    return run_dir, None
+
+
 def find_reusable_runs(results_dir: str | os.PathLike[str]) -> dict[str, Path]:
     """
     :param results_dir: the results folder
@@ -190,7 +228,7 @@ def plan_sweep(suite: Suite, results_dir: str | os.PathLike[str], reuse: bool = 
     return statuses
 
 
-def reuse_run(spec: RunSpec, source_dir: Path, results_dir: Path) -> Path:
+def reuse_run(spec: RunSpec, source_dir: Path, results_dir: Path) -> Path | None:
     """
     Make ``spec``'s run folder a copy of ``source_dir``, a finished run of the same training key: every file, and
     its summary with this run's identity (``run_id``, ``suite``, ``label``, ``variant``, ``spec``,
@@ -200,13 +238,23 @@ def reuse_run(spec: RunSpec, source_dir: Path, results_dir: Path) -> Path:
     :param spec: the run
     :param source_dir: the finished run's folder
     :param results_dir: the results folder
-    :return: the run's folder
+    :return: the run's folder, ``None`` when another sweep owns the run (checked under the results folder's lock,
+        held while the files are copied)
     """
     summary = json.loads((source_dir / SUMMARY_FILE).read_text())
     source_spec = RunSpec.from_dict(summary["spec"])
     if source_spec.training_key() != spec.training_key():
         raise ValueError(f"{source_dir} is not the same computation as {spec.run_id}")
-    run_dir = _fresh_run_dir(spec, results_dir)
+    with _results_lock(results_dir):
+        if _taken(spec.run_dir(results_dir)) is not None:
+            return None
+        run_dir = _fresh_run_dir(spec, results_dir)
+        _copy_run(source_dir, run_dir, summary, spec)
+    return run_dir
+
+
+def _copy_run(source_dir: Path, run_dir: Path, summary: dict[str, Any], spec: RunSpec) -> None:
+    """The files of ``source_dir`` into ``run_dir``, ``summary`` (the source's) made ``spec``'s and written last."""
     for item in sorted(source_dir.iterdir()):
         if item.name in (SUMMARY_FILE, FAILED_FILE, RUNNING_FILE):
             continue
@@ -230,7 +278,6 @@ def reuse_run(spec: RunSpec, source_dir: Path, results_dir: Path) -> Path:
     config = summary.get("config", {})
     config.update(variant=spec.variant, variant_overrides=spec.overrides)
     write_json_atomic(run_dir / SUMMARY_FILE, summary)
-    return run_dir
 
 
 def select_shard(runs: list[RunStatus], shard: str | None) -> list[RunStatus]:
@@ -350,6 +397,15 @@ class SweepProgress:
         self.write(f"  {word} {run_id} in {format_duration(duration)}{' ' + detail if detail else ''}")
         self.write(self.status_line())
 
+    def left_alone(self, run_id: str, why: str) -> None:
+        """
+        :param run_id: a run of this sweep that another sweep started or finished since this one was planned
+        :param why: what the other sweep does with it
+        """
+        self.total -= 1
+        self.skipped += 1
+        self.write(f"  busy   {run_id}: {why} since this sweep was planned; left alone")
+
     def tick(self) -> None:
         """Write the status line if nothing was written for ``interval`` seconds."""
         if time.monotonic() - self.last_line >= self.interval:
@@ -410,14 +466,18 @@ def _run_local(runs: list[RunSpec], results_dir: Path, jobs: int, progress: Swee
         while pending or running:
             while pending and len(running) < jobs:
                 spec = pending.popleft()
-                run_dir = _fresh_run_dir(spec, results_dir)
+                claimed, taken = _claim(spec, results_dir, os.getpid())
+                if claimed is None:
+                    progress.left_alone(spec.run_id, str(taken))
+                    continue
+                run_dir = claimed
                 process = context.Process(
                     target=child_main, args=(spec.to_dict(), str(run_dir), sweep), name=f"benchmark:{spec.run_id}"
                 )
                 with _child_environment():
                     process.start()
                 assert process.pid is not None
-                _mark_running(run_dir, process.pid)
+                _mark_running(run_dir, process.pid)  # the run's own process from now on (it outlives a killed sweep)
                 running[process.sentinel] = (process, spec, run_dir)
                 progress.started(spec.run_id)
             ready = multiprocessing.connection.wait(list(running), timeout=min(progress.interval, 5.0))
@@ -515,7 +575,10 @@ def _run_ray(
         while pending or in_flight:
             while pending and len(in_flight) < limit:
                 spec = pending.popleft()
-                _mark_running(_fresh_run_dir(spec, results_dir), os.getpid())  # this driver writes its files
+                claimed, taken = _claim(spec, results_dir, os.getpid())  # this driver writes its files
+                if claimed is None:
+                    progress.left_alone(spec.run_id, str(taken))
+                    continue
                 in_flight[remote.remote(spec.to_dict(), sweep)] = spec
                 progress.started(spec.run_id)
             ready, _ = ray.wait(list(in_flight), num_returns=1, timeout=min(progress.interval, 5.0))
@@ -606,8 +669,10 @@ def _copy_reusable(statuses: list[RunStatus], results_dir: Path) -> None:
     """Copy each run not done that has a finished run of the same computation (its state becomes ``reused``)."""
     for status in statuses:
         if status.state != "done" and status.reusable is not None:
-            reuse_run(status.spec, status.reusable, results_dir)
-            status.state = "reused"
+            if reuse_run(status.spec, status.reusable, results_dir) is not None:
+                status.state = "reused"
+            else:  # another sweep took it since the plan
+                status.state = "running" if running_elsewhere(status.spec.run_dir(results_dir)) else "done"
 
 
 def _announce(
@@ -660,7 +725,10 @@ def _copy_twins(twins: list[RunStatus], suite: Suite, results_dir: Path, progres
         assert status.twin_of is not None
         source = specs[status.twin_of].run_dir(results_dir)
         if (source / SUMMARY_FILE).is_file():
-            reuse_run(status.spec, source, results_dir)
+            if reuse_run(status.spec, source, results_dir) is None:
+                progress.skipped += 1
+                progress.write(f"  busy   {status.spec.run_id}: taken by another sweep; left alone")
+                continue
             progress.reused += 1
             progress.write(f"  reused {status.spec.run_id}: the same computation as {source} (copied)")
         else:

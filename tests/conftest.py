@@ -1,0 +1,112 @@
+"""
+What the tests share: the repository's paths, the documented hyper-parameters, the environment of a
+``python -m sb3_trpo_replay`` child, a Monitor file writer; and the temporary folders of the libraries.
+
+SB3's ``configure()`` without a folder (every model's default logger) makes a ``SB3-<date>`` folder in the system's
+temporary folder, and Ray its session folders in ``/tmp/ray``: both are pointed at pytest's temporary folder of the
+session (``$SB3_LOGDIR``, ``$RAY_TMPDIR``, inherited by the child processes), so that no test leaves a file outside
+pytest's temporary folders.
+"""
+
+from __future__ import annotations
+
+import inspect
+import json
+import os
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+HYPERPARAMS_FILE = REPO_ROOT / "hyperparams" / "trpo_replay.yml"
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+#: Constructor arguments of TRPOReplay that the hyperparameter file may use (from the paper's settings)
+DOCUMENTED_KWARGS = {
+    "learning_rate",
+    "n_steps",
+    "replay_segments",
+    "gamma",
+    "gae_lambda",
+    "vf_learning_rate",
+    "n_vf_updates",
+    "vf_batch_size",
+    "n_policy_updates",
+    "kl_radius",
+    "barrier_coef",
+    "normalize_advantage",
+    "preconditioner",
+    "kfac_kwargs",
+    "policy_kwargs",
+}
+#: Set by the command line, never by the hyperparameter file
+CLI_ONLY_KWARGS = {"env", "seed", "verbose", "device", "tensorboard_log"}
+
+MUJOCO_ENVS = [
+    "Ant-v5",
+    "HalfCheetah-v5",
+    "Hopper-v5",
+    "Humanoid-v5",
+    "HumanoidStandup-v5",
+    "InvertedPendulum-v5",
+    "InvertedDoublePendulum-v5",
+    "Pusher-v5",
+    "Reacher-v5",
+    "Swimmer-v5",
+    "Walker2d-v5",
+]
+
+
+def trpo_replay_kwargs() -> set[str]:
+    """
+    :return: keyword arguments of ``TRPOReplay.__init__`` usable from a hyperparameter file
+    """
+    from sb3_trpo_replay import TRPOReplay
+
+    parameters = inspect.signature(TRPOReplay.__init__).parameters
+    return {name for name in parameters if not name.startswith("_")} - {"self", "policy"} - CLI_ONLY_KWARGS
+
+
+def subprocess_env() -> dict[str, str]:
+    """
+    :return: the environment of a ``python -m sb3_trpo_replay`` child (one torch thread, the package found
+        even when it is not installed)
+    """
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(REPO_ROOT), env.get("PYTHONPATH", "")]))
+    env["OMP_NUM_THREADS"] = "1"
+    return env
+
+
+def write_monitor_csv(path: Path, rows: list[tuple[float, int, float]], t_start: float = 1_700_000_000.0) -> None:
+    """
+    Write a file in the format of ``stable_baselines3.common.monitor.Monitor``.
+
+    :param path: the ``*.monitor.csv`` file
+    :param rows: (episode return, episode length, seconds since t_start) for each episode
+    :param t_start: wall-clock start time of the monitor
+    """
+    header = json.dumps({"t_start": t_start, "env_id": "CartPole-v1"})
+    lines = [f"#{header}", "r,l,t"] + [f"{r},{length},{t}" for r, length, t in rows]
+    path.write_text("\n".join(lines) + "\n")
+
+
+@pytest.fixture(autouse=True, scope="session")
+def _library_temporary_folders(tmp_path_factory: pytest.TempPathFactory) -> Iterator[None]:
+    """SB3's default logger folder and Ray's temporary folder under pytest's."""
+    base = tmp_path_factory.getbasetemp()
+    # Ray's sockets live in its folder (``RAY_TMPDIR/ray/session_*/sockets/``), and a socket's path has at most
+    # 107 characters: the run's folder itself, not a pytest-xdist worker's (``.../pytest-N/popen-gwK``)
+    run_base = base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+    folders = {"SB3_LOGDIR": base / "sb3", "RAY_TMPDIR": run_base}
+    previous = {key: os.environ.get(key) for key in folders}
+    for key, folder in folders.items():
+        folder.mkdir(parents=True, exist_ok=True)
+        os.environ[key] = str(folder)
+    yield
+    for key, value in previous.items():
+        if value is None:
+            os.environ.pop(key, None)
+        else:
+            os.environ[key] = value
