@@ -209,9 +209,10 @@ def test_execute_run_trpo_replay_variant(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # a relative results folder, as `--results docs/benchmarks/results` gives
     summary = execute_run(spec, spec.run_dir(Path("results")), {"backend": "test"})
     run_dir = tmp_path / "results" / "unit" / "trpo_replay-tiny" / "Pendulum-v1" / "seed_3"
-    assert sorted(p.name for p in run_dir.iterdir() if p.is_dir()) == ["monitor"]  # nothing nested
-    for name in ("summary.json", "monitor.csv", "evaluations.npz", "model.zip", "config.yml"):
+    assert sorted(p.name for p in run_dir.iterdir() if p.is_dir()) == ["monitor", "zoo"]  # nothing nested
+    for name in ("summary.json", "monitor.csv", "evaluations.npz", "model.zip", "zoo/config.yml", "zoo/trpo_replay.yml"):
         assert (run_dir / name).is_file(), name
+    assert summary["config"]["builder"] == "rl_zoo3.exp_manager.ExperimentManager"
     assert json.loads((run_dir / "summary.json").read_text()) == summary
     assert summary["config"]["algo_kwargs"]["n_steps"] == 200 and summary["eval_seed"] == 10_003
     assert summary["num_timesteps"] == 600 and summary["final_eval"]["n_episodes"] == 2
@@ -231,6 +232,30 @@ def test_execute_run_trpo_replay_variant(tmp_path, monkeypatch):
     progress = pd.read_csv(run_dir / "progress.csv")
     assert len(progress) == 3 and list(progress["time/total_timesteps"]) == [200, 400, 600]
     assert {"train/kl", "train/barrier_active", "train/std_mean", "rollout/ep_rew_mean"} <= set(progress.columns)
+
+
+def test_trpo_replay_is_built_as_train_builds_it(tmp_path):
+    """RL-Zoo's ExperimentManager builds TRPOReplay: its schedules, normalize, frame_stack and wrappers work in suites."""
+    from rl_zoo3.utils import SimpleLinearSchedule
+    from stable_baselines3.common.vec_env import VecFrameStack, VecNormalize
+
+    from sb3_trpo_replay.benchmark.runner import build_zoo_run
+
+    variants = {"zoo": {**TINY_TRPO_REPLAY, "learning_rate": "lin_1e-2", "normalize": True, "frame_stack": 2}}
+    suites_file = write_suites_file(tmp_path / "s.yml", {}, variants)
+    (spec,) = make_custom_suite("unit", ["trpo_replay-zoo"], ["Pendulum-v1"], [0], 400, path=suites_file).runs
+    run_dir = tmp_path / "run"
+    run_dir.mkdir()
+    built = build_zoo_run(spec, run_dir)
+    assert type(built.model).__name__ == "ZooTRPOReplay" and built.model.n_steps == 200
+    assert isinstance(built.model.learning_rate, SimpleLinearSchedule)
+    assert built.model.lr_schedule(1.0) == pytest.approx(1e-2) and built.model.lr_schedule(0.25) == pytest.approx(2.5e-3)
+    assert isinstance(built.model.get_vec_normalize_env(), VecNormalize) and isinstance(built.model.get_env(), VecFrameStack)
+    assert isinstance(built.eval_env, VecFrameStack) and not built.eval_env.venv.training
+    assert built.config["normalize"] is True and built.config["frame_stack"] == 2
+    assert built.config["hyperparams_file"] == spec.hyperparams_file and built.config["hyperparams_entry"] == "Pendulum-v1"
+    saved = yaml.safe_load((run_dir / "zoo" / "trpo_replay.yml").read_text())
+    assert saved == {"Pendulum-v1": spec.hyperparams}  # the entry of the plan, not the file as it is now
 
 
 def test_zoo_baseline_with_vecnormalize_has_frozen_synced_eval_env(tmp_path):

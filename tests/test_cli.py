@@ -29,14 +29,11 @@ from sb3_trpo_replay import TRPOReplay
 from sb3_trpo_replay.cli.base import Subcommand
 from sb3_trpo_replay.cli.main import build_parser, main
 from sb3_trpo_replay.hyperparams import (
-    ZOO_KEYS,
     ConfigError,
     as_int,
     default_hyperparams_file,
     eval_expression,
     load_hyperparams_file,
-    prepare_hyperparams,
-    split_hyperparams,
 )
 from sb3_trpo_replay.plotting import monitor_episodes, plot_learning_curve, rolling_mean
 
@@ -73,16 +70,14 @@ def test_hyperparams_entry_is_valid(env_id: str) -> None:
     # The env id exists in Gymnasium's registry (MuJoCo v5 tasks are registered even without mujoco)
     assert env_id in gym.envs.registry, env_id
     gym.spec(env_id)
-    # Only zoo keys the command line consumes, and constructor arguments of TRPOReplay
-    unknown = set(entry) - set(ZOO_KEYS) - trpo_replay_kwargs()
+    # Only the zoo's keys of an algorithm's entry, and constructor arguments of TRPOReplay (`test_zoo.py` reads
+    # every entry with the zoo's ExperimentManager)
+    unknown = set(entry) - {"n_timesteps", "policy", "n_envs"} - trpo_replay_kwargs()
     assert not unknown, f"{env_id}: unknown keys {sorted(unknown)}"
     # The zoo's VecNormalize must not be used: observations are normalised inside the policy
     assert "normalize" not in entry
     assert entry["policy"] == "MlpPolicy"
-    # Everything converts into a training configuration
-    config = split_hyperparams(prepare_hyperparams(entry))
-    assert config.n_timesteps > 0
-    assert config.n_envs >= 1
+    assert as_int("n_timesteps", entry["n_timesteps"]) > 0 and as_int("n_envs", entry.get("n_envs", 1)) >= 1
 
 
 def test_documented_kwargs_exist_in_trpo_replay() -> None:
@@ -105,7 +100,7 @@ def test_load_hyperparams_file_errors(tmp_path: Path) -> None:
 
 
 # ------------------------------------------------------------------------------------------------
-# (b) The preparation of hyperparameters
+# (b) Parsing the command line, Python expressions
 # ------------------------------------------------------------------------------------------------
 
 
@@ -137,42 +132,6 @@ def test_parser_passes_unknown_options_to_passthrough_subcommands(
         main(["strict", "--b", "2"])
     assert excinfo.value.code == 2
     assert "unrecognized arguments: --b 2" in capsys.readouterr().err
-
-
-def test_prepare_and_split_hyperparams() -> None:
-    entry = {"n_timesteps": 1e6, "policy": "MlpPolicy", "n_steps": 500, "policy_kwargs": "dict(net_arch=[64])"}
-    merged = prepare_hyperparams(entry, {"n_steps": 250, "kl_radius": 0.05}, n_timesteps=1000)
-    assert merged == {
-        "kl_radius": 0.05,
-        "n_envs": 1,
-        "n_steps": 250,
-        "n_timesteps": 1000,
-        "policy": "MlpPolicy",
-        "policy_kwargs": "dict(net_arch=[64])",
-    }
-    assert list(merged) == sorted(merged)
-    assert entry["n_steps"] == 500  # not modified
-
-    config = split_hyperparams(merged)
-    assert config.n_timesteps == 1000
-    assert config.n_envs == 1
-    assert config.policy == "MlpPolicy"
-    assert config.algo_kwargs == {"kl_radius": 0.05, "n_steps": 250, "policy_kwargs": {"net_arch": [64]}}
-
-    # 1e6 from YAML becomes an int; --n-envs overrides
-    config = split_hyperparams(prepare_hyperparams({"n_timesteps": 1e6}, n_envs=4))
-    assert config.n_timesteps == 1_000_000
-    assert isinstance(config.n_timesteps, int)
-    assert config.n_envs == 4
-
-    with pytest.raises(ConfigError, match="n_timesteps"):
-        prepare_hyperparams({"policy": "MlpPolicy"})
-    with pytest.raises(ConfigError, match="integer >= 1"):
-        split_hyperparams(prepare_hyperparams({"n_timesteps": 1.5}))
-    with pytest.raises(ConfigError, match="--seed"):
-        split_hyperparams(prepare_hyperparams({"n_timesteps": 10, "seed": 1}))
-    with pytest.raises(ConfigError, match="normalize"):
-        split_hyperparams(prepare_hyperparams({"n_timesteps": 10, "normalize": True}))
 
 
 def test_eval_expression() -> None:
@@ -376,16 +335,3 @@ def test_public_names_load_on_first_use() -> None:
     assert set(sb3_trpo_replay.__all__) <= set(dir(sb3_trpo_replay))
     with pytest.raises(AttributeError, match="no attribute 'NoSuchName'"):
         _ = sb3_trpo_replay.NoSuchName  # type: ignore[attr-defined]
-
-
-def test_schedule_strings_become_rl_zoo_schedules() -> None:
-    """The benchmark reads `learning_rate: lin_1e-2` as RL-Zoo's ExperimentManager (and so `train`) does."""
-    config = split_hyperparams(prepare_hyperparams({"n_timesteps": 1000, "learning_rate": "lin_1e-2"}))
-    schedule = config.algo_kwargs["learning_rate"]
-    assert schedule(1.0) == pytest.approx(1e-2) and schedule(0.25) == pytest.approx(2.5e-3)
-    assert split_hyperparams(prepare_hyperparams({"n_timesteps": 1000, "learning_rate": 0.01})).algo_kwargs[
-        "learning_rate"
-    ] == pytest.approx(0.01)
-    for bad in ("exp_1e-2", "lin_", "lin_-1", "lin_x"):
-        with pytest.raises(ConfigError, match="lin_<initial"):
-            split_hyperparams(prepare_hyperparams({"n_timesteps": 1000, "learning_rate": bad}))

@@ -1,6 +1,7 @@
 """
-One benchmark run: build the agent (TRPOReplay from ``hyperparams/trpo_replay.yml``, a baseline through RL-Zoo's
-``ExperimentManager``), train it with the common evaluation protocol, time its phases and write its results::
+One benchmark run: build the agent with RL-Zoo's ``ExperimentManager`` (TRPOReplay from
+``hyperparams/trpo_replay.yml``, as ``train`` builds it; a baseline from the zoo's tuned hyper-parameters), train it
+with the common evaluation protocol, time its phases and write its results::
 
     RUN_DIR/
         summary.json        written last (atomically): its presence means "done"
@@ -8,7 +9,7 @@ One benchmark run: build the agent (TRPOReplay from ``hyperparams/trpo_replay.ym
         evaluations.npz     RL-Zoo / SB3 EvalCallback format (timesteps, results, ep_lengths) plus final_*
         model.zip           the trained agent (and vecnormalize.pkl for VecNormalize baselines)
         monitor/            the raw per-env Monitor files
-        zoo/                baselines: RL-Zoo's own config.yml, args.yml, command.txt
+        zoo/                RL-Zoo's own config.yml, args.yml, command.txt (and trpo_replay.yml: TRPOReplay's entry)
         log.txt             the run's stdout and stderr (process backends)
         FAILED.json         instead of summary.json, with the traceback, when the run crashed
 """
@@ -321,13 +322,23 @@ def zoo_config_file(algo: str) -> Path:
     return Path(rl_zoo3.__file__).resolve().parent / "hyperparams" / f"{algo}.yml"
 
 
-def _zoo_entry(spec: RunSpec) -> tuple[Path, str, str | None, dict[str, Any] | None]:
+def _zoo_entry(spec: RunSpec, run_dir: Path) -> tuple[Path, str, str | None, dict[str, Any] | None]:
     """
-    :param spec: a baseline's run
-    :return: RL-Zoo's hyper-parameter file of the algorithm, the entry that serves the task (:func:`find_zoo_entry`)
-        and its note, and the variant's values as ``--hyperparams`` (dict kwargs merged into the entry's)
+    :param spec: a run
+    :param run_dir: its folder
+    :return: the hyper-parameter file for RL-Zoo (a baseline's: the zoo's own ``hyperparams/ALGO.yml``; TRPOReplay's:
+        ``RUN_DIR/zoo/trpo_replay.yml``, the entry read from ``hyperparams/trpo_replay.yml`` when the sweep was
+        planned), the entry that serves the task (:func:`find_zoo_entry`) and its note, and the variant's values as
+        ``--hyperparams`` (dict kwargs merged into the entry's)
     """
-    config_path = zoo_config_file(spec.algo)
+    if spec.algo == ALGO_NAME:
+        if spec.hyperparams is None:
+            raise ValueError(f"{spec.run_id}: the {ALGO_NAME} entry was not resolved")
+        config_path = run_dir / "zoo" / f"{ALGO_NAME}.yml"
+        config_path.parent.mkdir(parents=True, exist_ok=True)
+        config_path.write_text(yaml.safe_dump({spec.env_id: spec.hyperparams}, sort_keys=True))
+    else:
+        config_path = zoo_config_file(spec.algo)
     entries = yaml.safe_load(config_path.read_text()) or {}
     entry_id, entry_note = find_zoo_entry(entries, spec.env_id)
     custom = None
@@ -397,10 +408,12 @@ def _zoo_manager(spec: RunSpec, run_dir: Path, config_path: Path, entry_id: str,
 
 def build_zoo_run(spec: RunSpec, run_dir: Path) -> BuiltRun:
     """
-    Build a baseline exactly as ``python -m rl_zoo3.train --algo ALGO --env ENV -n N --seed S`` would (RL-Zoo's
+    Build an agent exactly as ``python -m rl_zoo3.train --algo ALGO --env ENV -n N --seed S`` would (RL-Zoo's
     ``ExperimentManager``: its hyper-parameter file, schedules, ``normalize``, ``policy_kwargs``, ``n_envs``,
     ``frame_stack``, wrappers, action noise, callbacks), but on ``spec.env_id`` with the entry chosen by
-    :func:`find_zoo_entry`, no evaluation callback of its own, and the run folder as its log folder.
+    :func:`find_zoo_entry`, no evaluation callback of its own, and the run folder as its log folder. TRPOReplay is
+    built the same way, registered in the zoo (:func:`sb3_trpo_replay.zoo.register`), from its entry of
+    ``hyperparams/trpo_replay.yml``: as ``python -m sb3_trpo_replay train`` builds it.
 
     :param spec: the run
     :param run_dir: its folder
@@ -408,7 +421,11 @@ def build_zoo_run(spec: RunSpec, run_dir: Path) -> BuiltRun:
     """
     from stable_baselines3.common.vec_env import VecNormalize
 
-    config_path, entry_id, entry_note, custom = _zoo_entry(spec)
+    if spec.algo == ALGO_NAME:
+        from sb3_trpo_replay.zoo import register
+
+        register()
+    config_path, entry_id, entry_note, custom = _zoo_entry(spec, run_dir)
     manager = _zoo_manager(spec, run_dir, config_path, entry_id, custom)
     setup = manager.setup_experiment()
     assert setup is not None
@@ -424,7 +441,7 @@ def build_zoo_run(spec: RunSpec, run_dir: Path) -> BuiltRun:
 
     config = {
         "builder": "rl_zoo3.exp_manager.ExperimentManager",
-        "hyperparams_file": str(config_path),
+        "hyperparams_file": spec.hyperparams_file if spec.algo == ALGO_NAME else str(config_path),
         "hyperparams_entry": entry_id,
         "hyperparams_entry_note": entry_note,
         "hyperparams": json_safe(dict(saved_hyperparams)),
@@ -440,54 +457,6 @@ def build_zoo_run(spec: RunSpec, run_dir: Path) -> BuiltRun:
         else None,
     }
     return BuiltRun(model=model, eval_env=eval_env, learn=learn, config=config, n_envs=int(manager.n_envs))
-
-
-def build_trpo_replay_run(spec: RunSpec, run_dir: Path) -> BuiltRun:
-    """
-    Build TRPOReplay from the task's entry of ``hyperparams/trpo_replay.yml`` (the file ``train`` reads), with the
-    variant's overrides applied, by :func:`~sb3_trpo_replay.hyperparams.split_hyperparams` (not by RL-Zoo's
-    ``ExperimentManager``, as ``train`` does: ``normalize``, ``env_wrapper`` and ``frame_stack`` are refused).
-
-    :param spec: the run (``spec.hyperparams``: the task's entry of ``hyperparams/trpo_replay.yml``)
-    :param run_dir: its folder
-    :return: the agent
-    """
-    from stable_baselines3.common.env_util import make_vec_env
-
-    from sb3_trpo_replay import TRPOReplay
-    from sb3_trpo_replay.hyperparams import check_algo_kwargs, prepare_hyperparams, split_hyperparams
-
-    if spec.hyperparams is None:
-        raise ValueError(f"{spec.run_id}: the trpo_replay entry was not resolved")
-    hyperparams = prepare_hyperparams(merge_overrides(spec.hyperparams, spec.overrides), n_timesteps=spec.n_timesteps)
-    config = split_hyperparams(hyperparams)
-    check_algo_kwargs(TRPOReplay, config.algo_kwargs)
-    env = make_vec_env(spec.env_id, n_envs=config.n_envs, seed=spec.seed, monitor_dir=str(run_dir / "monitor"))
-    eval_env = make_vec_env(spec.env_id, n_envs=1, seed=spec.eval_seed)
-    model = TRPOReplay(config.policy, env, seed=spec.seed, verbose=spec.verbose, device=spec.device, **config.algo_kwargs)
-    (run_dir / "config.yml").write_text(yaml.safe_dump(json_safe(hyperparams), sort_keys=True))
-
-    def learn(callback: Any) -> None:
-        try:
-            model.learn(total_timesteps=config.n_timesteps, callback=callback)
-        finally:
-            env.close()
-
-    run_config = {
-        "builder": "sb3_trpo_replay.hyperparams (prepare_hyperparams, split_hyperparams)",
-        "hyperparams_file": spec.hyperparams_file,
-        "hyperparams_entry": spec.env_id,
-        "hyperparams_entry_note": None,
-        "hyperparams": json_safe(hyperparams),
-        "variant_overrides": json_safe(spec.overrides),
-        "algo_kwargs": json_safe(config.algo_kwargs),
-        "n_envs": config.n_envs,
-        "normalize": False,
-        "observation_normalization": "inside the policy (saved with the model)"
-        if model.policy.normalize_observations
-        else None,
-    }
-    return BuiltRun(model=model, eval_env=eval_env, learn=learn, config=run_config, n_envs=config.n_envs)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -593,7 +562,7 @@ def _build(spec: RunSpec, run_dir: Path, sweep: dict[str, Any] | None) -> BuiltR
 
     set_random_seed(spec.seed)
     with working_directory(run_dir):
-        built = build_trpo_replay_run(spec, run_dir) if spec.algo == ALGO_NAME else build_zoo_run(spec, run_dir)
+        built = build_zoo_run(spec, run_dir)
     # SB3's own logger keys (rollout/*, train/*, time/*) per iteration, as `progress.csv` in the run folder: the
     # diagnostics of a run (KL, std, losses) beside its returns. Only the output changes, not the training.
     built.model.set_logger(configure_logger(str(run_dir), ["csv"]))
