@@ -13,7 +13,7 @@ points (``rl_zoo3.train.train``, ``rl_zoo3.enjoy.enjoy``, ``rl_zoo3/record_video
   which turns a stored trial's parameters back into hyperparameters (``--trial-id``).
 
 Nothing else of the zoo is changed: its other algorithms keep their classes, samplers and converters.
-The command line around it (``python -m sb3_trpo_replay zoo ...``) is :mod:`sb3_trpo_replay.zoo_cli`.
+The command line around it (``python -m sb3_trpo_replay zoo ...``) is :mod:`sb3_trpo_replay.cli.zoo`.
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING, Any
 from stable_baselines3.common.callbacks import BaseCallback
 from torch import nn
 
+from sb3_trpo_replay.hyperparams import ALGO_NAME
 from sb3_trpo_replay.trpo_replay import TRPOReplay
 
 if TYPE_CHECKING:
@@ -38,9 +39,6 @@ __all__ = [
     "register",
     "sample_trpo_replay_params",
 ]
-
-#: The algorithm's name in the zoo (``--algo``, ``logs/<name>/``, ``hyperparams/<name>.yml``)
-ALGO_NAME = "trpo_replay"
 
 #: ``net_arch`` choices of the search space (separate actor and critic, as TRPOReplay's policy)
 NET_ARCHS: dict[str, dict[str, list[int]]] = {

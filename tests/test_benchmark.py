@@ -17,6 +17,7 @@ import pandas as pd
 import pytest
 import torch as th
 import yaml
+from conftest import PNG_SIGNATURE, subprocess_env
 
 from sb3_trpo_replay.benchmark import report as report_module
 from sb3_trpo_replay.benchmark.runner import (
@@ -42,7 +43,6 @@ from sb3_trpo_replay.benchmark.suites import (
     default_suites_file,
     load_suite,
     make_custom_suite,
-    merge_overrides,
     parse_algo_label,
 )
 from sb3_trpo_replay.benchmark.sweep import (
@@ -53,11 +53,11 @@ from sb3_trpo_replay.benchmark.sweep import (
     run_sweep,
     select_shard,
 )
-from sb3_trpo_replay.cli import CLIError, main
+from sb3_trpo_replay.cli.main import main
+from sb3_trpo_replay.hyperparams import ConfigError, merge_overrides
 
 th.set_num_threads(1)
 
-PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 #: A TRPOReplay small enough for a test (a segment of 200 steps, few critic and policy steps)
 TINY_TRPO_REPLAY = {"n_steps": 200, "n_vf_updates": 2, "vf_batch_size": 100, "n_policy_updates": 2}
 #: Evaluation settings of the test suites
@@ -116,7 +116,7 @@ def test_suite_file_defines_the_suites_of_the_issue():
 
 
 def test_suite_errors(tmp_path):
-    with pytest.raises(CLIError, match="unknown algorithm"):
+    with pytest.raises(ConfigError, match="unknown algorithm"):
         parse_algo_label("dqn_x")
     path = write_suites_file(
         tmp_path / "suites.yml",
@@ -144,15 +144,15 @@ def test_suite_errors(tmp_path):
             },
         },
     )
-    with pytest.raises(CLIError, match="unknown variant"):
+    with pytest.raises(ConfigError, match="unknown variant"):
         load_suite("bad_variant", path)
-    with pytest.raises(CLIError, match="must not be training seeds"):
+    with pytest.raises(ConfigError, match="must not be training seeds"):
         load_suite("seed_clash", path)
-    with pytest.raises(CLIError, match="twice"):
+    with pytest.raises(ConfigError, match="twice"):
         load_suite("twice", path)
-    with pytest.raises(CLIError, match="needs a `variant` name"):
+    with pytest.raises(ConfigError, match="needs a `variant` name"):
         load_suite("unnamed", path)
-    with pytest.raises(CLIError, match="unknown suite"):
+    with pytest.raises(ConfigError, match="unknown suite"):
         load_suite("missing", path)
     (run,) = load_suite("inline", path).runs
     assert run.label == "ppo-short" and run.overrides == {"n_steps": 8} and run.env_id == "Pendulum-v1"
@@ -181,7 +181,7 @@ def test_shard_and_progress():
     suite = make_custom_suite("custom", ["ppo"], ["CartPole-v1"], [0, 1, 2, 3, 4], 100, path=default_suites_file())
     statuses = plan_sweep(suite, "/nonexistent")
     assert [s.spec.seed for s in select_shard(statuses, "1/2")] == [1, 3]
-    with pytest.raises(CLIError):
+    with pytest.raises(ConfigError):
         select_shard(statuses, "2/2")
     assert format_duration(3725) == "1:02:05" and format_duration(None) == "?"
     stream = io.StringIO()
@@ -209,9 +209,10 @@ def test_execute_run_trpo_replay_variant(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # a relative results folder, as `--results docs/benchmarks/results` gives
     summary = execute_run(spec, spec.run_dir(Path("results")), {"backend": "test"})
     run_dir = tmp_path / "results" / "unit" / "trpo_replay-tiny" / "Pendulum-v1" / "seed_3"
-    assert sorted(p.name for p in run_dir.iterdir() if p.is_dir()) == ["monitor"]  # nothing nested
-    for name in ("summary.json", "monitor.csv", "evaluations.npz", "model.zip", "config.yml"):
+    assert sorted(p.name for p in run_dir.iterdir() if p.is_dir()) == ["monitor", "zoo"]  # nothing nested
+    for name in ("summary.json", "monitor.csv", "evaluations.npz", "model.zip", "zoo/config.yml", "zoo/trpo_replay.yml"):
         assert (run_dir / name).is_file(), name
+    assert summary["config"]["builder"] == "rl_zoo3.exp_manager.ExperimentManager"
     assert json.loads((run_dir / "summary.json").read_text()) == summary
     assert summary["config"]["algo_kwargs"]["n_steps"] == 200 and summary["eval_seed"] == 10_003
     assert summary["num_timesteps"] == 600 and summary["final_eval"]["n_episodes"] == 2
@@ -231,6 +232,30 @@ def test_execute_run_trpo_replay_variant(tmp_path, monkeypatch):
     progress = pd.read_csv(run_dir / "progress.csv")
     assert len(progress) == 3 and list(progress["time/total_timesteps"]) == [200, 400, 600]
     assert {"train/kl", "train/barrier_active", "train/std_mean", "rollout/ep_rew_mean"} <= set(progress.columns)
+
+
+def test_trpo_replay_is_built_as_train_builds_it(tmp_path):
+    """RL-Zoo's ExperimentManager builds TRPOReplay: its schedules, normalize, frame_stack and wrappers work in suites."""
+    from rl_zoo3.utils import SimpleLinearSchedule
+    from stable_baselines3.common.vec_env import VecFrameStack, VecNormalize
+
+    from sb3_trpo_replay.benchmark.runner import build_zoo_run
+
+    variants = {"zoo": {**TINY_TRPO_REPLAY, "learning_rate": "lin_1e-2", "normalize": True, "frame_stack": 2}}
+    suites_file = write_suites_file(tmp_path / "s.yml", {}, variants)
+    (spec,) = make_custom_suite("unit", ["trpo_replay-zoo"], ["Pendulum-v1"], [0], 400, path=suites_file).runs
+    run_dir = tmp_path / "run"
+    run_dir.mkdir()
+    built = build_zoo_run(spec, run_dir)
+    assert type(built.model).__name__ == "ZooTRPOReplay" and built.model.n_steps == 200
+    assert isinstance(built.model.learning_rate, SimpleLinearSchedule)
+    assert built.model.lr_schedule(1.0) == pytest.approx(1e-2) and built.model.lr_schedule(0.25) == pytest.approx(2.5e-3)
+    assert isinstance(built.model.get_vec_normalize_env(), VecNormalize) and isinstance(built.model.get_env(), VecFrameStack)
+    assert isinstance(built.eval_env, VecFrameStack) and not built.eval_env.venv.training
+    assert built.config["normalize"] is True and built.config["frame_stack"] == 2
+    assert built.config["hyperparams_file"] == spec.hyperparams_file and built.config["hyperparams_entry"] == "Pendulum-v1"
+    saved = yaml.safe_load((run_dir / "zoo" / "trpo_replay.yml").read_text())
+    assert saved == {"Pendulum-v1": spec.hyperparams}  # the entry of the plan, not the file as it is now
 
 
 def test_zoo_baseline_with_vecnormalize_has_frozen_synced_eval_env(tmp_path):
@@ -418,6 +443,55 @@ def test_a_run_in_progress_in_another_sweep_is_left_alone(tmp_path):
     progress = run_sweep(suite, tmp_path, stream=stream)
     assert progress.total == 0 and "running in another sweep (pid" in stream.getvalue()
     assert (run_dir / "monitor.csv").read_text() == "another sweep's run, half way\n"  # nothing lost
+
+
+def test_two_overlapping_sweeps_on_one_folder_lose_nothing(tmp_path, monkeypatch):
+    """
+    Sweep A was planned (both runs new) before sweep B, another process, finished the first run and started the
+    second: when A gets to them it checks again under the folder's lock and leaves both alone.
+    """
+    import subprocess
+    import sys
+    import time
+
+    from sb3_trpo_replay.benchmark import sweep as sweep_module
+
+    suites_file = write_suites_file(
+        tmp_path / "s.yml", {"overlap": {"n_timesteps": 256, "seeds": [0, 1], "envs": ["CartPole-v1"], "algos": ["ppo"]}}
+    )
+    results = tmp_path / "results"
+    suite = load_suite("overlap", suites_file)
+    first, second = (spec.run_dir(results) for spec in suite.runs)
+    stale_plan = plan_sweep(suite, results)
+    assert [status.state for status in stale_plan] == ["new", "new"]
+
+    command = [sys.executable, "-m", "sb3_trpo_replay", "benchmark", "run", "--suite", "overlap", "--jobs", "1"]
+    command += ["--suites-file", str(suites_file), "--results", str(results)]
+    other = subprocess.Popen(command, cwd=tmp_path, env=subprocess_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    try:
+        deadline = time.monotonic() + 240  # a polling limit, not a speed check
+        while not ((first / "summary.json").is_file() and (second / RUNNING_FILE).is_file()):
+            assert other.poll() is None and time.monotonic() < deadline, "sweep B did not get to its second run"
+            time.sleep(0.05)
+        finished = (first / "summary.json").stat().st_mtime_ns
+
+        monkeypatch.setattr(sweep_module, "plan_sweep", lambda *args, **kwargs: stale_plan)
+        stream = io.StringIO()
+        progress = run_sweep(suite, results, stream=stream)
+        assert (progress.total, progress.done, progress.failed, progress.skipped) == (0, 0, 0, 2), stream.getvalue()
+        assert "finished by another sweep since this sweep was planned; left alone" in stream.getvalue()
+        assert "running in another sweep (pid" in stream.getvalue()
+        output, _ = other.communicate(timeout=240)
+    finally:
+        if other.poll() is None:
+            other.kill()
+    assert other.returncode == 0, output.decode()[-3000:]
+    assert (first / "summary.json").stat().st_mtime_ns == finished
+    for run_dir, spec in zip((first, second), suite.runs, strict=True):
+        summary = json.loads((run_dir / "summary.json").read_text())
+        assert summary["fingerprint"] == spec.fingerprint() and summary["sweep"]["command"].endswith(str(results))
+        assert not (run_dir / "FAILED.json").exists() and not (run_dir / RUNNING_FILE).exists()
+        assert (run_dir / "monitor.csv").is_file() and (run_dir / "evaluations.npz").is_file()
 
 
 def test_ray_backend(tmp_path):

@@ -5,9 +5,6 @@ The ``zoo`` subcommand and the RL-Zoo's reading of the hyperparameter file are t
 
 from __future__ import annotations
 
-import inspect
-import json
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -17,87 +14,28 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import yaml
-
-from sb3_trpo_replay import TRPOReplay, cli
-from sb3_trpo_replay.cli import (
-    ZOO_KEYS,
-    CLIError,
-    Subcommand,
-    build_parser,
-    create_run_dir,
-    default_hyperparams_file,
-    env_name_for_paths,
-    eval_expression,
-    get_latest_run_id,
-    load_hyperparams_file,
-    main,
-    parse_hyperparams_overrides,
-    parse_value,
-    prepare_hyperparams,
-    split_hyperparams,
+from conftest import (
+    DOCUMENTED_KWARGS,
+    HYPERPARAMS_FILE,
+    MUJOCO_ENVS,
+    PNG_SIGNATURE,
+    subprocess_env,
+    trpo_replay_kwargs,
+    write_monitor_csv,
 )
-from sb3_trpo_replay.plotting import plot_learning_curve, rolling_mean
 
-REPO_ROOT = Path(__file__).resolve().parent.parent
-HYPERPARAMS_FILE = REPO_ROOT / "hyperparams" / "trpo_replay.yml"
-PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
-
-#: Constructor arguments of TRPOReplay that the hyperparameter file may use (from the paper's settings)
-DOCUMENTED_KWARGS = {
-    "learning_rate",
-    "n_steps",
-    "replay_segments",
-    "gamma",
-    "gae_lambda",
-    "vf_learning_rate",
-    "n_vf_updates",
-    "vf_batch_size",
-    "n_policy_updates",
-    "kl_radius",
-    "barrier_coef",
-    "normalize_advantage",
-    "preconditioner",
-    "kfac_kwargs",
-    "policy_kwargs",
-}
-#: Set by the command line, never by the hyperparameter file
-CLI_ONLY_KWARGS = {"env", "seed", "verbose", "device", "tensorboard_log"}
-
-MUJOCO_ENVS = [
-    "Ant-v5",
-    "HalfCheetah-v5",
-    "Hopper-v5",
-    "Humanoid-v5",
-    "HumanoidStandup-v5",
-    "InvertedPendulum-v5",
-    "InvertedDoublePendulum-v5",
-    "Pusher-v5",
-    "Reacher-v5",
-    "Swimmer-v5",
-    "Walker2d-v5",
-]
-
-
-def trpo_replay_kwargs() -> set[str]:
-    """
-    :return: keyword arguments of ``TRPOReplay.__init__`` usable from a hyperparameter file
-    """
-    parameters = inspect.signature(TRPOReplay.__init__).parameters
-    return {name for name in parameters if not name.startswith("_")} - {"self", "policy"} - CLI_ONLY_KWARGS
-
-
-def write_monitor_csv(path: Path, rows: list[tuple[float, int, float]], t_start: float = 1_700_000_000.0) -> None:
-    """
-    Write a file in the format of ``stable_baselines3.common.monitor.Monitor``.
-
-    :param path: the ``*.monitor.csv`` file
-    :param rows: (episode return, episode length, seconds since t_start) for each episode
-    :param t_start: wall-clock start time of the monitor
-    """
-    header = json.dumps({"t_start": t_start, "env_id": "CartPole-v1"})
-    lines = [f"#{header}", "r,l,t"] + [f"{r},{length},{t}" for r, length, t in rows]
-    path.write_text("\n".join(lines) + "\n")
-
+import sb3_trpo_replay.cli.main as cli_main
+from sb3_trpo_replay import TRPOReplay
+from sb3_trpo_replay.cli.base import Subcommand
+from sb3_trpo_replay.cli.main import build_parser, main
+from sb3_trpo_replay.hyperparams import (
+    ConfigError,
+    as_int,
+    default_hyperparams_file,
+    eval_expression,
+    load_hyperparams_file,
+)
+from sb3_trpo_replay.plotting import monitor_episodes, plot_learning_curve, rolling_mean
 
 # ------------------------------------------------------------------------------------------------
 # (a) The hyperparameter file
@@ -132,16 +70,14 @@ def test_hyperparams_entry_is_valid(env_id: str) -> None:
     # The env id exists in Gymnasium's registry (MuJoCo v5 tasks are registered even without mujoco)
     assert env_id in gym.envs.registry, env_id
     gym.spec(env_id)
-    # Only zoo keys the command line consumes, and constructor arguments of TRPOReplay
-    unknown = set(entry) - set(ZOO_KEYS) - trpo_replay_kwargs()
+    # Only the zoo's keys of an algorithm's entry, and constructor arguments of TRPOReplay (`test_zoo.py` reads
+    # every entry with the zoo's ExperimentManager)
+    unknown = set(entry) - {"n_timesteps", "policy", "n_envs"} - trpo_replay_kwargs()
     assert not unknown, f"{env_id}: unknown keys {sorted(unknown)}"
     # The zoo's VecNormalize must not be used: observations are normalised inside the policy
     assert "normalize" not in entry
     assert entry["policy"] == "MlpPolicy"
-    # Everything converts into a training configuration
-    config = split_hyperparams(prepare_hyperparams(entry))
-    assert config.n_timesteps > 0
-    assert config.n_envs >= 1
+    assert as_int("n_timesteps", entry["n_timesteps"]) > 0 and as_int("n_envs", entry.get("n_envs", 1)) >= 1
 
 
 def test_documented_kwargs_exist_in_trpo_replay() -> None:
@@ -151,66 +87,21 @@ def test_documented_kwargs_exist_in_trpo_replay() -> None:
 
 
 def test_load_hyperparams_file_errors(tmp_path: Path) -> None:
-    with pytest.raises(CLIError, match="not found"):
+    with pytest.raises(ConfigError, match="not found"):
         load_hyperparams_file(tmp_path / "missing.yml")
     bad = tmp_path / "bad.yml"
     bad.write_text("- a\n- b\n")
-    with pytest.raises(CLIError, match="must map environment ids"):
+    with pytest.raises(ConfigError, match="must map environment ids"):
         load_hyperparams_file(bad)
     broken = tmp_path / "broken.yml"
     broken.write_text("CartPole-v1: {n_steps: [1, 2\n")
-    with pytest.raises(CLIError, match="could not parse"):
+    with pytest.raises(ConfigError, match="could not parse"):
         load_hyperparams_file(broken)
 
 
 # ------------------------------------------------------------------------------------------------
-# (b) --hyperparams parsing and the preparation of hyperparameters
+# (b) Parsing the command line, Python expressions
 # ------------------------------------------------------------------------------------------------
-
-
-@pytest.mark.parametrize(
-    ("text", "expected"),
-    [
-        ("250", 250),
-        ("0.99", 0.99),
-        ("1e6", 1e6),
-        ("True", True),
-        ("None", None),
-        ("[64, 64]", [64, 64]),
-        ("{'damping': 0.01}", {"damping": 0.01}),
-        ("'adam'", "adam"),
-        ("adam", "adam"),
-        ("dict(net_arch=[64, 64])", "dict(net_arch=[64, 64])"),
-        ("", ""),
-    ],
-)
-def test_parse_value(text: str, expected: Any) -> None:
-    assert parse_value(text) == expected
-
-
-def test_parse_hyperparams_overrides() -> None:
-    overrides = parse_hyperparams_overrides(
-        [
-            "n_steps=250",
-            "gamma=0.995",
-            "preconditioner=adam",
-            "policy_kwargs=dict(net_arch=[32], activation_fn=nn.Tanh)",
-            "x=a=b",
-        ]
-    )
-    assert overrides == {
-        "n_steps": 250,
-        "gamma": 0.995,
-        "preconditioner": "adam",
-        "policy_kwargs": "dict(net_arch=[32], activation_fn=nn.Tanh)",
-        "x": "a=b",
-    }
-    # Later items win
-    assert parse_hyperparams_overrides(["n_steps=1", "n_steps=2"]) == {"n_steps": 2}
-    with pytest.raises(ValueError, match="key=value"):
-        parse_hyperparams_overrides(["n_steps"])
-    with pytest.raises(ValueError, match="invalid hyperparameter name"):
-        parse_hyperparams_overrides(["n-steps=3"])
 
 
 def test_parser_passes_unknown_options_to_passthrough_subcommands(
@@ -231,7 +122,7 @@ def test_parser_passes_unknown_options_to_passthrough_subcommands(
 
     strict = Subcommand(name="strict", help="h", add_arguments=lambda parser: parser.add_argument("--a"), run=run)
     loose = Subcommand(name="loose", help="h", add_arguments=lambda parser: None, run=run, pass_unknown_args=True)
-    monkeypatch.setattr(cli, "get_subcommands", lambda: [strict, loose])
+    monkeypatch.setattr(cli_main, "get_subcommands", lambda: [strict, loose])
     assert main(["loose", "--anything", "1", "-h"]) == 0
     assert seen["loose"] == ["--anything", "1", "-h"]
     assert main(["strict", "--a", "1"]) == 0
@@ -243,42 +134,6 @@ def test_parser_passes_unknown_options_to_passthrough_subcommands(
     assert "unrecognized arguments: --b 2" in capsys.readouterr().err
 
 
-def test_prepare_and_split_hyperparams() -> None:
-    entry = {"n_timesteps": 1e6, "policy": "MlpPolicy", "n_steps": 500, "policy_kwargs": "dict(net_arch=[64])"}
-    merged = prepare_hyperparams(entry, {"n_steps": 250, "kl_radius": 0.05}, n_timesteps=1000)
-    assert merged == {
-        "kl_radius": 0.05,
-        "n_envs": 1,
-        "n_steps": 250,
-        "n_timesteps": 1000,
-        "policy": "MlpPolicy",
-        "policy_kwargs": "dict(net_arch=[64])",
-    }
-    assert list(merged) == sorted(merged)
-    assert entry["n_steps"] == 500  # not modified
-
-    config = split_hyperparams(merged)
-    assert config.n_timesteps == 1000
-    assert config.n_envs == 1
-    assert config.policy == "MlpPolicy"
-    assert config.algo_kwargs == {"kl_radius": 0.05, "n_steps": 250, "policy_kwargs": {"net_arch": [64]}}
-
-    # 1e6 from YAML becomes an int; --n-envs overrides
-    config = split_hyperparams(prepare_hyperparams({"n_timesteps": 1e6}, n_envs=4))
-    assert config.n_timesteps == 1_000_000
-    assert isinstance(config.n_timesteps, int)
-    assert config.n_envs == 4
-
-    with pytest.raises(CLIError, match="n_timesteps"):
-        prepare_hyperparams({"policy": "MlpPolicy"})
-    with pytest.raises(CLIError, match="positive integer"):
-        split_hyperparams(prepare_hyperparams({"n_timesteps": 1.5}))
-    with pytest.raises(CLIError, match="--seed"):
-        split_hyperparams(prepare_hyperparams({"n_timesteps": 10, "seed": 1}))
-    with pytest.raises(CLIError, match="normalize"):
-        split_hyperparams(prepare_hyperparams({"n_timesteps": 10, "normalize": True}))
-
-
 def test_eval_expression() -> None:
     import torch as th
     from torch import nn
@@ -287,14 +142,14 @@ def test_eval_expression() -> None:
     assert value == {"net_arch": {"pi": [64, 64], "vf": [64, 64]}, "activation_fn": nn.Tanh}
     assert eval_expression("kfac_kwargs", "dict(dtype=th.float64)") == {"dtype": th.float64}
     # No builtins in scope
-    with pytest.raises(CLIError, match="could not evaluate"):
+    with pytest.raises(ConfigError, match="could not evaluate"):
         eval_expression("policy_kwargs", "__import__('os').getcwd()")
-    with pytest.raises(CLIError, match="could not evaluate"):
+    with pytest.raises(ConfigError, match="could not evaluate"):
         eval_expression("policy_kwargs", "open('/etc/passwd')")
 
 
 # ------------------------------------------------------------------------------------------------
-# (c) Errors reported clearly, run folders
+# (c) Errors reported clearly, integers
 # ------------------------------------------------------------------------------------------------
 
 
@@ -331,7 +186,7 @@ def test_missing_env_subprocess(tmp_path: Path) -> None:
         capture_output=True,
         text=True,
         timeout=120,
-        env=_subprocess_env(),
+        env=subprocess_env(),
     )
     assert result.returncode != 0
     assert "Known environment ids" in result.stderr
@@ -342,21 +197,19 @@ def test_no_subcommand(capsys: pytest.CaptureFixture[str]) -> None:
     assert "train" in capsys.readouterr().err
 
 
-def test_run_ids(tmp_path: Path) -> None:
-    assert get_latest_run_id(tmp_path / "missing", "CartPole-v1") == 0
-    for name in ["CartPole-v1_1", "CartPole-v1_3", "CartPole-v1_x", "CartPole-v1_extra_7", "MyCartPole-v1_9", "Other-v0_5"]:
-        (tmp_path / name).mkdir()
-    (tmp_path / "CartPole-v1_8").write_text("a file, not a run folder")
-    assert get_latest_run_id(tmp_path, "CartPole-v1") == 3
-    assert create_run_dir(tmp_path, "CartPole-v1") == tmp_path / "CartPole-v1_4"
-    assert create_run_dir(tmp_path, "CartPole-v1") == tmp_path / "CartPole-v1_5"
-    assert create_run_dir(tmp_path / "new", "Hopper-v5") == tmp_path / "new" / "Hopper-v5_1"
+@pytest.mark.parametrize(
+    ("value", "minimum", "expected"),
+    [(1e6, 1, 1_000_000), ("1e6", 1, 1_000_000), (250, 1, 250), ("0", 0, 0), (3.0, 1, 3)],
+)
+def test_as_int(value: Any, minimum: int, expected: int) -> None:
+    assert as_int("n", value, minimum) == expected
+    assert isinstance(as_int("n", value, minimum), int)
 
 
-def test_env_name_for_paths() -> None:
-    assert env_name_for_paths("Walker2d-v5") == "Walker2d-v5"
-    assert env_name_for_paths("ALE/Pong-v5") == "ALE-Pong-v5"
-    assert env_name_for_paths("my_package:MyEnv-v0") == "MyEnv-v0"
+@pytest.mark.parametrize("value", [1.5, "1.5", 0, True, None, "x", float("inf"), float("nan"), [1]])
+def test_as_int_refuses(value: Any) -> None:
+    with pytest.raises(ConfigError, match="n must be an integer >= 1"):
+        as_int("n", value)
 
 
 # ------------------------------------------------------------------------------------------------
@@ -385,6 +238,18 @@ def test_plot_learning_curve(tmp_path: Path) -> None:
     assert len(data) > 5_000
 
 
+def test_monitor_episodes_count_the_steps_of_all_envs(tmp_path: Path) -> None:
+    # Two envs of one VecEnv: an episode of env 1 ending after 30 of its own steps ends at step 60 of the run
+    write_monitor_csv(tmp_path / "0.monitor.csv", [(1.0, 10, 0.5), (2.0, 40, 2.0)])
+    write_monitor_csv(tmp_path / "1.monitor.csv", [(3.0, 30, 1.0)], t_start=1_700_000_000.5)
+    episodes = monitor_episodes(tmp_path)
+    assert list(episodes["env"]) == [0, 1, 0]  # in the order they ended
+    assert list(episodes["steps"]) == [20, 60, 100]
+    assert list(episodes["r"]) == [1.0, 3.0, 2.0]
+    assert list(episodes["t"]) == pytest.approx([0.5, 1.5, 2.0])
+    assert list(monitor_episodes(tmp_path, n_envs=4)["steps"]) == [40, 120, 200]
+
+
 def test_plot_learning_curve_without_episodes(tmp_path: Path) -> None:
     write_monitor_csv(tmp_path / "0.monitor.csv", [])
     out_png = tmp_path / "curve.png"
@@ -397,16 +262,6 @@ def test_plot_learning_curve_without_episodes(tmp_path: Path) -> None:
 # ------------------------------------------------------------------------------------------------
 
 
-def _subprocess_env() -> dict[str, str]:
-    """
-    :return: the environment for a ``python -m sb3_trpo_replay`` child, finding the package even
-        when it is not installed
-    """
-    env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(REPO_ROOT), env.get("PYTHONPATH", "")]))
-    return env
-
-
 def test_train_end_to_end(tmp_path: Path) -> None:
     # `train` is `zoo train --algo trpo_replay --seed 0 --device cpu -P`, plus the learning curve
     log_folder = tmp_path / "logs"
@@ -414,7 +269,7 @@ def test_train_end_to_end(tmp_path: Path) -> None:
     command += ["--log-folder", str(log_folder), "--eval-freq", "500", "--eval-episodes", "1", "--num-threads", "1"]
     command += ["-params", "n_steps:250", "n_vf_updates:5"]
     # Run from another directory: the hyperparameter file is found relative to the package
-    result = subprocess.run(command, capture_output=True, text=True, timeout=300, cwd=tmp_path, env=_subprocess_env())
+    result = subprocess.run(command, capture_output=True, text=True, timeout=300, cwd=tmp_path, env=subprocess_env())
     assert result.returncode == 0, f"stdout:\n{result.stdout}\nstderr:\n{result.stderr}"
 
     run_dir = log_folder / "trpo_replay" / "CartPole-v1_1"
@@ -467,7 +322,7 @@ def test_help_imports_no_torch(command: list[str]) -> None:
         "heavy = [name for name in ('torch', 'stable_baselines3', 'gymnasium', 'matplotlib') if name in sys.modules]\n"
         "print('HEAVY', heavy, file=sys.stderr)\n"
     )
-    result = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120, env=_subprocess_env())
+    result = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120, env=subprocess_env())
     assert "usage:" in result.stdout
     assert "HEAVY []" in result.stderr
 
@@ -480,16 +335,3 @@ def test_public_names_load_on_first_use() -> None:
     assert set(sb3_trpo_replay.__all__) <= set(dir(sb3_trpo_replay))
     with pytest.raises(AttributeError, match="no attribute 'NoSuchName'"):
         _ = sb3_trpo_replay.NoSuchName  # type: ignore[attr-defined]
-
-
-def test_schedule_strings_become_rl_zoo_schedules() -> None:
-    """The benchmark reads `learning_rate: lin_1e-2` as RL-Zoo's ExperimentManager (and so `train`) does."""
-    config = cli.split_hyperparams(cli.prepare_hyperparams({"n_timesteps": 1000, "learning_rate": "lin_1e-2"}))
-    schedule = config.algo_kwargs["learning_rate"]
-    assert schedule(1.0) == pytest.approx(1e-2) and schedule(0.25) == pytest.approx(2.5e-3)
-    assert cli.split_hyperparams(cli.prepare_hyperparams({"n_timesteps": 1000, "learning_rate": 0.01})).algo_kwargs[
-        "learning_rate"
-    ] == pytest.approx(0.01)
-    for bad in ("exp_1e-2", "lin_", "lin_-1", "lin_x"):
-        with pytest.raises(CLIError, match="lin_<initial"):
-            cli.split_hyperparams(cli.prepare_hyperparams({"n_timesteps": 1000, "learning_rate": bad}))

@@ -25,6 +25,7 @@ drops ``-P``. After a training run it also writes ``learning_curve.png`` in the 
 from __future__ import annotations
 
 import argparse
+import importlib
 import os
 import re
 import sys
@@ -32,14 +33,12 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from sb3_trpo_replay.cli import (
-    CLIError,
-    Subcommand,
-    check_env_id,
+from sb3_trpo_replay.cli.base import Subcommand, prog_name
+from sb3_trpo_replay.hyperparams import (
+    ALGO_NAME,
+    ConfigError,
     default_hyperparams_file,
-    env_name_for_paths,
     get_env_hyperparams,
-    get_latest_run_id,
     load_hyperparams_file,
 )
 
@@ -54,9 +53,6 @@ __all__ = [
     "train_argv",
     "zoo_argv",
 ]
-
-#: The zoo's algorithm name of TRPOReplay (same as :data:`sb3_trpo_replay.zoo.ALGO_NAME`, without importing it)
-ALGO_NAME = "trpo_replay"
 
 #: The zoo scripts this command runs, with a one line description
 SCRIPTS: dict[str, str] = {
@@ -141,7 +137,9 @@ def default_study_name(env_id: str) -> str:
     :param env_id: the environment id
     :return: the default study name, ``trpo_replay-ENV``
     """
-    return f"{ALGO_NAME}-{env_name_for_paths(env_id)}"
+    from huggingface_sb3 import EnvironmentName
+
+    return f"{ALGO_NAME}-{EnvironmentName(env_id)}"
 
 
 def zoo_argv(script: str, argv: Sequence[str]) -> list[str]:
@@ -186,6 +184,27 @@ def train_argv(argv: Sequence[str]) -> list[str]:
     return [*TRAIN_DEFAULTS, *(["-P"] if progress_bar else []), *argv]
 
 
+def check_env_id(env_id: str) -> None:
+    """
+    Check that Gymnasium knows an environment id (importing ``module`` first for ``module:EnvId``).
+
+    :param env_id: the environment id
+    :raises ConfigError: with Gymnasium's explanation when it does not
+    """
+    import gymnasium as gym
+
+    module, _, name = env_id.rpartition(":")
+    if module:
+        try:
+            importlib.import_module(module)
+        except ImportError as e:
+            raise ConfigError(f"could not import {module!r} to register {env_id!r}: {e}") from e
+    try:
+        gym.spec(name)
+    except gym.error.Error as e:
+        raise ConfigError(f"unknown Gymnasium environment {env_id!r}: {e}") from e
+
+
 def _check_train(argv: Sequence[str]) -> None:
     """
     Report, before the zoo starts, the mistakes that the zoo would only report with a traceback: a
@@ -193,18 +212,16 @@ def _check_train(argv: Sequence[str]) -> None:
     Only for ``--algo trpo_replay`` (other algorithms are left to the zoo).
 
     :param argv: the options for the zoo (with the defaults)
-    :raises CLIError: for any of those mistakes
+    :raises ConfigError: for any of those mistakes
     """
     known = _parse_train_options(argv)
     if known is None or known.help or known.algo != ALGO_NAME:
         return
-    import importlib
-
     for module in known.gym_packages:
         try:
             importlib.import_module(module)
         except ImportError as error:
-            raise CLIError(f"could not import gym package {module!r}: {error}") from error
+            raise ConfigError(f"could not import gym package {module!r}: {error}") from error
     conf_file = known.conf_file
     if conf_file is not None and conf_file.endswith((".yml", ".yaml")):
         entries = load_hyperparams_file(conf_file)
@@ -240,14 +257,14 @@ def _entry_point(script: str) -> Callable[[], Any]:
         from rl_zoo3 import plots
 
         return getattr(plots, script)  # type: ignore[no-any-return]
-    raise CLIError(f"unknown zoo script {script!r}; choose one of {', '.join(SCRIPTS)}")
+    raise ConfigError(f"unknown zoo script {script!r}; choose one of {', '.join(SCRIPTS)}")
 
 
 def _pop_save_figures(argv: list[str]) -> tuple[list[str], Path | None]:
     """
     :param argv: options of a plot script
     :return: the options without ``--save-figures DIR`` / ``--save-figures=DIR``, and ``DIR`` (None if absent)
-    :raises CLIError: when ``--save-figures`` has no value
+    :raises ConfigError: when ``--save-figures`` has no value
     """
     out: list[str] = []
     folder: Path | None = None
@@ -256,7 +273,7 @@ def _pop_save_figures(argv: list[str]) -> tuple[list[str], Path | None]:
         if arg == "--save-figures":
             value = next(items, None)
             if value is None:
-                raise CLIError("--save-figures needs a folder")
+                raise ConfigError("--save-figures needs a folder")
             folder = Path(value)
         elif arg.startswith("--save-figures="):
             folder = Path(arg.split("=", 1)[1])
@@ -294,16 +311,16 @@ def run_zoo_script(script: str, argv: Sequence[str], prog: str | None = None) ->
     :param argv: the zoo options
     :param prog: program name in the zoo's usage and help messages
     :return: exit status (the zoo's argparse exit status for ``--help`` or bad options)
-    :raises CLIError: for an unknown script, or a mistake found by the checks of ``train``
+    :raises ConfigError: for an unknown script, or a mistake found by the checks of ``train``
     """
     if script not in SCRIPTS:
-        raise CLIError(f"unknown zoo script {script!r}; choose one of {', '.join(SCRIPTS)}")
+        raise ConfigError(f"unknown zoo script {script!r}; choose one of {', '.join(SCRIPTS)}")
     from sb3_trpo_replay.zoo import register
 
     try:
         register()
     except ImportError as error:
-        raise CLIError(str(error)) from error
+        raise ConfigError(str(error)) from error
 
     argv = zoo_argv(script, argv)
     figures_folder = None
@@ -319,7 +336,7 @@ def run_zoo_script(script: str, argv: Sequence[str], prog: str | None = None) ->
 
     entry_point = _entry_point(script)
     saved_argv = sys.argv
-    sys.argv = [prog or f"{_prog_name()} zoo {script}", *argv]
+    sys.argv = [prog or f"{prog_name()} zoo {script}", *argv]
     try:
         entry_point()
     except SystemExit as exit_:
@@ -331,15 +348,6 @@ def run_zoo_script(script: str, argv: Sequence[str], prog: str | None = None) ->
         for path in _save_open_figures(figures_folder):
             print(f"Saved {path}")
     return 0
-
-
-def _prog_name() -> str:
-    """
-    :return: the program name for usage messages (``python -m sb3_trpo_replay`` or the script's name)
-    """
-    from sb3_trpo_replay.cli import _prog_name as cli_prog_name
-
-    return cli_prog_name()
 
 
 # ---------------------------------------------------------------------------------------------
@@ -386,7 +394,7 @@ def run_zoo(args: argparse.Namespace) -> int:
     :return: exit status
     """
     extra_args: list[str] = list(getattr(args, "extra_args", []))
-    prog = f"{_prog_name()} zoo"
+    prog = f"{prog_name()} zoo"
     if args.script is None or args.script in ("help", "-h", "--help"):
         wants_help = args.script is not None or any(arg in ("-h", "--help") for arg in extra_args)
         print(_zoo_usage(prog), file=sys.stdout if wants_help else sys.stderr)
@@ -425,9 +433,13 @@ def _newest_run_dir(argv: Sequence[str]) -> Path | None:
     known = _parse_train_options(argv)
     if known is None or known.help or known.optimize_hyperparameters or known.uuid:
         return None
-    env_name = env_name_for_paths(known.env)
+    from huggingface_sb3 import EnvironmentName
+    from rl_zoo3.utils import get_latest_run_id
+
+    # The zoo's own functions, so that this is the folder the zoo chose
+    env_name = EnvironmentName(known.env)
     log_path = Path(known.log_folder) / known.algo
-    run_id = get_latest_run_id(log_path, env_name)
+    run_id = get_latest_run_id(str(log_path), env_name)
     return log_path / f"{env_name}_{run_id}" if run_id > 0 else None
 
 
@@ -441,10 +453,10 @@ def run_train(args: argparse.Namespace) -> int:
     argv = train_argv(getattr(args, "extra_args", []))
     if any(arg in ("-h", "--help") for arg in argv):
         print(
-            f"{_prog_name()} train = {_prog_name()} zoo train {' '.join(TRAIN_DEFAULTS)} -P [options below]\n"
+            f"{prog_name()} train = {prog_name()} zoo train {' '.join(TRAIN_DEFAULTS)} -P [options below]\n"
             "(--no-progress-bar drops -P; a learning_curve.png is written in the run folder). Options of rl_zoo3 train:\n"
         )
-    status = run_zoo_script("train", argv, prog=f"{_prog_name()} train")
+    status = run_zoo_script("train", argv, prog=f"{prog_name()} train")
     if status != 0:
         return status
     run_dir = _newest_run_dir(zoo_argv("train", argv))
