@@ -38,7 +38,9 @@ variants:
       min_segment_ess: 0.0
       kfac_kwargs: {kl_clip: 0.01, momentum: 0.9}
       policy_kwargs: {min_std: 0.2, max_std: 5.0, std_parametrization: sigmoid}
-    # Off-policy corrections of the replayed segments (issue 11), screened in the `tuning` suite.
+    # Off-policy corrections of the replayed segments (issue 11), screened in the `tuning` suite. Each variant
+    # overrides the trpo_replay.yml entry, whose MuJoCo entries are the paper's set today: if they change, the
+    # variants must spell out what they relied on (the runs' fingerprints would flag them stale otherwise).
     # Each name lists its changes from the paper: trunc = truncated importance weights min(1, pi/mu) on the
     # score function, logstd = clamped log-std head (not absorbing at the floor), rs = reward scaling,
     # vt = V-trace targets and advantages, geppo = GePPO's clipped surrogate, mr = K-FAC momentum reset each
@@ -134,6 +136,46 @@ variants:
       scale_rewards: true
       kfac_kwargs: {kl_clip: 0.03}
       policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
+    # on top of the state-independent std (the best so far on Walker2d at 300k)
+    trunc_logstd_rs_vt_kl3_sistd_rs1:
+      replay_segments: 1
+      importance_weighting: truncated
+      advantage_estimator: vtrace
+      scale_rewards: true
+      kfac_kwargs: {kl_clip: 0.03}
+      policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
+    geppo_logstd_rs_vt_kl3_sistd:
+      importance_weighting: clip
+      advantage_estimator: vtrace
+      scale_rewards: true
+      kfac_kwargs: {kl_clip: 0.03}
+      policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
+    trunc_logstd_rs_vt_kl3_sistd_lin:
+      learning_rate: lin_1e-2
+      importance_weighting: truncated
+      advantage_estimator: vtrace
+      scale_rewards: true
+      kfac_kwargs: {kl_clip: 0.03}
+      policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
+    logstd_rs_vt_kl3_sistd:  # without the truncated weights
+      importance_weighting: none
+      advantage_estimator: vtrace
+      scale_rewards: true
+      kfac_kwargs: {kl_clip: 0.03}
+      policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
+    trunc_logstd_rs_kl3_sistd:  # without V-trace
+      importance_weighting: truncated
+      advantage_estimator: gae
+      scale_rewards: true
+      kfac_kwargs: {kl_clip: 0.03}
+      policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
+    trunc_logstd_rs_vt_kl3_sistd_mr:
+      importance_weighting: truncated
+      advantage_estimator: vtrace
+      scale_rewards: true
+      reset_momentum: true
+      kfac_kwargs: {kl_clip: 0.03}
+      policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
     # beh = the barrier on KL(behaviour_k || pi) of every stored segment, radius kl_radius * (age + 1)
     trunc_logstd_rs_vt_kl3_beh:
       importance_weighting: truncated
@@ -187,6 +229,12 @@ suites:
       - trpo_replay-paper
       - trpo_replay-trunc_logstd_rs_vt_lr3_kl3
       - trpo_replay-trunc_logstd_rs_vt_kl3_sistd
+      - trpo_replay-trunc_logstd_rs_vt_kl3_sistd_rs1
+      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd
+      - trpo_replay-trunc_logstd_rs_vt_kl3_sistd_lin
+      - trpo_replay-logstd_rs_vt_kl3_sistd
+      - trpo_replay-trunc_logstd_rs_kl3_sistd
+      - trpo_replay-trunc_logstd_rs_vt_kl3_sistd_mr
       - trpo_replay-trunc_logstd_rs_vt_kl3_rs1
       - trpo_replay-geppo_logstd_rs_vt_kl3
       - trpo_replay-trunc_logstd_rs_vt_kl3_lin
