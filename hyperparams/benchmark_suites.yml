@@ -250,6 +250,19 @@ suites:
       - trpo_replay-trunc_logstd_rs_vt_mr
     reference: trpo_replay-paper
 
+  tuning1m:
+    description: >-
+      the best screened candidates at 1M steps on 3 tuning seeds (>= 100), against the paper's set; the one set
+      chosen here is the one run on the evaluation seeds
+    n_timesteps: !!float 1e6
+    seeds: [101, 102, 103]
+    envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5]
+    algos:
+      - trpo_replay-trunc_logstd_rs_vt_kl3_sistd
+      - trpo_replay-paper
+      - trpo_replay-trunc_logstd_rs_vt_kl3
+    reference: trpo_replay-paper
+
   smoke:
     description: a quick check of the whole pipeline (a few thousand steps; the numbers mean nothing)
     n_timesteps: 3000
