@@ -88,21 +88,3 @@ LunarLander-v3:
 LunarLanderContinuous-v3:
   <<: *paper
   n_timesteps: !!float 1e6
-
-# Atari (the `atari` extra: `pip install -c constraints.txt -e ".[atari]"`; ale-py ships the ROMs), every
-# NoFrameskip-v4 / ALE game: wrapped as RL-Zoo's own `atari` entries wrap them (AtariWrapper, 4 stacked frames,
-# CnnPolicy), with the paper's policy settings; 8 envs x 125 steps keep the paper's 1000 steps per segment.
-# Not tuned, and no benchmark yet. The critic takes 10 minibatch steps of 250 per iteration instead of 100 of
-# 1000: with the paper's, NatureCNN made 2000 steps of Breakout take 10 minutes on one CPU core.
-atari:
-  <<: *paper
-  env_wrapper:
-    - stable_baselines3.common.atari_wrappers.AtariWrapper
-  frame_stack: 4
-  policy: 'CnnPolicy'
-  n_envs: 8
-  n_steps: 125
-  n_timesteps: !!float 1e7
-  n_vf_updates: 10
-  vf_batch_size: 250
-  policy_kwargs: "dict(normalize_observations=False)"
