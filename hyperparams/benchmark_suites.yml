@@ -259,6 +259,7 @@ suites:
     envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5]
     algos:
       - trpo_replay-trunc_logstd_rs_vt_kl3_sistd
+      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd
       - trpo_replay-paper
       - trpo_replay-trunc_logstd_rs_vt_kl3
     reference: trpo_replay-paper
