@@ -252,17 +252,17 @@ suites:
 
   tuning1m:
     description: >-
-      the best screened candidates at 1M steps on 3 tuning seeds (>= 100), against the paper's set; the one set
-      chosen here is the one run on the evaluation seeds
+      the best screened candidates at 1M steps on 3 tuning seeds (>= 100); the one set chosen here is the one
+      run on the evaluation seeds
     n_timesteps: !!float 1e6
     seeds: [101, 102, 103]
     envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5]
     algos:
+      # the two best of the 300k screen (mean over its 6 runs of return / yardstick); the paper's set at 1M is in
+      # `core` (evaluation seeds), so it is not rerun here, and the state-dependent std lost the screen on Walker2d
       - trpo_replay-trunc_logstd_rs_vt_kl3_sistd
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd
-      - trpo_replay-paper
-      - trpo_replay-trunc_logstd_rs_vt_kl3
-    reference: trpo_replay-paper
+    reference: trpo_replay-trunc_logstd_rs_vt_kl3_sistd
 
   smoke:
     description: a quick check of the whole pipeline (a few thousand steps; the numbers mean nothing)
