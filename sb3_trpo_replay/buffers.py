@@ -355,13 +355,21 @@ class MultiPolicyRolloutBuffer(BaseBuffer):
         One pass over every stored transition in random order, in minibatches of ``batch_size`` (all at once
         if ``None``), across segments. Call :meth:`compute_returns_and_advantage` first.
         """
+        for index in self.minibatch_indices(batch_size):
+            yield self._get_samples(index)
+
+    def minibatch_indices(self, batch_size: int | None = None) -> Generator[th.Tensor, None, None]:
+        """
+        The minibatches of :meth:`get` as indices into :meth:`all_samples` (the same draws of numpy's global
+        random generator), for a caller that needs only some of the fields.
+        """
         if self._flat is None:
             raise RuntimeError("call compute_returns_and_advantage() after the last change of the buffer")
         n_total = self.n_samples
         indices = np.random.permutation(n_total)
         batch_size = n_total if batch_size is None else batch_size
         for start in range(0, n_total, batch_size):
-            yield self._get_samples(indices[start : start + batch_size])
+            yield th.as_tensor(indices[start : start + batch_size], device=self.device)
 
     def all_samples(self) -> MultiPolicyRolloutBufferSamples:
         """Every stored transition, oldest segment first (no copy of the cached tensors)."""
@@ -369,7 +377,7 @@ class MultiPolicyRolloutBuffer(BaseBuffer):
             raise RuntimeError("call compute_returns_and_advantage() after the last change of the buffer")
         return MultiPolicyRolloutBufferSamples(**self._flat)
 
-    def _get_samples(self, batch_inds: np.ndarray, env: Any = None) -> MultiPolicyRolloutBufferSamples:  # type: ignore[override]
+    def _get_samples(self, batch_inds: np.ndarray | th.Tensor, env: Any = None) -> MultiPolicyRolloutBufferSamples:  # type: ignore[override]
         index = th.as_tensor(batch_inds, device=self.device)
         assert self._flat is not None
         return MultiPolicyRolloutBufferSamples(**{key: _map(lambda x: x[index], value) for key, value in self._flat.items()})

@@ -1,6 +1,7 @@
 """TRPO with replay buffers (Kangin & Pugeault, "On-Policy Trust Region Policy Optimisation with Replay Buffers")."""
 
 import io
+import math
 import pathlib
 import warnings
 import zipfile
@@ -567,27 +568,39 @@ class TRPOReplay(OnPolicyAlgorithm):
         return self.policy.get_distribution(observations).log_prob(actions)
 
     def _fit_critic(self) -> list[float]:
-        """Adam on the squared error to the TD(lambda) targets, minibatches drawn across all segments."""
+        """
+        Adam on the squared error to the TD(lambda) targets, minibatches drawn across all segments (those of
+        ``rollout_buffer.get(vf_batch_size)``, passes repeated as needed; only the observations and the targets
+        are gathered).
+        """
+        data = self.rollout_buffer.all_samples()
+        observations, returns = data.observations, data.returns
         value_losses = []
-        minibatches = self._cycle_minibatches(self.vf_batch_size)
+        minibatches = self._cycle_minibatch_indices(self.vf_batch_size)
         for _ in range(self.n_vf_updates):
-            batch = next(minibatches)
-            values = self.policy.predict_values(batch.observations).flatten()
-            value_loss = F.mse_loss(values, batch.returns)
-            if not th.isfinite(value_loss):
+            index = next(minibatches)
+            batch_observations = (
+                {key: obs[index] for key, obs in observations.items()}
+                if isinstance(observations, dict)
+                else observations[index]
+            )
+            values = self.policy.predict_values(batch_observations).flatten()
+            value_loss = F.mse_loss(values, returns[index])
+            loss = value_loss.item()
+            if not math.isfinite(loss):
                 raise RuntimeError(
-                    f"Non-finite critic loss ({value_loss.item()}): the critic or its targets are not finite. "
+                    f"Non-finite critic loss ({loss}): the critic or its targets are not finite. "
                     "The critic was not updated; check reward scale (e.g. VecNormalize(norm_reward=True))."
                 )
             self.policy.optimizer.zero_grad()
             value_loss.backward()
             self.policy.optimizer.step()
-            value_losses.append(value_loss.item())
+            value_losses.append(loss)
         return value_losses
 
-    def _cycle_minibatches(self, batch_size: int) -> Iterator[MultiPolicyRolloutBufferSamples]:
+    def _cycle_minibatch_indices(self, batch_size: int) -> Iterator[th.Tensor]:
         while True:
-            yield from self.rollout_buffer.get(batch_size)
+            yield from self.rollout_buffer.minibatch_indices(batch_size)
 
     def _update_policy(self, data: MultiPolicyRolloutBufferSamples) -> dict[str, float]:
         observations, actions = data.observations, data.actions
