@@ -355,3 +355,23 @@ def test_gpu_device_warns_like_sb3_for_mlp_policies(monkeypatch):
     monkeypatch.setattr(TRPOReplayPolicy, "to", lambda self, device: self)
     with pytest.warns(UserWarning, match="primarily intended to run on the CPU"):
         model._setup_model()
+
+
+def test_two_envs_in_subprocesses_make_segments_of_n_steps_per_env():
+    """``n_envs=2, n_steps=50`` with ``SubprocVecEnv``: segments of 100 transitions, the same training as in one
+    process (the envs and the agent draw the same random numbers wherever the envs step)."""
+
+    def train(vec_env_cls):
+        env = make_vec_env("Pendulum-v1", n_envs=2, seed=4, vec_env_cls=vec_env_cls)
+        model = TRPOReplay("MlpPolicy", env, n_steps=50, n_vf_updates=2, vf_batch_size=64, n_policy_updates=2, seed=4)
+        model.learn(400)
+        env.close()
+        return model
+
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    subproc, dummy = train(SubprocVecEnv), train(DummyVecEnv)
+    assert subproc.num_timesteps == 400 and subproc.rollout_buffer.n_segments == 3
+    assert subproc.rollout_buffer.n_samples == 300 and subproc.rollout_buffer.n_envs == 2
+    subproc_state, dummy_state = subproc.policy.state_dict(), dummy.policy.state_dict()
+    assert all(th.equal(subproc_state[key], dummy_state[key]) for key in dummy_state)

@@ -80,7 +80,11 @@ DEFAULT_SETTINGS: dict[str, Any] = {
     "verbose": 0,
     # Save the trained agent (model.zip, plus vecnormalize.pkl for VecNormalize baselines)
     "save_model": True,
+    # VecEnv class of the training envs, as RL-Zoo's `--vec-env`: "dummy" (one process) or "subproc"
+    "vec_env": "dummy",
 }
+#: Values of the ``vec_env`` setting
+VEC_ENVS = ("dummy", "subproc")
 #: Keys of a suite besides the settings
 SUITE_KEYS = ("description", "n_timesteps", "seeds", "envs", "algos", "reference")
 #: Keys of a mapping entry of ``algos``
@@ -132,6 +136,7 @@ class RunSpec:
     :param device: torch device
     :param verbose: verbosity of the algorithm
     :param save_model: save the trained agent in the run folder
+    :param vec_env: ``"dummy"`` or ``"subproc"``: the training envs' VecEnv class (RL-Zoo's ``--vec-env``)
     """
 
     suite: str
@@ -150,6 +155,7 @@ class RunSpec:
     device: str = DEFAULT_SETTINGS["device"]
     verbose: int = DEFAULT_SETTINGS["verbose"]
     save_model: bool = DEFAULT_SETTINGS["save_model"]
+    vec_env: str = DEFAULT_SETTINGS["vec_env"]
 
     @property
     def label(self) -> str:
@@ -193,8 +199,15 @@ class RunSpec:
         :return: a hash of what determines the run's results (the spec without ``hyperparams_file``, a path, and
             ``verbose``), stored in its summary to detect results of another configuration
         """
-        data = {key: value for key, value in self.to_dict().items() if key not in ("hyperparams_file", "verbose")}
+        data = {key: value for key, value in self._identity().items() if key not in ("hyperparams_file", "verbose")}
         return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
+
+    def _identity(self) -> dict[str, Any]:
+        """:meth:`to_dict` without settings at a default that runs made before the setting existed had"""
+        data = self.to_dict()
+        if data["vec_env"] == "dummy":
+            del data["vec_env"]
+        return data
 
     def training_key(self) -> str:
         """
@@ -207,7 +220,7 @@ class RunSpec:
         """
         data = {
             key: value
-            for key, value in self.to_dict().items()
+            for key, value in self._identity().items()
             if key not in ("suite", "variant", "hyperparams_file", "verbose")
         }
         if data["hyperparams"] is not None and data["overrides"]:
@@ -290,6 +303,9 @@ def _settings(raw: dict[str, Any], where: str) -> dict[str, Any]:
         elif key == "save_model":
             if not isinstance(value, bool):
                 raise ConfigError(f"{where}: save_model must be true or false, got {value!r}")
+        elif key == "vec_env":
+            if value not in VEC_ENVS:
+                raise ConfigError(f"{where}: vec_env must be one of {', '.join(VEC_ENVS)}, got {value!r}")
         else:
             value = str(value)
         settings[key] = value
@@ -322,7 +338,7 @@ def _check_env_ids(env_ids: list[str], where: str) -> list[str]:
     return list(env_ids)
 
 
-def _trpo_replay_entry(env_id: str, cache: dict[str, Any]) -> tuple[dict[str, Any], str]:
+def trpo_replay_entry(env_id: str, cache: dict[str, Any]) -> tuple[dict[str, Any], str]:
     """
     :param env_id: the task
     :param cache: loaded hyper-parameter file (filled on first use)
@@ -365,7 +381,7 @@ def _make_runs(
         for env_id in env_ids:
             hyperparams = hyperparams_file = None
             if algo == ALGO_NAME:
-                hyperparams, hyperparams_file = _trpo_replay_entry(env_id, cache)
+                hyperparams, hyperparams_file = trpo_replay_entry(env_id, cache)
             for seed in seeds:
                 run = RunSpec(
                     suite=suite_name,

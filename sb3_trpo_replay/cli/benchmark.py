@@ -5,7 +5,9 @@
   ``hyperparams/benchmark_suites.yml`` (``--algo/--env/--seeds`` then select a part of it), or the runs named
   by ``--algo ... --env ... --seeds ... --n-timesteps N`` without ``--suite``;
 - ``benchmark report [--results DIR] [--out docs/benchmarks]`` writes the tables and plots;
-- ``benchmark list`` shows the suites and how far each one is in the results folder.
+- ``benchmark list`` shows the suites and how far each one is in the results folder;
+- ``benchmark speed [--env ...] [--cases ...] [-n 50000] [--repeats 3]`` measures training throughput side by side
+  (``docs/benchmarks/speed.md``).
 """
 
 from __future__ import annotations
@@ -21,8 +23,10 @@ __all__ = ["BENCHMARK", "DEFAULT_RESULTS_DIR", "add_benchmark_arguments", "run_b
 
 #: Default results folder (ignored by git, as all of ``logs/``)
 DEFAULT_RESULTS_DIR = Path("logs") / "benchmark"
-#: Default output folder of ``report``
+#: Default output folder of ``report`` and ``speed``
 DEFAULT_REPORT_DIR = Path("docs") / "benchmarks"
+#: Tasks of ``speed``
+DEFAULT_SPEED_ENVS = ("Hopper-v5", "Walker2d-v5", "HalfCheetah-v5")
 
 
 def _budget(text: str) -> int:
@@ -101,6 +105,24 @@ def add_benchmark_arguments(parser: argparse.ArgumentParser) -> None:
     listing = actions.add_parser("list", help="list the suites and their progress in the results folder")
     _add_common(listing)
     listing.set_defaults(_benchmark=_list)
+
+    speed = actions.add_parser(
+        "speed",
+        help="training steps/s of trpo_replay, trpo and ppo, measured side by side on one core",
+        description="Train every case for a short budget in a fresh process pinned to one core (two for "
+        "-subproc), interleaved, and write OUT/speed.md and OUT/speed.json: medians and same-repetition ratios.",
+    )
+    speed.add_argument(
+        "--env", nargs="+", default=list(DEFAULT_SPEED_ENVS), metavar="ENV", help="tasks (Hopper, Walker2d, HalfCheetah v5)"
+    )
+    speed.add_argument(
+        "--cases", nargs="+", default=None, metavar="CASE", help="cases to measure (default: all; see the report)"
+    )
+    speed.add_argument("-n", "--n-timesteps", type=_budget, default=50_000, help="steps per measurement (50000)")
+    speed.add_argument("--repeats", type=int, default=3, help="repetitions of every case (3)")
+    speed.add_argument("--seed", type=int, default=0, help="seed of the first repetition (then +1 each)")
+    speed.add_argument("--out", type=Path, default=DEFAULT_REPORT_DIR, help=f"output folder ({DEFAULT_REPORT_DIR})")
+    speed.set_defaults(_benchmark=_speed)
 
 
 def _load_suite(args: argparse.Namespace):  # type: ignore[no-untyped-def]
@@ -222,6 +244,29 @@ def _list(args: argparse.Namespace) -> int:
     return 0
 
 
+def _speed(args: argparse.Namespace) -> int:
+    from sb3_trpo_replay.benchmark.speed import DEFAULT_CASES, run_speed_benchmark
+
+    names = args.cases or list(DEFAULT_CASES)
+    unknown = [name for name in names if name not in DEFAULT_CASES]
+    if unknown:
+        raise ConfigError(f"unknown speed case(s) {', '.join(unknown)}; known: {', '.join(DEFAULT_CASES)}")
+    if args.repeats < 1:
+        raise ConfigError(f"--repeats must be at least 1, got {args.repeats}")
+    command = " ".join(["python -m sb3_trpo_replay", *sys.argv[1:]]) if sys.argv[1:2] == ["benchmark"] else None
+    run_speed_benchmark(
+        args.env,
+        [DEFAULT_CASES[name] for name in dict.fromkeys(names)],
+        args.n_timesteps,
+        args.repeats,
+        args.out,
+        seed=args.seed,
+        command=command,
+    )
+    print(f"wrote {args.out / 'speed.md'} and {args.out / 'speed.json'}")
+    return 0
+
+
 def run_benchmark(args: argparse.Namespace) -> int:
     """
     Run ``benchmark ACTION``.
@@ -231,7 +276,7 @@ def run_benchmark(args: argparse.Namespace) -> int:
     """
     action = getattr(args, "_benchmark", None)
     if action is None:
-        raise ConfigError("choose an action: run, report or list (see --help)")
+        raise ConfigError("choose an action: run, report, list or speed (see --help)")
     return int(action(args))
 
 
