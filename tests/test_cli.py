@@ -309,7 +309,18 @@ def test_train_end_to_end(tmp_path: Path) -> None:
     assert gym.spaces.Discrete(2).contains(int(action))
 
 
-@pytest.mark.parametrize("command", [["--help"], ["benchmark", "--help"], ["benchmark", "run", "--help"], ["zoo", "--help"]])
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["--help"],
+        ["benchmark", "--help"],
+        ["benchmark", "run", "--help"],
+        ["benchmark", "speed", "--help"],
+        ["zoo", "--help"],
+        ["train", "--help"],
+        ["resume", "--help"],
+    ],
+)
 def test_help_imports_no_torch(command: list[str]) -> None:
     """The package's names load on first use (PEP 562): asking for help loads no ML library."""
     probe = (

@@ -443,6 +443,31 @@ def _newest_run_dir(argv: Sequence[str]) -> Path | None:
     return log_path / f"{env_name}_{run_id}" if run_id > 0 else None
 
 
+def _train_usage(prog: str) -> str:
+    """:return: the help text of ``train``"""
+    return "\n".join(
+        [
+            f"usage: {prog} train [--no-progress-bar] [rl_zoo3 train options]",
+            "",
+            "Train with RL-Zoo's train script, then write learning_curve.png in the run folder:",
+            f"  {prog} zoo train {' '.join(TRAIN_DEFAULTS)} -P [options]",
+            "The defaults can be overridden; --no-progress-bar drops -P.",
+            "",
+            "Common options (all of rl_zoo3 train's are accepted):",
+            "  --env ENV_ID            task (an entry of hyperparams/trpo_replay.yml, e.g. Walker2d-v5)",
+            "  -n N                    training steps (default: the entry's n_timesteps)",
+            "  --seed S                seed (default 0)",
+            "  -f LOG_FOLDER           log folder (default logs)",
+            "  --hyperparams K:V ...   override entries of the hyper-parameter file",
+            "  -conf FILE              another hyper-parameter file (default hyperparams/trpo_replay.yml)",
+            "  --vec-env subproc       training envs in subprocesses (with n_envs > 1)",
+            "  --save-freq N           checkpoints every N steps (resume them with `resume`)",
+            "",
+            f"`{prog} zoo train --help` lists every option (RL-Zoo's own list). See docs/zoo.md.",
+        ]
+    )
+
+
 def run_train(args: argparse.Namespace) -> int:
     """
     The ``train`` command: ``zoo train`` with :data:`TRAIN_DEFAULTS` (and ``-P``), then the learning curve.
@@ -452,10 +477,9 @@ def run_train(args: argparse.Namespace) -> int:
     """
     argv = train_argv(getattr(args, "extra_args", []))
     if any(arg in ("-h", "--help") for arg in argv):
-        print(
-            f"{prog_name()} train = {prog_name()} zoo train {' '.join(TRAIN_DEFAULTS)} -P [options below]\n"
-            "(--no-progress-bar drops -P; a learning_curve.png is written in the run folder). Options of rl_zoo3 train:\n"
-        )
+        # Our own help, without RL-Zoo's option list: that one needs rl_zoo3 and torch (`zoo train --help`)
+        print(_train_usage(prog_name()))
+        return 0
     status = run_zoo_script("train", argv, prog=f"{prog_name()} train")
     if status != 0:
         return status
