@@ -88,3 +88,33 @@ LunarLander-v3:
 LunarLanderContinuous-v3:
   <<: *paper
   n_timesteps: !!float 1e6
+
+# MinAtar (the `minatar` extra: `pip install -c constraints.txt -e ".[minatar]"`): five Atari games on 10x10
+# images, cheap on a CPU; not part of the paper's benchmark. The tasks are registered by importing
+# sb3_trpo_replay.minatar (`zoo`, `train` and the benchmark do it). MinAtarImage makes the boolean grid an SB3
+# image (uint8, channel-first), MinAtarCNN is MinAtar's network (SB3's NatureCNN needs 36x36 images).
+# The paper's step sizes and trust region; fewer passes over the 3 segments than the paper's MuJoCo set
+# because each pass is a CNN forward and backward over 3000 images (10 policy steps and 100 critic minibatches
+# of 1000 would make a step of the env cost ~50 image passes): 5 policy steps, 20 critic minibatches of 250.
+MinAtar/Breakout-v1: &minatar
+  n_timesteps: !!float 5e5
+  policy: 'CnnPolicy'
+  env_wrapper:
+    - sb3_trpo_replay.minatar.MinAtarImage
+  n_envs: 4
+  n_steps: 250                     # 4 envs x 250 = the paper's 1000 steps per segment
+  replay_segments: 3
+  learning_rate: !!float 1e-2
+  n_policy_updates: 5
+  kl_radius: 0.1
+  barrier_coef: 100.0
+  gamma: 0.99
+  gae_lambda: 0.97
+  vf_learning_rate: !!float 1e-3
+  n_vf_updates: 20
+  vf_batch_size: 250
+  # RL-Zoo evaluates this string in its own module: __import__ names the class without any registration
+  policy_kwargs: "dict(features_extractor_class=__import__('sb3_trpo_replay.minatar', fromlist=['MinAtarCNN']).MinAtarCNN)"
+
+MinAtar/SpaceInvaders-v1:
+  <<: *minatar

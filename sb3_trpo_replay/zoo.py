@@ -10,7 +10,10 @@ points (``rl_zoo3.train.train``, ``rl_zoo3.enjoy.enjoy``, ``rl_zoo3/record_video
 - ``rl_zoo3.hyperparams_opt.HYPERPARAMS_SAMPLER["trpo_replay"]``: :func:`sample_trpo_replay_params`,
   the Optuna search space of ``-optimize``,
 - ``rl_zoo3.hyperparams_opt.HYPERPARAMS_CONVERTER["trpo_replay"]``: :func:`convert_trpo_replay_params`,
-  which turns a stored trial's parameters back into hyperparameters (``--trial-id``).
+  which turns a stored trial's parameters back into hyperparameters (``--trial-id``);
+
+and registers the MinAtar tasks in Gymnasium when the ``minatar`` package is installed
+(:func:`sb3_trpo_replay.minatar.register_minatar_envs`).
 
 Nothing else of the zoo is changed: its other algorithms keep their classes, samplers and converters.
 The command line around it (``python -m sb3_trpo_replay zoo ...``) is :mod:`sb3_trpo_replay.cli.zoo`.
@@ -285,6 +288,10 @@ def register(name: str = ALGO_NAME) -> None:
     # The zoo's --save-freq: full checkpoints (exact resume) for TRPOReplay, SB3's for every other algorithm
     exp_manager.CheckpointCallback = DispatchingCheckpointCallback  # type: ignore[misc, assignment]
     utils.ALGOS[name] = ZooTRPOReplay
+    # The MinAtar tasks of hyperparams/trpo_replay.yml (registered only when the `minatar` package is installed)
+    from sb3_trpo_replay.minatar import register_minatar_envs
+
+    register_minatar_envs()
     hyperparams_opt.HYPERPARAMS_SAMPLER[name] = sample_trpo_replay_params
     hyperparams_opt.HYPERPARAMS_CONVERTER[name] = convert_trpo_replay_params
 

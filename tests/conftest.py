@@ -21,6 +21,8 @@ import pytest
 REPO_ROOT = Path(__file__).resolve().parent.parent
 HYPERPARAMS_FILE = REPO_ROOT / "hyperparams" / "trpo_replay.yml"
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+#: Entries of the hyperparameter file for MinAtar image tasks (the `minatar` extra)
+MINATAR_ENVS = ["MinAtar/Breakout-v1", "MinAtar/SpaceInvaders-v1"]
 
 #: Constructor arguments of TRPOReplay that the hyperparameter file may use (from the paper's settings)
 DOCUMENTED_KWARGS = {

@@ -17,6 +17,7 @@ import yaml
 from conftest import (
     DOCUMENTED_KWARGS,
     HYPERPARAMS_FILE,
+    MINATAR_ENVS,
     MUJOCO_ENVS,
     PNG_SIGNATURE,
     subprocess_env,
@@ -52,7 +53,14 @@ def test_hyperparams_file_entries() -> None:
         raw = yaml.safe_load(file)
     assert isinstance(raw, dict)
     entries = load_hyperparams_file(HYPERPARAMS_FILE)
-    assert set(entries) == {*MUJOCO_ENVS, "Pendulum-v1", "CartPole-v1", "LunarLander-v3", "LunarLanderContinuous-v3"}
+    assert set(entries) == {
+        *MUJOCO_ENVS,
+        "Pendulum-v1",
+        "CartPole-v1",
+        "LunarLander-v3",
+        "LunarLanderContinuous-v3",
+        *MINATAR_ENVS,
+    }
 
     for env_id in MUJOCO_ENVS:
         # One set of hyper-parameters for every task (the paper's), 1M steps
@@ -67,16 +75,19 @@ def test_hyperparams_file_entries() -> None:
 @pytest.mark.parametrize("env_id", sorted(load_hyperparams_file(HYPERPARAMS_FILE)))
 def test_hyperparams_entry_is_valid(env_id: str) -> None:
     entry = load_hyperparams_file(HYPERPARAMS_FILE)[env_id]
+    if env_id in MINATAR_ENVS:
+        pytest.importorskip("minatar")
+        import sb3_trpo_replay.minatar  # noqa: F401  (registers the MinAtar tasks)
     # The env id exists in Gymnasium's registry (MuJoCo v5 tasks are registered even without mujoco)
     assert env_id in gym.envs.registry, env_id
     gym.spec(env_id)
     # Only the zoo's keys of an algorithm's entry, and constructor arguments of TRPOReplay (`test_zoo.py` reads
     # every entry with the zoo's ExperimentManager)
-    unknown = set(entry) - {"n_timesteps", "policy", "n_envs"} - trpo_replay_kwargs()
+    unknown = set(entry) - {"n_timesteps", "policy", "n_envs", "env_wrapper"} - trpo_replay_kwargs()
     assert not unknown, f"{env_id}: unknown keys {sorted(unknown)}"
     # The zoo's VecNormalize must not be used: observations are normalised inside the policy
     assert "normalize" not in entry
-    assert entry["policy"] == "MlpPolicy"
+    assert entry["policy"] == ("CnnPolicy" if env_id in MINATAR_ENVS else "MlpPolicy")
     assert as_int("n_timesteps", entry["n_timesteps"]) > 0 and as_int("n_envs", entry.get("n_envs", 1)) >= 1
 
 

@@ -17,7 +17,7 @@ import yaml
 pytest.importorskip("rl_zoo3")
 optuna = pytest.importorskip("optuna")
 
-from conftest import HYPERPARAMS_FILE, MUJOCO_ENVS, REPO_ROOT, subprocess_env  # noqa: E402
+from conftest import HYPERPARAMS_FILE, MINATAR_ENVS, MUJOCO_ENVS, REPO_ROOT, subprocess_env  # noqa: E402
 from rl_zoo3 import hyperparams_opt, utils  # noqa: E402
 from rl_zoo3.exp_manager import ExperimentManager  # noqa: E402
 from torch import nn  # noqa: E402
@@ -141,7 +141,7 @@ def test_zoo_still_trains_its_own_algorithms(tmp_path: Path) -> None:
 def test_hyperparams_file_covers_the_tasks() -> None:
     with HYPERPARAMS_FILE.open() as file:
         entries = yaml.safe_load(file)
-    assert set(entries) == {*MUJOCO_ENVS, "Pendulum-v1", "CartPole-v1", *BOX2D_ENVS}
+    assert set(entries) == {*MUJOCO_ENVS, "Pendulum-v1", "CartPole-v1", *BOX2D_ENVS, *MINATAR_ENVS}
     defaults = inspect.signature(TRPOReplay.__init__).parameters
     for env_id in MUJOCO_ENVS:
         entry = entries[env_id]
@@ -158,12 +158,13 @@ def test_hyperparams_file_covers_the_tasks() -> None:
 
 @pytest.mark.parametrize("env_id", sorted(yaml.safe_load(HYPERPARAMS_FILE.read_text())))
 def test_hyperparams_entry_loads_with_the_zoo(env_id: str, tmp_path: Path) -> None:
+    if env_id in MINATAR_ENVS:
+        pytest.importorskip("minatar")
+    # The zoo's own reader and preprocessing, as `rl_zoo3 train --conf-file hyperparams/trpo_replay.yml` runs them
+    register()  # (registers the MinAtar tasks too)
     # The task exists in Gymnasium's registry
     assert env_id in gym.envs.registry, env_id
     gym.spec(env_id)
-
-    # The zoo's own reader and preprocessing, as `rl_zoo3 train --conf-file hyperparams/trpo_replay.yml` runs them
-    register()
     manager = ExperimentManager(
         argparse.Namespace(), ALGO_NAME, env_id, str(tmp_path / "logs"), config=str(HYPERPARAMS_FILE), verbose=0
     )
@@ -171,19 +172,27 @@ def test_hyperparams_entry_loads_with_the_zoo(env_id: str, tmp_path: Path) -> No
     assert "normalize" not in saved  # observations are normalised inside the policy
     kwargs, env_wrapper, callbacks, vec_env_wrapper = manager._preprocess_hyperparams(hyperparams)
     assert manager.normalize is False
-    assert env_wrapper is None and vec_env_wrapper is None and callbacks == []
+    assert vec_env_wrapper is None and callbacks == []
     assert manager.n_timesteps > 0
     policy_kwargs = kwargs["policy_kwargs"]
-    assert policy_kwargs["net_arch"] == {"pi": [64, 64], "vf": [64, 64]}
-    assert policy_kwargs["activation_fn"] is nn.Tanh
-    assert policy_kwargs["normalize_observations"] is True
+    if env_id in MINATAR_ENVS:
+        from sb3_trpo_replay.minatar import MinAtarCNN, MinAtarImage
+
+        assert isinstance(env_wrapper(gym.make(env_id)), MinAtarImage)  # the zoo's function applying the list
+        assert policy_kwargs == {"features_extractor_class": MinAtarCNN}
+        assert kwargs["n_steps"] * manager.n_envs == 1000  # the paper's segment
+    else:
+        assert env_wrapper is None
+        assert policy_kwargs["net_arch"] == {"pi": [64, 64], "vf": [64, 64]}
+        assert policy_kwargs["activation_fn"] is nn.Tanh
+        assert policy_kwargs["normalize_observations"] is True
     parameters = set(inspect.signature(TRPOReplay.__init__).parameters)
     assert set(kwargs) <= parameters, sorted(set(kwargs) - parameters)
 
     if env_id in BOX2D_ENVS:
         pytest.importorskip("Box2D")
     # The model builds on the task, as the zoo builds it
-    env = gym.make(env_id)
+    env = gym.make(env_id) if env_wrapper is None else env_wrapper(gym.make(env_id))
     try:
         model = ZooTRPOReplay(env=env, device="cpu", seed=0, **kwargs)
         assert model.n_steps == kwargs["n_steps"]

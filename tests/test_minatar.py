@@ -1,0 +1,89 @@
+"""MinAtar as SB3 image tasks: the observation wrapper, MinAtar's network, the registration, TRPOReplay's
+CnnPolicy on a MinAtar game (uint8 storage, save / load) and ``zoo train`` on the hyperparameter file's entry."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch as th
+from conftest import MINATAR_ENVS, REPO_ROOT, subprocess_env
+from gymnasium import spaces
+
+pytest.importorskip("minatar")
+
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.preprocessing import is_image_space
+
+from sb3_trpo_replay import TRPOReplay
+from sb3_trpo_replay.minatar import (
+    MAX_EPISODE_STEPS,
+    MinAtarCNN,
+    MinAtarImage,
+    register_minatar_envs,
+)
+
+
+def test_wrapper_makes_a_channel_first_uint8_image_of_the_grid():
+    raw = gym.make("MinAtar/Breakout-v1")
+    env = MinAtarImage(gym.make("MinAtar/Breakout-v1"))
+    assert env.observation_space == spaces.Box(0, 255, (4, 10, 10), np.uint8)
+    assert is_image_space(env.observation_space)
+    grid, _ = raw.reset(seed=3)
+    image, _ = env.reset(seed=3)
+    assert image.dtype == np.uint8 and set(np.unique(image)) <= {0, 255}
+    for channel in range(4):
+        assert np.array_equal(image[channel] == 255, grid[..., channel])
+    with pytest.raises(TypeError, match="height, width, channels"):
+        MinAtarImage(gym.make("CartPole-v1"))
+
+
+def test_minatar_cnn():
+    space = spaces.Box(0, 255, (6, 10, 10), np.uint8)
+    extractor = MinAtarCNN(space)
+    assert extractor(th.zeros(5, 6, 10, 10)).shape == (5, 128)
+    assert isinstance(extractor.cnn[0], th.nn.Conv2d) and extractor.cnn[0].kernel_size == (3, 3)
+    with pytest.raises(ValueError, match="at least 3x3"):
+        MinAtarCNN(spaces.Box(0, 255, (6, 2, 2), np.uint8))
+
+
+def test_registration_is_idempotent_with_a_time_limit():
+    assert register_minatar_envs() == []  # done at import
+    for env_id in MINATAR_ENVS:
+        assert gym.spec(env_id).max_episode_steps == MAX_EPISODE_STEPS
+    assert gym.make("MinAtar/Breakout-v1").action_space == spaces.Discrete(3)  # minimal action set
+    assert gym.make("MinAtar/Breakout-v0").action_space == spaces.Discrete(6)
+
+
+def test_trpo_replay_cnn_policy_on_minatar(tmp_path):
+    env = make_vec_env("MinAtar/SpaceInvaders-v1", n_envs=2, seed=0, wrapper_class=MinAtarImage)
+    model = TRPOReplay(
+        "CnnPolicy",
+        env,
+        n_steps=50,
+        n_vf_updates=2,
+        vf_batch_size=64,
+        n_policy_updates=2,
+        seed=0,
+        policy_kwargs=dict(features_extractor_class=MinAtarCNN),
+    )
+    model.learn(300)
+    buffer = model.rollout_buffer
+    assert buffer.observations.dtype == np.uint8 and buffer.n_segments == 3
+    obs = env.reset()
+    actions, _ = model.predict(obs, deterministic=True)
+    model.save(tmp_path / "model.zip")
+    loaded = TRPOReplay.load(tmp_path / "model.zip", device="cpu")
+    assert isinstance(loaded.policy.features_extractor, MinAtarCNN)
+    assert np.array_equal(loaded.predict(obs, deterministic=True)[0], actions)
+
+
+def test_zoo_train_on_the_minatar_entry(tmp_path):
+    command = [sys.executable, "-m", "sb3_trpo_replay", "zoo", "train", "--env", "MinAtar/Breakout-v1", "-n", "1000"]
+    command += ["-f", str(tmp_path), "--eval-freq", "-1", "--hyperparams", "n_vf_updates:2", "n_policy_updates:1"]
+    done = subprocess.run(command, cwd=REPO_ROOT, env=subprocess_env(), capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert (tmp_path / "trpo_replay" / "MinAtar-Breakout-v1_1" / "MinAtar-Breakout-v1.zip").is_file()
