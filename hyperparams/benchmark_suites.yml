@@ -300,6 +300,17 @@ suites:
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd
     reference: trpo_replay-trunc_logstd_rs_vt_kl3_sistd
 
+  pixels:
+    description: >-
+      TRPOReplay's CnnPolicy on two MinAtar games (10x10 images, discrete actions; the `minatar` extra) against
+      RL-Zoo's tuned Atari settings of PPO and A2C and sb3-contrib TRPO's defaults (the zoo has no TRPO Atari
+      entry), all with MinAtar's wrapper and network
+    n_timesteps: !!float 5e5
+    seeds: [0, 1]
+    envs: [MinAtar/Breakout-v1, MinAtar/SpaceInvaders-v1]
+    algos: [trpo_replay, ppo, a2c, trpo]
+    eval_freq: 25000
+
   smoke:
     description: a quick check of the whole pipeline (a few thousand steps; the numbers mean nothing)
     n_timesteps: 3000

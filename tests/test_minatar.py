@@ -87,3 +87,45 @@ def test_zoo_train_on_the_minatar_entry(tmp_path):
     done = subprocess.run(command, cwd=REPO_ROOT, env=subprocess_env(), capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-3000:]
     assert (tmp_path / "trpo_replay" / "MinAtar-Breakout-v1_1" / "MinAtar-Breakout-v1.zip").is_file()
+
+
+def test_baselines_get_the_zoo_atari_entry_adapted_to_minatar(tmp_path):
+    import yaml
+
+    from sb3_trpo_replay.benchmark.runner import execute_run, minatar_zoo_entry, zoo_config_file
+    from sb3_trpo_replay.benchmark.suites import make_custom_suite
+
+    atari = {
+        "env_wrapper": ["AtariWrapper"],
+        "frame_stack": 4,
+        "policy": "CnnPolicy",
+        "n_envs": 8,
+        "policy_kwargs": "dict(a=1)",
+    }
+    entry, note = minatar_zoo_entry({"atari": atari}, 1000)
+    assert "frame_stack" not in entry and entry["env_wrapper"] == ["sb3_trpo_replay.minatar.MinAtarImage"]
+    assert entry["n_envs"] == 8 and entry["n_timesteps"] == 1000 and "tuned `atari` entry" in note
+    assert entry["policy_kwargs"].startswith("dict(a=1, features_extractor_class=__import__(")
+    entry, note = minatar_zoo_entry({}, 1000)  # sb3-contrib TRPO: no Atari entry in the zoo
+    assert (
+        entry["policy"] == "CnnPolicy"
+        and "defaults" in note
+        and eval(entry["policy_kwargs"]) == {"features_extractor_class": MinAtarCNN}
+    )
+    with pytest.raises(ValueError, match="policy_kwargs"):
+        minatar_zoo_entry({"atari": {"policy_kwargs": "{'a': 1}"}}, 1000)
+
+    assert "atari" in yaml.safe_load(zoo_config_file("a2c").read_text())
+    suite = make_custom_suite(
+        "unit",
+        ["a2c"],
+        ["MinAtar/Breakout-v1"],
+        [0],
+        320,
+        {"eval_freq": 160, "n_eval_episodes": 1, "n_final_eval_episodes": 1},
+    )
+    (spec,) = suite.runs
+    summary = execute_run(spec, spec.run_dir(tmp_path))
+    assert summary["num_timesteps"] >= 320 and summary["config"]["n_envs"] == 16
+    assert summary["config"]["hyperparams_entry"] == "MinAtar/Breakout-v1"
+    assert "MinAtarCNN" in summary["config"]["hyperparams_entry_note"]

@@ -312,6 +312,39 @@ def find_zoo_entry(entries: dict[str, Any], env_id: str) -> tuple[str, str | Non
     raise KeyError(f"no RL-Zoo hyper-parameters for {env_id}")
 
 
+#: Tasks that RL-Zoo has no entries for, served by :func:`minatar_zoo_entry`
+MINATAR_PREFIX = "MinAtar/"
+#: ``policy_kwargs`` item that makes a policy use MinAtar's network (RL-Zoo evaluates the string in its module)
+MINATAR_FEATURES = "features_extractor_class=__import__('sb3_trpo_replay.minatar', fromlist=['MinAtarCNN']).MinAtarCNN"
+
+
+def minatar_zoo_entry(entries: dict[str, Any], n_timesteps: int) -> tuple[dict[str, Any], str]:
+    """
+    A baseline's entry for a MinAtar task (RL-Zoo has none): its tuned ``atari`` entry (pixels, discrete actions),
+    with :class:`~sb3_trpo_replay.minatar.MinAtarImage` in place of ``AtariWrapper``, no frame stack (MinAtar's
+    channels already show motion) and :class:`~sb3_trpo_replay.minatar.MinAtarCNN` in place of ``NatureCNN``
+    (which needs 36x36 images); the algorithm's defaults where the zoo has no ``atari`` entry either.
+
+    :param entries: the zoo's hyper-parameter file of the algorithm
+    :param n_timesteps: the budget (the entry's ``n_timesteps``)
+    :return: the entry and a note for the report
+    """
+    entry = dict(entries.get("atari") or {})
+    note = (
+        "RL-Zoo has no MinAtar entry: its tuned `atari` entry is used"
+        if entry
+        else "RL-Zoo has no MinAtar or Atari entry: the algorithm's defaults are used"
+    )
+    entry.pop("frame_stack", None)
+    entry.update(env_wrapper=["sb3_trpo_replay.minatar.MinAtarImage"], policy="CnnPolicy", n_timesteps=n_timesteps)
+    policy_kwargs = str(entry.get("policy_kwargs") or "dict()").strip()
+    if not (policy_kwargs.startswith("dict(") and policy_kwargs.endswith(")")):
+        raise ValueError(f"cannot add MinAtar's network to policy_kwargs {policy_kwargs!r}")
+    inner = policy_kwargs[len("dict(") : -1].strip()
+    entry["policy_kwargs"] = f"dict({inner + ', ' if inner else ''}{MINATAR_FEATURES})"
+    return entry, note + ", with MinAtarImage in place of AtariWrapper, no frame stack and MinAtarCNN features"
+
+
 def zoo_config_file(algo: str) -> Path:
     """
     :param algo: a zoo algorithm
@@ -340,7 +373,15 @@ def _zoo_entry(spec: RunSpec, run_dir: Path) -> tuple[Path, str, str | None, dic
     else:
         config_path = zoo_config_file(spec.algo)
     entries = yaml.safe_load(config_path.read_text()) or {}
+    minatar_note = None
+    if spec.algo != ALGO_NAME and spec.env_id.startswith(MINATAR_PREFIX) and spec.env_id not in entries:
+        entry, minatar_note = minatar_zoo_entry(entries, spec.n_timesteps)
+        config_path = run_dir / "zoo" / f"{spec.algo}.yml"
+        config_path.parent.mkdir(parents=True, exist_ok=True)
+        config_path.write_text(yaml.safe_dump({spec.env_id: entry}, sort_keys=True))
+        entries = {spec.env_id: entry}
     entry_id, entry_note = find_zoo_entry(entries, spec.env_id)
+    entry_note = minatar_note or entry_note
     custom = None
     if spec.overrides:
         merged = merge_overrides(dict(entries[entry_id]), spec.overrides)
@@ -425,6 +466,10 @@ def build_zoo_run(spec: RunSpec, run_dir: Path) -> BuiltRun:
         from sb3_trpo_replay.zoo import register
 
         register()
+    if spec.env_id.startswith(MINATAR_PREFIX):
+        from sb3_trpo_replay.minatar import register_minatar_envs
+
+        register_minatar_envs()
     config_path, entry_id, entry_note, custom = _zoo_entry(spec, run_dir)
     manager = _zoo_manager(spec, run_dir, config_path, entry_id, custom)
     setup = manager.setup_experiment()
