@@ -169,6 +169,15 @@ variants:
       scale_rewards: true
       kfac_kwargs: {kl_clip: 0.03}
       policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
+    # the critic fit is half of train()'s time (100 Adam minibatches of 1000 = 33 passes over the 3 segments):
+    # a third of it, if it learns as well, is also the throughput lever of issue 13
+    trunc_logstd_rs_vt_kl3_sistd_vf30:
+      n_vf_updates: 30
+      importance_weighting: truncated
+      advantage_estimator: vtrace
+      scale_rewards: true
+      kfac_kwargs: {kl_clip: 0.03}
+      policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
     # the rest of the ablation of trunc_logstd_rs_vt_kl3_sistd (one change removed at a time; see `ablation11`)
     trunc_logstd_vt_kl3_sistd:  # without reward scaling
       importance_weighting: truncated
@@ -265,6 +274,7 @@ suites:
       - trpo_replay-trunc_logstd_rs
       - trpo_replay-trunc_logstd
       - trpo_replay-trunc_logstd_rs_vt_mr
+      - trpo_replay-trunc_logstd_rs_vt_kl3_sistd_vf30
     reference: trpo_replay-paper
 
   ablation11:
