@@ -304,10 +304,13 @@ suites:
     seeds: [101, 102, 103]
     envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5]
     algos:
-      # the two best of the 300k screen (mean over its 6 runs of return / yardstick); the paper's set at 1M is in
+      # the best of the 300k screen (mean over its 6 runs of return / yardstick); the paper's set at 1M is in
       # `core` (evaluation seeds), so it is not rerun here, and the state-dependent std lost the screen on Walker2d
       - trpo_replay-trunc_logstd_rs_vt_kl3_sistd
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd
+      # third: level with the two in the screen's mean (1.00 against 1.01 and 0.97), and its step size decays
+      # over the whole budget, so 300k steps say little about it at 1M (added after the sweep of the two began)
+      - trpo_replay-trunc_logstd_rs_vt_kl3_sistd_lin
     reference: trpo_replay-trunc_logstd_rs_vt_kl3_sistd
 
   pixels:
