@@ -178,6 +178,15 @@ variants:
       scale_rewards: true
       kfac_kwargs: {kl_clip: 0.03}
       policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
+    # 2 envs of 500 steps (the same 1000 steps per segment): the other throughput lever (2 envs in subprocesses)
+    trunc_logstd_rs_vt_kl3_sistd_2envs:
+      n_envs: 2
+      n_steps: 500
+      importance_weighting: truncated
+      advantage_estimator: vtrace
+      scale_rewards: true
+      kfac_kwargs: {kl_clip: 0.03}
+      policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
     # the rest of the ablation of trunc_logstd_rs_vt_kl3_sistd (one change removed at a time; see `ablation11`)
     trunc_logstd_vt_kl3_sistd:  # without reward scaling
       importance_weighting: truncated
@@ -275,6 +284,7 @@ suites:
       - trpo_replay-trunc_logstd
       - trpo_replay-trunc_logstd_rs_vt_mr
       - trpo_replay-trunc_logstd_rs_vt_kl3_sistd_vf30
+      - trpo_replay-trunc_logstd_rs_vt_kl3_sistd_2envs
     reference: trpo_replay-paper
 
   ablation11:
