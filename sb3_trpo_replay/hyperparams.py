@@ -38,6 +38,19 @@ ALGO_NAME = "trpo_replay"
 HYPERPARAMS_FILE_NAME = f"{ALGO_NAME}.yml"
 
 #: Hyper-parameters given as dicts (or as Python expressions in strings) that variants merge into, key by key
+#: Keys of an RL-Zoo entry that the zoo itself uses (the rest are keyword arguments of the algorithm)
+ZOO_ENTRY_KEYS = (
+    "n_timesteps",
+    "policy",
+    "n_envs",
+    "normalize",
+    "frame_stack",
+    "env_wrapper",
+    "vec_env_wrapper",
+    "callback",
+    "monitor_kwargs",
+    "env_kwargs",
+)
 DICT_KWARGS = ("policy_kwargs", "kfac_kwargs", "env_kwargs", "normalize_kwargs", "replay_buffer_kwargs")
 
 

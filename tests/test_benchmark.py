@@ -142,6 +142,12 @@ def test_suite_errors(tmp_path):
                 "envs": ["CartPole-v1"],
                 "algos": [{"algo": "ppo", "variant": "short", "hyperparams": {"n_steps": 8}, "envs": ["Pendulum-v1"]}],
             },
+            "typo": {
+                "n_timesteps": 100,
+                "seeds": [0],
+                "envs": ["CartPole-v1"],
+                "algos": [{"algo": "trpo_replay", "variant": "t", "hyperparams": {"n_step": 8}}],
+            },
         },
     )
     with pytest.raises(ConfigError, match="unknown variant"):
@@ -152,6 +158,8 @@ def test_suite_errors(tmp_path):
         load_suite("twice", path)
     with pytest.raises(ConfigError, match="needs a `variant` name"):
         load_suite("unnamed", path)
+    with pytest.raises(ConfigError, match="trpo_replay-t: unknown hyper-parameter.s. n_step "):
+        load_suite("typo", path)  # when the suite is read, not as a TypeError inside the run
     with pytest.raises(ConfigError, match="unknown suite"):
         load_suite("missing", path)
     (run,) = load_suite("inline", path).runs

@@ -36,6 +36,7 @@ import yaml
 
 from sb3_trpo_replay.hyperparams import (
     ALGO_NAME,
+    ZOO_ENTRY_KEYS,
     ConfigError,
     as_int,
     default_hyperparams_file,
@@ -350,6 +351,20 @@ def trpo_replay_entry(env_id: str, cache: dict[str, Any]) -> tuple[dict[str, Any
     return get_env_hyperparams(cache["entries"], env_id, cache["path"]), str(cache["path"])
 
 
+def _check_trpo_replay_keys(hyperparams: dict[str, Any], label: str) -> None:
+    """A misspelt hyper-parameter fails when the suite is read, not as a ``TypeError`` inside its runs."""
+    import inspect
+
+    from sb3_trpo_replay.trpo_replay import TRPOReplay
+
+    known = set(inspect.signature(TRPOReplay.__init__).parameters) | set(ZOO_ENTRY_KEYS)
+    unknown = sorted(set(hyperparams) - known - {"self", "env", "_init_setup_model"})
+    if unknown:
+        raise ConfigError(
+            f"{label}: unknown hyper-parameter(s) {', '.join(unknown)} (neither TRPOReplay arguments nor RL-Zoo keys)"
+        )
+
+
 def _make_runs(
     suite_name: str,
     entries: list[tuple[str, str | None, dict[str, Any], list[str]]],
@@ -382,6 +397,7 @@ def _make_runs(
             hyperparams = hyperparams_file = None
             if algo == ALGO_NAME:
                 hyperparams, hyperparams_file = trpo_replay_entry(env_id, cache)
+                _check_trpo_replay_keys(merge_overrides(hyperparams, overrides), f"{algo}-{variant}" if variant else algo)
             for seed in seeds:
                 run = RunSpec(
                     suite=suite_name,
