@@ -9,6 +9,7 @@ from __future__ import annotations
 import io
 import json
 import os
+import re
 from pathlib import Path
 from typing import Any
 
@@ -158,7 +159,7 @@ def test_suite_errors(tmp_path):
         load_suite("twice", path)
     with pytest.raises(ConfigError, match="needs a `variant` name"):
         load_suite("unnamed", path)
-    with pytest.raises(ConfigError, match="trpo_replay-t: unknown hyper-parameter.s. n_step "):
+    with pytest.raises(ConfigError, match=re.escape("trpo_replay-t: unknown hyper-parameter(s) n_step ")):
         load_suite("typo", path)  # when the suite is read, not as a TypeError inside the run
     with pytest.raises(ConfigError, match="unknown suite"):
         load_suite("missing", path)
