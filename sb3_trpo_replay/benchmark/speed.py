@@ -183,6 +183,8 @@ def measure(case_data: dict[str, Any], env_id: str, n_timesteps: int, seed: int)
     if case.algo == RAW_ENV:
         return {**result, **_raw_env_rate(env_id, n_timesteps, seed)}
 
+    from stable_baselines3.common.logger import configure as configure_logger
+
     from sb3_trpo_replay.benchmark.runner import PhaseTimers, instrument
 
     with (
@@ -190,6 +192,8 @@ def measure(case_data: dict[str, Any], env_id: str, n_timesteps: int, seed: int)
         contextlib.redirect_stdout(io.StringIO()),  # RL-Zoo prints the hyper-parameters
     ):
         model, learn = _build(case, env_id, n_timesteps, seed, Path(tmp))
+        # a logger of our own: SB3's default would leave an empty SB3-* folder in the system's temporary folder
+        model.set_logger(configure_logger(tmp, [""]))
         timers = PhaseTimers()
         start = time.perf_counter()
         with instrument(model, timers):
