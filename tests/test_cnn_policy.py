@@ -119,3 +119,68 @@ def test_convolutions_preconditioned_on_request():
     model.learn(64 * 3)
     assert all("A" in model.actor_optimizer.state[conv.weight] for conv in convs)
     assert all(th.isfinite(p).all() for p in model.policy.parameters())
+
+
+class ImageAndVectorEnv(gym.Env):
+    """Dict observations with an image key and a vector key, any action space (reward: the image's mean)."""
+
+    observation_space = spaces.Dict(
+        {"img": spaces.Box(0, 255, (1, 36, 36), np.uint8), "vec": spaces.Box(-1.0, 1.0, (3,), np.float32)}
+    )
+
+    def __init__(self, action_space: spaces.Space):
+        self.action_space = action_space
+
+    def _obs(self):
+        return self.observation_space.sample()
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.observation_space.seed(seed)
+        self.t = 0
+        return self._obs(), {}
+
+    def step(self, action):
+        self.t += 1
+        obs = self._obs()
+        return obs, float(obs["img"].mean() / 255), False, self.t >= 10, {}
+
+
+@pytest.mark.parametrize(
+    "action_space",
+    [spaces.Box(-1, 1, (2,)), spaces.Discrete(3), spaces.MultiDiscrete([2, 3]), spaces.MultiBinary(3)],
+    ids=["Box", "Discrete", "MultiDiscrete", "MultiBinary"],
+)
+def test_multi_input_policy_with_an_image_key(tmp_path, action_space):
+    model = TRPOReplay("MultiInputPolicy", ImageAndVectorEnv(action_space), seed=0, **{**SMALL, "n_steps": 32})
+    model.learn(32 * 2)
+    buffer = model.rollout_buffer
+    assert buffer.observations["img"].dtype == np.uint8 and buffer.observations["vec"].dtype == np.float32
+    obs = model.env.reset()
+    expected, _ = model.predict(obs, deterministic=True)
+    model.save(tmp_path / "multi")
+    loaded = TRPOReplay.load(tmp_path / "multi", env=model.get_env())
+    np.testing.assert_array_equal(loaded.predict(obs, deterministic=True)[0], expected)
+
+
+def test_save_load_with_preconditioned_convolutions(tmp_path):
+    """The K-FAC state of the convolutions (their Kronecker factors and eigenbases) is saved and loaded."""
+    env = FakeImageEnv(screen_height=36, screen_width=36, n_channels=1, discrete=True)
+    model = TRPOReplay(
+        "CnnPolicy",
+        env,
+        seed=0,
+        kfac_kwargs=dict(precondition_conv=True),
+        policy_kwargs=dict(features_extractor_class=TinyCNN),
+        **SMALL,
+    )
+    model.learn(64 * 2)
+    conv = next(module for module in model.policy.pi_features_extractor.modules() if isinstance(module, th.nn.Conv2d))
+    state = model.actor_optimizer.state[conv.weight]
+    assert {"A", "G", "QA", "QG"} <= set(state)
+    model.save(tmp_path / "cnn")
+    loaded = TRPOReplay.load(tmp_path / "cnn", env=model.get_env())
+    loaded_conv = next(m for m in loaded.policy.pi_features_extractor.modules() if isinstance(m, th.nn.Conv2d))
+    for name in ("A", "G", "QA", "QG"):
+        assert th.equal(loaded.actor_optimizer.state[loaded_conv.weight][name], state[name])
+    loaded.learn(64, reset_num_timesteps=False)
