@@ -673,3 +673,30 @@ def test_report_marks_partial_results(tmp_path):
     assert "**Partial results: 3 of the suite's 12 runs have finished**" in (tmp_path / "out" / "fake.md").read_text()
     numbers = json.loads((tmp_path / "out" / "fake.json").read_text())
     assert (numbers["finished_runs"], numbers["planned_runs"]) == (3, 12)
+
+
+def test_a_finished_run_is_stale_when_its_training_differs(tmp_path):
+    """Stale: the hyper-parameters in effect (entry plus variant) differ, or the summary does not match its spec."""
+    from sb3_trpo_replay.benchmark.suites import Suite
+
+    def spec(entry, overrides):
+        return RunSpec("s", "trpo_replay", "v", "Pendulum-v1", 0, 100, overrides=overrides, hyperparams=entry)
+
+    made = spec({"n_steps": 100, "gamma": 0.99}, {"gamma": 0.9})
+    run_dir = made.run_dir(tmp_path)
+    run_dir.mkdir(parents=True)
+    summary = {"status": "done", "spec": made.to_dict(), "fingerprint": made.fingerprint()}
+    (run_dir / "summary.json").write_text(json.dumps(summary))
+
+    def stale(now):
+        (status,) = plan_sweep(Suite(name="s", runs=[now]), tmp_path, reuse=False)
+        assert status.state == "done"
+        return status.stale
+
+    assert not stale(made)
+    # the entry under the variant changed where the variant sets the value: the same training
+    assert not stale(spec({"n_steps": 100, "gamma": 0.95}, {"gamma": 0.9}))
+    assert stale(spec({"n_steps": 200, "gamma": 0.99}, {"gamma": 0.9}))  # changed where it does not
+    assert stale(spec({"n_steps": 100, "gamma": 0.99}, {"gamma": 0.8}))
+    (run_dir / "summary.json").write_text(json.dumps({**summary, "fingerprint": "edited"}))
+    assert stale(made)

@@ -80,7 +80,7 @@ class RunStatus:
     :param state: ``done`` (``summary.json``), ``failed`` (``FAILED.json`` of an earlier attempt), ``running``
         (in another sweep: see :func:`running_elsewhere`), ``incomplete`` (a folder without any of these:
         interrupted or killed) or ``new``
-    :param stale: ``done`` with another configuration than ``spec`` (its summary's fingerprint differs)
+    :param stale: ``done`` with another configuration than ``spec`` (see :func:`_is_stale`)
     :param reusable: not done, but this finished run's folder is the same computation (see :func:`reuse_run`)
     :param twin_of: not done, and the same computation as this earlier run of the sweep, also to run: it is
         copied from that run once it is done (see :func:`mark_twins`)
@@ -194,6 +194,21 @@ def find_reusable_runs(results_dir: str | os.PathLike[str]) -> dict[str, Path]:
     return found
 
 
+def _is_stale(summary_path: Path, spec: RunSpec) -> bool:
+    """
+    Whether a finished run is not ``spec``'s computation: its summary does not match its own spec (edited, or of
+    an older schema), or its spec's training (the hyper-parameters in effect, a variant's applied to its
+    entry's) differs from ``spec``'s. A variant that spells out what it sets stays fresh when the entry under
+    it changes elsewhere.
+    """
+    try:
+        summary = json.loads(summary_path.read_text())
+        stored = RunSpec.from_dict(summary["spec"])
+        return bool(summary.get("fingerprint") != stored.fingerprint() or stored.training_key() != spec.training_key())
+    except (OSError, ValueError, KeyError, TypeError):
+        return True
+
+
 def plan_sweep(suite: Suite, results_dir: str | os.PathLike[str], reuse: bool = True) -> list[RunStatus]:
     """
     :param suite: the suite
@@ -207,12 +222,7 @@ def plan_sweep(suite: Suite, results_dir: str | os.PathLike[str], reuse: bool = 
         run_dir = spec.run_dir(results_dir)
         summary_path = run_dir / SUMMARY_FILE
         if summary_path.is_file():
-            stale = False
-            try:
-                stale = json.loads(summary_path.read_text()).get("fingerprint") != spec.fingerprint()
-            except (OSError, ValueError):
-                stale = True
-            statuses.append(RunStatus(spec, "done", stale))
+            statuses.append(RunStatus(spec, "done", _is_stale(summary_path, spec)))
         elif (run_dir / FAILED_FILE).is_file():
             statuses.append(RunStatus(spec, "failed"))
         elif running_elsewhere(run_dir) is not None:
