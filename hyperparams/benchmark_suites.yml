@@ -187,6 +187,15 @@ variants:
       scale_rewards: true
       kfac_kwargs: {kl_clip: 0.03}
       policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
+    # twice the step size: at 1M steps on HalfCheetah the candidate moves ~0.01 nats per iteration, a tenth of
+    # kl_radius, while its std shrinks steadily (lr3_kl3 lost with the state-dependent std, not tried with this one)
+    trunc_logstd_rs_vt_kl3_sistd_lr2:
+      learning_rate: 0.02
+      importance_weighting: truncated
+      advantage_estimator: vtrace
+      scale_rewards: true
+      kfac_kwargs: {kl_clip: 0.03}
+      policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
     # the rest of the ablation of trunc_logstd_rs_vt_kl3_sistd (one change removed at a time; see `ablation11`)
     trunc_logstd_vt_kl3_sistd:  # without reward scaling
       importance_weighting: truncated
@@ -285,6 +294,7 @@ suites:
       - trpo_replay-trunc_logstd_rs_vt_mr
       - trpo_replay-trunc_logstd_rs_vt_kl3_sistd_vf30
       - trpo_replay-trunc_logstd_rs_vt_kl3_sistd_2envs
+      - trpo_replay-trunc_logstd_rs_vt_kl3_sistd_lr2
     reference: trpo_replay-paper
 
   ablation11:
