@@ -196,6 +196,36 @@ variants:
       scale_rewards: true
       kfac_kwargs: {kl_clip: 0.03}
       policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
+    # the ablation of geppo_logstd_rs_vt_kl3_sistd (the 1M leader; see `ablation11_geppo`)
+    geppo_logstd_rs_kl3_sistd:  # without V-trace
+      importance_weighting: clip
+      advantage_estimator: gae
+      scale_rewards: true
+      kfac_kwargs: {kl_clip: 0.03}
+      policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
+    geppo_logstd_vt_kl3_sistd:  # without reward scaling
+      importance_weighting: clip
+      advantage_estimator: vtrace
+      kfac_kwargs: {kl_clip: 0.03}
+      policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
+    geppo_logstd_rs_vt_sistd:  # K-FAC's KL clip at its default (0.01)
+      importance_weighting: clip
+      advantage_estimator: vtrace
+      scale_rewards: true
+      policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
+    geppo_rs_vt_kl3_sistd:  # the paper's sigmoid bound of the std
+      importance_weighting: clip
+      advantage_estimator: vtrace
+      scale_rewards: true
+      kfac_kwargs: {kl_clip: 0.03}
+      policy_kwargs: {state_dependent_std: false}
+    geppo_logstd_rs_vt_kl3_sistd_rs1:  # 1 segment (no replay)
+      replay_segments: 1
+      importance_weighting: clip
+      advantage_estimator: vtrace
+      scale_rewards: true
+      kfac_kwargs: {kl_clip: 0.03}
+      policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
     # the rest of the ablation of trunc_logstd_rs_vt_kl3_sistd (one change removed at a time; see `ablation11`)
     trunc_logstd_vt_kl3_sistd:  # without reward scaling
       importance_weighting: truncated
@@ -315,6 +345,26 @@ suites:
       - trpo_replay-trunc_logstd_rs_vt_kl3_sistd_rs1  # - replay (1 segment)
       - trpo_replay-paper                           # everything removed
     reference: trpo_replay-trunc_logstd_rs_vt_kl3_sistd
+
+  ablation11_geppo:
+    description: >-
+      the 1M leader geppo_logstd_rs_vt_kl3_sistd minus one change at a time (300k steps, tuning seeds; runs that
+      are the same computation as a `tuning` run are copied from it)
+    n_timesteps: !!float 3e5
+    seeds: [101, 102]
+    envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5]
+    algos:
+      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd      # the candidate
+      - trpo_replay-trunc_logstd_rs_vt_kl3_sistd      # truncated weights instead of GePPO's clipping
+      - trpo_replay-logstd_rs_vt_kl3_sistd            # - any importance weighting
+      - trpo_replay-geppo_logstd_rs_kl3_sistd         # - V-trace (GAE targets and advantages)
+      - trpo_replay-geppo_logstd_vt_kl3_sistd         # - reward scaling
+      - trpo_replay-geppo_logstd_rs_vt_sistd          # - K-FAC KL clip 0.03 (back to 0.01)
+      - trpo_replay-geppo_rs_vt_kl3_sistd             # - log-clamp std (the paper's sigmoid bound)
+      - trpo_replay-geppo_logstd_rs_vt_kl3            # - state-independent std (the paper's state-dependent one)
+      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_rs1  # - replay (1 segment)
+      - trpo_replay-paper                             # everything removed
+    reference: trpo_replay-geppo_logstd_rs_vt_kl3_sistd
 
   tuning1m:
     description: >-
