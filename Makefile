@@ -3,7 +3,8 @@
 #   make install   create .venv (only if missing) and install the project, editable, with all extras
 #   make test      lint + format check + mypy + pytest (what CI runs, see .ci/run)
 #   make train ENV=Hopper-v5 STEPS=1000000 SEED=0
-#   make benchmark JOBS=2 [SEEDS="0 1 2"]   the published suites into docs/benchmarks/results (resumable)
+#   make benchmark JOBS=2 [SEEDS="0 1"]     the published suites into docs/benchmarks/results (resumable;
+#                                            SEEDS: only those of the suites' seeds)
 #   make benchmark-report                    their tables and plots in docs/benchmarks
 #
 # Everything runs through $(VENV)/bin, so no venv needs to be activated.
@@ -22,7 +23,7 @@ SAVE_FREQ ?= 100000
 
 # `make benchmark` settings: the suites of docs/benchmarks (finished runs are skipped, so it resumes)
 SUITES ?= core replay ddpg
-SEEDS ?= 0 1 2
+SEEDS ?=
 JOBS ?= 2
 RESULTS ?= docs/benchmarks/results
 
@@ -68,7 +69,7 @@ train: install
 	$(BIN)/python -m sb3_trpo_replay train --env $(ENV) --n-timesteps $(STEPS) --seed $(SEED) --save-freq $(SAVE_FREQ)
 
 benchmark: install
-	$(BIN)/python -m sb3_trpo_replay benchmark run --suite $(SUITES) --seeds $(SEEDS) --jobs $(JOBS) --results $(RESULTS)
+	$(BIN)/python -m sb3_trpo_replay benchmark run --suite $(SUITES) $(if $(strip $(SEEDS)),--seeds $(SEEDS)) --jobs $(JOBS) --results $(RESULTS)
 
 benchmark-report: install
 	$(BIN)/python -m sb3_trpo_replay benchmark report --results $(RESULTS) --out docs/benchmarks

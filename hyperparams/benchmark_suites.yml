@@ -263,9 +263,12 @@ suites:
   core:
     description: TRPOReplay against SB3 PPO and sb3-contrib TRPO (RL-Zoo's tuned hyper-parameters) on three MuJoCo tasks
     n_timesteps: !!float 1e6
-    seeds: [0, 1, 2]
+    seeds: [0, 1, 2, 3, 4]
     envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5]
-    algos: [trpo_replay, ppo, trpo]
+    # trpo_replay is the constructor's defaults (hyperparams/trpo_replay.yml); trpo_replay-paper the paper's
+    # exact recipe whatever the defaults are (the same computation while they are the paper's: its runs are copies)
+    algos: [trpo_replay, trpo_replay-paper, ppo, trpo]
+    reference: trpo_replay
 
   replay:
     description: replay buffer of 3 policies against no replay (1 segment)

@@ -148,7 +148,8 @@ def eval_expression(name: str, expression: str) -> Any:
     """
     Evaluate a hyperparameter given as a Python expression (as the RL-Zoo does for
     ``policy_kwargs``), with only ``dict``, ``nn`` (``torch.nn``) and ``th`` (``torch``) in scope
-    and no builtins.
+    and no builtin but ``__import__`` (``__import__('pkg.module', fromlist=['Cls']).Cls`` names a class of
+    another module, as the MinAtar entries do).
 
     :param name: the hyperparameter's name (for the error message)
     :param expression: e.g. ``"dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=nn.Tanh)"``
@@ -158,7 +159,7 @@ def eval_expression(name: str, expression: str) -> Any:
     import torch as th
     from torch import nn
 
-    namespace: dict[str, Any] = {"__builtins__": {}, "dict": dict, "nn": nn, "th": th}
+    namespace: dict[str, Any] = {"__builtins__": {"__import__": __import__}, "dict": dict, "nn": nn, "th": th}
     try:
         return eval(expression, namespace)
     except Exception as e:

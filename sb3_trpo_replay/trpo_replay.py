@@ -56,6 +56,8 @@ PAPER_KWARGS: dict[str, Any] = dict(
     advantage_estimator="gae",
     reset_momentum=False,
     scale_rewards=False,
+    min_segment_ess=0.0,
+    kfac_kwargs=dict(kl_clip=0.01, momentum=0.9),
     policy_kwargs=dict(min_std=0.2, max_std=5.0, std_parametrization="sigmoid"),
 )
 

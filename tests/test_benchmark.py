@@ -6,6 +6,8 @@ steps on Pendulum-v1 / CartPole-v1; no test asserts a return or a speed.
 
 from __future__ import annotations
 
+import dataclasses
+import inspect
 import io
 import json
 import os
@@ -55,7 +57,16 @@ from sb3_trpo_replay.benchmark.sweep import (
     select_shard,
 )
 from sb3_trpo_replay.cli.main import main
-from sb3_trpo_replay.hyperparams import ConfigError, merge_overrides
+from sb3_trpo_replay.hyperparams import (
+    ConfigError,
+    default_hyperparams_file,
+    eval_expression,
+    load_hyperparams_file,
+    merge_overrides,
+)
+from sb3_trpo_replay.kfac import KFAC_DEFAULTS
+from sb3_trpo_replay.policies import TRPOReplayPolicy
+from sb3_trpo_replay.trpo_replay import PAPER_KWARGS, TRPOReplay
 
 th.set_num_threads(1)
 
@@ -357,6 +368,44 @@ def test_local_sweep_resume_failure_and_report(tmp_path, capsys):
     per_run = json.loads((out / "tiny.json").read_text())["diagnostics"]["Pendulum-v1"]["per_run"]
     assert [(run["label"], run["seed"]) for run in per_run] == [("trpo_replay-tiny", 0)]
     assert "| Pendulum-v1 | trpo_replay-tiny | 0 | " in text
+
+
+def test_the_paper_variant_is_the_same_computation_as_the_paper_defaults():
+    # `paper` spells out PAPER_KWARGS; keys an entry omits count at the paper's value, so while the constructor's
+    # defaults are the paper's, core's trpo_replay-paper runs are copies of its trpo_replay runs
+    core = load_suite("core", default_suites_file())
+    by_label = {(run.label, run.env_id, run.seed): run for run in core.runs}
+    for (label, env_id, seed), run in by_label.items():
+        if label == "trpo_replay-paper":
+            assert run.training_key() == by_label["trpo_replay", env_id, seed].training_key()
+    # ... but a value that differs from the paper's, spelled or not, is another computation
+    paper = by_label["trpo_replay-paper", "Hopper-v5", 0]
+    changed = dataclasses.replace(paper, overrides={**paper.overrides, "kfac_kwargs": {"kl_clip": 0.03}})
+    assert changed.training_key() != paper.training_key()
+    reduced = dataclasses.replace(paper, overrides={k: v for k, v in paper.overrides.items() if k != "kfac_kwargs"})
+    assert reduced.training_key() == paper.training_key()
+
+
+def test_hyperparams_entries_spell_out_every_default_that_is_not_the_papers():
+    # The training key fills an omitted key with the paper's value (above): that holds only if no entry
+    # relies on a constructor default that differs from the paper's
+    defaults = inspect.signature(TRPOReplay.__init__).parameters
+    policy_defaults = inspect.signature(TRPOReplayPolicy.__init__).parameters
+    entries = load_hyperparams_file(default_hyperparams_file())
+    for key, paper_value in PAPER_KWARGS.items():
+        if key == "kfac_kwargs":
+            changed = {k for k, v in paper_value.items() if KFAC_DEFAULTS[k] != v}
+        elif key == "policy_kwargs":
+            changed = {k for k, v in paper_value.items() if policy_defaults[k].default != v}
+        else:
+            changed = {key} if defaults[key].default != paper_value else set()
+        for env_id, entry in entries.items():
+            if key in ("kfac_kwargs", "policy_kwargs"):
+                spelled = entry.get(key) or {}
+                spelled = eval_expression(key, spelled) if isinstance(spelled, str) else spelled
+                assert changed <= set(spelled), (env_id, key, changed - set(spelled))
+            else:
+                assert changed <= set(entry), (env_id, key)
 
 
 def test_a_run_of_the_same_computation_is_reused(tmp_path, capsys):

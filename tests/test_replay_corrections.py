@@ -12,7 +12,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 
 from sb3_trpo_replay import PAPER_KWARGS, TRPOReplay
 from sb3_trpo_replay.distributions import BoundedStdGaussianDistribution
-from sb3_trpo_replay.kfac import KFACOptimizer
+from sb3_trpo_replay.kfac import KFAC_DEFAULTS, KFACOptimizer
 
 SMALL = dict(n_steps=64, n_vf_updates=5, vf_batch_size=32, n_policy_updates=3)
 
@@ -246,6 +246,9 @@ def test_paper_kwargs_are_the_defaults():
     paper = TRPOReplay("MlpPolicy", "Pendulum-v1", **PAPER_KWARGS, _init_setup_model=False)
     default = TRPOReplay("MlpPolicy", "Pendulum-v1", _init_setup_model=False)
     for key, value in PAPER_KWARGS.items():
+        if key == "kfac_kwargs":
+            assert value.items() <= KFAC_DEFAULTS.items() and not default.kfac_kwargs
+            continue
         if key == "policy_kwargs":
             continue
         assert getattr(default, key if key != "learning_rate" else "learning_rate") == getattr(paper, key) == value

@@ -36,10 +36,12 @@ import yaml
 
 from sb3_trpo_replay.hyperparams import (
     ALGO_NAME,
+    DICT_KWARGS,
     ZOO_ENTRY_KEYS,
     ConfigError,
     as_int,
     default_hyperparams_file,
+    eval_expression,
     get_env_hyperparams,
     load_hyperparams_file,
     merge_overrides,
@@ -224,10 +226,32 @@ class RunSpec:
             for key, value in self._identity().items()
             if key not in ("suite", "variant", "hyperparams_file", "verbose")
         }
-        if data["hyperparams"] is not None and data["overrides"]:
-            merged = merge_overrides(data["hyperparams"], data["overrides"])
+        if data["hyperparams"] is not None:
+            merged = _with_paper_values(merge_overrides(data["hyperparams"], data["overrides"]))
             data["hyperparams"], data["overrides"] = json.loads(json.dumps(merged, default=str)), {}
         return hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+def _with_paper_values(hyperparams: dict[str, Any]) -> dict[str, Any]:
+    """
+    TRPOReplay hyper-parameters with the paper's value (``PAPER_KWARGS``) filled in for each key they omit, so
+    that a key spelled at the paper's value and an omitted one give one training key (the ``paper`` variant is
+    ``trpo_replay`` while the defaults are the paper's). Right as long as every run omitting a key ran with the
+    paper's value: ``hyperparams/trpo_replay.yml``'s entries spell out every constructor default that differs
+    from it (a test checks this).
+    """
+    from sb3_trpo_replay.trpo_replay import PAPER_KWARGS  # imports torch: not at the top
+
+    filled = dict(hyperparams)
+    for key, value in PAPER_KWARGS.items():
+        if key in DICT_KWARGS:
+            current = filled.get(key) or {}
+            if isinstance(current, str):
+                current = eval_expression(key, current)
+            filled[key] = {**value, **current}
+        else:
+            filled.setdefault(key, value)
+    return filled
 
 
 @dataclass
