@@ -266,17 +266,24 @@ suites:
     seeds: [0, 1, 2, 3, 4]
     envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5]
     # trpo_replay is the constructor's defaults (hyperparams/trpo_replay.yml); trpo_replay-paper the paper's
-    # exact recipe whatever the defaults are (the same computation while they are the paper's: its runs are copies)
-    algos: [trpo_replay, trpo_replay-paper, ppo, trpo]
-    reference: trpo_replay
+    # exact recipe whatever the defaults are (the same computation while they are the paper's: its runs are
+    # copies); trpo_replay-geppo_logstd_rs_vt_kl3_sistd the set chosen in `tuning1m` (issue 11)
+    algos: [trpo_replay, trpo_replay-paper, trpo_replay-geppo_logstd_rs_vt_kl3_sistd, ppo, trpo]
+    reference: trpo_replay-geppo_logstd_rs_vt_kl3_sistd
 
   replay:
-    description: replay buffer of 3 policies against no replay (1 segment)
+    description: replay buffer of 3 policies against no replay (1 segment), with the paper's recipe and the chosen set
     n_timesteps: !!float 1e6
-    seeds: [0, 1, 2]
+    seeds: [0, 1, 2, 3, 4]
     envs: [Hopper-v5, Walker2d-v5]
-    algos: [trpo_replay-rs3, trpo_replay-rs1]
-    reference: trpo_replay-rs3
+    # the paper's recipe (trpo_replay-rs3 is core's trpo_replay), then the set chosen in `tuning1m` (its 3
+    # segments are core's runs of it)
+    algos:
+      - trpo_replay-rs3
+      - trpo_replay-rs1
+      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd
+      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_rs1
+    reference: trpo_replay-geppo_logstd_rs_vt_kl3_sistd
 
   ddpg:
     description: TRPOReplay against SB3 DDPG (RL-Zoo's tuned hyper-parameters) at a 300k-step budget
