@@ -196,6 +196,36 @@ variants:
       scale_rewards: true
       kfac_kwargs: {kl_clip: 0.03}
       policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
+    # levers of issue 11 not screened before the choice, on the chosen set (added after `tuning1m`): the full
+    # importance ratio, dropping a replayed segment whose ESS is below 0.9 from the policy term, twice the step
+    # size (the KL per iteration stays near 0.004, far inside the 0.1 radius), a third of the critic's minibatches
+    ratio_logstd_rs_vt_kl3_sistd:
+      importance_weighting: ratio
+      advantage_estimator: vtrace
+      scale_rewards: true
+      kfac_kwargs: {kl_clip: 0.03}
+      policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
+    geppo_logstd_rs_vt_kl3_sistd_ess90:
+      min_segment_ess: 0.9
+      importance_weighting: clip
+      advantage_estimator: vtrace
+      scale_rewards: true
+      kfac_kwargs: {kl_clip: 0.03}
+      policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
+    geppo_logstd_rs_vt_kl3_sistd_lr2:
+      learning_rate: 0.02
+      importance_weighting: clip
+      advantage_estimator: vtrace
+      scale_rewards: true
+      kfac_kwargs: {kl_clip: 0.03}
+      policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
+    geppo_logstd_rs_vt_kl3_sistd_vf30:
+      n_vf_updates: 30
+      importance_weighting: clip
+      advantage_estimator: vtrace
+      scale_rewards: true
+      kfac_kwargs: {kl_clip: 0.03}
+      policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
     # the ablation of geppo_logstd_rs_vt_kl3_sistd (the 1M leader; see `ablation11_geppo`)
     geppo_logstd_rs_kl3_sistd:  # without V-trace
       importance_weighting: clip
@@ -335,6 +365,10 @@ suites:
       - trpo_replay-trunc_logstd_rs_vt_kl3_sistd_vf30
       - trpo_replay-trunc_logstd_rs_vt_kl3_sistd_2envs
       - trpo_replay-trunc_logstd_rs_vt_kl3_sistd_lr2
+      - trpo_replay-ratio_logstd_rs_vt_kl3_sistd
+      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_ess90
+      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_lr2
+      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_vf30
     reference: trpo_replay-paper
 
   ablation11:
