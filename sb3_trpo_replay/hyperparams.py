@@ -1,12 +1,9 @@
 """
-Hyper-parameter files of the RL-Zoo format (``hyperparams/trpo_replay.yml``, the benchmark's suite file) and the
-values in them: the algorithm's zoo name, loading and looking up entries, Python expressions (``policy_kwargs``),
-``1e6``-style integers and variant overrides. What an entry means (schedules, ``normalize``, wrappers, ...) is
-RL-Zoo's ``ExperimentManager``'s business: ``train`` and the benchmark build every agent with it.
+Hyper-parameter files of the RL-Zoo format (``hyperparams/trpo_replay.yml``, the benchmark's suite file): loading
+and looking up entries, Python expressions (``policy_kwargs``), ``1e6``-style integers and variant overrides.
 
-Light on purpose: torch and the zoo are imported only by the functions that need them, so that the command
-line's ``--help`` stays fast. Errors in a file or a value are :class:`ConfigError` (the command line reports them
-without a traceback, exit status 2).
+Light on purpose (torch is imported only where needed) so that the command line's ``--help`` stays fast; errors
+are :class:`ConfigError`, which the command line reports without a traceback.
 """
 
 from __future__ import annotations
@@ -34,10 +31,8 @@ __all__ = [
 
 #: The algorithm's name in the zoo: ``--algo``, ``logs/<name>/``, ``hyperparams/<name>.yml``
 ALGO_NAME = "trpo_replay"
-#: Name of the hyperparameter file under ``hyperparams/``
 HYPERPARAMS_FILE_NAME = f"{ALGO_NAME}.yml"
 
-#: Hyper-parameters given as dicts (or as Python expressions in strings) that variants merge into, key by key
 #: Keys of an RL-Zoo entry that the zoo itself uses (the rest are keyword arguments of the algorithm)
 ZOO_ENTRY_KEYS = (
     "n_timesteps",
@@ -51,6 +46,7 @@ ZOO_ENTRY_KEYS = (
     "monitor_kwargs",
     "env_kwargs",
 )
+#: Hyper-parameters given as dicts (or as Python expressions in strings) that variants merge into, key by key
 DICT_KWARGS = ("policy_kwargs", "kfac_kwargs", "env_kwargs", "normalize_kwargs", "replay_buffer_kwargs")
 
 
@@ -59,16 +55,7 @@ class ConfigError(ValueError):
 
 
 def as_int(name: str, value: Any, minimum: int = 1) -> int:
-    """
-    Convert ``1e6``-style numbers (and strings such as ``"1e6"``) to ``int``, refusing booleans, fractions and
-    values below ``minimum``.
-
-    :param name: the value's name (for the error message)
-    :param value: the value
-    :param minimum: the smallest value allowed
-    :return: the value as an ``int``
-    :raises ConfigError: when it is not an integer of at least ``minimum``
-    """
+    """``value`` (``1e6``, ``"1e6"``, ``1000000``) as an ``int`` of at least ``minimum``, else a :class:`ConfigError`."""
     try:
         number = float(value) if isinstance(value, str) else value
         as_integer = int(number)
@@ -81,12 +68,7 @@ def as_int(name: str, value: Any, minimum: int = 1) -> int:
 
 
 def default_hyperparams_file() -> Path:
-    """
-    Where ``hyperparams/trpo_replay.yml`` is: next to the package folder (the repository root for an
-    editable install or a checkout), else under the current directory.
-
-    :return: the first candidate that exists, or the first candidate when none does
-    """
+    """``hyperparams/trpo_replay.yml`` next to the package folder if it exists, else under the current directory."""
     candidates = [
         Path(__file__).resolve().parent.parent / "hyperparams" / HYPERPARAMS_FILE_NAME,
         Path.cwd() / "hyperparams" / HYPERPARAMS_FILE_NAME,
@@ -98,14 +80,7 @@ def default_hyperparams_file() -> Path:
 
 
 def load_hyperparams_file(path: str | os.PathLike[str]) -> dict[str, dict[str, Any]]:
-    """
-    Load an RL-Zoo style hyperparameter file: a mapping from environment id to a mapping of
-    hyperparameters (anchors and merge keys allowed).
-
-    :param path: the YAML file
-    :return: the entries, by environment id
-    :raises ConfigError: when the file is missing, is not valid YAML or does not have that shape
-    """
+    """The entries (environment id -> hyperparameters) of an RL-Zoo style hyperparameter file."""
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"hyperparameter file not found: {path}")
@@ -129,15 +104,7 @@ def load_hyperparams_file(path: str | os.PathLike[str]) -> dict[str, dict[str, A
 
 
 def get_env_hyperparams(entries: dict[str, dict[str, Any]], env_id: str, path: str | os.PathLike[str]) -> dict[str, Any]:
-    """
-    The entry of one environment id.
-
-    :param entries: all entries of the file (see :func:`load_hyperparams_file`)
-    :param env_id: the environment id
-    :param path: the file they come from (for the error message)
-    :return: a copy of the entry
-    :raises ConfigError: listing the known ids, when there is no entry for ``env_id``
-    """
+    """A copy of the entry of ``env_id`` in ``entries`` (read from ``path``); the error lists the known ids."""
     if env_id not in entries:
         known = ", ".join(sorted(entries)) or "(none)"
         raise ConfigError(f"no hyperparameters for environment {env_id!r} in {path}. Known environment ids: {known}")
@@ -146,15 +113,8 @@ def get_env_hyperparams(entries: dict[str, dict[str, Any]], env_id: str, path: s
 
 def eval_expression(name: str, expression: str) -> Any:
     """
-    Evaluate a hyperparameter given as a Python expression (as the RL-Zoo does for
-    ``policy_kwargs``), with only ``dict``, ``nn`` (``torch.nn``) and ``th`` (``torch``) in scope
-    and no builtin but ``__import__`` (``__import__('pkg.module', fromlist=['Cls']).Cls`` names a class of
-    another module, as the MinAtar entries do).
-
-    :param name: the hyperparameter's name (for the error message)
-    :param expression: e.g. ``"dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=nn.Tanh)"``
-    :return: the value of the expression
-    :raises ConfigError: when it cannot be evaluated
+    Evaluate a hyperparameter written as a Python expression, as RL-Zoo does, with only ``dict``, ``nn``, ``th``
+    and ``__import__`` (``__import__('pkg.module', fromlist=['Cls']).Cls`` names a class, as the MinAtar entries do).
     """
     import torch as th
     from torch import nn
@@ -168,13 +128,8 @@ def eval_expression(name: str, expression: str) -> Any:
 
 def merge_overrides(base: dict[str, Any], overrides: dict[str, Any]) -> dict[str, Any]:
     """
-    Apply a variant's hyper-parameters to an entry. Dict-valued keyword arguments (``policy_kwargs``, ...) are
-    merged key by key, so that ``{policy_kwargs: {state_dependent_std: false}}`` keeps the entry's network;
-    an entry's string expression (``"dict(net_arch=...)"``) is evaluated first (as RL-Zoo and ``train`` do).
-
-    :param base: the entry (not modified)
-    :param overrides: the variant's values
-    :return: the merged hyper-parameters
+    A copy of ``base`` with a variant's hyper-parameters applied; :data:`DICT_KWARGS` are merged key by key (an
+    entry's string expression is evaluated first), so that ``{policy_kwargs: {state_dependent_std: false}}`` keeps the network.
     """
     merged = copy.deepcopy(base)
     for key, value in overrides.items():
