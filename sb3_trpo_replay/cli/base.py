@@ -14,16 +14,11 @@ __all__ = ["Subcommand", "prog_name"]
 @dataclass(frozen=True)
 class Subcommand:
     """
-    One subcommand of the command line interface.
+    One subcommand: its name, ``--help`` line, options and ``run`` (returns the exit status; a ``ConfigError`` it
+    raises is reported without traceback, exit status 2).
 
-    :param name: name on the command line (``train``)
-    :param help: one line description, shown by ``--help``
-    :param add_arguments: adds the subcommand's options to its (sub)parser
-    :param run: runs the subcommand with the parsed arguments, returns the exit status; a
-        :class:`~sb3_trpo_replay.hyperparams.ConfigError` it raises is reported without traceback (exit status 2)
-    :param pass_unknown_args: the subcommand takes options it does not declare (it hands them to another
-        parser, e.g. the RL-Zoo's): they are passed in ``args.extra_args`` instead of being refused, and
-        its parser has no ``-h`` of its own
+    :param pass_unknown_args: the options it does not declare are handed on (to the RL-Zoo's parser) in
+        ``args.extra_args`` instead of being refused, and its parser has no ``-h`` of its own
     """
 
     name: str
@@ -34,9 +29,7 @@ class Subcommand:
 
 
 def prog_name() -> str:
-    """
-    :return: the program name for usage messages (``python -m sb3_trpo_replay`` or the script's name)
-    """
+    """The program name for usage messages (``python -m sb3_trpo_replay`` or the script's name)."""
     argv0 = sys.argv[0] if sys.argv and sys.argv[0] else ""
     if not argv0 or os.path.basename(argv0) == "__main__.py":
         return "python -m sb3_trpo_replay"

@@ -1,13 +1,6 @@
 """
-``python -m sb3_trpo_replay benchmark run|report|list``: the command line of the benchmark suite.
-
-- ``benchmark run --suite NAME [--jobs N] [--results DIR] [--backend ray --address ADDR]`` runs a suite of
-  ``hyperparams/benchmark_suites.yml`` (``--algo/--env/--seeds`` then select a part of it), or the runs named
-  by ``--algo ... --env ... --seeds ... --n-timesteps N`` without ``--suite``;
-- ``benchmark report [--results DIR] [--out docs/benchmarks]`` writes the tables and plots;
-- ``benchmark list`` shows the suites and how far each one is in the results folder;
-- ``benchmark speed [--env ...] [--cases ...] [-n 50000] [--repeats 3]`` measures training throughput side by side
-  (``docs/benchmarks/speed.md``).
+``python -m sb3_trpo_replay benchmark run|report|list|speed``: the command line of the benchmark suites
+(:mod:`sb3_trpo_replay.benchmark`, ``docs/benchmarks/README.md``).
 """
 
 from __future__ import annotations
@@ -47,11 +40,7 @@ def _add_common(parser: argparse.ArgumentParser) -> None:
 
 
 def add_benchmark_arguments(parser: argparse.ArgumentParser) -> None:
-    """
-    Options of ``benchmark`` (its own sub-commands).
-
-    :param parser: the subcommand's parser
-    """
+    """Options of ``benchmark``: its own sub-commands and theirs."""
     actions = parser.add_subparsers(dest="benchmark_command", metavar="ACTION")
 
     run = actions.add_parser(
@@ -129,13 +118,9 @@ def _load_suite(args: argparse.Namespace):  # type: ignore[no-untyped-def]
     from sb3_trpo_replay.benchmark.suites import Suite, load_suite, make_custom_suite
 
     custom_settings = {
-        key: value
-        for key, value in (
-            ("eval_freq", args.eval_freq),
-            ("n_eval_episodes", args.n_eval_episodes),
-            ("n_final_eval_episodes", args.n_final_eval_episodes),
-        )
-        if value is not None
+        key: getattr(args, key)
+        for key in ("eval_freq", "n_eval_episodes", "n_final_eval_episodes")
+        if getattr(args, key) is not None
     }
     if args.suite is None:
         if not args.algo or not args.env or args.n_timesteps is None:
@@ -268,12 +253,7 @@ def _speed(args: argparse.Namespace) -> int:
 
 
 def run_benchmark(args: argparse.Namespace) -> int:
-    """
-    Run ``benchmark ACTION``.
-
-    :param args: the parsed command line
-    :return: exit status
-    """
+    """Run ``benchmark ACTION``; returns the exit status."""
     action = getattr(args, "_benchmark", None)
     if action is None:
         raise ConfigError("choose an action: run, report, list or speed (see --help)")

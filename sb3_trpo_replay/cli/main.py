@@ -1,26 +1,7 @@
 """
-The entry point of the command line: ``main`` parses the subcommand and runs it.
-
-Run as ``python -m sb3_trpo_replay SUBCOMMAND ...`` or, once installed, ``trpo-replay SUBCOMMAND ...``.
-``zoo SCRIPT ...`` runs an RL-Zoo script (``train``, ``enjoy``, ``record_video``, the plots) with
-TRPOReplay registered, and ``train ...`` is ``zoo train --algo trpo_replay`` with this project's defaults
-(see :mod:`sb3_trpo_replay.cli.zoo` and ``docs/zoo.md``). Runs land in the RL-Zoo folder layout::
-
-    {log_folder}/trpo_replay/{ENV}_{N}/
-        {ENV}.zip              the trained agent
-        0.monitor.csv, ...     episode statistics, one file per environment copy
-        evaluations.npz        evaluation results (--eval-freq), with best_model.zip
-        learning_curve.png     episode return vs environment steps (`train` only)
-        {ENV}/config.yml       hyperparameters used (before evaluation of string values)
-        {ENV}/args.yml         command line arguments
-        {ENV}/command.txt      the command line itself
-
-The hyper-parameter files are read by :mod:`sb3_trpo_replay.hyperparams`; a :class:`ConfigError` raised by a
-subcommand is reported without a traceback, with exit status 2.
-
-Adding a subcommand: write a module of this package exposing a :class:`~sb3_trpo_replay.cli.base.Subcommand`
-(keep its heavy imports inside ``run`` so that ``--help`` stays fast) and append it in
-:func:`get_subcommands`.
+The entry point of the command line, ``python -m sb3_trpo_replay SUBCOMMAND ...`` (or ``trpo-replay``): parses the
+subcommand and runs it. A new subcommand is a :class:`~sb3_trpo_replay.cli.base.Subcommand` (heavy imports inside
+its ``run``) appended in :func:`get_subcommands`. The run folders of ``train`` are described in ``docs/zoo.md``.
 """
 
 from __future__ import annotations
@@ -39,18 +20,12 @@ __all__ = ["build_parser", "get_subcommands", "main"]
 
 
 def get_subcommands() -> list[Subcommand]:
-    """
-    The available subcommands; a new one is imported and appended here.
-
-    :return: the subcommands, in ``--help`` order
-    """
+    """The available subcommands, in ``--help`` order."""
     return [TRAIN, RESUME, ZOO, BENCHMARK]
 
 
 def _version() -> str:
-    """
-    :return: the package version, without failing when the package cannot be imported fully
-    """
+    """The package version, without failing when the package cannot be imported fully."""
     try:
         from sb3_trpo_replay import __version__
 
@@ -65,11 +40,7 @@ def _version() -> str:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """
-    The command line parser, with one sub-parser per subcommand.
-
-    :return: the parser
-    """
+    """The command line parser, with one sub-parser per subcommand."""
     parser = argparse.ArgumentParser(
         prog=prog_name(),
         description="TRPOReplay (trust region policy optimisation with replay buffers) for Stable-Baselines3",
@@ -89,12 +60,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """
-    Run the command line interface.
-
-    :param argv: the arguments (default: ``sys.argv[1:]``)
-    :return: exit status (2 for a usage or configuration error)
-    """
+    """Run the command line with ``argv`` (default: ``sys.argv[1:]``); returns the exit status (2: usage error)."""
     parser = build_parser()
     args, extra_args = parser.parse_known_args(argv)
     if extra_args and not getattr(args, "_pass_unknown_args", False):

@@ -1,10 +1,7 @@
 """
-``python -m sb3_trpo_replay resume RUN_DIR``: continue a ``train`` run from its newest checkpoint.
-
-``train --save-freq N`` (the zoo's option) writes full checkpoints (model, replay buffer, RNG states, the env
-and its Monitor files) into the run folder, ``RUN_DIR/rl_model_{steps}_steps/``. ``resume`` loads the newest
-complete one and trains on to the run's budget, checkpointing at the same frequency, then saves the final model
-as ``RUN_DIR/{ENV}.zip`` and redraws ``learning_curve.png``, as ``train`` does.
+``python -m sb3_trpo_replay resume RUN_DIR``: continue a ``train --save-freq N`` run from its newest complete
+checkpoint (``RUN_DIR/rl_model_{steps}_steps/``) to the run's budget, then save ``RUN_DIR/{ENV}.zip`` and redraw
+``learning_curve.png``, as ``train`` does.
 """
 
 import argparse

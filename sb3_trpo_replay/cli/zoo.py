@@ -1,25 +1,10 @@
 """
-The ``zoo`` and ``train`` subcommands: RL-Zoo (``rl_zoo3``) entry points with TRPOReplay registered.
+The ``zoo`` and ``train`` subcommands: RL-Zoo (``rl_zoo3``) scripts with TRPOReplay registered.
 
-``python -m sb3_trpo_replay zoo SCRIPT [rl_zoo3 options]`` (or ``trpo-replay zoo ...``) registers
-``trpo_replay`` in rl_zoo3 (:func:`sb3_trpo_replay.zoo.register`) and runs the zoo's own ``SCRIPT``
-(``train``, ``enjoy``, ``record_video``, ``plot_train``, ``all_plots``, ``plot_from_file``) with the
-options as given, so they mean what the zoo documents. Added in front of them, and so overridden by
-any option given (the zoo's parser keeps the last value):
-
-- every script but ``plot_from_file``: ``--algo trpo_replay`` (``--algos`` for ``all_plots``);
-- ``train`` with ``--algo trpo_replay``: ``--conf-file hyperparams/trpo_replay.yml`` (the repository's);
-- ``train -optimize`` (or ``--trial-id``) with ``--algo trpo_replay``: ``--storage
-  sqlite:///LOG_FOLDER/trpo_replay/optuna.db`` and ``--study-name trpo_replay-ENV``, so that the study
-  is kept in a SQLite file and a second run continues it.
-
-``plot_train``, ``all_plots`` and ``plot_from_file`` also take ``--save-figures DIR`` (this package's,
-taken out before the zoo sees the options): the figures are written there as PNG instead of shown, for
-machines without a display.
-
-``python -m sb3_trpo_replay train [rl_zoo3 train options]`` (``make train``) is ``zoo train`` with this
-project's defaults in front: ``--algo trpo_replay --seed 0 --device cpu -P``; ``--no-progress-bar``
-drops ``-P``. After a training run it also writes ``learning_curve.png`` in the run's folder.
+``zoo SCRIPT [rl_zoo3 options]`` runs the zoo's own script with this package's defaults in front of the options
+(so any option given overrides them: the zoo's parser keeps the last value) and ``--save-figures DIR`` for the
+plot scripts; ``train`` is ``zoo train`` with ``--algo trpo_replay --seed 0 --device cpu -P`` in front, plus a
+``learning_curve.png``. See ``docs/zoo.md``.
 """
 
 from __future__ import annotations
@@ -63,16 +48,10 @@ SCRIPTS: dict[str, str] = {
     "all_plots": "plot and tabulate evaluation results of several runs (rl_zoo3 all_plots)",
     "plot_from_file": "plot results saved by all_plots -o (rl_zoo3 plot_from_file)",
 }
-#: The option that names the algorithm, by script (added with ``trpo_replay`` in front of the options)
-ALGO_OPTIONS: dict[str, str] = {
-    "train": "--algo",
-    "enjoy": "--algo",
-    "record_video": "--algo",
-    "plot_train": "--algo",
-    "all_plots": "--algos",
-}
 #: Scripts that make figures (take ``--save-figures DIR``)
 PLOT_SCRIPTS = ("plot_train", "all_plots", "plot_from_file")
+#: The option that names the algorithm, by script (added with ``trpo_replay`` in front of the options)
+ALGO_OPTIONS = {script: "--algos" if script == "all_plots" else "--algo" for script in SCRIPTS if script != "plot_from_file"}
 #: Defaults that ``train`` puts in front of ``zoo train``'s options (``-P`` is added unless ``--no-progress-bar``)
 TRAIN_DEFAULTS = ("--algo", ALGO_NAME, "--seed", "0", "--device", "cpu")
 #: SQLite file of the default Optuna storage, under ``LOG_FOLDER``
@@ -92,10 +71,8 @@ class _QuietParser(argparse.ArgumentParser):
 
 def _train_options_parser() -> argparse.ArgumentParser:
     """
-    The few options of ``rl_zoo3 train`` that the defaults depend on, with the zoo's names and defaults.
-    Abbreviations resolve as in the zoo's parser: these names are a subset of its option strings.
-
-    :return: the parser (``parse_known_args`` ignores every other option)
+    The few options of ``rl_zoo3 train`` that the defaults depend on, with the zoo's names and defaults (a subset
+    of its option strings, so that abbreviations resolve as in the zoo's parser).
     """
     parser = _QuietParser(add_help=False)
     parser.add_argument("-h", "--help", action="store_true")
@@ -113,10 +90,7 @@ def _train_options_parser() -> argparse.ArgumentParser:
 
 
 def _parse_train_options(argv: Sequence[str]) -> argparse.Namespace | None:
-    """
-    :param argv: ``rl_zoo3 train`` options
-    :return: the options the defaults depend on, or None when they do not parse (the zoo will say why)
-    """
+    """The options of ``argv`` that the defaults depend on, None when they do not parse (the zoo will say why)."""
     try:
         known, _ = _train_options_parser().parse_known_args(list(argv))
     except _ParseError:
@@ -125,32 +99,19 @@ def _parse_train_options(argv: Sequence[str]) -> argparse.Namespace | None:
 
 
 def default_storage(log_folder: str | os.PathLike[str]) -> str:
-    """
-    :param log_folder: the zoo's ``--log-folder``
-    :return: the SQLite URL of the default study store, ``sqlite:///<absolute LOG_FOLDER>/trpo_replay/optuna.db``
-    """
+    """The default Optuna storage, ``sqlite:///<absolute LOG_FOLDER>/trpo_replay/optuna.db``."""
     return "sqlite:///" + str((Path(log_folder) / STUDY_DB).resolve())
 
 
 def default_study_name(env_id: str) -> str:
-    """
-    :param env_id: the environment id
-    :return: the default study name, ``trpo_replay-ENV``
-    """
+    """The default study name, ``trpo_replay-ENV``."""
     from huggingface_sb3 import EnvironmentName
 
     return f"{ALGO_NAME}-{EnvironmentName(env_id)}"
 
 
 def zoo_argv(script: str, argv: Sequence[str]) -> list[str]:
-    """
-    The options handed to the zoo's ``script``: this package's defaults (see the module's docstring) in
-    front of ``argv``, so that ``argv`` overrides them.
-
-    :param script: one of :data:`SCRIPTS`
-    :param argv: the options as given
-    :return: the options with the defaults
-    """
+    """The options handed to the zoo's ``script``: this package's defaults in front of ``argv`` (which overrides them)."""
     argv = list(argv)
     if script in ALGO_OPTIONS:
         argv = [ALGO_OPTIONS[script], ALGO_NAME, *argv]
@@ -171,13 +132,7 @@ def zoo_argv(script: str, argv: Sequence[str]) -> list[str]:
 
 
 def train_argv(argv: Sequence[str]) -> list[str]:
-    """
-    The ``zoo train`` options of ``python -m sb3_trpo_replay train``: :data:`TRAIN_DEFAULTS` and ``-P``
-    (unless ``--no-progress-bar`` is given, which is taken out) in front of ``argv``.
-
-    :param argv: the options as given to ``train``
-    :return: the options for ``zoo train`` (before :func:`zoo_argv`'s defaults)
-    """
+    """The ``zoo train`` options of ``train``: :data:`TRAIN_DEFAULTS` and ``-P`` (unless ``--no-progress-bar``) first."""
     argv = list(argv)
     progress_bar = "--no-progress-bar" not in argv
     argv = [arg for arg in argv if arg != "--no-progress-bar"]
@@ -185,12 +140,7 @@ def train_argv(argv: Sequence[str]) -> list[str]:
 
 
 def check_env_id(env_id: str) -> None:
-    """
-    Check that Gymnasium knows an environment id (importing ``module`` first for ``module:EnvId``).
-
-    :param env_id: the environment id
-    :raises ConfigError: with Gymnasium's explanation when it does not
-    """
+    """Check that Gymnasium knows ``env_id`` (importing ``module`` first for ``module:EnvId``), else a ConfigError."""
     import gymnasium as gym
 
     module, _, name = env_id.rpartition(":")
@@ -207,12 +157,8 @@ def check_env_id(env_id: str) -> None:
 
 def _check_train(argv: Sequence[str]) -> None:
     """
-    Report, before the zoo starts, the mistakes that the zoo would only report with a traceback: a
-    missing hyperparameter file, no entry for the environment, an environment Gymnasium does not know.
-    Only for ``--algo trpo_replay`` (other algorithms are left to the zoo).
-
-    :param argv: the options for the zoo (with the defaults)
-    :raises ConfigError: for any of those mistakes
+    For ``--algo trpo_replay``, raise a ConfigError for the mistakes that the zoo would only report with a
+    traceback: a missing hyperparameter file, no entry for the environment, an environment Gymnasium does not know.
     """
     known = _parse_train_options(argv)
     if known is None or known.help or known.algo != ALGO_NAME:
@@ -236,36 +182,18 @@ def _check_train(argv: Sequence[str]) -> None:
 
 
 def _entry_point(script: str) -> Callable[[], Any]:
-    """
-    :param script: one of :data:`SCRIPTS`
-    :return: the zoo's function that runs it (imported here: the zoo is only needed to run it)
-    """
-    if script == "train":
-        from rl_zoo3.train import train
-
-        return train
-    if script == "enjoy":
-        from rl_zoo3.enjoy import enjoy
-
-        return enjoy
+    """The zoo's function that runs one of :data:`SCRIPTS` (imported here: the zoo is only needed to run it)."""
     if script == "record_video":
         import runpy
 
         # A script without a function: run it as `python -m rl_zoo3.record_video` would
         return lambda: runpy.run_module("rl_zoo3.record_video", run_name="__main__")
-    if script in PLOT_SCRIPTS:
-        from rl_zoo3 import plots
-
-        return getattr(plots, script)  # type: ignore[no-any-return]
-    raise ConfigError(f"unknown zoo script {script!r}; choose one of {', '.join(SCRIPTS)}")
+    module = "rl_zoo3.plots" if script in PLOT_SCRIPTS else f"rl_zoo3.{script}"
+    return getattr(importlib.import_module(module), script)  # type: ignore[no-any-return]
 
 
 def _pop_save_figures(argv: list[str]) -> tuple[list[str], Path | None]:
-    """
-    :param argv: options of a plot script
-    :return: the options without ``--save-figures DIR`` / ``--save-figures=DIR``, and ``DIR`` (None if absent)
-    :raises ConfigError: when ``--save-figures`` has no value
-    """
+    """``argv`` without ``--save-figures DIR`` / ``--save-figures=DIR``, and ``DIR`` (None if absent)."""
     out: list[str] = []
     folder: Path | None = None
     items = iter(argv)
@@ -283,12 +211,7 @@ def _pop_save_figures(argv: list[str]) -> tuple[list[str], Path | None]:
 
 
 def _save_open_figures(folder: Path) -> list[Path]:
-    """
-    Write every open matplotlib figure to ``folder`` as ``<figure label>.png`` and close it.
-
-    :param folder: where to write them (created)
-    :return: the written files
-    """
+    """Write every open matplotlib figure to ``folder`` as ``<figure label>.png``, close it; return the files."""
     from matplotlib import pyplot as plt
 
     folder.mkdir(parents=True, exist_ok=True)
@@ -305,13 +228,8 @@ def _save_open_figures(folder: Path) -> list[Path]:
 
 def run_zoo_script(script: str, argv: Sequence[str], prog: str | None = None) -> int:
     """
-    Register TRPOReplay in rl_zoo3 and run the zoo's ``script`` with ``argv`` (after :func:`zoo_argv`).
-
-    :param script: one of :data:`SCRIPTS`
-    :param argv: the zoo options
-    :param prog: program name in the zoo's usage and help messages
-    :return: exit status (the zoo's argparse exit status for ``--help`` or bad options)
-    :raises ConfigError: for an unknown script, or a mistake found by the checks of ``train``
+    Register TRPOReplay in rl_zoo3 and run the zoo's ``script`` with ``argv`` (after :func:`zoo_argv`) and ``prog``
+    in its messages; return the exit status (the zoo's argparse one for ``--help`` or bad options).
     """
     if script not in SCRIPTS:
         raise ConfigError(f"unknown zoo script {script!r}; choose one of {', '.join(SCRIPTS)}")
@@ -350,16 +268,8 @@ def run_zoo_script(script: str, argv: Sequence[str], prog: str | None = None) ->
     return 0
 
 
-# ---------------------------------------------------------------------------------------------
-# zoo
-# ---------------------------------------------------------------------------------------------
-
-
 def _zoo_usage(prog: str) -> str:
-    """
-    :param prog: the command that runs the scripts (``python -m sb3_trpo_replay zoo``)
-    :return: the help text of ``zoo``
-    """
+    """The help text of ``zoo`` (``prog``: ``python -m sb3_trpo_replay zoo``)."""
     lines = [
         f"usage: {prog} SCRIPT [rl_zoo3 options]",
         "",
@@ -378,21 +288,12 @@ def _zoo_usage(prog: str) -> str:
 
 
 def add_zoo_arguments(parser: argparse.ArgumentParser) -> None:
-    """
-    Options of ``zoo``: the script's name; everything after it is passed to the zoo.
-
-    :param parser: the subcommand's parser (made without ``-h``: the zoo answers ``SCRIPT --help``)
-    """
+    """``zoo`` takes the script's name; everything after it is passed to the zoo (which answers ``SCRIPT --help``)."""
     parser.add_argument("script", nargs="?", default=None, help=f"one of {', '.join(SCRIPTS)}")
 
 
 def run_zoo(args: argparse.Namespace) -> int:
-    """
-    The ``zoo`` command.
-
-    :param args: the parsed command line; ``args.extra_args`` holds the zoo options
-    :return: exit status
-    """
+    """The ``zoo`` command (``args.extra_args``: the zoo options)."""
     extra_args: list[str] = list(getattr(args, "extra_args", []))
     prog = f"{prog_name()} zoo"
     if args.script is None or args.script in ("help", "-h", "--help"):
@@ -411,24 +312,14 @@ ZOO = Subcommand(
 )
 
 
-# ---------------------------------------------------------------------------------------------
-# train
-# ---------------------------------------------------------------------------------------------
-
-
 def add_train_arguments(parser: argparse.ArgumentParser) -> None:
-    """
-    ``train`` takes ``rl_zoo3 train``'s options (passed on unparsed) and ``--no-progress-bar``.
-
-    :param parser: the subcommand's parser
-    """
+    """``train`` takes ``rl_zoo3 train``'s options (passed on unparsed) and ``--no-progress-bar``."""
 
 
 def _newest_run_dir(argv: Sequence[str]) -> Path | None:
     """
-    :param argv: the options given to ``zoo train`` (with the defaults)
-    :return: the newest run folder of that algorithm and environment, None when there is none or the run
-        did not train (``--help``, ``-optimize``, ``-uuid`` folders)
+    The newest run folder of the algorithm and environment of ``zoo train``'s options, None when there is none or
+    the run did not train (``--help``, ``-optimize``, ``-uuid`` folders).
     """
     known = _parse_train_options(argv)
     if known is None or known.help or known.optimize_hyperparameters or known.uuid:
@@ -444,7 +335,7 @@ def _newest_run_dir(argv: Sequence[str]) -> Path | None:
 
 
 def _train_usage(prog: str) -> str:
-    """:return: the help text of ``train``"""
+    """The help text of ``train``."""
     return "\n".join(
         [
             f"usage: {prog} train [--no-progress-bar] [rl_zoo3 train options]",
@@ -469,12 +360,7 @@ def _train_usage(prog: str) -> str:
 
 
 def run_train(args: argparse.Namespace) -> int:
-    """
-    The ``train`` command: ``zoo train`` with :data:`TRAIN_DEFAULTS` (and ``-P``), then the learning curve.
-
-    :param args: the parsed command line; ``args.extra_args`` holds the zoo options
-    :return: exit status
-    """
+    """The ``train`` command: ``zoo train`` with :data:`TRAIN_DEFAULTS` (and ``-P``), then the learning curve."""
     argv = train_argv(getattr(args, "extra_args", []))
     if any(arg in ("-h", "--help") for arg in argv):
         # Our own help, without RL-Zoo's option list: that one needs rl_zoo3 and torch (`zoo train --help`)
