@@ -71,28 +71,16 @@ LAST_STEPS_WINDOW = 100_000
 #: Window of the training return "at" a checkpoint, in environment steps
 CHECKPOINT_WINDOW = 50_000
 #: Packages whose versions every summary records
-VERSION_PACKAGES = (
-    "sb3-trpo-replay",
-    "stable-baselines3",
-    "sb3-contrib",
-    "rl_zoo3",
-    "torch",
-    "gymnasium",
-    "mujoco",
-    "numpy",
-)
+VERSION_PACKAGES = ("sb3-trpo-replay", "stable-baselines3", "sb3-contrib", "rl_zoo3", "torch", "gymnasium", "mujoco", "numpy")
 
 
-# ---------------------------------------------------------------------------------------------
-# Small helpers
-# ---------------------------------------------------------------------------------------------
+def _git(repo: Path, *args: str) -> str:
+    command = ["git", "-C", str(repo), *args]
+    return subprocess.run(command, capture_output=True, text=True, timeout=10, check=True).stdout.strip()
 
 
 def collect_versions() -> dict[str, Any]:
-    """
-    :return: versions of the packages that matter for the results, Python, the platform and the git commit of
-        this package's checkout (when it is one)
-    """
+    """The versions of the packages that matter for the results, Python, the platform and this checkout's commit."""
     from importlib.metadata import PackageNotFoundError, version
 
     versions: dict[str, Any] = {}
@@ -101,56 +89,23 @@ def collect_versions() -> dict[str, Any]:
             versions[name] = version(name)
         except PackageNotFoundError:
             versions[name] = None
-    versions["python"] = platform.python_version()
-    versions["platform"] = platform.platform()
-    versions["git_commit"] = None
-    versions["git_dirty"] = None
+    versions.update(python=platform.python_version(), platform=platform.platform(), git_commit=None, git_dirty=None)
     repo = Path(__file__).resolve().parents[2]
     if (repo / ".git").exists():
-        try:
-            commit = subprocess.run(
-                ["git", "-C", str(repo), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10, check=True
-            ).stdout.strip()
-            status = subprocess.run(
-                ["git", "-C", str(repo), "status", "--porcelain", "--untracked-files=no"],
-                capture_output=True,
-                text=True,
-                timeout=10,
-                check=True,
-            ).stdout.strip()
-            versions["git_commit"] = commit or None
-            versions["git_dirty"] = bool(status)
-        except (OSError, subprocess.SubprocessError):
-            pass
+        with contextlib.suppress(OSError, subprocess.SubprocessError):
+            commit = _git(repo, "rev-parse", "HEAD")
+            dirty = bool(_git(repo, "status", "--porcelain", "--untracked-files=no"))
+            versions.update(git_commit=commit or None, git_dirty=dirty)
     return versions
 
 
 def host_info() -> dict[str, Any]:
-    """:return: the machine the run is on"""
+    """The machine the run is on."""
     return {
         "hostname": socket.gethostname(),
         "cpu_count": os.cpu_count(),
         "processor": platform.processor() or platform.machine(),
     }
-
-
-@contextlib.contextmanager
-def working_directory(path: Path) -> Iterator[None]:
-    """
-    Run a block in ``path``: RL-Zoo looks for ``ENV/vecnormalize.pkl`` relative to the current directory when it
-    creates envs, so they are created in the (fresh) run folder.
-    """
-    previous = os.getcwd()
-    os.chdir(path)
-    try:
-        yield
-    finally:
-        os.chdir(previous)
-
-
-# ---------------------------------------------------------------------------------------------
-# Timing and evaluation
-# ---------------------------------------------------------------------------------------------
 
 
 @dataclass
@@ -168,34 +123,23 @@ class PhaseTimers:
 @contextlib.contextmanager
 def instrument(model: Any, timers: PhaseTimers) -> Iterator[None]:
     """
-    Time ``model.collect_rollouts`` and ``model.train`` by shadowing them with timed wrappers on the instance
-    (SB3's ``learn`` loops, on- and off-policy, call both through ``self``). The wrappers are removed on exit,
-    so that ``model.save()`` is not affected.
-
-    :param model: an SB3 algorithm
-    :param timers: accumulates the times
+    Time ``model.collect_rollouts`` and ``model.train`` into ``timers`` by shadowing them on the instance (SB3's
+    ``learn`` loops call both through ``self``); removed on exit, so that ``model.save()`` is not affected.
     """
-    collect_rollouts = model.collect_rollouts
-    train = model.train
 
-    def timed_collect_rollouts(*args: Any, **kwargs: Any) -> Any:
-        start = time.perf_counter()
-        try:
-            return collect_rollouts(*args, **kwargs)
-        finally:
-            timers.collect += time.perf_counter() - start
-            timers.n_collect_calls += 1
+    def timed(method: Callable[..., Any], phase: str) -> Callable[..., Any]:
+        def wrapper(*args: Any, **kwargs: Any) -> Any:
+            start = time.perf_counter()
+            try:
+                return method(*args, **kwargs)
+            finally:
+                setattr(timers, phase, getattr(timers, phase) + time.perf_counter() - start)
+                setattr(timers, f"n_{phase}_calls", getattr(timers, f"n_{phase}_calls") + 1)
 
-    def timed_train(*args: Any, **kwargs: Any) -> Any:
-        start = time.perf_counter()
-        try:
-            return train(*args, **kwargs)
-        finally:
-            timers.train += time.perf_counter() - start
-            timers.n_train_calls += 1
+        return wrapper
 
-    model.collect_rollouts = timed_collect_rollouts
-    model.train = timed_train
+    model.collect_rollouts = timed(model.collect_rollouts, "collect")
+    model.train = timed(model.train, "train")
     try:
         yield
     finally:
@@ -205,21 +149,11 @@ def instrument(model: Any, timers: PhaseTimers) -> Iterator[None]:
 
 class BenchmarkEvalCallback(EvalCallback):
     """
-    SB3's ``EvalCallback`` on the benchmark's protocol: a deterministic evaluation on a separate env every
-    ``eval_freq`` environment steps (all envs together, where SB3 counts calls of the callback), except at or after
-    the budget: :meth:`evaluate` is called once more after training, with more episodes. Before each evaluation the
-    training env's ``VecNormalize`` statistics are copied into the evaluation env, whose own are frozen
-    (``training=False``, ``norm_reward=False``, as RL-Zoo builds it); TRPOReplay keeps its observation statistics in
-    its policy, which does not update them when it predicts. The results are kept in SB3's lists
-    (``evaluations_timesteps``, ``evaluations_results``, ``evaluations_length``); nothing is written to the model's
-    logger (its ``progress.csv`` holds the training iterations only) nor to ``evaluations.npz`` (written with the
-    final evaluation).
-
-    :param eval_env: the evaluation env
-    :param eval_freq: evaluation period in environment steps
-    :param n_eval_episodes: episodes per periodic evaluation
-    :param total_timesteps: the budget
-    :param timers: receives the time of the periodic evaluations
+    SB3's ``EvalCallback`` on the benchmark's protocol: a deterministic evaluation every ``eval_freq`` environment
+    steps (all envs together, where SB3 counts calls) before the budget, and :meth:`evaluate` once more after
+    training. The training env's ``VecNormalize`` statistics are synced into the frozen evaluation env first
+    (TRPOReplay keeps its own in its policy, which does not update them when it predicts). Results stay in SB3's
+    lists: nothing goes to the model's logger (``progress.csv`` holds training iterations only).
     """
 
     def __init__(self, eval_env: Any, eval_freq: int, n_eval_episodes: int, total_timesteps: int, timers: PhaseTimers) -> None:
@@ -237,10 +171,7 @@ class BenchmarkEvalCallback(EvalCallback):
         return True
 
     def evaluate(self, n_episodes: int) -> tuple[list[float], list[int]]:
-        """
-        :param n_episodes: episodes to run
-        :return: their returns and lengths (also appended to the callback's lists, at the current step)
-        """
+        """Run ``n_episodes``; their returns and lengths are returned and appended to the lists, at the current step."""
         if self.training_env is not None:
             sync_envs_normalization(self.training_env, self.eval_env)
         returns, lengths = evaluate_policy(
@@ -260,21 +191,11 @@ class BenchmarkEvalCallback(EvalCallback):
         return returns_list, lengths_list
 
 
-# ---------------------------------------------------------------------------------------------
-# Building the agents
-# ---------------------------------------------------------------------------------------------
-
-
 @dataclass
 class BuiltRun:
     """
-    An agent ready to train.
-
-    :param model: the algorithm
-    :param eval_env: the evaluation env
-    :param learn: trains the model for the budget with the given extra callback
-    :param config: what the summary records as the exact configuration
-    :param n_envs: training envs
+    An agent ready to train: ``learn(callback)`` trains it for the budget, ``config`` is what the summary records
+    as its exact configuration.
     """
 
     model: Any
@@ -286,24 +207,16 @@ class BuiltRun:
 
 def find_zoo_entry(entries: dict[str, Any], env_id: str) -> tuple[str, str | None]:
     """
-    Which entry of an RL-Zoo hyper-parameter file serves a task: its own, else the same task's newest older
-    version (the -v4 entry serves a -v5 task), else ``default`` (what RL-Zoo itself would use; untuned).
-
-    :param entries: the file's content
-    :param env_id: the task
-    :return: the entry's key and a note for the report (``None`` when the task has its own entry)
-    :raises KeyError: when nothing serves the task
+    The key of the entry of an RL-Zoo hyper-parameter file that serves a task, and a note for the report (``None``
+    for its own entry): its own, else the newest older version's (-v4 for -v5), else the untuned ``default``.
     """
     if env_id in entries:
         return env_id, None
     match = re.fullmatch(r"(.+)-v(\d+)", env_id)
     if match:
         base, version = match.group(1), int(match.group(2))
-        older = []
-        for key in entries:
-            key_match = re.fullmatch(re.escape(base) + r"-v(\d+)", str(key))
-            if key_match and int(key_match.group(1)) < version:
-                older.append(int(key_match.group(1)))
+        pattern = re.compile(re.escape(base) + r"-v(\d+)")
+        older = [int(m.group(1)) for m in map(pattern.fullmatch, map(str, entries)) if m and int(m.group(1)) < version]
         if older:
             entry = f"{base}-v{max(older)}"
             return entry, f"RL-Zoo has no {env_id} entry: its tuned {entry} entry is used"
@@ -320,14 +233,9 @@ MINATAR_FEATURES = "features_extractor_class=__import__('sb3_trpo_replay.minatar
 
 def minatar_zoo_entry(entries: dict[str, Any], n_timesteps: int) -> tuple[dict[str, Any], str]:
     """
-    A baseline's entry for a MinAtar task (RL-Zoo has none): its tuned ``atari`` entry (pixels, discrete actions),
-    with :class:`~sb3_trpo_replay.minatar.MinAtarImage` in place of ``AtariWrapper``, no frame stack (MinAtar's
-    channels already show motion) and :class:`~sb3_trpo_replay.minatar.MinAtarCNN` in place of ``NatureCNN``
-    (which needs 36x36 images); the algorithm's defaults where the zoo has no ``atari`` entry either.
-
-    :param entries: the zoo's hyper-parameter file of the algorithm
-    :param n_timesteps: the budget (the entry's ``n_timesteps``)
-    :return: the entry and a note for the report
+    A baseline's entry for a MinAtar task (RL-Zoo has none), and a note for the report: its tuned ``atari`` entry
+    (else the algorithm's defaults) with ``MinAtarImage`` in place of ``AtariWrapper``, no frame stack (MinAtar's
+    channels already show motion) and ``MinAtarCNN`` in place of ``NatureCNN`` (which needs 36x36 images).
     """
     entry = dict(entries.get("atari") or {})
     note = (
@@ -346,39 +254,37 @@ def minatar_zoo_entry(entries: dict[str, Any], n_timesteps: int) -> tuple[dict[s
 
 
 def zoo_config_file(algo: str) -> Path:
-    """
-    :param algo: a zoo algorithm
-    :return: the installed ``rl_zoo3`` package's ``hyperparams/ALGO.yml``
-    """
+    """The installed ``rl_zoo3`` package's ``hyperparams/ALGO.yml``."""
     import rl_zoo3
 
     return Path(rl_zoo3.__file__).resolve().parent / "hyperparams" / f"{algo}.yml"
 
 
+def _write_zoo_file(spec: RunSpec, run_dir: Path, entry: dict[str, Any]) -> Path:
+    """``RUN_DIR/zoo/ALGO.yml``: a hyper-parameter file for RL-Zoo with one entry, the task's."""
+    config_path = run_dir / "zoo" / f"{spec.algo}.yml"
+    config_path.parent.mkdir(parents=True, exist_ok=True)
+    config_path.write_text(yaml.safe_dump({spec.env_id: entry}, sort_keys=True))
+    return config_path
+
+
 def _zoo_entry(spec: RunSpec, run_dir: Path) -> tuple[Path, str, str | None, dict[str, Any] | None]:
     """
-    :param spec: a run
-    :param run_dir: its folder
-    :return: the hyper-parameter file for RL-Zoo (a baseline's: the zoo's own ``hyperparams/ALGO.yml``; TRPOReplay's:
-        ``RUN_DIR/zoo/trpo_replay.yml``, the entry read from ``hyperparams/trpo_replay.yml`` when the sweep was
-        planned), the entry that serves the task (:func:`find_zoo_entry`) and its note, and the variant's values as
-        ``--hyperparams`` (dict kwargs merged into the entry's)
+    The hyper-parameter file for RL-Zoo (the zoo's own for a baseline; for TRPOReplay, ``RUN_DIR/zoo/trpo_replay.yml``
+    with the entry resolved when the sweep was planned), the entry that serves the task and its note, and the
+    variant's values as ``--hyperparams`` (dict kwargs merged into the entry's).
     """
     if spec.algo == ALGO_NAME:
         if spec.hyperparams is None:
             raise ValueError(f"{spec.run_id}: the {ALGO_NAME} entry was not resolved")
-        config_path = run_dir / "zoo" / f"{ALGO_NAME}.yml"
-        config_path.parent.mkdir(parents=True, exist_ok=True)
-        config_path.write_text(yaml.safe_dump({spec.env_id: spec.hyperparams}, sort_keys=True))
+        config_path = _write_zoo_file(spec, run_dir, spec.hyperparams)
     else:
         config_path = zoo_config_file(spec.algo)
     entries = yaml.safe_load(config_path.read_text()) or {}
     minatar_note = None
     if spec.algo != ALGO_NAME and spec.env_id.startswith(MINATAR_PREFIX) and spec.env_id not in entries:
         entry, minatar_note = minatar_zoo_entry(entries, spec.n_timesteps)
-        config_path = run_dir / "zoo" / f"{spec.algo}.yml"
-        config_path.parent.mkdir(parents=True, exist_ok=True)
-        config_path.write_text(yaml.safe_dump({spec.env_id: entry}, sort_keys=True))
+        config_path = _write_zoo_file(spec, run_dir, entry)
         entries = {spec.env_id: entry}
     entry_id, entry_note = find_zoo_entry(entries, spec.env_id)
     entry_note = minatar_note or entry_note
@@ -449,16 +355,9 @@ def _zoo_manager(spec: RunSpec, run_dir: Path, config_path: Path, entry_id: str,
 
 def build_zoo_run(spec: RunSpec, run_dir: Path) -> BuiltRun:
     """
-    Build an agent exactly as ``python -m rl_zoo3.train --algo ALGO --env ENV -n N --seed S`` would (RL-Zoo's
-    ``ExperimentManager``: its hyper-parameter file, schedules, ``normalize``, ``policy_kwargs``, ``n_envs``,
-    ``frame_stack``, wrappers, action noise, callbacks), but on ``spec.env_id`` with the entry chosen by
-    :func:`find_zoo_entry`, no evaluation callback of its own, and the run folder as its log folder. TRPOReplay is
-    built the same way, registered in the zoo (:func:`sb3_trpo_replay.zoo.register`), from its entry of
-    ``hyperparams/trpo_replay.yml``: as ``python -m sb3_trpo_replay train`` builds it.
-
-    :param spec: the run
-    :param run_dir: its folder
-    :return: the agent
+    Build an agent exactly as ``python -m rl_zoo3.train --algo ALGO --env ENV -n N --seed S`` would (TRPOReplay
+    registered in the zoo, as ``train`` builds it), with the entry chosen by :func:`find_zoo_entry`, no evaluation
+    callback of its own, and the run folder as its log folder.
     """
     from stable_baselines3.common.vec_env import VecNormalize
 
@@ -505,21 +404,10 @@ def build_zoo_run(spec: RunSpec, run_dir: Path) -> BuiltRun:
     return BuiltRun(model=model, eval_env=eval_env, learn=learn, config=config, n_envs=int(manager.n_envs))
 
 
-# ---------------------------------------------------------------------------------------------
-# Results of a run
-# ---------------------------------------------------------------------------------------------
-
-
 def merge_monitor_files(monitor_dir: Path, out: Path, env_id: str, n_envs: int) -> Any:
     """
-    Merge the per-env Monitor files of a run into one file in SB3's Monitor format, in the order the episodes
-    ended, with the columns ``steps`` and ``env`` of :func:`sb3_trpo_replay.plotting.monitor_episodes`.
-
-    :param monitor_dir: the folder of ``N.monitor.csv`` files
-    :param out: the merged file
-    :param env_id: recorded in the header
-    :param n_envs: number of training envs
-    :return: the merged data frame
+    Merge a run's per-env Monitor files into ``out`` (SB3's Monitor format, in the order the episodes ended, with
+    the ``steps`` and ``env`` columns of :func:`sb3_trpo_replay.plotting.monitor_episodes`); return the data frame.
     """
     merged = monitor_episodes(monitor_dir, n_envs)
     with out.open("w") as file:
@@ -529,16 +417,10 @@ def merge_monitor_files(monitor_dir: Path, out: Path, env_id: str, n_envs: int) 
 
 
 def load_monitor(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray]:
-    """
-    Training episodes of a run's ``monitor.csv`` (read by SB3's ``monitor.load_results``: it is the only
-    ``*monitor.csv`` file of the run's folder).
-
-    :param path: the file
-    :return: the environment steps at the end of each episode and its return, in order of steps
-    """
+    """The environment steps at the end of each training episode of a run's ``monitor.csv``, and its return."""
     from stable_baselines3.common.monitor import load_results
 
-    frame = load_results(str(Path(path).parent))
+    frame = load_results(str(Path(path).parent))  # the only *monitor.csv file of the run's folder
     returns = frame["r"].to_numpy(dtype=np.float64)
     steps = frame["steps"].to_numpy(dtype=np.float64) if "steps" in frame else np.zeros(0)
     order = np.argsort(steps, kind="stable")
@@ -550,13 +432,7 @@ def _mean_or_none(values: np.ndarray) -> float | None:
 
 
 def training_return_stats(steps: np.ndarray, returns: np.ndarray, n_timesteps: int) -> dict[str, Any]:
-    """
-    :param steps: environment steps at the end of each training episode
-    :param returns: their returns
-    :param n_timesteps: the run's total steps
-    :return: the mean return of the episodes of the last 100k steps, and "at" each checkpoint (the episodes
-        that ended in the 50k steps before it)
-    """
+    """The mean training return over the last 100k steps, and "at" each checkpoint (the 50k steps before it)."""
     last = returns[steps > n_timesteps - LAST_STEPS_WINDOW]
     at = {}
     for checkpoint in CHECKPOINTS:
@@ -571,21 +447,11 @@ def training_return_stats(steps: np.ndarray, returns: np.ndarray, n_timesteps: i
 
 
 def eval_return_at(timesteps: list[int], results: list[list[float]], n_timesteps: int) -> dict[str, float | None]:
-    """
-    :param timesteps: steps of each evaluation
-    :param results: their episode returns
-    :param n_timesteps: the budget
-    :return: per checkpoint within the budget, the mean return of the first evaluation at or after it
-    """
+    """Per checkpoint within the budget, the mean return of the first evaluation at or after it."""
     at: dict[str, float | None] = {}
     for checkpoint in CHECKPOINTS:
-        value = None
-        if checkpoint <= n_timesteps:
-            for step, result in zip(timesteps, results, strict=True):
-                if step >= checkpoint:
-                    value = float(np.mean(result))
-                    break
-        at[str(checkpoint)] = value
+        later = (float(np.mean(result)) for step, result in zip(timesteps, results, strict=True) if step >= checkpoint)
+        at[str(checkpoint)] = next(later, None) if checkpoint <= n_timesteps else None
     return at
 
 
@@ -595,19 +461,13 @@ def _rusage() -> tuple[float, float]:
 
 
 def _build(spec: RunSpec, run_dir: Path, sweep: dict[str, Any] | None) -> BuiltRun:
-    """
-    Seed everything, build the agent inside its folder and point SB3's logger at ``progress.csv``.
-
-    :param spec: the run
-    :param run_dir: its folder (absolute)
-    :param sweep: facts about the sweep (its command line replaces the worker's in RL-Zoo's ``command.txt``)
-    :return: the agent
-    """
+    """Seed everything, build the agent inside its (absolute) folder and point SB3's logger at ``progress.csv``."""
     from stable_baselines3.common.logger import configure as configure_logger
     from stable_baselines3.common.utils import set_random_seed
 
     set_random_seed(spec.seed)
-    with working_directory(run_dir):
+    # RL-Zoo looks for ENV/vecnormalize.pkl in the current directory when it creates envs: the fresh run folder
+    with contextlib.chdir(run_dir):
         built = build_zoo_run(spec, run_dir)
     # SB3's own logger keys (rollout/*, train/*, time/*) per iteration, as `progress.csv` in the run folder: the
     # diagnostics of a run (KL, std, losses) beside its returns. Only the output changes, not the training.
@@ -620,12 +480,7 @@ def _build(spec: RunSpec, run_dir: Path, sweep: dict[str, Any] | None) -> BuiltR
 
 
 def _train(built: BuiltRun, spec: RunSpec, timers: PhaseTimers) -> tuple[BenchmarkEvalCallback, float]:
-    """
-    Train for the budget with the periodic evaluations, timing the phases.
-
-    :return: the evaluation callback (its results so far) and the time of ``learn()``
-    :raises RuntimeError: when training stopped before the budget
-    """
+    """Train for the budget with the periodic evaluations; return the callback and the time of ``learn()``."""
     callback = BenchmarkEvalCallback(built.eval_env, spec.eval_freq, spec.n_eval_episodes, spec.n_timesteps, timers)
     start = time.perf_counter()
     with instrument(built.model, timers):
@@ -637,11 +492,7 @@ def _train(built: BuiltRun, spec: RunSpec, timers: PhaseTimers) -> tuple[Benchma
 
 
 def _final_evaluation(built: BuiltRun, callback: BenchmarkEvalCallback, n_episodes: int, timers: PhaseTimers) -> Any:
-    """
-    The evaluation after training (at the model's final step), then the evaluation env is closed.
-
-    :return: the episodes' returns and lengths
-    """
+    """The evaluation after training (at the model's final step); the evaluation env is closed after it."""
     start = time.perf_counter()
     callback.num_timesteps = int(built.model.num_timesteps)
     final = callback.evaluate(n_episodes)
@@ -662,8 +513,8 @@ def _save_model(model: Any, run_dir: Path) -> None:
 
 def _write_evaluations(path: Path, callback: BenchmarkEvalCallback, n_eval: int) -> None:
     """
-    ``evaluations.npz``: RL-Zoo's arrays need as many episodes in every row; the final row holds the first
-    ``n_eval`` episodes of the final evaluation (the last one of the callback), all of them are in ``final_*``.
+    ``evaluations.npz``: RL-Zoo's arrays need as many episodes in every row, so the final row holds the first
+    ``n_eval`` episodes of the final evaluation; all of them are in ``final_*``.
     """
     np.savez(
         path,
@@ -726,13 +577,8 @@ def _run_config(spec: RunSpec, built: BuiltRun) -> dict[str, Any]:
 
 def execute_run(spec: RunSpec, run_dir: str | os.PathLike[str], sweep: dict[str, Any] | None = None) -> dict[str, Any]:
     """
-    Train and evaluate one run and write its files (``summary.json`` last, atomically). Exceptions propagate
-    (see :func:`run_and_record`).
-
-    :param spec: the run
-    :param run_dir: its folder (created; should be empty)
-    :param sweep: facts about the sweep recorded in the summary (backend, concurrent jobs)
-    :return: the summary
+    Train and evaluate one run in ``run_dir`` (created; should be empty) and write its files, ``summary.json`` (which
+    records ``sweep``, facts about the sweep) last, atomically; return the summary. Exceptions propagate.
     """
     import torch as th
 
@@ -803,15 +649,7 @@ def execute_run(spec: RunSpec, run_dir: str | os.PathLike[str], sweep: dict[str,
 
 
 def write_failure(spec: RunSpec, run_dir: str | os.PathLike[str], error: str, trace: str | None) -> dict[str, Any]:
-    """
-    Record a crashed run in ``FAILED.json`` (the sweep reports it; the next sweep reruns it).
-
-    :param spec: the run
-    :param run_dir: its folder
-    :param error: one line
-    :param trace: the traceback, when there is one
-    :return: the record
-    """
+    """Record a crashed run in ``FAILED.json`` (the sweep reports it; the next sweep reruns it)."""
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     record = {
@@ -830,12 +668,7 @@ def write_failure(spec: RunSpec, run_dir: str | os.PathLike[str], error: str, tr
 
 @contextlib.contextmanager
 def redirect_output(path: Path, file_descriptors: bool) -> Iterator[None]:
-    """
-    Send the run's stdout and stderr to its ``log.txt``.
-
-    :param path: the log file
-    :param file_descriptors: also redirect file descriptors 1 and 2 (a process of its own only)
-    """
+    """Send stdout and stderr to ``path``, and file descriptors 1 and 2 too with ``file_descriptors`` (own process)."""
     with path.open("a", buffering=1) as log:
         if file_descriptors:
             sys.stdout.flush()
@@ -849,15 +682,7 @@ def redirect_output(path: Path, file_descriptors: bool) -> Iterator[None]:
 def run_and_record(
     spec: RunSpec, run_dir: str | os.PathLike[str], sweep: dict[str, Any] | None = None, file_descriptors: bool = False
 ) -> bool:
-    """
-    :func:`execute_run` with the output in ``log.txt`` and any exception recorded in ``FAILED.json``.
-
-    :param spec: the run
-    :param run_dir: its folder
-    :param sweep: facts about the sweep recorded in the summary
-    :param file_descriptors: see :func:`redirect_output`
-    :return: whether the run finished
-    """
+    """:func:`execute_run` with the output in ``log.txt`` and any exception in ``FAILED.json``; whether it finished."""
     run_dir = Path(run_dir).resolve()
     run_dir.mkdir(parents=True, exist_ok=True)
     try:
@@ -872,14 +697,7 @@ def run_and_record(
 
 
 def child_main(spec_data: dict[str, Any], run_dir: str, sweep: dict[str, Any]) -> None:
-    """
-    Entry point of a run's own process (local backend): one torch thread, output to ``log.txt``,
-    exit status 0 when the run finished, 1 when it failed.
-
-    :param spec_data: :meth:`RunSpec.to_dict`
-    :param run_dir: its folder
-    :param sweep: facts about the sweep
-    """
+    """The entry point of a run's own process (local backend): one torch thread, exit status 1 when it failed."""
     import torch as th
 
     th.set_num_threads(1)

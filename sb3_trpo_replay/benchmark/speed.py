@@ -132,7 +132,7 @@ def _build(case: SpeedCase, env_id: str, n_timesteps: int, seed: int, work_dir: 
 
         return model, learn
 
-    from sb3_trpo_replay.benchmark.runner import build_zoo_run, working_directory
+    from sb3_trpo_replay.benchmark.runner import build_zoo_run
     from sb3_trpo_replay.benchmark.suites import RunSpec, trpo_replay_entry
 
     hyperparams = hyperparams_file = None
@@ -152,7 +152,7 @@ def _build(case: SpeedCase, env_id: str, n_timesteps: int, seed: int, work_dir: 
         vec_env=case.vec_env,
     )
     set_random_seed(seed)
-    with working_directory(work_dir):
+    with contextlib.chdir(work_dir):
         built = build_zoo_run(spec, work_dir)
     built.eval_env.close()
 
