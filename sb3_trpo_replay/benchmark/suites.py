@@ -1,25 +1,6 @@
 """
 Benchmark suites: the grid of (algorithm, task, seed, variant) runs, read from ``hyperparams/benchmark_suites.yml``
-or named on the command line.
-
-A suite file has three top-level keys::
-
-    defaults:            # settings every suite inherits (each suite may override them)
-      eval_freq: 50000
-      ...
-    variants:            # named hyper-parameter overrides, per algorithm
-      trpo_replay:
-        rs1: {replay_segments: 1}
-    suites:
-      core:
-        n_timesteps: !!float 1e6
-        seeds: [0, 1, 2]
-        envs: [Hopper-v5]
-        algos: [trpo_replay, ppo, trpo-rs1]   # ALGO or ALGO-VARIANT, or a mapping (see below)
-
-An entry of ``algos`` is ``ALGO``, ``ALGO-VARIANT`` or a mapping
-``{algo: ALGO, variant: NAME, hyperparams: {...}, envs: [...]}`` (``hyperparams`` extends the named variant, or
-defines it inline; ``envs`` replaces the suite's task list for that entry).
+(``defaults``, ``variants`` and ``suites``; its header describes the format) or named on the command line.
 """
 
 from __future__ import annotations
@@ -88,6 +69,8 @@ DEFAULT_SETTINGS: dict[str, Any] = {
 }
 #: Values of the ``vec_env`` setting
 VEC_ENVS = ("dummy", "subproc")
+#: Integer settings, with their minimum
+INT_SETTINGS = {"eval_freq": 1, "n_eval_episodes": 1, "n_final_eval_episodes": 1, "eval_seed_offset": 1, "verbose": 0}
 #: Keys of a suite besides the settings
 SUITE_KEYS = ("description", "n_timesteps", "seeds", "envs", "algos", "reference")
 #: Keys of a mapping entry of ``algos``
@@ -102,13 +85,7 @@ def default_suites_file() -> Path:
 
 
 def parse_algo_label(label: str) -> tuple[str, str | None]:
-    """
-    Split ``ALGO[-VARIANT]`` (``trpo_replay-rs1`` -> ``("trpo_replay", "rs1")``).
-
-    :param label: the label
-    :return: the algorithm and the variant (``None`` without one)
-    :raises ConfigError: for an unknown algorithm
-    """
+    """Split ``ALGO[-VARIANT]`` (``trpo_replay-rs1`` -> ``("trpo_replay", "rs1")``, ``ppo`` -> ``("ppo", None)``)."""
     algo, sep, variant = label.partition("-")
     if algo not in ALGORITHMS:
         raise ConfigError(f"unknown algorithm {algo!r} in {label!r}; known: {', '.join(ALGORITHMS)}")
@@ -120,26 +97,12 @@ def parse_algo_label(label: str) -> tuple[str, str | None]:
 @dataclass
 class RunSpec:
     """
-    One training run of a sweep. Plain data (JSON), so that it can be sent to a worker process or a Ray node.
+    One training run of a sweep; plain data (JSON), so that it can be sent to a worker process or a Ray node. The
+    settings after ``hyperparams_file`` are those of :data:`DEFAULT_SETTINGS`.
 
-    :param suite: the suite's name (first folder of the results layout)
-    :param algo: ``trpo_replay`` or a zoo algorithm
-    :param variant: the variant's name, ``None`` for the algorithm as configured
-    :param env_id: the Gymnasium task
-    :param seed: training seed (agent and training envs)
-    :param n_timesteps: training budget in environment steps
     :param overrides: the variant's hyper-parameters (applied over the algorithm's entry)
-    :param hyperparams: ``trpo_replay`` only: its entry of ``hyperparams/trpo_replay.yml`` (resolved when the
-        sweep is planned, so that workers do not need the repository); baselines read theirs from ``rl_zoo3``
-    :param hyperparams_file: where ``hyperparams`` comes from
-    :param eval_freq: evaluation period in environment steps
-    :param n_eval_episodes: episodes of each periodic evaluation
-    :param n_final_eval_episodes: episodes of the evaluation after training
-    :param eval_seed_offset: the evaluation env's seed is ``seed + eval_seed_offset``
-    :param device: torch device
-    :param verbose: verbosity of the algorithm
-    :param save_model: save the trained agent in the run folder
-    :param vec_env: ``"dummy"`` or ``"subproc"``: the training envs' VecEnv class (RL-Zoo's ``--vec-env``)
+    :param hyperparams: ``trpo_replay`` only: its entry of ``hyperparams/trpo_replay.yml``, resolved when the sweep
+        is planned so that workers do not need the repository (baselines read theirs from ``rl_zoo3``)
     """
 
     suite: str
@@ -167,7 +130,7 @@ class RunSpec:
 
     @property
     def eval_seed(self) -> int:
-        """Seed of the evaluation env."""
+        """The evaluation env's seed."""
         return self.seed + self.eval_seed_offset
 
     @property
@@ -178,35 +141,29 @@ class RunSpec:
         return f"{self.suite}/{self.label}/{EnvironmentName(self.env_id)}/seed_{self.seed}"
 
     def run_dir(self, results_dir: str | os.PathLike[str]) -> Path:
-        """
-        :param results_dir: the results folder
-        :return: the run's folder
-        """
+        """The run's folder in a results folder."""
         return Path(results_dir) / self.run_id
 
     def to_dict(self) -> dict[str, Any]:
-        """:return: the spec as JSON-compatible data"""
+        """The spec as JSON-compatible data."""
         return json.loads(json.dumps(asdict(self), default=str))
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> RunSpec:
-        """
-        :param data: the output of :meth:`to_dict` (unknown keys are ignored)
-        :return: the spec
-        """
+        """The spec of :meth:`to_dict`'s output (unknown keys are ignored)."""
         names = {f.name for f in fields(cls)}
         return cls(**{key: value for key, value in data.items() if key in names})
 
     def fingerprint(self) -> str:
         """
-        :return: a hash of what determines the run's results (the spec without ``hyperparams_file``, a path, and
-            ``verbose``), stored in its summary to detect results of another configuration
+        A hash of what determines the run's results (the spec but ``hyperparams_file``, a path, and ``verbose``),
+        stored in its summary to detect results of another configuration.
         """
         data = {key: value for key, value in self._identity().items() if key not in ("hyperparams_file", "verbose")}
         return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
 
     def _identity(self) -> dict[str, Any]:
-        """:meth:`to_dict` without settings at a default that runs made before the setting existed had"""
+        """:meth:`to_dict` without settings at a default that runs made before the setting existed had."""
         data = self.to_dict()
         if data["vec_env"] == "dummy":
             del data["vec_env"]
@@ -214,12 +171,11 @@ class RunSpec:
 
     def training_key(self) -> str:
         """
-        :return: a hash of what determines the run's training and evaluation: the fingerprint's data without the
-            suite and the variant's name, with a trpo_replay variant's overrides applied to its hyper-parameters.
-            With the same code, two runs with one key are the same computation, so a finished run can stand for
-            another of its key (``trpo_replay-rs3`` of the ``replay`` suite is ``trpo_replay`` of ``core``,
-            ``replay_segments: 3`` being the default). Like a finished run that a sweep skips, it is not checked
-            against newer code.
+        A hash of what determines the run's training and evaluation: the fingerprint's data without the suite and
+        the variant's name, a trpo_replay variant's overrides applied to its hyper-parameters (omitted keys at the
+        paper's value). Two runs of one key are the same computation (``replay``'s ``trpo_replay-rs3`` is ``core``'s
+        ``trpo_replay``), so a finished run can stand for the other (not checked against newer code, like a
+        finished run that a sweep skips).
         """
         data = {
             key: value
@@ -257,14 +213,9 @@ def _with_paper_values(hyperparams: dict[str, Any]) -> dict[str, Any]:
 @dataclass
 class Suite:
     """
-    A named grid of runs.
+    A named grid of runs, in the order they are started.
 
-    :param name: the suite's name
-    :param runs: its runs, in the order they are started
-    :param description: one line for the report
-    :param reference: the label that the report compares with the baselines (default: the first ``trpo_replay``
-        label)
-    :param n_timesteps: the budget (for the report)
+    :param reference: the label that the report compares with the others (default: the first ``trpo_replay`` one)
     :param combined: several suites of the suite file run as one sweep (each run keeps its own suite's folder)
     """
 
@@ -282,13 +233,7 @@ class Suite:
 
 
 def load_suites_file(path: str | os.PathLike[str] | None = None) -> dict[str, Any]:
-    """
-    Read a suite file.
-
-    :param path: the YAML file (default: :func:`default_suites_file`)
-    :return: its content, with ``defaults``, ``variants`` and ``suites`` keys (missing ones empty)
-    :raises ConfigError: when the file is missing or malformed
-    """
+    """The content of a suite file (default: :func:`default_suites_file`), missing top-level keys empty."""
     path = Path(path) if path is not None else default_suites_file()
     if not path.is_file():
         raise ConfigError(f"suite file not found: {path}")
@@ -309,22 +254,14 @@ def load_suites_file(path: str | os.PathLike[str] | None = None) -> dict[str, An
 
 
 def _settings(raw: dict[str, Any], where: str) -> dict[str, Any]:
-    """
-    Check and convert the settings found in ``raw`` (keys of :data:`DEFAULT_SETTINGS`).
-
-    :param raw: a mapping that may hold settings
-    :param where: for error messages
-    :return: the settings found, converted
-    """
+    """The settings (keys of :data:`DEFAULT_SETTINGS`) found in ``raw``, checked and converted."""
     settings: dict[str, Any] = {}
     for key in DEFAULT_SETTINGS:
         if key not in raw:
             continue
         value = raw[key]
-        if key in ("eval_freq", "n_eval_episodes", "n_final_eval_episodes", "eval_seed_offset"):
-            value = as_int(f"{where}: {key}", value, minimum=1)
-        elif key == "verbose":
-            value = as_int(f"{where}: {key}", value, minimum=0)
+        if key in INT_SETTINGS:
+            value = as_int(f"{where}: {key}", value, minimum=INT_SETTINGS[key])
         elif key == "save_model":
             if not isinstance(value, bool):
                 raise ConfigError(f"{where}: save_model must be true or false, got {value!r}")
@@ -338,13 +275,7 @@ def _settings(raw: dict[str, Any], where: str) -> dict[str, Any]:
 
 
 def _variant_overrides(variants: dict[str, Any], algo: str, variant: str | None, where: str) -> dict[str, Any]:
-    """
-    :param variants: the ``variants`` section of the suite file
-    :param algo: the algorithm
-    :param variant: the variant's name (``None``: no overrides)
-    :param where: for error messages
-    :return: the variant's hyper-parameters
-    """
+    """The hyper-parameters of a variant (``None``: none) in the ``variants`` section of the suite file."""
     if variant is None:
         return {}
     known = variants.get(algo) or {}
@@ -364,11 +295,7 @@ def _check_env_ids(env_ids: list[str], where: str) -> list[str]:
 
 
 def trpo_replay_entry(env_id: str, cache: dict[str, Any]) -> tuple[dict[str, Any], str]:
-    """
-    :param env_id: the task
-    :param cache: loaded hyper-parameter file (filled on first use)
-    :return: TRPOReplay's entry for the task in ``hyperparams/trpo_replay.yml`` and the file's path
-    """
+    """TRPOReplay's entry for a task in ``hyperparams/trpo_replay.yml`` (loaded into ``cache`` once), and its path."""
     if "entries" not in cache:
         cache["path"] = default_hyperparams_file()
         cache["entries"] = load_hyperparams_file(cache["path"])
@@ -396,16 +323,7 @@ def _make_runs(
     n_timesteps: int,
     settings: dict[str, Any],
 ) -> list[RunSpec]:
-    """
-    Expand the grid: for each algorithm entry, task and seed, one run.
-
-    :param suite_name: the suite
-    :param entries: ``(algo, variant, overrides, envs)`` per entry of ``algos``
-    :param seeds: training seeds
-    :param n_timesteps: budget
-    :param settings: the suite's settings
-    :return: the runs
-    """
+    """Expand the grid: one run per ``(algo, variant, overrides, envs)`` entry of ``algos``, task and seed."""
     if settings["n_final_eval_episodes"] < settings["n_eval_episodes"]:
         raise ConfigError(f"suite {suite_name!r}: n_final_eval_episodes must be at least n_eval_episodes")
     if not re.fullmatch(r"[A-Za-z0-9_.-]+", suite_name):
@@ -458,13 +376,8 @@ def _parse_algo_entry(
     item: Any, variants: dict[str, Any], env_ids: list[str], where: str
 ) -> tuple[str, str | None, dict[str, Any], list[str]]:
     """
-    One entry of a suite's ``algos``: ``ALGO``, ``ALGO-VARIANT`` or ``{algo, variant, hyperparams, envs}``.
-
-    :param item: the entry
-    :param variants: the ``variants`` section of the suite file
-    :param env_ids: the suite's tasks
-    :param where: for error messages
-    :return: the algorithm, the variant, its hyper-parameters and the entry's tasks
+    The algorithm, variant, hyper-parameters and tasks of one entry of a suite's ``algos``: ``ALGO``,
+    ``ALGO-VARIANT`` or ``{algo, variant, hyperparams, envs}``.
     """
     if isinstance(item, str):
         algo, variant = parse_algo_label(item)
@@ -490,15 +403,13 @@ def _parse_algo_entry(
     return algo, variant, {**base, **inline}, entry_envs
 
 
-def load_suite(name: str, path: str | os.PathLike[str] | None = None) -> Suite:
-    """
-    Build one suite of a suite file.
+def _all_settings(content: dict[str, Any], raw: dict[str, Any], where: str) -> dict[str, Any]:
+    """A suite's settings: ``raw``'s over the suite file's ``defaults`` over :data:`DEFAULT_SETTINGS`."""
+    return {**DEFAULT_SETTINGS, **_settings(content["defaults"], "suite file `defaults`"), **_settings(raw, where)}
 
-    :param name: the suite's name
-    :param path: the suite file (default: :func:`default_suites_file`)
-    :return: the suite with all its runs
-    :raises ConfigError: for an unknown suite or an invalid definition
-    """
+
+def load_suite(name: str, path: str | os.PathLike[str] | None = None) -> Suite:
+    """One suite of a suite file (default: :func:`default_suites_file`), with all its runs."""
     content = load_suites_file(path)
     suites = content["suites"]
     if name not in suites:
@@ -516,11 +427,7 @@ def load_suite(name: str, path: str | os.PathLike[str] | None = None) -> Suite:
     unknown_defaults = sorted(set(content["defaults"]) - set(DEFAULT_SETTINGS))
     if unknown_defaults:
         raise ConfigError(f"suite file `defaults`: unknown key(s) {', '.join(unknown_defaults)}")
-    settings = {
-        **DEFAULT_SETTINGS,
-        **_settings(content["defaults"], "suite file `defaults`"),
-        **_settings(raw, where),
-    }
+    settings = _all_settings(content, raw, where)
     n_timesteps = as_int(f"{where}: n_timesteps", raw["n_timesteps"])
     seeds = _check_seeds(raw["seeds"], settings["eval_seed_offset"], where)
     env_ids = _check_env_ids(raw["envs"], where)
@@ -551,26 +458,13 @@ def make_custom_suite(
     path: str | os.PathLike[str] | None = None,
 ) -> Suite:
     """
-    A suite named on the command line (``--algo ppo --env Hopper-v5 --seeds 0 1 2 --n-timesteps 1e6``).
-    Variants (``trpo_replay-rs1``) and the default settings come from the suite file when it exists.
-
-    :param name: the suite's name (the results sub-folder)
-    :param algos: ``ALGO`` or ``ALGO-VARIANT`` labels
-    :param env_ids: tasks
-    :param seeds: training seeds
-    :param n_timesteps: budget (``1e6`` accepted)
-    :param settings: settings overriding the file's defaults (evaluation period, ...)
-    :param path: the suite file
-    :return: the suite
+    A suite named on the command line (``--algo ppo --env Hopper-v5 --seeds 0 1 2 --n-timesteps 1e6``), with
+    ``settings`` over the suite file's defaults; variants (``trpo_replay-rs1``) come from the suite file if it exists.
     """
     path = Path(path) if path is not None else default_suites_file()
     content = load_suites_file(path) if path.is_file() else {"defaults": {}, "variants": {}, "suites": {}}
     where = f"suite {name!r}"
-    all_settings = {
-        **DEFAULT_SETTINGS,
-        **_settings(content["defaults"], "suite file `defaults`"),
-        **_settings(settings or {}, where),
-    }
+    all_settings = _all_settings(content, settings or {}, where)
     budget = as_int("--n-timesteps", n_timesteps)
     seeds = _check_seeds(list(seeds), all_settings["eval_seed_offset"], where)
     env_ids = _check_env_ids(list(env_ids), where)
