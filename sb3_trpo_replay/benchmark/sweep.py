@@ -1,25 +1,17 @@
 """
-Running a suite: which runs are already done (skipped), and two backends for the others:
+Running a suite: which runs are already done (skipped), and two backends for the others: ``local``, at most
+``jobs`` fresh processes (``spawn``, one torch thread) so that a run's peak memory is its own and a crash loses that
+run only; ``ray``, the same as Ray tasks (one CPU, one worker process each) whose files the driver writes.
 
-- ``local``: a pool of at most ``jobs`` processes on this machine, one fresh process per run (started with
-  ``spawn``; one torch thread), so that each run's peak memory is its own and a crash (even a killed process)
-  loses that run only;
-- ``ray``: the same runs as Ray tasks (one CPU each, one worker process per task) on an existing cluster
-  (``address``), or on a local Ray instance when no address is given. Each task works in a temporary folder
-  on its node and sends its files back; the driver writes them into the results folder.
+A run is done when its folder holds ``summary.json`` (written last, atomically); while it goes, ``RUNNING.json``
+names its process, and another sweep leaves it alone. Any other run folder (``FAILED.json``, interrupted, or a
+``RUNNING.json`` whose process is gone) is emptied and the run starts again. Sweeps on one results folder take
+turns under its lock file (``.sweep.lock``) to claim a run: the state is checked again there, right before the
+folder is emptied, and the claim is marked before the lock is released.
 
-A run is done when its folder holds ``summary.json`` (written last, atomically). While a run goes, its folder
-holds ``RUNNING.json`` (the process that runs it, and the machine): another sweep on the same results folder
-leaves that run alone. Any other run folder (``FAILED.json`` of a crash, an interrupted run, or a
-``RUNNING.json`` whose process is gone) is emptied and the run is started again from scratch. Sweeps that overlap
-on one results folder take turns under its lock file (``.sweep.lock``, :mod:`filelock`) to claim a run: the
-state is checked again there, right before the folder is emptied (a run that another sweep started or finished
-since this one was planned is left alone), and the claim is marked before the lock is released.
-
-A run that is not done but has the :meth:`~sb3_trpo_replay.benchmark.suites.RunSpec.training_key` of a finished
-run elsewhere in the results folder (another suite, or a variant equal to the default) is the same computation:
-its files are copied from that run instead of training again (``reused_from`` in its summary says which), unless
-``reuse=False`` (``benchmark run --no-reuse``).
+A run not done with the :meth:`~sb3_trpo_replay.benchmark.suites.RunSpec.training_key` of a finished run (another
+suite, or a variant equal to the default) is the same computation: its files are copied from that run
+(``reused_from`` in its summary) unless ``reuse=False`` (``benchmark run --no-reuse``).
 """
 
 from __future__ import annotations
@@ -37,7 +29,7 @@ import tempfile
 import time
 import traceback
 from collections import deque
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO, cast
@@ -76,14 +68,12 @@ class RunStatus:
     """
     Where a run stands in the results folder.
 
-    :param spec: the run
-    :param state: ``done`` (``summary.json``), ``failed`` (``FAILED.json`` of an earlier attempt), ``running``
-        (in another sweep: see :func:`running_elsewhere`), ``incomplete`` (a folder without any of these:
-        interrupted or killed) or ``new``
+    :param state: ``done`` (``summary.json``), ``failed`` (``FAILED.json``), ``running`` (in another sweep),
+        ``incomplete`` (a folder without any of these: interrupted or killed) or ``new``
     :param stale: ``done`` with another configuration than ``spec`` (see :func:`_is_stale`)
     :param reusable: not done, but this finished run's folder is the same computation (see :func:`reuse_run`)
-    :param twin_of: not done, and the same computation as this earlier run of the sweep, also to run: it is
-        copied from that run once it is done (see :func:`mark_twins`)
+    :param twin_of: not done, and the same computation as this earlier run of the sweep, also to run: copied
+        from it once it is done (see :func:`mark_twins`)
     """
 
     spec: RunSpec
@@ -95,12 +85,8 @@ class RunStatus:
 
 def mark_twins(statuses: list[RunStatus]) -> list[RunStatus]:
     """
-    Among the runs to train (not done, not reusable), mark each run that is the same computation as an earlier
-    one (a sweep over several suites: ``replay``'s ``trpo_replay-rs3`` and ``core``'s ``trpo_replay``) as its
-    twin, to be copied instead of trained.
-
-    :param statuses: the sweep's runs (modified)
-    :return: ``statuses``
+    Mark, among the runs to train, each that is the same computation as an earlier one (``replay``'s
+    ``trpo_replay-rs3`` and ``core``'s ``trpo_replay`` in one sweep) as its twin, to be copied instead of trained.
     """
     first: dict[str, str] = {}
     for status in statuses:
@@ -116,9 +102,8 @@ def mark_twins(statuses: list[RunStatus]) -> list[RunStatus]:
 
 def running_elsewhere(run_dir: Path) -> str | None:
     """
-    :param run_dir: a run's folder
-    :return: who runs it (``pid P on HOST``) when its ``RUNNING.json`` names a live process of this machine or a
-        process of another machine (whose life cannot be checked from here); ``None`` when no process runs it
+    Who runs a run (``pid P on HOST``) when its ``RUNNING.json`` names a live process of this machine or a process
+    of another machine (whose life cannot be checked from here); ``None`` when no process runs it.
     """
     try:
         marker = json.loads((run_dir / RUNNING_FILE).read_text())
@@ -152,35 +137,34 @@ def _results_lock(results_dir: Path) -> Any:
     return FileLock(results_dir / LOCK_FILE)
 
 
-def _taken(run_dir: Path) -> str | None:
-    """:return: why another sweep owns the run (finished, or running), ``None`` when it is free to (re)start"""
-    if (run_dir / SUMMARY_FILE).is_file():
-        return "finished by another sweep"
-    who = running_elsewhere(run_dir)
-    return f"running in another sweep ({who})" if who is not None else None
-
-
-def _claim(spec: RunSpec, results_dir: Path, pid: int) -> tuple[Path | None, str | None]:
+def _claim(spec: RunSpec, results_dir: Path, fill: Callable[[Path], None]) -> tuple[Path | None, str | None]:
     """
-    Check again, under the results folder's lock, that no other sweep owns the run; then empty its folder and
-    mark it as run by ``pid`` (this process, whose life covers the start of the run).
-
-    :return: the fresh folder (``None`` when another sweep owns the run) and why it was left alone
+    Check again, under the results folder's lock, that no other sweep owns the run (finished or running it); then
+    empty its folder and ``fill`` it. Return the folder (``None`` when another sweep owns the run) and why not.
     """
     with _results_lock(results_dir):
-        taken = _taken(spec.run_dir(results_dir))
-        if taken is not None:
-            return None, taken
-        run_dir = _fresh_run_dir(spec, results_dir)
-        _mark_running(run_dir, pid)
+        run_dir = spec.run_dir(results_dir)
+        if (run_dir / SUMMARY_FILE).is_file():
+            return None, "finished by another sweep"
+        who = running_elsewhere(run_dir)
+        if who is not None:
+            return None, f"running in another sweep ({who})"
+        if run_dir.exists():
+            shutil.rmtree(run_dir)
+        run_dir.mkdir(parents=True)
+        fill(run_dir)
     return run_dir, None
+
+
+def _claim_to_run(spec: RunSpec, results_dir: Path) -> tuple[Path | None, str | None]:
+    """:func:`_claim` for this process (whose life covers the start of the run)."""
+    return _claim(spec, results_dir, lambda run_dir: _mark_running(run_dir, os.getpid()))
 
 
 def find_reusable_runs(results_dir: str | os.PathLike[str]) -> dict[str, Path]:
     """
-    :param results_dir: the results folder
-    :return: the folders of its finished runs by training key (:meth:`RunSpec.training_key`); a run whose summary
-        does not match its own spec (edited, or of an older schema) is left out
+    The folders of a results folder's finished runs by training key, but those whose summary does not match its
+    own spec (edited, or of an older schema).
     """
     found: dict[str, Path] = {}
     for summary_path in sorted(Path(results_dir).glob(f"*/*/*/seed_*/{SUMMARY_FILE}")):
@@ -196,10 +180,8 @@ def find_reusable_runs(results_dir: str | os.PathLike[str]) -> dict[str, Path]:
 
 def _is_stale(summary_path: Path, spec: RunSpec) -> bool:
     """
-    Whether a finished run is not ``spec``'s computation: its summary does not match its own spec (edited, or of
-    an older schema), or its spec's training (the hyper-parameters in effect, a variant's applied to its
-    entry's) differs from ``spec``'s. A variant that spells out what it sets stays fresh when the entry under
-    it changes elsewhere.
+    Whether a finished run is not ``spec``'s computation: its summary does not match its own spec, or its training
+    key differs from ``spec``'s (so a variant that spells out what it sets stays fresh when the entry changes).
     """
     try:
         summary = json.loads(summary_path.read_text())
@@ -210,12 +192,7 @@ def _is_stale(summary_path: Path, spec: RunSpec) -> bool:
 
 
 def plan_sweep(suite: Suite, results_dir: str | os.PathLike[str], reuse: bool = True) -> list[RunStatus]:
-    """
-    :param suite: the suite
-    :param results_dir: the results folder
-    :param reuse: look for finished runs that are the same computation as a run not done (``reusable``)
-    :return: the status of each of the suite's runs, in order
-    """
+    """The status of each of the suite's runs, in order (``reuse``: with the ``reusable`` finished runs)."""
     reusable = find_reusable_runs(results_dir) if reuse else {}
     statuses = []
     for spec in suite.runs:
@@ -240,27 +217,15 @@ def plan_sweep(suite: Suite, results_dir: str | os.PathLike[str], reuse: bool = 
 
 def reuse_run(spec: RunSpec, source_dir: Path, results_dir: Path) -> Path | None:
     """
-    Make ``spec``'s run folder a copy of ``source_dir``, a finished run of the same training key: every file, and
-    its summary with this run's identity (``run_id``, ``suite``, ``label``, ``variant``, ``spec``,
-    ``fingerprint``) and ``reused_from`` (the source's ``run_id`` and fingerprint). The measurements (returns,
-    timing, versions, the sweep that ran it) are the source's.
-
-    :param spec: the run
-    :param source_dir: the finished run's folder
-    :param results_dir: the results folder
-    :return: the run's folder, ``None`` when another sweep owns the run (checked under the results folder's lock,
-        held while the files are copied)
+    Make ``spec``'s run folder a copy of ``source_dir``, a finished run of the same training key, with this run's
+    identity and ``reused_from`` in the summary (the measurements are the source's). Return the folder, ``None``
+    when another sweep owns the run (the lock is held while the files are copied).
     """
     summary = json.loads((source_dir / SUMMARY_FILE).read_text())
     source_spec = RunSpec.from_dict(summary["spec"])
     if source_spec.training_key() != spec.training_key():
         raise ValueError(f"{source_dir} is not the same computation as {spec.run_id}")
-    with _results_lock(results_dir):
-        if _taken(spec.run_dir(results_dir)) is not None:
-            return None
-        run_dir = _fresh_run_dir(spec, results_dir)
-        _copy_run(source_dir, run_dir, summary, spec)
-    return run_dir
+    return _claim(spec, results_dir, lambda run_dir: _copy_run(source_dir, run_dir, summary, spec))[0]
 
 
 def _copy_run(source_dir: Path, run_dir: Path, summary: dict[str, Any], spec: RunSpec) -> None:
@@ -291,11 +256,7 @@ def _copy_run(source_dir: Path, run_dir: Path, summary: dict[str, Any], spec: Ru
 
 
 def select_shard(runs: list[RunStatus], shard: str | None) -> list[RunStatus]:
-    """
-    :param runs: the suite's runs, in order
-    :param shard: ``K/N``: keep runs ``K, K + N, K + 2N, ...`` (0-based), to spread a suite over N machines
-    :return: the selected runs
-    """
+    """The runs ``K, K + N, K + 2N, ...`` (0-based) of ``shard`` ``K/N`` (all for ``None``), to spread a suite."""
     if shard is None:
         return runs
     try:
@@ -310,10 +271,7 @@ def select_shard(runs: list[RunStatus], shard: str | None) -> list[RunStatus]:
 
 
 def format_duration(seconds: float | None) -> str:
-    """
-    :param seconds: a duration
-    :return: ``H:MM:SS`` (``?`` for ``None``)
-    """
+    """A duration as ``H:MM:SS`` (``?`` for ``None``)."""
     if seconds is None or not math.isfinite(seconds):
         return "?"
     seconds = round(max(seconds, 0.0))
@@ -323,17 +281,9 @@ def format_duration(seconds: float | None) -> str:
 @dataclass
 class SweepProgress:
     """
-    Progress of a sweep on a text stream: one line per started / finished / failed run and, every ``interval``
-    seconds, a status line ``done / running / failed / pending`` with the elapsed time and an ETA (the mean
-    duration of the runs finished so far, spread over the ``jobs`` slots, minus what the running ones have done).
-
-    :param name: the suite
-    :param total: runs to do in this sweep
-    :param skipped: runs already done
-    :param reused: runs copied from a finished run of the same computation
-    :param jobs: concurrent runs
-    :param stream: where to write (default: stderr)
-    :param interval: seconds between status lines when nothing happens
+    Progress of a sweep on ``stream`` (default: stderr): a line per started / finished / failed run and, every
+    ``interval`` seconds, a status line with the elapsed time and an ETA (the mean duration of the finished runs,
+    spread over the ``jobs`` slots, minus what the running ones have done). ``total``: the runs to do.
     """
 
     name: str
@@ -357,7 +307,7 @@ class SweepProgress:
         return self.total - self.done - self.failed - len(self.running)
 
     def eta(self) -> float | None:
-        """:return: estimated seconds until the sweep ends (``None`` before the first run ends)"""
+        """Estimated seconds until the sweep ends (``None`` before the first run ends)."""
         if not self.durations:
             return None
         mean = sum(self.durations) / len(self.durations)
@@ -366,7 +316,7 @@ class SweepProgress:
         return left / max(1, min(self.jobs, self.pending + len(self.running)))
 
     def status_line(self) -> str:
-        """:return: the status line"""
+        """``done / running / failed / pending`` counts, the elapsed time and the ETA."""
         elapsed = time.monotonic() - self.start_time
         return (
             f"[{self.name}] {self.done}/{self.total} done, {len(self.running)} running, {self.failed} failed, "
@@ -375,7 +325,7 @@ class SweepProgress:
         )
 
     def write(self, text: str) -> None:
-        """:param text: a line for the display"""
+        """Write a line of the display."""
         stream = self.stream if self.stream is not None else sys.stderr
         print(text, file=stream, flush=True)
         self.last_line = time.monotonic()
@@ -385,16 +335,12 @@ class SweepProgress:
         self.write(self.status_line())
 
     def started(self, run_id: str) -> None:
-        """:param run_id: a run that started"""
+        """A run started."""
         self.running[run_id] = time.monotonic()
         self.write(f"  start  {run_id}")
 
     def finished(self, run_id: str, ok: bool, detail: str = "") -> None:
-        """
-        :param run_id: a run that ended
-        :param ok: whether it is done (else failed)
-        :param detail: shown after the run's id
-        """
+        """A run ended, done (``ok``) or failed."""
         start = self.running.pop(run_id, time.monotonic())
         duration = time.monotonic() - start
         self.durations.append(duration)
@@ -408,10 +354,7 @@ class SweepProgress:
         self.write(self.status_line())
 
     def left_alone(self, run_id: str, why: str) -> None:
-        """
-        :param run_id: a run of this sweep that another sweep started or finished since this one was planned
-        :param why: what the other sweep does with it
-        """
+        """A run of this sweep that another sweep started or finished (``why``) since this one was planned."""
         self.total -= 1
         self.skipped += 1
         self.write(f"  busy   {run_id}: {why} since this sweep was planned; left alone")
@@ -422,10 +365,10 @@ class SweepProgress:
             self.write(self.status_line())
 
 
-def _outcome(run_dir: Path) -> tuple[bool, str]:
+def _outcome(spec: RunSpec, run_dir: Path, no_result: str) -> tuple[bool, str]:
     """
-    :param run_dir: a run's folder after its process ended
-    :return: whether it is done, and a detail for the progress display
+    Whether a run whose process ended is done, and a detail for the progress display; a run that wrote neither
+    ``summary.json`` nor ``FAILED.json`` (killed: out of memory, a signal) gets a ``FAILED.json`` saying ``no_result``.
     """
     summary_path = run_dir / SUMMARY_FILE
     if summary_path.is_file():
@@ -437,7 +380,8 @@ def _outcome(run_dir: Path) -> tuple[bool, str]:
     if failed_path.is_file():
         error = json.loads(failed_path.read_text()).get("error", "")
         return False, f"{error} (see {failed_path})"
-    return False, ""
+    write_failure(spec, run_dir, no_result, None)
+    return False, no_result
 
 
 @contextlib.contextmanager
@@ -455,18 +399,8 @@ def _child_environment() -> Iterator[None]:
                 os.environ[key] = value
 
 
-def _fresh_run_dir(spec: RunSpec, results_dir: Path) -> Path:
-    run_dir = spec.run_dir(results_dir)
-    if run_dir.exists():
-        shutil.rmtree(run_dir)
-    run_dir.mkdir(parents=True)
-    return run_dir
-
-
 def _run_local(runs: list[RunSpec], results_dir: Path, jobs: int, progress: SweepProgress, sweep: dict[str, Any]) -> None:
-    """
-    Run each spec in its own process, at most ``jobs`` at a time.
-    """
+    """Run each spec in its own process, at most ``jobs`` at a time."""
     from sb3_trpo_replay.benchmark.runner import child_main
 
     context = multiprocessing.get_context("spawn")
@@ -476,7 +410,7 @@ def _run_local(runs: list[RunSpec], results_dir: Path, jobs: int, progress: Swee
         while pending or running:
             while pending and len(running) < jobs:
                 spec = pending.popleft()
-                claimed, taken = _claim(spec, results_dir, os.getpid())
+                claimed, taken = _claim_to_run(spec, results_dir)
                 if claimed is None:
                     progress.left_alone(spec.run_id, str(taken))
                     continue
@@ -494,12 +428,8 @@ def _run_local(runs: list[RunSpec], results_dir: Path, jobs: int, progress: Swee
             for sentinel in ready:
                 process, spec, run_dir = running.pop(cast(int, sentinel))
                 process.join()
-                ok, detail = _outcome(run_dir)
-                if not ok and not (run_dir / FAILED_FILE).is_file():
-                    # Killed (out of memory, signal) before it could write anything
-                    error = f"the run's process ended with exit code {process.exitcode} without a result"
-                    write_failure(spec, run_dir, error, None)
-                    detail = error
+                no_result = f"the run's process ended with exit code {process.exitcode} without a result"
+                ok, detail = _outcome(spec, run_dir, no_result)
                 _unmark_running(run_dir)
                 progress.finished(spec.run_id, ok, detail)
             progress.tick()
@@ -516,13 +446,7 @@ def _run_local(runs: list[RunSpec], results_dir: Path, jobs: int, progress: Swee
 
 
 def _ray_task(spec_data: dict[str, Any], sweep: dict[str, Any]) -> dict[str, bytes]:
-    """
-    A run as a Ray task: work in a temporary folder of the node, return the files.
-
-    :param spec_data: :meth:`RunSpec.to_dict`
-    :param sweep: facts about the sweep
-    :return: the run's files by path relative to its folder
-    """
+    """A run as a Ray task: work in a temporary folder of the node, return the files by path in the run's folder."""
     import torch as th
 
     from sb3_trpo_replay.benchmark.runner import run_and_record
@@ -585,7 +509,7 @@ def _run_ray(
         while pending or in_flight:
             while pending and len(in_flight) < limit:
                 spec = pending.popleft()
-                claimed, taken = _claim(spec, results_dir, os.getpid())  # this driver writes its files
+                claimed, taken = _claim_to_run(spec, results_dir)  # this driver writes its files
                 if claimed is None:
                     progress.left_alone(spec.run_id, str(taken))
                     continue
@@ -597,10 +521,7 @@ def _run_ray(
                 run_dir = spec.run_dir(results_dir)
                 try:
                     _write_ray_files(spec, results_dir, ray.get(ref))
-                    ok, detail = _outcome(run_dir)
-                    if not ok and not (run_dir / FAILED_FILE).is_file():
-                        detail = "the Ray task returned no result"
-                        write_failure(spec, run_dir, detail, None)
+                    ok, detail = _outcome(spec, run_dir, "the Ray task returned no result")
                 except Exception as e:  # the task's worker died, the node was lost, ...
                     detail = f"{type(e).__name__}: {e}"
                     write_failure(spec, run_dir, f"Ray task failed: {detail}", traceback.format_exc())
@@ -629,18 +550,8 @@ def run_sweep(
     reuse: bool = True,
 ) -> SweepProgress:
     """
-    Run the suite's runs that are not done yet.
-
-    :param suite: the suite
-    :param results_dir: the results folder
-    :param jobs: concurrent runs (``None`` with the ray backend: as many as the cluster has CPUs)
-    :param backend: ``local`` or ``ray``
-    :param address: the Ray cluster's address (ray backend; ``None``: start a local Ray instance)
-    :param shard: ``K/N``: only this share of the suite (see :func:`select_shard`)
-    :param stream: where the progress goes (default: stderr)
-    :param progress_interval: seconds between status lines
-    :param reuse: copy a run not done from a finished run of the same computation (see :func:`reuse_run`)
-    :return: the sweep's final progress (``failures`` lists the runs that crashed)
+    Run the suite's runs that are not done yet, on ``jobs`` concurrent runs (``None`` with the ray backend: the
+    cluster's CPUs; ``address``: the Ray cluster, ``None`` for a local one); return the final progress.
     """
     if backend not in ("local", "ray"):
         raise ConfigError(f"unknown backend {backend!r} (local or ray)")
@@ -694,11 +605,7 @@ def _announce(
     stream: TextIO | None,
     interval: float,
 ) -> SweepProgress:
-    """
-    The sweep's progress display, after a line for each run that is stale, reused, busy in another sweep or a twin.
-
-    :return: the progress of the ``n_todo`` runs to train
-    """
+    """The progress of the ``n_todo`` runs to train, after a line per run stale, reused, busy elsewhere or a twin."""
     twins = [status for status in statuses if status.twin_of is not None]
     busy = [status for status in statuses if status.state == "running"]
     reused = [status for status in statuses if status.state == "reused"]
