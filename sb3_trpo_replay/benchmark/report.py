@@ -1,9 +1,6 @@
 """
-``benchmark report``: tables and plots from a results folder.
-
-For each suite found in the results folder, ``OUT/SUITE.md`` (Markdown tables), ``OUT/SUITE.json`` (the same
-numbers) and ``OUT/SUITE/*.png`` (learning curves per task, aggregate plot). Nothing else under ``OUT`` is
-touched (``docs/benchmarks/README.md`` stays as written).
+``benchmark report``: for each suite of a results folder, ``OUT/SUITE.md`` (Markdown tables), ``OUT/SUITE.json``
+(the same numbers) and ``OUT/SUITE/*.png`` (plots); nothing else under ``OUT`` is touched.
 """
 
 from __future__ import annotations
@@ -36,15 +33,10 @@ __all__ = ["SuiteResults", "load_results", "write_reports", "write_suite_report"
 @dataclass
 class SuiteResults:
     """
-    The finished and the failed runs of one suite.
+    The finished runs (``summary.json``, with ``_dir``: its folder) and the failed runs of one suite, with the
+    labels and tasks in table order.
 
-    :param name: the suite
-    :param summaries: ``summary.json`` of each finished run (``_dir`` added: its folder)
-    :param failures: ``FAILED.json`` of each crashed run
-    :param labels: algorithm labels, in table order
-    :param env_ids: tasks, in table order
     :param reference: the label compared with the others (``None``: no ratio, no probability of improvement)
-    :param description: from the suite file
     :param planned_runs: how many runs the suite file defines (``None``: unknown)
     """
 
@@ -58,11 +50,11 @@ class SuiteResults:
     planned_runs: int | None = None
 
     def is_trpo_replay(self, label: str) -> bool:
-        """:return: whether a label's runs are TRPOReplay's (any variant), from the ``algo`` of their summaries"""
+        """Whether a label's runs are TRPOReplay's (any variant)."""
         return any(s["label"] == label and s["algo"] == ALGO_NAME for s in self.summaries)
 
     def runs(self, label: str, env_id: str) -> list[dict[str, Any]]:
-        """:return: the finished runs of one algorithm on one task, by seed"""
+        """The finished runs of one algorithm on one task, by seed."""
         found = [s for s in self.summaries if s["label"] == label and s["env_id"] == env_id]
         return sorted(found, key=lambda s: s["seed"])
 
@@ -76,10 +68,7 @@ class SuiteResults:
 
 
 def load_results(results_dir: str | os.PathLike[str]) -> dict[str, SuiteResults]:
-    """
-    :param results_dir: the results folder (``SUITE/ALGO[-VARIANT]/ENV/seed_S/``)
-    :return: the suites found, by name (their order of labels and tasks is that of first appearance)
-    """
+    """The suites found in a results folder (``SUITE/ALGO[-VARIANT]/ENV/seed_S/``), by name."""
     results_dir = Path(results_dir)
     suites: dict[str, SuiteResults] = {}
     for path in sorted(results_dir.glob(f"*/*/*/seed_*/{SUMMARY_FILE}")):
@@ -100,6 +89,11 @@ def load_results(results_dir: str | os.PathLike[str]) -> dict[str, SuiteResults]
     return suites
 
 
+def _ordered(items: list[str], order: list[str]) -> list[str]:
+    """``items`` in the order of ``order``, those it lacks at the end."""
+    return [item for item in order if item in items] + [item for item in items if item not in order]
+
+
 def _order(results: SuiteResults, suites_file: str | os.PathLike[str] | None) -> None:
     """Order labels and tasks as the suite file defines them (when it does), pick the reference."""
     from sb3_trpo_replay.benchmark.suites import load_suite
@@ -112,14 +106,8 @@ def _order(results: SuiteResults, suites_file: str | os.PathLike[str] | None) ->
     if definition is not None:
         results.description = definition.description
         results.planned_runs = len(definition.runs)
-        label_order = definition.labels
-        env_order = list(dict.fromkeys(run.env_id for run in definition.runs))
-        results.labels = [label for label in label_order if label in results.labels] + [
-            label for label in results.labels if label not in label_order
-        ]
-        results.env_ids = [env for env in env_order if env in results.env_ids] + [
-            env for env in results.env_ids if env not in env_order
-        ]
+        results.labels = _ordered(results.labels, definition.labels)
+        results.env_ids = _ordered(results.env_ids, list(dict.fromkeys(run.env_id for run in definition.runs)))
         if definition.reference in results.labels:
             results.reference = definition.reference
     else:
@@ -131,11 +119,6 @@ def _order(results: SuiteResults, suites_file: str | os.PathLike[str] | None) ->
             results.reference = ALGO_NAME
         elif candidates:
             results.reference = candidates[0]
-
-
-# ---------------------------------------------------------------------------------------------
-# Tables
-# ---------------------------------------------------------------------------------------------
 
 
 def _format(value: float | None) -> str:
@@ -178,10 +161,7 @@ def _ratio(reference: float | None, other: float | None) -> float | None:
 
 
 def _metric_table(results: SuiteResults, metric: str) -> tuple[list[str], dict[str, Any]]:
-    """
-    :return: the Markdown lines of one table (task x algorithm, best in bold, ratio of the reference to the best
-        of the others) and its numbers
-    """
+    """One table's Markdown lines (task x algorithm, best in bold, ratio of the reference to the best other) and numbers."""
     cells = _cell_stats(results, metric)
     others = results.others
     ratio_title = None
@@ -214,58 +194,44 @@ def _metric_table(results: SuiteResults, metric: str) -> tuple[list[str], dict[s
     return lines, numbers
 
 
+#: The throughput table's numbers from each run's ``timing``
+TIMING_KEYS = ("env_steps_per_second", "collect_share", "train_share")
+
+
 def _throughput_tables(results: SuiteResults) -> tuple[list[str], dict[str, Any]]:
     """Environment steps per second (and the ratio to PPO), time shares and peak memory."""
-    speed_lines = [
-        "| task | " + " | ".join(results.labels) + " |",
-        "|" + "---|" * (len(results.labels) + 1),
-    ]
-    share_lines = list(speed_lines)
+    header = ["| task | " + " | ".join(results.labels) + " |", "|" + "---|" * (len(results.labels) + 1)]
+    speed_lines, share_lines = list(header), list(header)
     numbers: dict[str, Any] = {}
-    has_ppo = "ppo" in results.labels
     for env_id in results.env_ids:
-        speeds: dict[str, float] = {}
-        row_numbers: dict[str, Any] = {}
-        share_texts = [env_id]
+        row: dict[str, Any] = {}
         for label in results.labels:
             runs = results.runs(label, env_id)
-            if not runs:
+            if runs:
+                timing = {key: float(np.mean([run["timing"][key] for run in runs])) for key in TIMING_KEYS}
+                memory = float(np.mean([run["peak_memory_mb"] for run in runs]))
+                row[label] = {**timing, "peak_memory_mb": memory, "n": len(runs)}
+        ppo = row["ppo"]["env_steps_per_second"] if "ppo" in row else None
+        speed_texts, share_texts = [env_id], [env_id]
+        for label in results.labels:
+            cell = row.get(label)
+            if cell is None:
+                speed_texts.append("n/a")
                 share_texts.append("n/a")
                 continue
-            timing = [run["timing"] for run in runs]
-            speeds[label] = float(np.mean([t["env_steps_per_second"] for t in timing]))
-            collect = float(np.mean([t["collect_share"] for t in timing]))
-            train = float(np.mean([t["train_share"] for t in timing]))
-            memory = float(np.mean([run["peak_memory_mb"] for run in runs]))
-            row_numbers[label] = {
-                "env_steps_per_second": speeds[label],
-                "collect_share": collect,
-                "train_share": train,
-                "peak_memory_mb": memory,
-                "n": len(runs),
-            }
-            share_texts.append(f"{100 * collect:.0f}% / {100 * train:.0f}% / {memory:.0f} MB")
-        speed_texts = [env_id]
-        for label in results.labels:
-            if label not in speeds:
-                speed_texts.append("n/a")
-                continue
-            text = f"{speeds[label]:.0f}"
-            if has_ppo and "ppo" in speeds:
-                ratio = speeds[label] / speeds["ppo"]
-                row_numbers[label]["ratio_to_ppo"] = ratio
-                text += f" ({ratio:.2f}x PPO)"
+            text = f"{cell['env_steps_per_second']:.0f}"
+            if ppo is not None:
+                cell["ratio_to_ppo"] = cell["env_steps_per_second"] / ppo
+                text += f" ({cell['ratio_to_ppo']:.2f}x PPO)"
             speed_texts.append(text)
+            share_texts.append(
+                f"{100 * cell['collect_share']:.0f}% / {100 * cell['train_share']:.0f}% / {cell['peak_memory_mb']:.0f} MB"
+            )
         speed_lines.append("| " + " | ".join(speed_texts) + " |")
         share_lines.append("| " + " | ".join(share_texts) + " |")
-        numbers[env_id] = row_numbers
+        numbers[env_id] = row
     note = "Share of the training time spent collecting / training, and peak memory:"
     return [*speed_lines, "", note, "", *share_lines], numbers
-
-
-# ---------------------------------------------------------------------------------------------
-# Plots
-# ---------------------------------------------------------------------------------------------
 
 
 def _new_figure(width: float, height: float) -> Any:
@@ -294,14 +260,8 @@ def _smoothed_curve(
 
 def plot_learning_curves(results: SuiteResults, env_id: str, out_png: Path) -> dict[str, Any]:
     """
-    Training-episode return against environment steps, one line per algorithm (mean over seeds) with a band of
-    one standard error across seeds; each seed's curve is the mean return of the episodes that ended in a
-    trailing window of 5% of the budget (at least the last five episodes).
-
-    :param results: the suite
-    :param env_id: the task
-    :param out_png: the file to write
-    :return: the window and the grid, for the JSON output
+    Plot the training-episode return against environment steps, mean ± standard error over seeds per algorithm,
+    each seed's curve a trailing mean over 5% of the budget (at least five episodes); return the window and budget.
     """
     budget = max(int(s["n_timesteps"]) for s in results.summaries if s["env_id"] == env_id)
     curves: dict[str, list[tuple[np.ndarray, np.ndarray]]] = defaultdict(list)
@@ -357,12 +317,8 @@ NEAR_FLOOR = 0.05
 
 def oldest_age_key(frame: Any, key: str) -> str | None:
     """
-    ``replay/kl_age*`` -> the column of the oldest segment age in the log (``replay/kl_age2`` with 3 segments);
-    a key without ``*`` is returned as it is if the log has it.
-
-    :param frame: a ``progress.csv`` as a DataFrame
-    :param key: a logger key, ``*`` standing for the segment age
-    :return: the column, ``None`` if the log has none
+    The column of a ``progress.csv`` for a logger key, ``*`` standing for the oldest segment's age
+    (``replay/kl_age*`` -> ``replay/kl_age2`` with 3 segments); ``None`` if the log has none.
     """
     if not key.endswith("*"):
         return key if key in frame else None
@@ -377,26 +333,16 @@ def diagnostics_summary(
     frame: Any, kl_radius: float | None, min_std: float | None, from_steps: int = DIAGNOSTICS_FROM_STEPS
 ) -> dict[str, Any]:
     """
-    Summarise one TRPOReplay run's ``progress.csv``.
-
-    :param frame: the ``progress.csv`` as a pandas DataFrame (SB3's logger keys as columns)
-    :param kl_radius: the run's ``kl_radius`` (``None``: no share of iterations past it)
-    :param min_std: the run's ``min_std`` (``None``: no "near the floor" steps)
-    :param from_steps: the KL, barrier and explained-variance numbers count iterations from this many steps on
-    :return: ``iterations`` (counted from ``from_steps``); ``kl_above_radius`` (share of them whose
-        ``train/kl`` > ``kl_radius``), ``kl_max``, ``barrier_active`` (mean share of policy steps with the
-        barrier active), ``explained_variance_median`` (before the critic's fit); ``std_min_near_floor`` and
-        ``std_mean_near_floor``: the first step (over the whole run) at which the minimum and the mean of the
-        policy's std over the action dimensions are within ``NEAR_FLOOR`` of ``min_std``, ``None`` if never;
-        ``replay_kl_oldest`` and ``replay_ess_oldest``: the medians (from ``from_steps``) of KL(behaviour || pi)
-        and of the ratios' effective sample size of the oldest segment in the buffer, before each update.
-        A value whose key is missing from the log is ``None``.
+    Summarise one TRPOReplay run's ``progress.csv`` (a DataFrame): from ``from_steps`` on, the iterations, the
+    share with ``train/kl`` above ``kl_radius``, the max KL, the mean barrier-active share, the median explained
+    variance and the medians of the oldest segment's KL(behaviour || pi) and ESS; over the whole run, the first
+    step at which the min and the mean std are within ``NEAR_FLOOR`` of ``min_std``. ``None`` for a missing key.
     """
     steps = frame["time/total_timesteps"].to_numpy(dtype=float)
     late = steps >= from_steps
 
     def column(key: str) -> np.ndarray:
-        """The finite values of a key from ``from_steps`` on (empty when the log lacks the key)."""
+        """The finite values of a key from ``from_steps`` on."""
         if key not in frame:
             return np.empty(0)
         values = frame[key].to_numpy(dtype=float)[late]
@@ -429,21 +375,14 @@ def diagnostics_summary(
 
 
 def _default(cls: type, name: str) -> Any:
-    """:return: the default of a keyword argument of ``cls`` (what a run whose configuration omits it used)"""
+    """The default of a keyword argument of ``cls`` (what a run whose configuration omits it used)."""
     return inspect.signature(cls).parameters[name].default
 
 
 def plot_diagnostics(results: SuiteResults, env_id: str, out_png: Path) -> dict[str, Any] | None:
     """
-    TRPOReplay's training diagnostics from SB3's ``progress.csv`` of each of its runs on a task: the KL of each
-    update (with ``kl_radius``), the share of steps with the barrier active, the policy's std, the critic's
-    explained variance; one thin line per seed (a trailing mean over 20 iterations), one colour per label.
-
-    :param results: the suite
-    :param env_id: the task
-    :param out_png: the file to write
-    :return: how many runs had a ``progress.csv`` and, per run that had one, its ``diagnostics_summary``
-        (with ``label`` and ``seed``); ``None`` (nothing written) when none had
+    Plot TRPOReplay's training diagnostics (:data:`DIAGNOSTIC_KEYS`) from the ``progress.csv`` of its runs on a
+    task, a line per seed; return how many runs had one and their :func:`diagnostics_summary`, ``None`` if none had.
     """
     import pandas as pd
 
@@ -539,13 +478,8 @@ def _diagnostics_table(diagnostics: dict[str, dict[str, Any]]) -> list[str]:
 
 def aggregate(results: SuiteResults, reps: int = 2000) -> dict[str, Any] | None:
     """
-    IQM of the per-task normalised final evaluation returns of each algorithm, and the probability of
-    improvement of the reference over each other algorithm, with 95% stratified-bootstrap intervals, over the
-    tasks where every algorithm has a finished run.
-
-    :param results: the suite
-    :param reps: bootstrap samples
-    :return: the numbers (``None`` when no task has runs of every algorithm)
+    The IQM of each algorithm's per-task normalised final returns and the reference's probability of improvement
+    over each other, with 95% stratified-bootstrap intervals, over the tasks where every algorithm has a run.
     """
     tasks = [env for env in results.env_ids if all(results.runs(label, env) for label in results.labels)]
     if not tasks:
@@ -562,44 +496,33 @@ def aggregate(results: SuiteResults, reps: int = 2000) -> dict[str, Any] | None:
     return {"tasks": tasks, "iqm": iqms, "probability_of_improvement": improvements, "reference": results.reference}
 
 
+def _intervals_panel(axes: Any, intervals: dict[str, tuple[float, float, float]], ticks: list[str], xlabel: str) -> None:
+    """One point with its interval per row."""
+    for row, (point, low, high) in enumerate(intervals.values()):
+        axes.errorbar([point], [row], xerr=[[point - low], [high - point]], fmt="o", capsize=4)
+    axes.set_yticks(range(len(ticks)), ticks)
+    axes.invert_yaxis()
+    axes.set_xlabel(xlabel)
+    axes.grid(True, axis="x", alpha=0.3)
+
+
 def plot_aggregate(results: SuiteResults, numbers: dict[str, Any], out_png: Path) -> None:
-    """
-    :param results: the suite
-    :param numbers: :func:`aggregate`'s output
-    :param out_png: the file to write
-    """
+    """Plot :func:`aggregate`'s intervals."""
     improvements = numbers["probability_of_improvement"]
     figure = _new_figure(11 if improvements else 6, 0.6 * max(len(results.labels), 2) + 1.8)
     axes = figure.add_subplot(1, 2 if improvements else 1, 1)
-    labels = results.labels
-    for row, label in enumerate(labels):
-        point, low, high = numbers["iqm"][label]
-        axes.errorbar([point], [row], xerr=[[point - low], [high - point]], fmt="o", capsize=4)
-    axes.set_yticks(range(len(labels)), labels)
-    axes.invert_yaxis()
-    axes.set_xlabel("IQM of normalised final evaluation return")
+    iqms = {label: numbers["iqm"][label] for label in results.labels}
+    _intervals_panel(axes, iqms, results.labels, "IQM of normalised final evaluation return")
     axes.set_title(f"suite {results.name}: {len(numbers['tasks'])} task(s), 95% CIs")
-    axes.grid(True, axis="x", alpha=0.3)
     if improvements:
         axes = figure.add_subplot(1, 2, 2)
-        others = list(improvements)
-        for row, other in enumerate(others):
-            point, low, high = improvements[other]
-            axes.errorbar([point], [row], xerr=[[point - low], [high - point]], fmt="o", capsize=4)
+        ticks = [f"P({numbers['reference']} > {other})" for other in improvements]
+        _intervals_panel(axes, improvements, ticks, "probability of improvement")
         axes.axvline(0.5, color="gray", linestyle="--", linewidth=1)
-        axes.set_yticks(range(len(others)), [f"P({numbers['reference']} > {other})" for other in others])
-        axes.invert_yaxis()
         axes.set_xlim(-0.02, 1.02)
-        axes.set_xlabel("probability of improvement")
-        axes.grid(True, axis="x", alpha=0.3)
     figure.tight_layout()
     out_png.parent.mkdir(parents=True, exist_ok=True)
     figure.savefig(out_png)
-
-
-# ---------------------------------------------------------------------------------------------
-# The report
-# ---------------------------------------------------------------------------------------------
 
 
 def _budget_text(steps: int) -> str:
@@ -776,15 +699,7 @@ def _aggregate_section(
 def write_suite_report(
     results: SuiteResults, out_dir: str | os.PathLike[str], reps: int = 2000, suites_file: str | os.PathLike[str] | None = None
 ) -> list[Path]:
-    """
-    Write ``OUT/SUITE.md``, ``OUT/SUITE.json`` and ``OUT/SUITE/*.png``.
-
-    :param results: the suite's results
-    :param out_dir: the output folder
-    :param reps: bootstrap samples of the aggregate intervals
-    :param suites_file: the suite file (order of tasks and algorithms, reference)
-    :return: the written files
-    """
+    """Write ``OUT/SUITE.md``, ``OUT/SUITE.json`` and ``OUT/SUITE/*.png``; return the written files."""
     _order(results, suites_file)
     out_dir = Path(out_dir)
     image_dir = out_dir / results.name
@@ -835,16 +750,7 @@ def write_reports(
     suites_file: str | os.PathLike[str] | None = None,
     bootstrap_reps: int = 2000,
 ) -> list[Path]:
-    """
-    Write the report of each suite of the results folder.
-
-    :param results_dir: the results folder
-    :param out_dir: the output folder
-    :param suites: only these suites
-    :param suites_file: the suite file
-    :param bootstrap_reps: bootstrap samples of the aggregate intervals
-    :return: the written files (empty when there is no finished run)
-    """
+    """Write the report of each suite (or of ``suites``) of the results folder; return the written files."""
     found = load_results(results_dir)
     if suites:
         missing = sorted(set(suites) - set(found))
