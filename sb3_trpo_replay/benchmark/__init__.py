@@ -1,15 +1,7 @@
 """
-The benchmark suite of sb3-trpo-replay: TRPOReplay against Stable-Baselines3 / sb3-contrib baselines built by
-RL-Zoo with its tuned hyper-parameters, under one evaluation protocol.
-
-- :mod:`~sb3_trpo_replay.benchmark.suites`: the suites of ``hyperparams/benchmark_suites.yml`` and their runs
-- :mod:`~sb3_trpo_replay.benchmark.runner`: one run (build, train, time, evaluate, write its results)
-- :mod:`~sb3_trpo_replay.benchmark.sweep`: a suite's runs on local processes or on Ray, skipping finished ones
-- :mod:`~sb3_trpo_replay.benchmark.report`: Markdown tables and plots; :mod:`~sb3_trpo_replay.benchmark.stats`
-The command line, ``python -m sb3_trpo_replay benchmark run|report|list``, is :mod:`sb3_trpo_replay.cli.benchmark`
-(this package imports nothing of the command line).
-
-See ``docs/benchmarks/README.md``.
+The benchmark suites of sb3-trpo-replay: TRPOReplay against Stable-Baselines3 / sb3-contrib baselines built by
+RL-Zoo with its tuned hyper-parameters, under one evaluation protocol (``docs/benchmarks/README.md``). Its command
+line is :mod:`sb3_trpo_replay.cli.benchmark`; this package imports nothing of the command line.
 """
 
 import importlib

@@ -1,20 +1,14 @@
 """
-``benchmark speed``: training throughput of TRPOReplay against RL-Zoo's PPO and TRPO (and SB3's defaults), measured
-side by side.
-
-Every measurement trains one agent for a short budget in a fresh process pinned to the same core (two cores for
-the cases that use two), with one torch thread, and records env steps per second of ``learn()``, of
-``collect_rollouts`` and the time of ``train``. The cases run interleaved (repetition by repetition, task by task,
-their order rotated each repetition), so that a machine's load falls on all of them alike; the report gives
-medians and the ratios of rates measured in the same repetition, plus the raw rate of the task with random actions
-(the ceiling of any agent).
+``benchmark speed``: training throughput of TRPOReplay against RL-Zoo's PPO and TRPO (and SB3's defaults). Every
+measurement trains one agent briefly in a fresh process pinned to one core (two for the ``-subproc`` case), with one
+torch thread; the cases run interleaved, their order rotated each repetition, so that a machine's load falls on all
+of them alike, and the report gives medians of ratios measured in the same repetition.
 """
 
 from __future__ import annotations
 
 import contextlib
 import io
-import json
 import os
 import platform
 import statistics
@@ -54,12 +48,9 @@ class SpeedCase:
     """
     One way to train that the speed benchmark measures.
 
-    :param label: its name in the report
     :param algo: ``trpo_replay``, a zoo algorithm, or :data:`RAW_ENV` (random actions)
     :param overrides: hyper-parameters over the RL-Zoo entry (``hyperparams/trpo_replay.yml`` for TRPOReplay)
-    :param vec_env: ``"dummy"`` or ``"subproc"`` (RL-Zoo's ``--vec-env``)
     :param sb3_defaults: built as ``ALGO("MlpPolicy", env)`` with SB3's defaults and one env, not from RL-Zoo
-    :param n_cpus: cores the measurement may use (2 for subprocess envs)
     """
 
     label: str
@@ -164,16 +155,7 @@ def _build(case: SpeedCase, env_id: str, n_timesteps: int, seed: int, work_dir: 
 
 
 def measure(case_data: dict[str, Any], env_id: str, n_timesteps: int, seed: int) -> dict[str, Any]:
-    """
-    Train one case for the budget in this process (pinned, one torch thread) and time it.
-
-    :param case_data: the case (``asdict(SpeedCase)``)
-    :param env_id: the task
-    :param n_timesteps: the budget
-    :param seed: the seed
-    :return: the measurement (``steps_per_s`` of ``learn()``; for agents also ``collect_steps_per_s`` and
-        ``train_s_per_1k_steps``)
-    """
+    """Train one case (``asdict(SpeedCase)``) for the budget in this process (pinned, one torch thread) and time it."""
     import torch as th
 
     case = SpeedCase(**case_data)
@@ -242,10 +224,8 @@ def run_speed_benchmark(
     progress: Callable[[str], None] = print,
 ) -> dict[str, Any]:
     """
-    Measure every case on every task ``repeats`` times, interleaved, and write ``OUT/speed.json`` after each
-    measurement (a stopped run keeps what it measured) and ``OUT/speed.md`` at the end.
-
-    :return: the content of ``speed.json``
+    Measure every case on every task ``repeats`` times, interleaved; write ``OUT/speed.json`` after each measurement
+    (a stopped run keeps what it measured) and ``OUT/speed.md`` at the end. Return the content of ``speed.json``.
     """
     if repeats < 1:
         raise ConfigError(f"repeats must be at least 1, got {repeats}")
@@ -298,12 +278,8 @@ def _paired_ratios(by_repeat: dict[int, dict[str, Any]], label: str, reference: 
 
 def speed_summary(data: dict[str, Any]) -> dict[str, Any]:
     """
-    Per task and case: the median rates and the medians of the ratios measured in the same repetition (to
-    sb3-contrib TRPO for ``steps_per_s``, to the raw env for both rates, and for collection to TRPOReplay with
-    one env).
-
-    :param data: the content of ``speed.json``
-    :return: ``{env_id: {label: {...}}}``
+    Per task and case of ``speed.json``'s content: the median rates and the medians of the ratios measured in the
+    same repetition (to sb3-contrib TRPO, to the raw env, and for collection to TRPOReplay with one env).
     """
     summary: dict[str, Any] = {}
     for env_id in data["env_ids"]:
@@ -335,12 +311,7 @@ def _cell(value: float | None, fmt: str, unit: str = "") -> str:
 
 
 def write_speed_report(data: dict[str, Any], path: Path) -> None:
-    """
-    ``speed.md``: one table per task, the ratios first.
-
-    :param data: the content of ``speed.json`` (with its ``summary``)
-    :param path: the Markdown file
-    """
+    """Write ``speed.md`` from ``speed.json``'s content: one table per task, the ratios first."""
     summary = data.get("summary") or speed_summary(data)
     versions = data["host"]["versions"]
     lines = [
@@ -389,8 +360,3 @@ def write_speed_report(data: dict[str, Any], path: Path) -> None:
 
 def _loads(values: Sequence[float] | None) -> str:
     return "?" if not values else ", ".join(f"{value:.1f}" for value in values)
-
-
-def load_speed_results(path: Path) -> dict[str, Any]:
-    """:return: a ``speed.json``"""
-    return dict(json.loads(path.read_text()))
