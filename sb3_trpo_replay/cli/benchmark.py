@@ -34,9 +34,7 @@ def _add_common(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--results", type=Path, default=DEFAULT_RESULTS_DIR, help=f"results folder (default: {DEFAULT_RESULTS_DIR})"
     )
-    parser.add_argument(
-        "--suites-file", type=Path, default=None, help="suite file (default: hyperparams/benchmark_suites.yml)"
-    )
+    parser.add_argument("--suites-file", type=Path, help="suite file (default: hyperparams/benchmark_suites.yml)")
 
 
 def add_benchmark_arguments(parser: argparse.ArgumentParser) -> None:
@@ -53,25 +51,22 @@ def add_benchmark_arguments(parser: argparse.ArgumentParser) -> None:
     run.add_argument(
         "--suite",
         nargs="+",
-        default=None,
         metavar="NAME",
         help="suite(s) of the suite file (core, replay, ddpg, ablations, smoke); several suites make one sweep, "
         "its runs started seed by seed",
     )
-    run.add_argument("-j", "--jobs", type=int, default=None, help="concurrent runs (default: 1; ray: the cluster's CPUs)")
+    run.add_argument("-j", "--jobs", type=int, help="concurrent runs (default: 1; ray: the cluster's CPUs)")
     run.add_argument("--backend", choices=("local", "ray"), default="local", help="local processes (default) or Ray")
-    run.add_argument("--address", default=None, help="Ray cluster address (ray backend; default: start a local Ray)")
-    run.add_argument("--shard", default=None, metavar="K/N", help="only runs K, K+N, K+2N, ... of the suite (0-based)")
-    run.add_argument("--algo", nargs="+", default=None, metavar="ALGO", help="ALGO or ALGO-VARIANT labels")
-    run.add_argument("--env", nargs="+", default=None, metavar="ENV", help="Gymnasium task ids")
-    run.add_argument("--seeds", nargs="+", type=int, default=None, metavar="SEED", help="training seeds")
-    run.add_argument(
-        "-n", "--n-timesteps", type=_budget, default=None, help="budget of runs named on the command line (1e6 accepted)"
-    )
+    run.add_argument("--address", help="Ray cluster address (ray backend; default: start a local Ray)")
+    run.add_argument("--shard", metavar="K/N", help="only runs K, K+N, K+2N, ... of the suite (0-based)")
+    run.add_argument("--algo", nargs="+", metavar="ALGO", help="ALGO or ALGO-VARIANT labels")
+    run.add_argument("--env", nargs="+", metavar="ENV", help="Gymnasium task ids")
+    run.add_argument("--seeds", nargs="+", type=int, metavar="SEED", help="training seeds")
+    run.add_argument("-n", "--n-timesteps", type=_budget, help="budget of runs named on the command line (1e6 accepted)")
     run.add_argument("--name", default="custom", help="results sub-folder of runs named on the command line (custom)")
-    run.add_argument("--eval-freq", type=_budget, default=None, help="evaluation period (runs named on the command line)")
-    run.add_argument("--n-eval-episodes", type=int, default=None, help="episodes per periodic evaluation (idem)")
-    run.add_argument("--n-final-eval-episodes", type=int, default=None, help="episodes of the final evaluation (idem)")
+    run.add_argument("--eval-freq", type=_budget, help="evaluation period (runs named on the command line)")
+    run.add_argument("--n-eval-episodes", type=int, help="episodes per periodic evaluation (idem)")
+    run.add_argument("--n-final-eval-episodes", type=int, help="episodes of the final evaluation (idem)")
     run.add_argument(
         "--no-reuse",
         action="store_true",
@@ -87,7 +82,7 @@ def add_benchmark_arguments(parser: argparse.ArgumentParser) -> None:
     )
     _add_common(report)
     report.add_argument("--out", type=Path, default=DEFAULT_REPORT_DIR, help=f"output folder ({DEFAULT_REPORT_DIR})")
-    report.add_argument("--suite", nargs="+", default=None, help="only these suites (default: all in the results)")
+    report.add_argument("--suite", nargs="+", help="only these suites (default: all in the results)")
     report.add_argument("--bootstrap-reps", type=int, default=2000, help="bootstrap samples of the aggregate CIs (2000)")
     report.set_defaults(_benchmark=_report)
 
@@ -104,9 +99,7 @@ def add_benchmark_arguments(parser: argparse.ArgumentParser) -> None:
     speed.add_argument(
         "--env", nargs="+", default=list(DEFAULT_SPEED_ENVS), metavar="ENV", help="tasks (Hopper, Walker2d, HalfCheetah v5)"
     )
-    speed.add_argument(
-        "--cases", nargs="+", default=None, metavar="CASE", help="cases to measure (default: all; see the report)"
-    )
+    speed.add_argument("--cases", nargs="+", metavar="CASE", help="cases to measure (default: all; see the report)")
     speed.add_argument("-n", "--n-timesteps", type=_budget, default=50_000, help="steps per measurement (50000)")
     speed.add_argument("--repeats", type=int, default=3, help="repetitions of every case (3)")
     speed.add_argument("--seed", type=int, default=0, help="seed of the first repetition (then +1 each)")

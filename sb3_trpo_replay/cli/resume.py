@@ -23,12 +23,9 @@ def add_resume_arguments(parser: argparse.ArgumentParser) -> None:
         "-n",
         "--n-timesteps",
         type=int,
-        default=None,
         help="total budget of the run (default: the run's own, from its args.yml / config.yml)",
     )
-    parser.add_argument(
-        "--save-freq", type=int, default=None, help="checkpoint every N steps (default: the run's own --save-freq)"
-    )
+    parser.add_argument("--save-freq", type=int, help="checkpoint every N steps (default: the run's own --save-freq)")
     parser.add_argument("--no-progress-bar", action="store_true", help="no progress bar")
 
 

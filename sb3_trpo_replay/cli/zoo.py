@@ -289,7 +289,7 @@ def _zoo_usage(prog: str) -> str:
 
 def add_zoo_arguments(parser: argparse.ArgumentParser) -> None:
     """``zoo`` takes the script's name; everything after it is passed to the zoo (which answers ``SCRIPT --help``)."""
-    parser.add_argument("script", nargs="?", default=None, help=f"one of {', '.join(SCRIPTS)}")
+    parser.add_argument("script", nargs="?", help=f"one of {', '.join(SCRIPTS)}")
 
 
 def run_zoo(args: argparse.Namespace) -> int:
