@@ -1,17 +1,7 @@
 """
-One benchmark run: build the agent with RL-Zoo's ``ExperimentManager`` (TRPOReplay from
-``hyperparams/trpo_replay.yml``, as ``train`` builds it; a baseline from the zoo's tuned hyper-parameters), train it
-with the common evaluation protocol, time its phases and write its results::
-
-    RUN_DIR/
-        summary.json        written last (atomically): its presence means "done"
-        monitor.csv         training episodes of all training envs (SB3 Monitor format, plus `steps` and `env`)
-        evaluations.npz     RL-Zoo / SB3 EvalCallback format (timesteps, results, ep_lengths) plus final_*
-        model.zip           the trained agent (and vecnormalize.pkl for VecNormalize baselines)
-        monitor/            the raw per-env Monitor files
-        zoo/                RL-Zoo's own config.yml, args.yml, command.txt (and trpo_replay.yml: TRPOReplay's entry)
-        log.txt             the run's stdout and stderr (process backends)
-        FAILED.json         instead of summary.json, with the traceback, when the run crashed
+One benchmark run: build the agent with RL-Zoo's ``ExperimentManager`` (TRPOReplay as ``train`` builds it, a
+baseline from the zoo's tuned hyper-parameters), train it with the common evaluation protocol, time its phases and
+write its results into its folder, ``summary.json`` last (the layout is in ``docs/benchmarks/README.md``).
 """
 
 from __future__ import annotations
@@ -193,10 +183,7 @@ class BenchmarkEvalCallback(EvalCallback):
 
 @dataclass
 class BuiltRun:
-    """
-    An agent ready to train: ``learn(callback)`` trains it for the budget, ``config`` is what the summary records
-    as its exact configuration.
-    """
+    """An agent ready to train: ``learn(callback)`` trains it for the budget; the summary records ``config``."""
 
     model: Any
     eval_env: Any
@@ -420,9 +407,13 @@ def load_monitor(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray]:
     """The environment steps at the end of each training episode of a run's ``monitor.csv``, and its return."""
     from stable_baselines3.common.monitor import load_results
 
-    frame = load_results(str(Path(path).parent))  # the only *monitor.csv file of the run's folder
-    returns = frame["r"].to_numpy(dtype=np.float64)
-    steps = frame["steps"].to_numpy(dtype=np.float64) if "steps" in frame else np.zeros(0)
+    return _by_step(load_results(str(Path(path).parent)))  # the only *monitor.csv file of the run's folder
+
+
+def _by_step(episodes: Any) -> tuple[np.ndarray, np.ndarray]:
+    """The steps at the end of each episode of a Monitor data frame and its return, in order of steps."""
+    returns = episodes["r"].to_numpy(dtype=np.float64)
+    steps = episodes["steps"].to_numpy(dtype=np.float64) if "steps" in episodes else np.zeros(0)
     order = np.argsort(steps, kind="stable")
     return steps[order], returns[order]
 
@@ -599,9 +590,7 @@ def execute_run(spec: RunSpec, run_dir: str | os.PathLike[str], sweep: dict[str,
     if spec.save_model:
         _save_model(built.model, run_dir)
     _write_evaluations(run_dir / EVALUATIONS_FILE, callback, spec.n_eval_episodes)
-    episodes = merge_monitor_files(run_dir / "monitor", run_dir / MONITOR_FILE, spec.env_id, built.n_envs)
-    steps = episodes["steps"].to_numpy(dtype=np.float64)
-    order = np.argsort(steps, kind="stable")
+    steps, returns = _by_step(merge_monitor_files(run_dir / "monitor", run_dir / MONITOR_FILE, spec.env_id, built.n_envs))
     cpu_end, peak_memory_mb = _rusage()
 
     summary: dict[str, Any] = {
@@ -627,7 +616,7 @@ def execute_run(spec: RunSpec, run_dir: str | os.PathLike[str], sweep: dict[str,
         },
         "eval_return_at": eval_return_at(callback.evaluations_timesteps, callback.evaluations_results, spec.n_timesteps),
         "n_evaluations": len(callback.evaluations_timesteps),
-        **training_return_stats(steps[order], episodes["r"].to_numpy(dtype=np.float64)[order], num_timesteps),
+        **training_return_stats(steps, returns, num_timesteps),
         "timing": _timing(
             timers, setup_time, learn_time, time.perf_counter() - wall_start, cpu_end - cpu_start, num_timesteps
         ),
