@@ -78,9 +78,7 @@ ALGO_ENTRY_KEYS = ("algo", "variant", "hyperparams", "envs")
 
 
 def default_suites_file() -> Path:
-    """
-    :return: ``hyperparams/benchmark_suites.yml`` of the repository (next to ``trpo_replay.yml``)
-    """
+    """``hyperparams/benchmark_suites.yml`` of the repository (next to ``trpo_replay.yml``)."""
     return default_hyperparams_file().parent / SUITES_FILE_NAME
 
 
@@ -155,10 +153,7 @@ class RunSpec:
         return cls(**{key: value for key, value in data.items() if key in names})
 
     def fingerprint(self) -> str:
-        """
-        A hash of what determines the run's results (the spec but ``hyperparams_file``, a path, and ``verbose``),
-        stored in its summary to detect results of another configuration.
-        """
+        """A hash of the spec but ``hyperparams_file`` and ``verbose``: in the summary, it detects another configuration."""
         data = {key: value for key, value in self._identity().items() if key not in ("hyperparams_file", "verbose")}
         return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
 
@@ -375,10 +370,7 @@ def _check_seeds(seeds: Any, eval_seed_offset: int, where: str) -> list[int]:
 def _parse_algo_entry(
     item: Any, variants: dict[str, Any], env_ids: list[str], where: str
 ) -> tuple[str, str | None, dict[str, Any], list[str]]:
-    """
-    The algorithm, variant, hyper-parameters and tasks of one entry of a suite's ``algos``: ``ALGO``,
-    ``ALGO-VARIANT`` or ``{algo, variant, hyperparams, envs}``.
-    """
+    """The algorithm, variant, hyper-parameters and tasks of an ``algos`` entry: ``ALGO[-VARIANT]`` or a mapping."""
     if isinstance(item, str):
         algo, variant = parse_algo_label(item)
         return algo, variant, _variant_overrides(variants, algo, variant, where), env_ids
@@ -436,16 +428,10 @@ def load_suite(name: str, path: str | os.PathLike[str] | None = None) -> Suite:
     entries = [_parse_algo_entry(item, content["variants"], env_ids, where) for item in raw["algos"]]
     runs = _make_runs(name, entries, seeds, n_timesteps, settings)
     reference = raw.get("reference")
-    labels = list(dict.fromkeys(run.label for run in runs))
-    if reference is not None and reference not in labels:
-        raise ConfigError(f"{where}: reference {reference!r} is not one of its algorithms ({', '.join(labels)})")
-    return Suite(
-        name=name,
-        runs=runs,
-        description=str(raw.get("description", "")),
-        reference=reference,
-        n_timesteps=n_timesteps,
-    )
+    suite = Suite(name, runs, description=str(raw.get("description", "")), reference=reference, n_timesteps=n_timesteps)
+    if reference is not None and reference not in suite.labels:
+        raise ConfigError(f"{where}: reference {reference!r} is not one of its algorithms ({', '.join(suite.labels)})")
+    return suite
 
 
 def make_custom_suite(
@@ -468,8 +454,5 @@ def make_custom_suite(
     budget = as_int("--n-timesteps", n_timesteps)
     seeds = _check_seeds(list(seeds), all_settings["eval_seed_offset"], where)
     env_ids = _check_env_ids(list(env_ids), where)
-    entries = []
-    for label in algos:
-        algo, variant = parse_algo_label(label)
-        entries.append((algo, variant, _variant_overrides(content["variants"], algo, variant, where), env_ids))
+    entries = [_parse_algo_entry(label, content["variants"], env_ids, where) for label in algos]
     return Suite(name=name, runs=_make_runs(name, entries, seeds, budget, all_settings), n_timesteps=budget)
