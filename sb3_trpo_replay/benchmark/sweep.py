@@ -1,17 +1,11 @@
 """
-Running a suite: which runs are already done (skipped), and two backends for the others: ``local``, at most
-``jobs`` fresh processes (``spawn``, one torch thread) so that a run's peak memory is its own and a crash loses that
-run only; ``ray``, the same as Ray tasks (one CPU, one worker process each) whose files the driver writes.
+Running a suite: which runs are done (skipped), and two backends for the others, ``local`` (a fresh ``spawn``
+process per run, at most ``jobs`` at a time) and ``ray`` (a Ray task per run, whose files the driver writes).
 
-A run is done when its folder holds ``summary.json`` (written last, atomically); while it goes, ``RUNNING.json``
-names its process, and another sweep leaves it alone. Any other run folder (``FAILED.json``, interrupted, or a
-``RUNNING.json`` whose process is gone) is emptied and the run starts again. Sweeps on one results folder take
-turns under its lock file (``.sweep.lock``) to claim a run: the state is checked again there, right before the
-folder is emptied, and the claim is marked before the lock is released.
-
-A run not done with the :meth:`~sb3_trpo_replay.benchmark.suites.RunSpec.training_key` of a finished run (another
-suite, or a variant equal to the default) is the same computation: its files are copied from that run
-(``reused_from`` in its summary) unless ``reuse=False`` (``benchmark run --no-reuse``).
+A run is done when its folder holds ``summary.json``; ``RUNNING.json`` marks it while it goes, so that other sweeps
+leave it alone, and any other folder is emptied and its run started again. Sweeps on one results folder claim runs
+in turns under its lock file, checking the state again there. A run of the same training key as a finished run is
+copied from it (``reused_from``) unless ``reuse=False``. See ``docs/benchmarks/README.md``.
 """
 
 from __future__ import annotations
@@ -46,6 +40,7 @@ __all__ = [
     "find_reusable_runs",
     "format_duration",
     "mark_twins",
+    "plan_runs",
     "plan_sweep",
     "reuse_run",
     "run_sweep",
@@ -162,10 +157,7 @@ def _claim_to_run(spec: RunSpec, results_dir: Path) -> tuple[Path | None, str | 
 
 
 def find_reusable_runs(results_dir: str | os.PathLike[str]) -> dict[str, Path]:
-    """
-    The folders of a results folder's finished runs by training key, but those whose summary does not match its
-    own spec (edited, or of an older schema).
-    """
+    """The folders of the finished runs whose summary matches its own spec (not edited, not older), by training key."""
     found: dict[str, Path] = {}
     for summary_path in sorted(Path(results_dir).glob(f"*/*/*/seed_*/{SUMMARY_FILE}")):
         try:
@@ -213,6 +205,12 @@ def plan_sweep(suite: Suite, results_dir: str | os.PathLike[str], reuse: bool = 
         if status.state not in ("done", "running") and source is not None:
             status.reusable = source
     return statuses
+
+
+def plan_runs(suite: Suite, results_dir: str | os.PathLike[str], reuse: bool, shard: str | None) -> list[RunStatus]:
+    """The runs of a sweep (of its ``shard``) and their status, twins marked when it reuses finished runs."""
+    statuses = select_shard(plan_sweep(suite, results_dir, reuse=reuse), shard)
+    return mark_twins(statuses) if reuse else statuses
 
 
 def reuse_run(spec: RunSpec, source_dir: Path, results_dir: Path) -> Path | None:
@@ -560,9 +558,7 @@ def run_sweep(
     if backend == "local" and jobs is None:
         jobs = 1
     results_dir = Path(results_dir)
-    statuses = select_shard(plan_sweep(suite, results_dir, reuse=reuse), shard)
-    if reuse:
-        mark_twins(statuses)
+    statuses = plan_runs(suite, results_dir, reuse, shard)
     _copy_reusable(statuses, results_dir)
     todo = [status.spec for status in statuses if status.state not in ("done", "reused", "running") and status.twin_of is None]
     progress = _announce(suite, statuses, results_dir, len(todo), jobs or max(1, len(todo)), stream, progress_interval)

@@ -149,14 +149,12 @@ def _load_suite(args: argparse.Namespace):  # type: ignore[no-untyped-def]
 
 
 def _run(args: argparse.Namespace) -> int:
-    from sb3_trpo_replay.benchmark.sweep import mark_twins, plan_sweep, run_sweep, select_shard
+    from sb3_trpo_replay.benchmark.sweep import plan_runs, run_sweep
 
     suite = _load_suite(args)
     where = args.results if suite.combined else args.results / suite.name
     if args.dry_run:
-        statuses = select_shard(plan_sweep(suite, args.results, reuse=not args.no_reuse), args.shard)
-        if not args.no_reuse:
-            mark_twins(statuses)
+        statuses = plan_runs(suite, args.results, not args.no_reuse, args.shard)
         for status in statuses:
             flag = " (stale: other configuration)" if status.stale else ""
             if status.state != "done" and status.reusable is not None:
