@@ -96,10 +96,7 @@ def bootstrap_probability_of_improvement(
 
 
 def normalize_per_task(scores: Mapping[str, TaskScores]) -> dict[str, list[np.ndarray]]:
-    """
-    Min-max normalisation per task over every run of every algorithm: 0 is the worst run on the task, 1 the best
-    (a task where all runs score the same gets 0.5).
-    """
+    """Min-max normalisation per task over all runs: 0 the worst run on the task, 1 the best (0.5 if all are equal)."""
     labels = list(scores)
     n_tasks = len(scores[labels[0]]) if labels else 0
     normalized: dict[str, list[np.ndarray]] = {label: [] for label in labels}
