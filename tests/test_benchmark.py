@@ -95,13 +95,15 @@ def write_suites_file(path: Path, suites: dict[str, Any], variants: dict[str, An
 def test_suite_file_defines_the_suites_of_the_issue():
     core = load_suite("core")
     assert core.n_timesteps == 1_000_000
-    assert core.labels == ["trpo_replay", "ppo", "trpo"]
+    chosen = "trpo_replay-geppo_logstd_rs_vt_kl3_sistd"
+    assert core.labels == ["trpo_replay", "trpo_replay-paper", chosen, "ppo", "trpo"]
     assert {run.env_id for run in core.runs} == {"Hopper-v5", "Walker2d-v5", "HalfCheetah-v5"}
-    assert len(core.runs) == 3 * 3 * 3
+    # the evaluation seeds 0-4 (issue 11)
+    assert {run.seed for run in core.runs} == {0, 1, 2, 3, 4} and len(core.runs) == 5 * 3 * 5
 
     replay = load_suite("replay")
-    assert replay.labels == ["trpo_replay-rs3", "trpo_replay-rs1"]
-    assert {run.overrides["replay_segments"] for run in replay.runs} == {1, 3}
+    assert replay.labels == ["trpo_replay-rs3", "trpo_replay-rs1", chosen, f"{chosen}_rs1"]
+    assert {run.overrides.get("replay_segments", 3) for run in replay.runs} == {1, 3}
     assert {run.env_id for run in replay.runs} == {"Hopper-v5", "Walker2d-v5"}
 
     ddpg = load_suite("ddpg")
@@ -473,9 +475,11 @@ def test_a_sweep_of_several_suites_goes_seed_by_seed(tmp_path, capsys):
     assert main([*argv, "--seeds", "1", "2"]) == 0
     lines = capsys.readouterr().out.splitlines()
     seeds = [int(line.split("seed_")[1][0]) for line in lines[:-1]]
-    assert len(seeds) == 2 * (9 + 4) and seeds == sorted(seeds)
+    assert len(seeds) == 2 * (15 + 8) and seeds == sorted(seeds)
     assert {line.split()[1].split("/")[0] for line in lines[:-1]} == {"core", "replay"}
-    assert lines[-1] == f"26 runs, 0 done, 4 to copy, 22 to run, in {tmp_path}"  # rs3 = core's trpo_replay
+    # per seed, copies of a twin: core's trpo_replay-paper (= trpo_replay while the defaults are the paper's),
+    # replay's rs3 (= core's trpo_replay) and replay's chosen set (= core's)
+    assert lines[-1] == f"46 runs, 0 done, 14 to copy, 32 to run, in {tmp_path}"
 
 
 def test_a_run_in_progress_in_another_sweep_is_left_alone(tmp_path):
@@ -574,7 +578,7 @@ def test_cli_errors(tmp_path, capsys):
     assert main(["benchmark", "run", "--suite", "nope"]) == 2
     assert main(["benchmark", "report", "--results", str(tmp_path)]) == 2
     assert main(["benchmark", "list", "--results", str(tmp_path)]) == 0
-    assert "core: 27 runs" in capsys.readouterr().out
+    assert "core: 75 runs" in capsys.readouterr().out
 
 
 # ---------------------------------------------------------------------------------------------

@@ -152,9 +152,11 @@ def test_eval_expression() -> None:
     value = eval_expression("policy_kwargs", "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=nn.Tanh)")
     assert value == {"net_arch": {"pi": [64, 64], "vf": [64, 64]}, "activation_fn": nn.Tanh}
     assert eval_expression("kfac_kwargs", "dict(dtype=th.float64)") == {"dtype": th.float64}
-    # No builtins in scope
-    with pytest.raises(ConfigError, match="could not evaluate"):
-        eval_expression("policy_kwargs", "__import__('os').getcwd()")
+    # No builtin in scope but __import__, which names a class of another module (the MinAtar entries)
+    expression = "dict(features_extractor_class=__import__('sb3_trpo_replay.minatar', fromlist=['MinAtarCNN']).MinAtarCNN)"
+    from sb3_trpo_replay.minatar import MinAtarCNN
+
+    assert eval_expression("policy_kwargs", expression) == {"features_extractor_class": MinAtarCNN}
     with pytest.raises(ConfigError, match="could not evaluate"):
         eval_expression("policy_kwargs", "open('/etc/passwd')")
 
