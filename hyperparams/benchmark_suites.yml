@@ -1,7 +1,8 @@
 # Benchmark suites of sb3-trpo-replay: `python -m sb3_trpo_replay benchmark run --suite NAME`.
 # See docs/benchmarks/README.md for the protocol, the results layout and the commands.
 #
-# Algorithms: trpo_replay (hyperparams/trpo_replay.yml, the paper's single set of hyper-parameters) and the
+# Algorithms: trpo_replay (hyperparams/trpo_replay.yml: TRPOReplay's defaults, the paper's single set of
+# hyper-parameters with the corrections the tuning suites chose; trpo_replay-paper is the paper's exact set) and the
 # baselines ppo, trpo, a2c, ddpg, td3, sac, built by RL-Zoo's ExperimentManager with the tuned entries of the
 # installed rl_zoo3 package's own hyperparams/ALGO.yml (the -v4 entry serves a -v5 task). Nothing here changes a
 # baseline's hyper-parameters: the suite only sets the budget (like `rl_zoo3.train -n`), the seeds and the tasks.
@@ -23,12 +24,14 @@ defaults:
 # The paper's ablations of TRPOReplay (named hyper-parameter overrides over hyperparams/trpo_replay.yml)
 variants:
   trpo_replay:
-    rs1: {replay_segments: 1}                                  # no replay: the newest segment only
-    rs3: {replay_segments: 3}                                  # the paper's default, named for the replay table
-    rs5: {replay_segments: 5}                                  # the authors' released code
-    state_independent_std: {policy_kwargs: {state_dependent_std: false}}  # learned std, not an actor output
-    adam: {preconditioner: adam}                               # Adam instead of K-FAC
-    no_barrier: {barrier_coef: 0.0}                            # no KL barrier (plain replayed policy gradient)
+    # `base: paper`: the variant changes the paper's recipe (the `paper` variant below), whatever TRPOReplay's
+    # defaults are; without `base`, a variant overrides the trpo_replay.yml entry (the defaults)
+    rs1: {base: paper, replay_segments: 1}         # no replay: the newest segment only
+    rs3: {base: paper, replay_segments: 3}         # the paper's default, named for the replay table
+    rs5: {base: paper, replay_segments: 5}         # the authors' released code
+    state_independent_std: {base: paper, policy_kwargs: {state_dependent_std: false}}  # learned std, not an actor output
+    adam: {base: paper, preconditioner: adam}      # Adam instead of K-FAC
+    no_barrier: {base: paper, barrier_coef: 0.0}   # no KL barrier (plain replayed policy gradient)
     # The paper's exact recipe, spelled out (sb3_trpo_replay.PAPER_KWARGS): stays the paper whatever the defaults
     paper:
       importance_weighting: none
@@ -37,34 +40,37 @@ variants:
       scale_rewards: false
       min_segment_ess: 0.0
       kfac_kwargs: {kl_clip: 0.01, momentum: 0.9}
-      policy_kwargs: {min_std: 0.2, max_std: 5.0, std_parametrization: sigmoid}
-    # Off-policy corrections of the replayed segments (issue 11), screened in the `tuning` suite. Each variant
-    # overrides the trpo_replay.yml entry, whose MuJoCo entries are the paper's set today: if they change, the
-    # variants must spell out what they relied on (the runs' fingerprints would flag them stale otherwise).
-    # Each name lists its changes from the paper: trunc = truncated importance weights min(1, pi/mu) on the
+      policy_kwargs: {min_std: 0.2, max_std: 5.0, std_parametrization: sigmoid, state_dependent_std: true}
+    # Off-policy corrections of the replayed segments (issue 11), screened in the `tuning` suite, each a change
+    # of the paper's recipe. The one chosen at 1M steps, geppo_logstd_rs_vt_kl3_sistd, is now TRPOReplay's
+    # defaults (sb3_trpo_replay.CORRECTIONS). Each name lists its changes from the paper: trunc = truncated importance weights min(1, pi/mu) on the
     # score function, logstd = clamped log-std head (not absorbing at the floor), rs = reward scaling,
     # vt = V-trace targets and advantages, geppo = GePPO's clipped surrogate, mr = K-FAC momentum reset each
     # iteration, kl3 / kl10 = K-FAC kl_clip 0.03 / 0.1 (larger steps; the paper's is 0.01)
-    trunc: {importance_weighting: truncated}
-    trunc_logstd: {importance_weighting: truncated, policy_kwargs: {std_parametrization: log_clamp}}
-    trunc_logstd_rs: {importance_weighting: truncated, scale_rewards: true, policy_kwargs: {std_parametrization: log_clamp}}
+    trunc: {base: paper, importance_weighting: truncated}
+    trunc_logstd: {base: paper, importance_weighting: truncated, policy_kwargs: {std_parametrization: log_clamp}}
+    trunc_logstd_rs: {base: paper, importance_weighting: truncated, scale_rewards: true, policy_kwargs: {std_parametrization: log_clamp}}
     trunc_logstd_rs_vt:
+      base: paper
       importance_weighting: truncated
       advantage_estimator: vtrace
       scale_rewards: true
       policy_kwargs: {std_parametrization: log_clamp}
     geppo_logstd_rs_vt:
+      base: paper
       importance_weighting: clip
       advantage_estimator: vtrace
       scale_rewards: true
       policy_kwargs: {std_parametrization: log_clamp}
     trunc_logstd_rs_vt_mr:
+      base: paper
       importance_weighting: truncated
       advantage_estimator: vtrace
       scale_rewards: true
       reset_momentum: true
       policy_kwargs: {std_parametrization: log_clamp}
     trunc_logstd_rs_vt_kl3:
+      base: paper
       importance_weighting: truncated
       advantage_estimator: vtrace
       scale_rewards: true
@@ -73,6 +79,7 @@ variants:
     # lr3 = policy step size 0.03: with kl_clip 0.03 the K-FAC clip rarely binds after the first 50k steps
     # (kfac_step_scale 1, KL per iteration ~0.01 on Walker2d), so the step size itself limits the steps
     trunc_logstd_rs_vt_lr3_kl3:
+      base: paper
       learning_rate: 0.03
       importance_weighting: truncated
       advantage_estimator: vtrace
@@ -80,6 +87,7 @@ variants:
       kfac_kwargs: {kl_clip: 0.03}
       policy_kwargs: {std_parametrization: log_clamp}
     trunc_logstd_rs_vt_lr3_kl10:
+      base: paper
       learning_rate: 0.03
       importance_weighting: truncated
       advantage_estimator: vtrace
@@ -87,6 +95,7 @@ variants:
       kfac_kwargs: {kl_clip: 0.1}
       policy_kwargs: {std_parametrization: log_clamp}
     trunc_logstd_rs_vt_kl3_mr:
+      base: paper
       importance_weighting: truncated
       advantage_estimator: vtrace
       scale_rewards: true
@@ -94,6 +103,7 @@ variants:
       kfac_kwargs: {kl_clip: 0.03}
       policy_kwargs: {std_parametrization: log_clamp}
     geppo_logstd_rs_vt_kl3:
+      base: paper
       importance_weighting: clip
       advantage_estimator: vtrace
       scale_rewards: true
@@ -101,6 +111,7 @@ variants:
       policy_kwargs: {std_parametrization: log_clamp}
     # the same without replay (1 segment) and with the authors' 5
     trunc_logstd_rs_vt_kl3_rs1:
+      base: paper
       replay_segments: 1
       importance_weighting: truncated
       advantage_estimator: vtrace
@@ -108,6 +119,7 @@ variants:
       kfac_kwargs: {kl_clip: 0.03}
       policy_kwargs: {std_parametrization: log_clamp}
     trunc_logstd_rs_vt_kl3_rs5:
+      base: paper
       replay_segments: 5
       importance_weighting: truncated
       advantage_estimator: vtrace
@@ -116,6 +128,7 @@ variants:
       policy_kwargs: {std_parametrization: log_clamp}
     # lin = the policy step size decays linearly to 0 (with the clip set at the initial step, every step shrinks)
     trunc_logstd_rs_vt_kl3_lin:
+      base: paper
       learning_rate: lin_1e-2
       importance_weighting: truncated
       advantage_estimator: vtrace
@@ -124,6 +137,7 @@ variants:
       policy_kwargs: {std_parametrization: log_clamp}
     # minstd05 = a lower std floor, 0.05
     trunc_logstd_rs_vt_kl3_minstd05:
+      base: paper
       importance_weighting: truncated
       advantage_estimator: vtrace
       scale_rewards: true
@@ -131,6 +145,7 @@ variants:
       policy_kwargs: {std_parametrization: log_clamp, min_std: 0.05}
     # sistd = a learned state-independent std (the paper's trainable covariance is state-dependent)
     trunc_logstd_rs_vt_kl3_sistd:
+      base: paper
       importance_weighting: truncated
       advantage_estimator: vtrace
       scale_rewards: true
@@ -138,6 +153,7 @@ variants:
       policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
     # on top of the state-independent std (the best so far on Walker2d at 300k)
     trunc_logstd_rs_vt_kl3_sistd_rs1:
+      base: paper
       replay_segments: 1
       importance_weighting: truncated
       advantage_estimator: vtrace
@@ -145,12 +161,14 @@ variants:
       kfac_kwargs: {kl_clip: 0.03}
       policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
     geppo_logstd_rs_vt_kl3_sistd:
+      base: paper
       importance_weighting: clip
       advantage_estimator: vtrace
       scale_rewards: true
       kfac_kwargs: {kl_clip: 0.03}
       policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
     trunc_logstd_rs_vt_kl3_sistd_lin:
+      base: paper
       learning_rate: lin_1e-2
       importance_weighting: truncated
       advantage_estimator: vtrace
@@ -158,12 +176,14 @@ variants:
       kfac_kwargs: {kl_clip: 0.03}
       policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
     logstd_rs_vt_kl3_sistd:  # without the truncated weights
+      base: paper
       importance_weighting: none
       advantage_estimator: vtrace
       scale_rewards: true
       kfac_kwargs: {kl_clip: 0.03}
       policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
     trunc_logstd_rs_kl3_sistd:  # without V-trace
+      base: paper
       importance_weighting: truncated
       advantage_estimator: gae
       scale_rewards: true
@@ -172,6 +192,7 @@ variants:
     # the critic fit is half of train()'s time (100 Adam minibatches of 1000 = 33 passes over the 3 segments):
     # a third of it, if it learns as well, is also the throughput lever of issue 13
     trunc_logstd_rs_vt_kl3_sistd_vf30:
+      base: paper
       n_vf_updates: 30
       importance_weighting: truncated
       advantage_estimator: vtrace
@@ -180,6 +201,7 @@ variants:
       policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
     # 2 envs of 500 steps (the same 1000 steps per segment): the other throughput lever (2 envs in subprocesses)
     trunc_logstd_rs_vt_kl3_sistd_2envs:
+      base: paper
       n_envs: 2
       n_steps: 500
       importance_weighting: truncated
@@ -190,6 +212,7 @@ variants:
     # twice the step size: at 1M steps on HalfCheetah the candidate moves ~0.01 nats per iteration, a tenth of
     # kl_radius, while its std shrinks steadily (lr3_kl3 lost with the state-dependent std, not tried with this one)
     trunc_logstd_rs_vt_kl3_sistd_lr2:
+      base: paper
       learning_rate: 0.02
       importance_weighting: truncated
       advantage_estimator: vtrace
@@ -200,12 +223,14 @@ variants:
     # importance ratio, dropping a replayed segment whose ESS is below 0.9 from the policy term, twice the step
     # size (the KL per iteration stays near 0.004, far inside the 0.1 radius), a third of the critic's minibatches
     ratio_logstd_rs_vt_kl3_sistd:
+      base: paper
       importance_weighting: ratio
       advantage_estimator: vtrace
       scale_rewards: true
       kfac_kwargs: {kl_clip: 0.03}
       policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
     geppo_logstd_rs_vt_kl3_sistd_ess90:
+      base: paper
       min_segment_ess: 0.9
       importance_weighting: clip
       advantage_estimator: vtrace
@@ -213,6 +238,7 @@ variants:
       kfac_kwargs: {kl_clip: 0.03}
       policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
     geppo_logstd_rs_vt_kl3_sistd_lr2:
+      base: paper
       learning_rate: 0.02
       importance_weighting: clip
       advantage_estimator: vtrace
@@ -220,6 +246,7 @@ variants:
       kfac_kwargs: {kl_clip: 0.03}
       policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
     geppo_logstd_rs_vt_kl3_sistd_vf30:
+      base: paper
       n_vf_updates: 30
       importance_weighting: clip
       advantage_estimator: vtrace
@@ -228,28 +255,33 @@ variants:
       policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
     # the ablation of geppo_logstd_rs_vt_kl3_sistd (the 1M leader; see `ablation11_geppo`)
     geppo_logstd_rs_kl3_sistd:  # without V-trace
+      base: paper
       importance_weighting: clip
       advantage_estimator: gae
       scale_rewards: true
       kfac_kwargs: {kl_clip: 0.03}
       policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
     geppo_logstd_vt_kl3_sistd:  # without reward scaling
+      base: paper
       importance_weighting: clip
       advantage_estimator: vtrace
       kfac_kwargs: {kl_clip: 0.03}
       policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
     geppo_logstd_rs_vt_sistd:  # K-FAC's KL clip at its default (0.01)
+      base: paper
       importance_weighting: clip
       advantage_estimator: vtrace
       scale_rewards: true
       policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
     geppo_rs_vt_kl3_sistd:  # the paper's sigmoid bound of the std
+      base: paper
       importance_weighting: clip
       advantage_estimator: vtrace
       scale_rewards: true
       kfac_kwargs: {kl_clip: 0.03}
       policy_kwargs: {state_dependent_std: false}
     geppo_logstd_rs_vt_kl3_sistd_rs1:  # 1 segment (no replay)
+      base: paper
       replay_segments: 1
       importance_weighting: clip
       advantage_estimator: vtrace
@@ -258,22 +290,26 @@ variants:
       policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
     # the rest of the ablation of trunc_logstd_rs_vt_kl3_sistd (one change removed at a time; see `ablation11`)
     trunc_logstd_vt_kl3_sistd:  # without reward scaling
+      base: paper
       importance_weighting: truncated
       advantage_estimator: vtrace
       kfac_kwargs: {kl_clip: 0.03}
       policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
     trunc_logstd_rs_vt_sistd:  # K-FAC's KL clip at its default (0.01)
+      base: paper
       importance_weighting: truncated
       advantage_estimator: vtrace
       scale_rewards: true
       policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
     trunc_rs_vt_kl3_sistd:  # the paper's sigmoid bound of the std
+      base: paper
       importance_weighting: truncated
       advantage_estimator: vtrace
       scale_rewards: true
       kfac_kwargs: {kl_clip: 0.03}
       policy_kwargs: {state_dependent_std: false}
     trunc_logstd_rs_vt_kl3_sistd_mr:
+      base: paper
       importance_weighting: truncated
       advantage_estimator: vtrace
       scale_rewards: true
@@ -282,6 +318,7 @@ variants:
       policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
     # beh = the barrier on KL(behaviour_k || pi) of every stored segment, radius kl_radius * (age + 1)
     trunc_logstd_rs_vt_kl3_beh:
+      base: paper
       importance_weighting: truncated
       advantage_estimator: vtrace
       scale_rewards: true
@@ -295,19 +332,19 @@ suites:
     n_timesteps: !!float 1e6
     seeds: [0, 1, 2, 3, 4]
     envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5]
-    # trpo_replay is the constructor's defaults (hyperparams/trpo_replay.yml); trpo_replay-paper the paper's
-    # exact recipe whatever the defaults are (the same computation while they are the paper's: its runs are
-    # copies); trpo_replay-geppo_logstd_rs_vt_kl3_sistd the set chosen in `tuning1m` (issue 11)
-    algos: [trpo_replay, trpo_replay-paper, trpo_replay-geppo_logstd_rs_vt_kl3_sistd, ppo, trpo]
-    reference: trpo_replay-geppo_logstd_rs_vt_kl3_sistd
+    # trpo_replay is the constructor's defaults (hyperparams/trpo_replay.yml): the set chosen in `tuning1m`
+    # (issue 11), so its runs are copies of those first made as trpo_replay-geppo_logstd_rs_vt_kl3_sistd;
+    # trpo_replay-paper the paper's exact recipe
+    algos: [trpo_replay, trpo_replay-paper, ppo, trpo]
+    reference: trpo_replay
 
   replay:
     description: replay buffer of 3 policies against no replay (1 segment), with the paper's recipe and the chosen set
     n_timesteps: !!float 1e6
     seeds: [0, 1, 2, 3, 4]
     envs: [Hopper-v5, Walker2d-v5]
-    # the paper's recipe (trpo_replay-rs3 is core's trpo_replay), then the set chosen in `tuning1m` (its 3
-    # segments are core's runs of it)
+    # the paper's recipe (trpo_replay-rs3 is core's trpo_replay-paper), then the defaults, the set chosen in
+    # `tuning1m` (its 3 segments are core's trpo_replay runs)
     algos:
       - trpo_replay-rs3
       - trpo_replay-rs1
@@ -316,19 +353,19 @@ suites:
     reference: trpo_replay-geppo_logstd_rs_vt_kl3_sistd
 
   ddpg:
-    description: TRPOReplay against SB3 DDPG (RL-Zoo's tuned hyper-parameters) at a 300k-step budget
+    description: TRPOReplay (the paper's recipe) against SB3 DDPG (RL-Zoo's tuned hyper-parameters) at a 300k-step budget
     n_timesteps: !!float 3e5
     seeds: [0, 1, 2]
     envs: [Hopper-v5, Walker2d-v5]
-    algos: [trpo_replay, ddpg]
+    algos: [trpo_replay-paper, ddpg]
 
   ablations:
     description: the paper's other ablations of TRPOReplay (5 segments, state-independent std, Adam, no barrier)
     n_timesteps: !!float 1e6
     seeds: [0, 1, 2]
     envs: [Hopper-v5, Walker2d-v5]
-    algos: [trpo_replay, trpo_replay-rs5, trpo_replay-state_independent_std, trpo_replay-adam, trpo_replay-no_barrier]
-    reference: trpo_replay
+    algos: [trpo_replay-paper, trpo_replay-rs5, trpo_replay-state_independent_std, trpo_replay-adam, trpo_replay-no_barrier]
+    reference: trpo_replay-paper
 
   tuning:
     description: >-

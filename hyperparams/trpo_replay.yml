@@ -12,18 +12,22 @@
 #   `nn` = torch.nn in scope); `kfac_kwargs` must be a YAML mapping (the zoo evaluates no other string).
 #   `learning_rate` may be a zoo schedule string (`lin_1e-2`); `vf_learning_rate` must be a number.
 #
-# The paper uses ONE set of hyperparameters for all tasks (its table; TRPOReplay's constructor defaults are
-# that set): the MuJoCo entries below are that set, written out so that every run's config.yml records it.
-# K-FAC settings (kfac_kwargs) are left to the constructor's defaults, ACKTR's.
+# The paper uses ONE set of hyperparameters for all tasks (its table). TRPOReplay's constructor defaults are that
+# set with six corrections chosen by the benchmarks (sb3_trpo_replay.CORRECTIONS; docs/trpo_replay.md): GePPO's
+# clipped surrogate on the replayed segments, V-trace targets and advantages, reward scaling, K-FAC kl_clip 0.03
+# and a clamped, state-independent log-std. The MuJoCo entries below are the defaults, every value written out so
+# that every run's config.yml records it. The paper's exact recipe is sb3_trpo_replay.PAPER_KWARGS, and the
+# `paper` variant of hyperparams/benchmark_suites.yml (`--algo trpo_replay-paper` in a benchmark suite).
+# Other K-FAC settings (kfac_kwargs) are left to the constructor's defaults, ACKTR's.
 # Observations are normalised inside the policy (policy kwarg `normalize_observations=True`, saved with
 # the model): do NOT add the zoo's `normalize: true` (VecNormalize) here.
 #
 # Box2D (LunarLander-v3, LunarLanderContinuous-v3) needs the `box2d` extra:
 #   pip install -c constraints.txt -e ".[box2d]"
 
-# MuJoCo (Gymnasium v5 tasks), 1M steps each, with the paper's hyper-parameters (Kangin & Pugeault, table
-# of the experiments section; the anchor is reused by every other entry)
-Ant-v5: &paper
+# MuJoCo (Gymnasium v5 tasks), 1M steps each: the paper's hyper-parameters (Kangin & Pugeault, table of the
+# experiments section) and the corrections (the anchor is reused by every other entry)
+Ant-v5: &defaults
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   n_steps: 1000                    # TIMESTEPS_PER_BATCH
@@ -37,56 +41,63 @@ Ant-v5: &paper
   vf_learning_rate: !!float 1e-3   # VF_STEP_SIZE
   n_vf_updates: 100                # N_ITER_VF_UPDATE
   vf_batch_size: 1000
-  # 64-64 tanh actor and critic, std bounded to [MIN_COV_EL, MAX_COV_EL], running observation normalisation
-  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=nn.Tanh, min_std=0.2, max_std=5.0, normalize_observations=True)"
+  # the corrections (the paper: none, gae, false, kl_clip 0.01)
+  importance_weighting: clip       # GePPO's clipped surrogate around each segment's behaviour policy
+  advantage_estimator: vtrace      # V-trace targets and advantages
+  scale_rewards: true              # rewards / running std of the discounted return
+  kfac_kwargs:
+    kl_clip: 0.03
+  # 64-64 tanh actor and critic, std bounded to [MIN_COV_EL, MAX_COV_EL], running observation normalisation;
+  # the std a clamped log-std, state-independent (the paper: sigmoid bound, an output of the actor)
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=nn.Tanh, min_std=0.2, max_std=5.0, std_parametrization='log_clamp', state_dependent_std=False, normalize_observations=True)"
 
 HalfCheetah-v5:
-  <<: *paper
+  <<: *defaults
 
 Hopper-v5:
-  <<: *paper
+  <<: *defaults
 
 Humanoid-v5:
-  <<: *paper
+  <<: *defaults
 
 HumanoidStandup-v5:
-  <<: *paper
+  <<: *defaults
 
 InvertedPendulum-v5:
-  <<: *paper
+  <<: *defaults
 
 InvertedDoublePendulum-v5:
-  <<: *paper
+  <<: *defaults
 
 Pusher-v5:
-  <<: *paper
+  <<: *defaults
 
 Reacher-v5:
-  <<: *paper
+  <<: *defaults
 
 Swimmer-v5:
-  <<: *paper
+  <<: *defaults
 
 Walker2d-v5:
-  <<: *paper
+  <<: *defaults
 
 # Classic control: quick sanity checks, not part of the paper's benchmark
 Pendulum-v1:
-  <<: *paper
+  <<: *defaults
   n_timesteps: !!float 1e5
 
 CartPole-v1:
-  <<: *paper
+  <<: *defaults
   n_timesteps: !!float 1e5
   n_steps: 500
 
 # Box2D (the `box2d` extra), not part of the paper's benchmark
 LunarLander-v3:
-  <<: *paper
+  <<: *defaults
   n_timesteps: !!float 1e6
 
 LunarLanderContinuous-v3:
-  <<: *paper
+  <<: *defaults
   n_timesteps: !!float 1e6
 
 # MinAtar (the `minatar` extra: `pip install -c constraints.txt -e ".[minatar]"`): five Atari games on 10x10
@@ -113,6 +124,11 @@ MinAtar/Breakout-v1: &minatar
   vf_learning_rate: !!float 1e-3
   n_vf_updates: 20
   vf_batch_size: 250
+  importance_weighting: clip       # the corrections of the MuJoCo set (the std ones do not apply: discrete actions)
+  advantage_estimator: vtrace
+  scale_rewards: true
+  kfac_kwargs:
+    kl_clip: 0.03
   # RL-Zoo evaluates this string in its own module: __import__ names the class without any registration
   policy_kwargs: "dict(features_extractor_class=__import__('sb3_trpo_replay.minatar', fromlist=['MinAtarCNN']).MinAtarCNN)"
 

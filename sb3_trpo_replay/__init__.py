@@ -18,6 +18,7 @@ _EXPORTS = {
     "CnnPolicy": "sb3_trpo_replay.policies",
     "MlpPolicy": "sb3_trpo_replay.policies",
     "MultiInputPolicy": "sb3_trpo_replay.policies",
+    "CORRECTIONS": "sb3_trpo_replay.trpo_replay",
     "PAPER_KWARGS": "sb3_trpo_replay.trpo_replay",
     "TRPOReplay": "sb3_trpo_replay.trpo_replay",
 }
@@ -26,7 +27,7 @@ if TYPE_CHECKING:
     from sb3_trpo_replay.buffers import DictMultiPolicyRolloutBuffer, MultiPolicyRolloutBuffer
     from sb3_trpo_replay.kfac import KFACOptimizer
     from sb3_trpo_replay.policies import CnnPolicy, MlpPolicy, MultiInputPolicy
-    from sb3_trpo_replay.trpo_replay import PAPER_KWARGS, TRPOReplay
+    from sb3_trpo_replay.trpo_replay import CORRECTIONS, PAPER_KWARGS, TRPOReplay
 
 
 def __getattr__(name: str) -> Any:
@@ -42,6 +43,7 @@ def __dir__() -> list[str]:
 
 
 __all__ = [
+    "CORRECTIONS",
     "PAPER_KWARGS",
     "CnnPolicy",
     "DictMultiPolicyRolloutBuffer",

@@ -1,6 +1,7 @@
 """TRPO with replay buffers (Kangin & Pugeault, "On-Policy Trust Region Policy Optimisation with Replay Buffers")."""
 
 import io
+import json
 import math
 import pathlib
 import warnings
@@ -38,7 +39,8 @@ IMPORTANCE_WEIGHTINGS = ("none", "ratio", "truncated", "clip")
 ADVANTAGE_ESTIMATORS = ("gae", "vtrace")
 
 #: The paper's exact recipe (Kangin & Pugeault, Algorithm 1 and its table), as keyword arguments of
-#: :class:`TRPOReplay`: ``TRPOReplay("MlpPolicy", env, **PAPER_KWARGS)``. The constructor's defaults are this set.
+#: :class:`TRPOReplay`: ``TRPOReplay("MlpPolicy", env, **PAPER_KWARGS)``. The constructor's defaults differ from
+#: it in the keys of :data:`CORRECTIONS` only.
 PAPER_KWARGS: dict[str, Any] = dict(
     learning_rate=1e-2,
     n_steps=1000,
@@ -58,8 +60,26 @@ PAPER_KWARGS: dict[str, Any] = dict(
     scale_rewards=False,
     min_segment_ess=0.0,
     kfac_kwargs=dict(kl_clip=0.01, momentum=0.9),
-    policy_kwargs=dict(min_std=0.2, max_std=5.0, std_parametrization="sigmoid"),
+    policy_kwargs=dict(min_std=0.2, max_std=5.0, std_parametrization="sigmoid", state_dependent_std=True),
 )
+
+#: What the constructor's defaults change in the paper's recipe: the set chosen by the 1M-step tuning stage
+#: (``geppo_logstd_rs_vt_kl3_sistd``, docs/trpo_replay.md): GePPO's clipped surrogate on the replayed segments,
+#: V-trace targets and advantages, reward scaling, K-FAC ``kl_clip`` 0.03, and a clamped, state-independent
+#: log-std. ``kfac_kwargs`` and ``policy_kwargs`` entries are filled in where the user's dicts omit them (the
+#: policy ones for a :class:`~sb3_trpo_replay.policies.TRPOReplayPolicy` on a ``Box`` action space); the policy
+#: classes' own defaults stay the paper's, so that models saved before this change load as they were trained.
+CORRECTIONS: dict[str, Any] = dict(
+    importance_weighting="clip",
+    advantage_estimator="vtrace",
+    scale_rewards=True,
+    kfac_kwargs=dict(kl_clip=0.03),
+    policy_kwargs=dict(std_parametrization="log_clamp", state_dependent_std=False),
+)
+
+#: Attributes whose constructor default is not the paper's value: a model file saved without one (before the
+#: option existed) was trained with the paper's value, and :meth:`TRPOReplay.load` restores that.
+_CHANGED_ATTRIBUTES = ("importance_weighting", "advantage_estimator", "scale_rewards")
 
 
 class TRPOReplay(OnPolicyAlgorithm):
@@ -71,6 +91,13 @@ class TRPOReplay(OnPolicyAlgorithm):
     segments, fits the critic on TD(lambda) targets of all of them, recomputes GAE for all of them with the
     fitted critic (one generalised value function for the mixture of policies), and takes ``n_policy_updates``
     K-FAC steps on ``-mean(A * log pi(a|s)) + barrier_coef * max(0, KL(pi_old || pi) - kl_radius)``.
+
+    The defaults are the paper's recipe (:data:`PAPER_KWARGS`, one keyword argument away:
+    ``TRPOReplay("MlpPolicy", env, **PAPER_KWARGS)``) with the corrections of :data:`CORRECTIONS`, which the
+    benchmarks measured to pay: the replayed segments weighed against their behaviour policies (GePPO's clipped
+    surrogate, V-trace targets and advantages), reward scaling, K-FAC ``kl_clip`` 0.03 and a clamped,
+    state-independent log-std (``policy_kwargs`` ``std_parametrization="log_clamp"``,
+    ``state_dependent_std=False``, filled in for continuous actions where ``policy_kwargs`` omits them).
 
     :param policy: The policy model to use (``MlpPolicy``, ``CnnPolicy``, ``MultiInputPolicy``)
     :param env: The environment to learn from (if registered in Gym, can be str)
@@ -96,12 +123,12 @@ class TRPOReplay(OnPolicyAlgorithm):
         (the importance-sampled surrogate ``-A * pi / mu``), ``"truncated"`` (``-A * min(rho_max, pi / mu) * log
         pi``, the truncated weight held constant: V-trace / ACER's policy term) or ``"clip"`` (GePPO's
         generalised clipping: ``-min(r A, clip(r, c - eps, c + eps) A)`` with ``r = pi / mu``,
-        ``c = pi_old / mu`` and ``eps = clip_range * 2 / (n_segments + 1)``)
+        ``c = pi_old / mu`` and ``eps = clip_range * 2 / (n_segments + 1)``; the default)
     :param rho_max: Truncation of the importance weight for ``importance_weighting="truncated"``
     :param clip_range: PPO's clip range that ``importance_weighting="clip"`` scales to the number of segments
     :param advantage_estimator: ``"gae"`` (the paper's: TD(lambda) targets and GAE, no correction for the older
-        policies) or ``"vtrace"`` (V-trace targets and advantages relative to each sample's behaviour policy;
-        see :meth:`MultiPolicyRolloutBuffer.compute_returns_and_advantage`)
+        policies) or ``"vtrace"`` (the default: V-trace targets and advantages relative to each sample's behaviour
+        policy; see :meth:`MultiPolicyRolloutBuffer.compute_returns_and_advantage`)
     :param vtrace_rho_bar: V-trace's truncation of the TD errors' weights
     :param vtrace_c_bar: V-trace's truncation of the traces
     :param min_segment_ess: A replayed segment whose effective sample size (``(sum w)^2 / (n sum w^2)`` of its
@@ -111,11 +138,11 @@ class TRPOReplay(OnPolicyAlgorithm):
         iteration's data carries into this one (the paper's and ACKTR's carry it over)
     :param scale_rewards: Divide the rewards by the running std of the discounted return (VecNormalize's
         ``norm_reward`` rule, without clipping); the raw rewards stay in the buffer and the current scale is
-        applied at every reuse
+        applied at every reuse (the paper's: ``False``)
     :param normalize_advantage: Whether to normalise the advantages over the whole buffer
     :param preconditioner: ``"kfac"`` (the paper's) or ``"adam"`` (ablation)
-    :param kfac_kwargs: K-FAC settings: ``damping`` (1e-2), ``stat_decay`` (0.99), ``kl_clip`` (0.01),
-        ``momentum`` (0.9), ``update_freq`` (2: eigen-decomposition every 2 steps)
+    :param kfac_kwargs: K-FAC settings: ``damping`` (1e-2), ``stat_decay`` (0.99), ``kl_clip`` (0.03 here; the
+        paper's and ACKTR's 0.01), ``momentum`` (0.9), ``update_freq`` (2: eigen-decomposition every 2 steps)
     :param rollout_buffer_class: A :class:`~sb3_trpo_replay.MultiPolicyRolloutBuffer` subclass, chosen
         automatically if ``None``
     :param rollout_buffer_kwargs: Keyword arguments of the rollout buffer
@@ -156,15 +183,15 @@ class TRPOReplay(OnPolicyAlgorithm):
         kl_radius: float = 0.1,
         barrier_coef: float = 100.0,
         barrier_kl_states: str = "buffer",
-        importance_weighting: str = "none",
+        importance_weighting: str = "clip",
         rho_max: float = 1.0,
         clip_range: float = 0.2,
-        advantage_estimator: str = "gae",
+        advantage_estimator: str = "vtrace",
         vtrace_rho_bar: float = 1.0,
         vtrace_c_bar: float = 1.0,
         min_segment_ess: float = 0.0,
         reset_momentum: bool = False,
-        scale_rewards: bool = False,
+        scale_rewards: bool = True,
         normalize_advantage: bool = True,
         preconditioner: str = "kfac",
         kfac_kwargs: dict[str, Any] | None = None,
@@ -244,7 +271,11 @@ class TRPOReplay(OnPolicyAlgorithm):
         self.scale_rewards = scale_rewards
         self.normalize_advantage = normalize_advantage
         self.preconditioner = preconditioner
-        self.kfac_kwargs = dict(kfac_kwargs or {})
+        self.kfac_kwargs = {**CORRECTIONS["kfac_kwargs"], **(kfac_kwargs or {})}
+        gaussian = isinstance(getattr(self, "action_space", None), spaces.Box)  # (no env: load() sets it all)
+        if gaussian and isinstance(self.policy_class, type) and issubclass(self.policy_class, TRPOReplayPolicy):
+            # the std corrections, where the user's policy_kwargs leave them open (Gaussian policies only)
+            self.policy_kwargs = {**CORRECTIONS["policy_kwargs"], **self.policy_kwargs}
 
         if self.env is not None:
             _check_spaces(self.observation_space, self.action_space)
@@ -355,9 +386,15 @@ class TRPOReplay(OnPolicyAlgorithm):
         force_reset: bool = True,
         **kwargs: Any,
     ) -> SelfTRPOReplay:
-        """SB3's ``load()``, with a clear error for a truncated, corrupt or foreign file."""
+        """
+        SB3's ``load()``, with a clear error for a truncated, corrupt or foreign file. A file saved before an option
+        whose default is no longer the paper's existed loads with the paper's value of it (what it was trained with).
+        """
         if not isinstance(path, io.BufferedIOBase):
-            _check_model_file(path)
+            saved = _check_model_file(path)
+            for key in _CHANGED_ATTRIBUTES:
+                if saved is not None and key not in saved:
+                    kwargs.setdefault(key, PAPER_KWARGS[key])
         try:
             return super().load(path, env, device, custom_objects, print_system_info, force_reset, **kwargs)
         except TypeError as error:
@@ -486,7 +523,10 @@ class TRPOReplay(OnPolicyAlgorithm):
         if self._discounted_returns.shape != rewards.shape:
             self._discounted_returns = np.zeros(rewards.shape, dtype=np.float64)
         self._discounted_returns = self._discounted_returns * self.gamma + rewards
-        self.return_rms.update(self._discounted_returns)
+        if len(rewards) == 1:
+            _fold_one(self.return_rms, float(self._discounted_returns[0]))
+        else:
+            self.return_rms.update(self._discounted_returns)
         self._discounted_returns[dones.astype(bool)] = 0.0
 
     @property
@@ -783,8 +823,11 @@ class TRPOReplay(OnPolicyAlgorithm):
         )
 
 
-def _check_model_file(path: str | pathlib.Path) -> None:
-    """Fail clearly, before SB3 does obscurely, on a missing, truncated, corrupt or foreign model file."""
+def _check_model_file(path: str | pathlib.Path) -> set[str] | None:
+    """
+    Fail clearly, before SB3 does obscurely, on a missing, truncated, corrupt or foreign model file; return the
+    names of the attributes its ``data`` member holds (``None`` where that is not a JSON object).
+    """
     file = pathlib.Path(path)
     if not file.exists() and file.suffix == "":
         file = file.with_suffix(".zip")  # as SB3's load_from_zip_file does
@@ -794,6 +837,7 @@ def _check_model_file(path: str | pathlib.Path) -> None:
         with zipfile.ZipFile(file) as archive:
             corrupt_member = archive.testzip()
             names = archive.namelist()
+            data = archive.read("data") if "data" in names and corrupt_member is None else b""
     except (zipfile.BadZipFile, EOFError, OSError) as error:
         raise ValueError(
             f"Cannot load {path!s}: not a complete model zip file (truncated, corrupt or foreign?): {error}"
@@ -807,6 +851,25 @@ def _check_model_file(path: str | pathlib.Path) -> None:
             f"Cannot load {path!s}: not a complete model saved by Stable-Baselines3 (truncated, corrupt or foreign file?): "
             f"it has no 'data' entry, only {names[:5]}"
         )
+    try:
+        attributes = json.loads(data)
+    except ValueError:
+        return None
+    return set(attributes) if isinstance(attributes, dict) else None
+
+
+def _fold_one(rms: RunningMeanStd, value: float) -> None:
+    """
+    ``rms.update(np.array([value]))`` bit for bit (a batch of one: its mean is the value, its variance 0), in
+    Python floats: numpy's per-call overhead is most of a collection step's reward scaling with one env.
+    """
+    mean, var, count = float(rms.mean), float(rms.var), rms.count
+    delta = value - mean
+    total = count + 1
+    # numpy float64 scalars, as update() leaves them
+    rms.mean = np.float64(mean + delta / total)  # type: ignore[assignment]
+    rms.var = np.float64((var * count + delta * delta * count / total) / total)  # type: ignore[assignment]
+    rms.count = total
 
 
 def _note_env_error(error: Exception, step: int, num_timesteps: int) -> None:

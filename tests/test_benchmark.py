@@ -15,6 +15,7 @@ import re
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 import pandas as pd
 import pytest
@@ -43,6 +44,7 @@ from sb3_trpo_replay.benchmark.stats import (
 )
 from sb3_trpo_replay.benchmark.suites import (
     RunSpec,
+    _with_paper_values,
     default_suites_file,
     load_suite,
     make_custom_suite,
@@ -58,6 +60,7 @@ from sb3_trpo_replay.benchmark.sweep import (
 )
 from sb3_trpo_replay.cli.main import main
 from sb3_trpo_replay.hyperparams import (
+    ZOO_ENTRY_KEYS,
     ConfigError,
     default_hyperparams_file,
     eval_expression,
@@ -96,10 +99,10 @@ def test_suite_file_defines_the_suites_of_the_issue():
     core = load_suite("core")
     assert core.n_timesteps == 1_000_000
     chosen = "trpo_replay-geppo_logstd_rs_vt_kl3_sistd"
-    assert core.labels == ["trpo_replay", "trpo_replay-paper", chosen, "ppo", "trpo"]
+    assert core.labels == ["trpo_replay", "trpo_replay-paper", "ppo", "trpo"]
     assert {run.env_id for run in core.runs} == {"Hopper-v5", "Walker2d-v5", "HalfCheetah-v5"}
     # the evaluation seeds 0-4 (issue 11)
-    assert {run.seed for run in core.runs} == {0, 1, 2, 3, 4} and len(core.runs) == 5 * 3 * 5
+    assert {run.seed for run in core.runs} == {0, 1, 2, 3, 4} and len(core.runs) == 4 * 3 * 5
 
     replay = load_suite("replay")
     assert replay.labels == ["trpo_replay-rs3", "trpo_replay-rs1", chosen, f"{chosen}_rs1"]
@@ -107,14 +110,19 @@ def test_suite_file_defines_the_suites_of_the_issue():
     assert {run.env_id for run in replay.runs} == {"Hopper-v5", "Walker2d-v5"}
 
     ddpg = load_suite("ddpg")
-    assert ddpg.n_timesteps == 300_000 and ddpg.labels == ["trpo_replay", "ddpg"]
+    assert ddpg.n_timesteps == 300_000 and ddpg.labels == ["trpo_replay-paper", "ddpg"]
 
+    # the paper's ablations: each a change of the paper's recipe (`base: paper`), whatever the defaults are
     ablations = load_suite("ablations")
     overrides = {run.label: run.overrides for run in ablations.runs}
-    assert overrides["trpo_replay-rs5"] == {"replay_segments": 5}
-    assert overrides["trpo_replay-state_independent_std"] == {"policy_kwargs": {"state_dependent_std": False}}
-    assert overrides["trpo_replay-adam"] == {"preconditioner": "adam"}
-    assert overrides["trpo_replay-no_barrier"] == {"barrier_coef": 0.0}
+    paper = overrides["trpo_replay-paper"]
+    assert overrides["trpo_replay-rs5"] == {**paper, "replay_segments": 5}
+    assert overrides["trpo_replay-state_independent_std"] == {
+        **paper,
+        "policy_kwargs": {**paper["policy_kwargs"], "state_dependent_std": False},
+    }
+    assert overrides["trpo_replay-adam"] == {**paper, "preconditioner": "adam"}
+    assert overrides["trpo_replay-no_barrier"] == {**paper, "barrier_coef": 0.0}
 
     smoke = load_suite("smoke")
     assert smoke.n_timesteps <= 10_000 and {run.env_id for run in smoke.runs} == {"Pendulum-v1", "CartPole-v1"}
@@ -372,42 +380,75 @@ def test_local_sweep_resume_failure_and_report(tmp_path, capsys):
     assert "| Pendulum-v1 | trpo_replay-tiny | 0 | " in text
 
 
-def test_the_paper_variant_is_the_same_computation_as_the_paper_defaults():
-    # `paper` spells out PAPER_KWARGS; keys an entry omits count at the paper's value, so while the constructor's
-    # defaults are the paper's, core's trpo_replay-paper runs are copies of its trpo_replay runs
-    core = load_suite("core", default_suites_file())
-    by_label = {(run.label, run.env_id, run.seed): run for run in core.runs}
-    for (label, env_id, seed), run in by_label.items():
-        if label == "trpo_replay-paper":
-            assert run.training_key() == by_label["trpo_replay", env_id, seed].training_key()
-    # ... but a value that differs from the paper's, spelled or not, is another computation
+def test_a_variant_may_change_another_one(tmp_path):
+    variants = {
+        "small": {"n_steps": 64, "policy_kwargs": {"min_std": 0.1}},
+        "smaller": {"base": "small", "n_steps": 32, "policy_kwargs": {"max_std": 2.0}},
+        "loop_a": {"base": "loop_b"},
+        "loop_b": {"base": "loop_a"},
+    }
+    suites = {"s": {"n_timesteps": 400, "seeds": [0], "envs": ["Pendulum-v1"], "algos": ["trpo_replay-smaller"]}}
+    (run,) = load_suite("s", write_suites_file(tmp_path / "suites.yml", suites, variants)).runs
+    # applied over the base's, dicts key by key
+    assert run.overrides == {"n_steps": 32, "policy_kwargs": {"min_std": 0.1, "max_std": 2.0}}
+    suites["s"]["algos"] = ["trpo_replay-loop_a"]
+    with pytest.raises(ConfigError, match="cycle"):
+        load_suite("s", write_suites_file(tmp_path / "loop.yml", suites, variants))
+    suites["s"]["algos"] = ["trpo_replay-orphan"]
+    variants["orphan"] = {"base": "nope"}
+    with pytest.raises(ConfigError, match="unknown variant 'nope'"):
+        load_suite("s", write_suites_file(tmp_path / "orphan.yml", suites, variants))
+
+
+def test_the_paper_variant_and_the_defaults_have_their_own_training_keys():
+    # `paper` spells out PAPER_KWARGS, and the defaults are the chosen set: core's trpo_replay runs are copies of
+    # the chosen set's (first made under its variant name), replay's rs3 runs copies of core's trpo_replay-paper
+    core, replay = load_suite("core", default_suites_file()), load_suite("replay", default_suites_file())
+    by_label = {(run.label, run.env_id, run.seed): run for run in [*core.runs, *replay.runs]}
+    chosen = "trpo_replay-geppo_logstd_rs_vt_kl3_sistd"
+    for env_id in ("Hopper-v5", "Walker2d-v5"):
+        defaults, paper = by_label["trpo_replay", env_id, 0], by_label["trpo_replay-paper", env_id, 0]
+        assert defaults.training_key() == by_label[chosen, env_id, 0].training_key() != paper.training_key()
+        assert paper.training_key() == by_label["trpo_replay-rs3", env_id, 0].training_key()
+    # ... a value that differs from the paper's, spelled or not, is another computation
     paper = by_label["trpo_replay-paper", "Hopper-v5", 0]
     changed = dataclasses.replace(paper, overrides={**paper.overrides, "kfac_kwargs": {"kl_clip": 0.03}})
     assert changed.training_key() != paper.training_key()
-    reduced = dataclasses.replace(paper, overrides={k: v for k, v in paper.overrides.items() if k != "kfac_kwargs"})
+    # ... and a key at the paper's value, spelled or omitted, the same one
+    omitted = ("min_segment_ess", "reset_momentum")
+    assert not set(omitted) & set(paper.hyperparams)
+    reduced = dataclasses.replace(paper, overrides={k: v for k, v in paper.overrides.items() if k not in omitted})
     assert reduced.training_key() == paper.training_key()
 
 
 def test_hyperparams_entries_spell_out_every_default_that_is_not_the_papers():
-    # The training key fills an omitted key with the paper's value (above): that holds only if no entry
-    # relies on a constructor default that differs from the paper's
-    defaults = inspect.signature(TRPOReplay.__init__).parameters
+    # The training key fills an omitted key with the paper's value (above): that holds only if what the entry
+    # trains with (the constructor's defaults for what it omits) is that value
+    import sb3_trpo_replay.minatar  # noqa: F401  (registers the MinAtar tasks)
+
     policy_defaults = inspect.signature(TRPOReplayPolicy.__init__).parameters
     entries = load_hyperparams_file(default_hyperparams_file())
-    for key, paper_value in PAPER_KWARGS.items():
-        if key == "kfac_kwargs":
-            changed = {k for k, v in paper_value.items() if KFAC_DEFAULTS[k] != v}
-        elif key == "policy_kwargs":
-            changed = {k for k, v in paper_value.items() if policy_defaults[k].default != v}
-        else:
-            changed = {key} if defaults[key].default != paper_value else set()
-        for env_id, entry in entries.items():
-            if key in ("kfac_kwargs", "policy_kwargs"):
-                spelled = entry.get(key) or {}
-                spelled = eval_expression(key, spelled) if isinstance(spelled, str) else spelled
-                assert changed <= set(spelled), (env_id, key, changed - set(spelled))
+    for env_id, entry in entries.items():
+        kwargs = {k: v for k, v in entry.items() if k not in ZOO_ENTRY_KEYS}
+        for key in ("policy_kwargs",):
+            if isinstance(kwargs.get(key), str):
+                kwargs[key] = eval_expression(key, kwargs[key])
+        filled = _with_paper_values(kwargs)
+        try:
+            env = gym.make(env_id)
+        except gym.error.Error:
+            pytest.skip(f"{env_id} is not installed")
+        model = TRPOReplay(entry.get("policy", "MlpPolicy"), env, **kwargs, _init_setup_model=False)
+        for key, paper_value in PAPER_KWARGS.items():
+            if key == "kfac_kwargs":
+                trained = {**KFAC_DEFAULTS, **model.kfac_kwargs}
+            elif key == "policy_kwargs":
+                trained = {k: model.policy_kwargs.get(k, policy_defaults[k].default) for k in paper_value}
             else:
-                assert changed <= set(entry), (env_id, key)
+                assert getattr(model, key) == filled[key], (env_id, key)
+                continue
+            assert {k: trained[k] for k in paper_value} == {k: filled[key][k] for k in paper_value}, (env_id, key)
+        env.close()
 
 
 def test_a_run_of_the_same_computation_is_reused(tmp_path, capsys):
@@ -475,11 +516,11 @@ def test_a_sweep_of_several_suites_goes_seed_by_seed(tmp_path, capsys):
     assert main([*argv, "--seeds", "1", "2"]) == 0
     lines = capsys.readouterr().out.splitlines()
     seeds = [int(line.split("seed_")[1][0]) for line in lines[:-1]]
-    assert len(seeds) == 2 * (15 + 8) and seeds == sorted(seeds)
+    assert len(seeds) == 2 * (12 + 8) and seeds == sorted(seeds)
     assert {line.split()[1].split("/")[0] for line in lines[:-1]} == {"core", "replay"}
-    # per seed, copies of a twin: core's trpo_replay-paper (= trpo_replay while the defaults are the paper's),
-    # replay's rs3 (= core's trpo_replay) and replay's chosen set (= core's)
-    assert lines[-1] == f"46 runs, 0 done, 14 to copy, 32 to run, in {tmp_path}"
+    # per seed, copies of a twin: replay's rs3 (= core's trpo_replay-paper) and replay's chosen set (= core's
+    # trpo_replay, the defaults)
+    assert lines[-1] == f"40 runs, 0 done, 8 to copy, 32 to run, in {tmp_path}"
 
 
 def test_a_run_in_progress_in_another_sweep_is_left_alone(tmp_path):
@@ -578,7 +619,7 @@ def test_cli_errors(tmp_path, capsys):
     assert main(["benchmark", "run", "--suite", "nope"]) == 2
     assert main(["benchmark", "report", "--results", str(tmp_path)]) == 2
     assert main(["benchmark", "list", "--results", str(tmp_path)]) == 0
-    assert "core: 75 runs" in capsys.readouterr().out
+    assert "core: 60 runs" in capsys.readouterr().out
 
 
 # ---------------------------------------------------------------------------------------------

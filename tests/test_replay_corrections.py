@@ -2,17 +2,21 @@
 importance weighting, the per-age diagnostics, the segment ESS threshold, the trust region around every stored
 policy, the std parametrisations, K-FAC's momentum reset and the reward scaling."""
 
+import json
 import math
+import zipfile
 
 import numpy as np
 import pytest
 import torch as th
 from stable_baselines3.common.envs import IdentityEnv
+from stable_baselines3.common.running_mean_std import RunningMeanStd
 from stable_baselines3.common.vec_env import DummyVecEnv
 
-from sb3_trpo_replay import PAPER_KWARGS, TRPOReplay
+from sb3_trpo_replay import CORRECTIONS, PAPER_KWARGS, TRPOReplay
 from sb3_trpo_replay.distributions import BoundedStdGaussianDistribution
 from sb3_trpo_replay.kfac import KFAC_DEFAULTS, KFACOptimizer
+from sb3_trpo_replay.trpo_replay import _fold_one
 
 SMALL = dict(n_steps=64, n_vf_updates=5, vf_batch_size=32, n_policy_updates=3)
 
@@ -33,6 +37,15 @@ def gaussian_kl(mean_p, std_p, mean_q, std_q) -> float:
             for mp, sp, mq, sq in zip(mean_p, std_p, mean_q, std_q, strict=True)
         )
     )
+
+
+def test_one_env_reward_scaling_folds_returns_as_running_mean_std_does():
+    # the fast path of one env: the same statistics as SB3's RunningMeanStd.update, bit for bit
+    reference, fast = RunningMeanStd(shape=()), RunningMeanStd(shape=())
+    for value in np.random.default_rng(0).normal(3.0, 50.0, 5000):
+        reference.update(np.array([value]))
+        _fold_one(fast, float(value))
+        assert (fast.mean, fast.var, fast.count) == (reference.mean, reference.var, reference.count)
 
 
 @pytest.mark.parametrize("weighting", ["none", "ratio", "truncated", "clip"])
@@ -218,7 +231,7 @@ def test_scale_rewards_uses_the_running_std_of_the_discounted_return(tmp_path):
     model.save(tmp_path / "model")
     loaded = TRPOReplay.load(tmp_path / "model")
     assert loaded.return_rms.var == pytest.approx(model.return_rms.var)
-    assert TRPOReplay("MlpPolicy", "Pendulum-v1").reward_scale == 1.0
+    assert TRPOReplay("MlpPolicy", "Pendulum-v1", scale_rewards=False).reward_scale == 1.0
 
 
 @pytest.mark.parametrize("weighting", ["none", "ratio", "truncated", "clip"])
@@ -242,16 +255,43 @@ def test_every_correction_trains(weighting, estimator, env):
     assert all(th.isfinite(p).all() for p in model.policy.parameters())
 
 
-def test_paper_kwargs_are_the_defaults():
-    paper = TRPOReplay("MlpPolicy", "Pendulum-v1", **PAPER_KWARGS, _init_setup_model=False)
-    default = TRPOReplay("MlpPolicy", "Pendulum-v1", _init_setup_model=False)
+def test_the_defaults_are_the_paper_with_the_corrections(tmp_path):
+    paper = TRPOReplay("MlpPolicy", "Pendulum-v1", **PAPER_KWARGS)
+    default = TRPOReplay("MlpPolicy", "Pendulum-v1")
     for key, value in PAPER_KWARGS.items():
         if key == "kfac_kwargs":
-            assert value.items() <= KFAC_DEFAULTS.items() and not default.kfac_kwargs
-            continue
-        if key == "policy_kwargs":
-            continue
-        assert getattr(default, key if key != "learning_rate" else "learning_rate") == getattr(paper, key) == value
-    policy = TRPOReplay("MlpPolicy", "Pendulum-v1").policy
-    for key, value in PAPER_KWARGS["policy_kwargs"].items():
-        assert getattr(policy, key) == value
+            assert value.items() <= KFAC_DEFAULTS.items() and paper.kfac_kwargs == value
+            assert default.kfac_kwargs == CORRECTIONS["kfac_kwargs"] == {"kl_clip": 0.03}
+            assert default.actor_optimizer.defaults["kl_clip"] == 0.03 and paper.actor_optimizer.defaults["kl_clip"] == 0.01
+        elif key == "policy_kwargs":
+            for name, paper_value in value.items():
+                assert getattr(paper.policy, name) == paper_value
+                assert getattr(default.policy, name) == CORRECTIONS["policy_kwargs"].get(name, paper_value)
+        else:
+            assert getattr(paper, key) == value
+            assert getattr(default, key) == CORRECTIONS.get(key, value), key
+    assert set(CORRECTIONS) <= set(PAPER_KWARGS)
+    # the user's policy_kwargs win; the std corrections are not given to a policy of discrete actions
+    mixed = TRPOReplay("MlpPolicy", "Pendulum-v1", policy_kwargs=dict(state_dependent_std=True), _init_setup_model=False)
+    assert mixed.policy_kwargs == {"std_parametrization": "log_clamp", "state_dependent_std": True}
+    assert TRPOReplay("MlpPolicy", "CartPole-v1", _init_setup_model=False).policy_kwargs == {}
+
+    # A model saved before the options existed (no such attribute in its file) loads with the paper's values
+    path = tmp_path / "old.zip"
+    paper.save(path)
+    with zipfile.ZipFile(path) as archive:
+        members = {name: archive.read(name) for name in archive.namelist()}
+    data = json.loads(members["data"])
+    for key in ("importance_weighting", "advantage_estimator", "scale_rewards"):
+        del data[key]
+    members["data"] = json.dumps(data).encode()
+    with zipfile.ZipFile(path, "w") as archive:
+        for name, content in members.items():
+            archive.writestr(name, content)
+    loaded = TRPOReplay.load(path)
+    assert (loaded.importance_weighting, loaded.advantage_estimator, loaded.scale_rewards) == ("none", "gae", False)
+    assert loaded.policy.std_parametrization == "sigmoid" and loaded.actor_optimizer.defaults["kl_clip"] == 0.01
+    # ... and a current file with what it saved
+    default.save(tmp_path / "new.zip")
+    loaded = TRPOReplay.load(tmp_path / "new.zip")
+    assert (loaded.importance_weighting, loaded.advantage_estimator, loaded.scale_rewards) == ("clip", "vtrace", True)

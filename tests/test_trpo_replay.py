@@ -126,7 +126,9 @@ def test_logger_keys():
         *(f"replay/{name}_age{age}" for name in ("kl", "ess", "ratio_mean", "truncated") for age in (0, 1, 2)),
     }
     assert expected <= set(values)
-    assert 0.2 <= values["train/std_min"] <= values["train/std_mean"] <= values["train/std_max"] <= 5.0
+    # (equal for the default state-independent std, up to the float rounding of the mean)
+    std_min, std_mean, std_max = (values[f"train/std_{name}"] for name in ("min", "mean", "max"))
+    assert 0.2 <= std_min <= std_mean * (1 + 1e-6) and std_mean <= std_max * (1 + 1e-6) and std_max <= 5.0
 
 
 def _barrier_setup(kl_radius: float):

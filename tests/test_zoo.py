@@ -42,7 +42,7 @@ from sb3_trpo_replay.zoo import (  # noqa: E402
 )
 
 BOX2D_ENVS = ["LunarLander-v3", "LunarLanderContinuous-v3"]
-#: The paper's hyper-parameters: TRPOReplay's constructor defaults
+#: The paper's numeric hyper-parameters: TRPOReplay's constructor defaults (its corrections change none of them)
 PAPER_KWARGS = (
     "learning_rate",
     "n_steps",
@@ -147,7 +147,7 @@ def test_hyperparams_file_covers_the_tasks() -> None:
         entry = entries[env_id]
         assert entry["n_timesteps"] == 1_000_000, env_id
         assert entry["policy"] == "MlpPolicy", env_id
-        # One set of hyper-parameters for every task: the paper's, i.e. the constructor's defaults
+        # One set of hyper-parameters for every task: the constructor's defaults (the paper's numbers)
         assert entry == entries["Ant-v5"], env_id
         for key in PAPER_KWARGS:
             assert entry[key] == defaults[key].default, (env_id, key)

@@ -186,10 +186,9 @@ class RunSpec:
 def _with_paper_values(hyperparams: dict[str, Any]) -> dict[str, Any]:
     """
     TRPOReplay hyper-parameters with the paper's value (``PAPER_KWARGS``) filled in for each key they omit, so
-    that a key spelled at the paper's value and an omitted one give one training key (the ``paper`` variant is
-    ``trpo_replay`` while the defaults are the paper's). Right as long as every run omitting a key ran with the
-    paper's value: ``hyperparams/trpo_replay.yml``'s entries spell out every constructor default that differs
-    from it (a test checks this).
+    that a key spelled at the paper's value and an omitted one give one training key. Right as long as every run
+    omitting a key ran with the paper's value: ``hyperparams/trpo_replay.yml``'s entries spell out every
+    constructor default that differs from it (a test checks this).
     """
     from sb3_trpo_replay.trpo_replay import PAPER_KWARGS  # imports torch: not at the top
 
@@ -269,8 +268,14 @@ def _settings(raw: dict[str, Any], where: str) -> dict[str, Any]:
     return settings
 
 
-def _variant_overrides(variants: dict[str, Any], algo: str, variant: str | None, where: str) -> dict[str, Any]:
-    """The hyper-parameters of a variant (``None``: none) in the ``variants`` section of the suite file."""
+def _variant_overrides(
+    variants: dict[str, Any], algo: str, variant: str | None, where: str, seen: tuple[str, ...] = ()
+) -> dict[str, Any]:
+    """
+    The hyper-parameters of a variant (``None``: none) in the ``variants`` section of the suite file; a variant's
+    ``base: OTHER`` applies its hyper-parameters over variant ``OTHER``'s (``base: paper``: a change of the
+    paper's recipe, whatever the defaults are).
+    """
     if variant is None:
         return {}
     known = variants.get(algo) or {}
@@ -280,7 +285,14 @@ def _variant_overrides(variants: dict[str, Any], algo: str, variant: str | None,
     overrides = known[variant] or {}
     if not isinstance(overrides, dict):
         raise ConfigError(f"{where}: variant {algo}-{variant} must be a mapping of hyper-parameters")
-    return dict(overrides)
+    overrides = dict(overrides)
+    base = overrides.pop("base", None)
+    if base is None:
+        return overrides
+    if str(base) in (*seen, variant):
+        chain = " -> ".join((*seen, variant, str(base)))
+        raise ConfigError(f"{where}: variant {algo}-{variant}: `base` makes a cycle ({chain})")
+    return merge_overrides(_variant_overrides(variants, algo, str(base), where, (*seen, variant)), overrides)
 
 
 def _check_env_ids(env_ids: list[str], where: str) -> list[str]:
