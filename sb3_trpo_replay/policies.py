@@ -314,7 +314,7 @@ class TRPOReplayPolicy(ActorCriticPolicy):
             distribution = self.get_distribution(obs)
             actions = distribution.get_actions()
             return actions, distribution.log_prob(actions), self.distribution_params(distribution)
-        obs_mean, obs_std, clip_obs, layers, action_net, std_head, std_from_raw = plan
+        obs_mean, obs_std, clip_obs, layers, action_net, std_head, std_from_raw, fixed_std = plan
         latent = obs.float()
         if obs_mean is not None:  # RunningObsNormalizer._normalize
             latent = th.clamp((latent - obs_mean) / obs_std, -clip_obs, clip_obs)
@@ -322,12 +322,16 @@ class TRPOReplayPolicy(ActorCriticPolicy):
         for layer in layers:
             latent = layer[0](latent) if len(layer) == 1 else F.linear(latent, layer[0], layer[1])
         mean = F.linear(latent, action_net[0], action_net[1])
-        raw_std = std_head[0](latent) if len(std_head) == 1 else F.linear(latent, std_head[0], std_head[1])
-        std = std_from_raw(raw_std)
+        if fixed_std is None:
+            raw_std = std_head[0](latent) if len(std_head) == 1 else F.linear(latent, std_head[0], std_head[1])
+            std = std_from_raw(raw_std)
+            two_var, log_std = 2 * std**2, std.log()
+        else:  # a state-independent std: its element-wise terms once per plan, broadcast over the batch
+            std, two_var, log_std = fixed_std
         # torch.distributions.Normal: rsample() and log_prob(), then SB3's sum over the action dimensions
         actions = mean + th.empty(mean.shape, dtype=mean.dtype, device=mean.device).normal_() * std
-        log_prob = -((actions - mean) ** 2) / (2 * std**2) - std.log() - math.log(math.sqrt(2 * math.pi))
-        return actions, log_prob.sum(dim=1), th.cat([mean, std], dim=1)
+        log_prob = -((actions - mean) ** 2) / two_var - log_std - math.log(math.sqrt(2 * math.pi))
+        return actions, log_prob.sum(dim=1), th.cat([mean, std.expand_as(mean)], dim=1)
 
     def set_training_mode(self, mode: bool) -> None:
         super().set_training_mode(mode)
@@ -358,6 +362,10 @@ class TRPOReplayPolicy(ActorCriticPolicy):
         if self.normalize_observations and self.obs_normalizer.keys:
             obs_mean = self.obs_normalizer.get_buffer("obs_mean").float()
             obs_std = th.sqrt(self.obs_normalizer.get_buffer("obs_var").float() + self.obs_normalizer.epsilon)
+        fixed_std = None
+        if isinstance(self.std_net, StateIndependentStd):
+            std = self.action_dist.std_from_raw(self.std_net.raw_std.detach())
+            fixed_std = (std, 2 * std**2, std.log())
         return (
             obs_mean,
             obs_std,
@@ -366,6 +374,7 @@ class TRPOReplayPolicy(ActorCriticPolicy):
             step(self.action_net),
             step(self.std_net),
             self.action_dist.std_from_raw,
+            fixed_std,
         )
 
     def predict_values(self, obs: PyTorchObs) -> th.Tensor:

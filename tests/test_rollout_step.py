@@ -22,13 +22,22 @@ def reference_step(policy: TRPOReplayPolicy, obs):
     "policy_kwargs",
     [
         dict(),
-        dict(std_parametrization="log_clamp"),
-        dict(state_dependent_std=False),
+        dict(std_parametrization="sigmoid", state_dependent_std=True),
+        dict(std_parametrization="log_clamp", state_dependent_std=True),
+        dict(std_parametrization="sigmoid", state_dependent_std=False),
         dict(normalize_observations=False),
         dict(net_arch=dict(pi=[32, 16, 8], vf=[8]), activation_fn=th.nn.ReLU),
-        dict(activation_fn=th.nn.ELU),
+        dict(activation_fn=th.nn.ELU, state_dependent_std=True),
     ],
-    ids=["default", "log_clamp", "state_independent_std", "no_normalizer", "relu_3_layers", "elu"],
+    ids=[
+        "default",
+        "paper_std",
+        "log_clamp_state_dependent",
+        "sigmoid_state_independent",
+        "no_normalizer",
+        "relu_3_layers",
+        "elu",
+    ],
 )
 def test_lean_path_equals_reference_path(policy_kwargs):
     model = TRPOReplay("MlpPolicy", "Pendulum-v1", seed=0, n_steps=64, policy_kwargs=policy_kwargs)
@@ -75,6 +84,7 @@ def test_the_lean_path_sees_parameter_and_statistics_updates_after_set_training_
         policy.rollout_step(obs)  # builds the lean path's plan
     with th.no_grad():
         policy.action_net.bias.add_(1.0)  # in place, as the optimisers do
+        policy.std_net.raw_std.add_(0.3)  # the default state-independent std, held by the plan
     policy.obs_normalizer.update(np.random.default_rng(0).normal(size=(50, 3)))
     policy.set_training_mode(False)
     th.manual_seed(2)
