@@ -253,6 +253,17 @@ variants:
       scale_rewards: true
       kfac_kwargs: {kl_clip: 0.03}
       policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
+    # clip4 = GePPO's clip_range 0.4: with 3 segments its interval is 0.4 * 2 / 4 = 0.2 around pi_old / mu, the
+    # width that 1 segment gets from 0.2 (on Hopper-v5 at 1M the 1-segment runs move the policy 3x further per
+    # iteration, KL 0.012 against 0.004, and score higher)
+    geppo_logstd_rs_vt_kl3_sistd_clip4:
+      base: paper
+      clip_range: 0.4
+      importance_weighting: clip
+      advantage_estimator: vtrace
+      scale_rewards: true
+      kfac_kwargs: {kl_clip: 0.03}
+      policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
     # the ablation of geppo_logstd_rs_vt_kl3_sistd (the 1M leader; see `ablation11_geppo`)
     geppo_logstd_rs_kl3_sistd:  # without V-trace
       base: paper
@@ -406,6 +417,7 @@ suites:
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_ess90
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_lr2
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_vf30
+      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_clip4
     reference: trpo_replay-paper
 
   ablation11:
