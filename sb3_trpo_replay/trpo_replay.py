@@ -1,5 +1,6 @@
 """TRPO with replay buffers (Kangin & Pugeault, "On-Policy Trust Region Policy Optimisation with Replay Buffers")."""
 
+import copy
 import io
 import json
 import math
@@ -79,7 +80,7 @@ CORRECTIONS: dict[str, Any] = dict(
 
 #: Attributes whose constructor default is not the paper's value: a model file saved without one (before the
 #: option existed) was trained with the paper's value, and :meth:`TRPOReplay.load` restores that.
-_CHANGED_ATTRIBUTES = ("importance_weighting", "advantage_estimator", "scale_rewards")
+_CHANGED_ATTRIBUTES = ("importance_weighting", "advantage_estimator", "scale_rewards", "kfac_kwargs")
 
 
 class TRPOReplay(OnPolicyAlgorithm):
@@ -394,7 +395,7 @@ class TRPOReplay(OnPolicyAlgorithm):
             saved = _check_model_file(path)
             for key in _CHANGED_ATTRIBUTES:
                 if saved is not None and key not in saved:
-                    kwargs.setdefault(key, PAPER_KWARGS[key])
+                    kwargs.setdefault(key, copy.deepcopy(PAPER_KWARGS[key]))
         try:
             return super().load(path, env, device, custom_objects, print_system_info, force_reset, **kwargs)
         except TypeError as error:

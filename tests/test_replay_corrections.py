@@ -282,7 +282,7 @@ def test_the_defaults_are_the_paper_with_the_corrections(tmp_path):
     with zipfile.ZipFile(path) as archive:
         members = {name: archive.read(name) for name in archive.namelist()}
     data = json.loads(members["data"])
-    for key in ("importance_weighting", "advantage_estimator", "scale_rewards"):
+    for key in ("importance_weighting", "advantage_estimator", "scale_rewards", "kfac_kwargs"):
         del data[key]
     members["data"] = json.dumps(data).encode()
     with zipfile.ZipFile(path, "w") as archive:
