@@ -5,6 +5,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import inspect
 import json
 import os
@@ -28,6 +29,9 @@ from sb3_trpo_replay.policies import TRPOReplayPolicy
 from sb3_trpo_replay.trpo_replay import TRPOReplay
 
 __all__ = ["SuiteResults", "load_results", "write_reports", "write_suite_report"]
+
+#: A section of a report: its Markdown lines and its numbers in the JSON file (``None``: no numbers, left out)
+Section = tuple[list[str], dict[str, Any] | None]
 
 
 @dataclass
@@ -99,10 +103,8 @@ def _order(results: SuiteResults, suites_file: str | os.PathLike[str] | None) ->
     from sb3_trpo_replay.benchmark.suites import load_suite
 
     definition = None
-    try:
+    with contextlib.suppress(ConfigError):
         definition = load_suite(results.name, suites_file)
-    except ConfigError:
-        pass
     if definition is not None:
         results.description = definition.description
         results.planned_runs = len(definition.runs)
@@ -115,10 +117,7 @@ def _order(results: SuiteResults, suites_file: str | os.PathLike[str] | None) ->
         results.env_ids.sort()
     if results.reference is None:
         candidates = [label for label in results.labels if results.is_trpo_replay(label)]
-        if ALGO_NAME in candidates:
-            results.reference = ALGO_NAME
-        elif candidates:
-            results.reference = candidates[0]
+        results.reference = ALGO_NAME if ALGO_NAME in candidates else next(iter(candidates), None)
 
 
 def _format(value: float | None) -> str:
@@ -128,29 +127,19 @@ def _format(value: float | None) -> str:
 
 
 def _metric_values(runs: list[dict[str, Any]], metric: str) -> list[float]:
-    values = []
-    for run in runs:
-        if metric == "final":
-            value = run["final_eval"]["mean"]
-        elif metric == "train_last_100k":
-            value = run.get("train_return_last_100k")
-        else:
-            value = run.get("eval_return_at", {}).get(metric)
-        if value is not None:
-            values.append(float(value))
-    return values
+    if metric == "final":
+        values = [run["final_eval"]["mean"] for run in runs]
+    elif metric == "train_last_100k":
+        values = [run.get("train_return_last_100k") for run in runs]
+    else:
+        values = [run.get("eval_return_at", {}).get(metric) for run in runs]
+    return [float(value) for value in values if value is not None]
 
 
-def _cell_stats(results: SuiteResults, metric: str) -> dict[str, dict[str, dict[str, Any]]]:
-    """Mean, standard error and seeds per task and label."""
-    cells: dict[str, dict[str, dict[str, Any]]] = {}
-    for env_id in results.env_ids:
-        cells[env_id] = {}
-        for label in results.labels:
-            values = _metric_values(results.runs(label, env_id), metric)
-            mean, se, n = mean_and_standard_error(values)
-            cells[env_id][label] = {"mean": mean if n else None, "se": se, "n": n, "values": values}
-    return cells
+def _cell(values: list[float]) -> dict[str, Any]:
+    """Mean, standard error and number of seeds of one table cell."""
+    mean, se, n = mean_and_standard_error(values)
+    return {"mean": mean if n else None, "se": se, "n": n, "values": values}
 
 
 def _ratio(reference: float | None, other: float | None) -> float | None:
@@ -162,7 +151,6 @@ def _ratio(reference: float | None, other: float | None) -> float | None:
 
 def _metric_table(results: SuiteResults, metric: str) -> tuple[list[str], dict[str, Any]]:
     """One table's Markdown lines (task x algorithm, best in bold, ratio of the reference to the best other) and numbers."""
-    cells = _cell_stats(results, metric)
     others = results.others
     ratio_title = None
     if results.reference is not None and others:
@@ -172,22 +160,17 @@ def _metric_table(results: SuiteResults, metric: str) -> tuple[list[str], dict[s
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     numbers: dict[str, Any] = {}
     for env_id in results.env_ids:
-        row = cells[env_id]
-        means = {label: row[label]["mean"] for label in results.labels if row[label]["mean"] is not None}
-        best = max(means.values()) if means else None
+        row = {label: _cell(_metric_values(results.runs(label, env_id), metric)) for label in results.labels}
+        means = {label: cell["mean"] for label, cell in row.items() if cell["mean"] is not None}
+        best = max(means.values(), default=None)
         texts = [env_id]
-        for label in results.labels:
-            stats = row[label]
-            if stats["mean"] is None:
-                texts.append("n/a")
-                continue
-            text = _format(stats["mean"]) + (f" ± {_format(stats['se'])}" if stats["se"] is not None else "")
-            text += f" ({stats['n']})"
-            texts.append(f"**{text}**" if stats["mean"] == best else text)
+        for cell in row.values():
+            text = _format(cell["mean"]) + (f" ± {_format(cell['se'])}" if cell["se"] is not None else "") + f" ({cell['n']})"
+            texts.append("n/a" if cell["mean"] is None else f"**{text}**" if cell["mean"] == best else text)
         ratio = None
         if ratio_title:
             other_means = [means[label] for label in others if label in means]
-            ratio = _ratio(means.get(results.reference or ""), max(other_means) if other_means else None)
+            ratio = _ratio(means.get(results.reference or ""), max(other_means, default=None))
             texts.append(f"{ratio:.2f}" if ratio is not None else "n/a")
         lines.append("| " + " | ".join(texts) + " |")
         numbers[env_id] = {"cells": row, "ratio_reference_to_best_other": ratio}
@@ -198,7 +181,7 @@ def _metric_table(results: SuiteResults, metric: str) -> tuple[list[str], dict[s
 TIMING_KEYS = ("env_steps_per_second", "collect_share", "train_share")
 
 
-def _throughput_tables(results: SuiteResults) -> tuple[list[str], dict[str, Any]]:
+def _throughput_section(results: SuiteResults) -> Section:
     """Environment steps per second (and the ratio to PPO), time shares and peak memory."""
     header = ["| task | " + " | ".join(results.labels) + " |", "|" + "---|" * (len(results.labels) + 1)]
     speed_lines, share_lines = list(header), list(header)
@@ -206,8 +189,7 @@ def _throughput_tables(results: SuiteResults) -> tuple[list[str], dict[str, Any]
     for env_id in results.env_ids:
         row: dict[str, Any] = {}
         for label in results.labels:
-            runs = results.runs(label, env_id)
-            if runs:
+            if runs := results.runs(label, env_id):
                 timing = {key: float(np.mean([run["timing"][key] for run in runs])) for key in TIMING_KEYS}
                 memory = float(np.mean([run["peak_memory_mb"] for run in runs]))
                 row[label] = {**timing, "peak_memory_mb": memory, "n": len(runs)}
@@ -230,8 +212,11 @@ def _throughput_tables(results: SuiteResults) -> tuple[list[str], dict[str, Any]
         speed_lines.append("| " + " | ".join(speed_texts) + " |")
         share_lines.append("| " + " | ".join(share_texts) + " |")
         numbers[env_id] = row
+    intro = "Environment steps per second of training (evaluations excluded)" + (
+        ", and its ratio to PPO's on the same task, in the same sweep" if "ppo" in results.labels else ""
+    )
     note = "Share of the training time spent collecting / training, and peak memory:"
-    return [*speed_lines, "", note, "", *share_lines], numbers
+    return ["## Throughput", "", intro + ":", "", *speed_lines, "", note, "", *share_lines, ""], numbers
 
 
 def _new_figure(width: float, height: float) -> Any:
@@ -258,18 +243,18 @@ def _smoothed_curve(
     return np.where(count > 0, sums / np.maximum(count, 1), np.nan)
 
 
+def _with_seeds(label: str, n_seeds: int) -> str:
+    return f"{label} ({n_seeds} seed{'s' if n_seeds > 1 else ''})"
+
+
 def plot_learning_curves(results: SuiteResults, env_id: str, out_png: Path) -> dict[str, Any]:
     """
     Plot the training-episode return against environment steps, mean ± standard error over seeds per algorithm,
     each seed's curve a trailing mean over 5% of the budget (at least five episodes); return the window and budget.
     """
     budget = max(int(s["n_timesteps"]) for s in results.summaries if s["env_id"] == env_id)
-    curves: dict[str, list[tuple[np.ndarray, np.ndarray]]] = defaultdict(list)
-    for label in results.labels:
-        for run in results.runs(label, env_id):
-            monitor = Path(run["_dir"]) / MONITOR_FILE
-            if monitor.is_file():
-                curves[label].append(load_monitor(monitor))
+    monitors = {label: [Path(run["_dir"]) / MONITOR_FILE for run in results.runs(label, env_id)] for label in results.labels}
+    curves = {label: [load_monitor(path) for path in paths if path.is_file()] for label, paths in monitors.items()}
     window = budget / 20.0
     grid = np.linspace(budget / 100.0, budget, 100)
     figure = _new_figure(8, 5)
@@ -283,8 +268,7 @@ def plot_learning_curves(results: SuiteResults, env_id: str, out_png: Path) -> d
             mean = np.where(valid > 0, np.nansum(per_seed, axis=0) / np.maximum(valid, 1), np.nan)
             squared = np.nansum((per_seed - mean) ** 2, axis=0)
             se = np.where(valid > 1, np.sqrt(squared / np.maximum(valid - 1, 1)) / np.sqrt(np.maximum(valid, 1)), np.nan)
-        n_seeds = len(curves[label])
-        (line,) = axes.plot(grid, mean, linewidth=2.0, label=f"{label} ({n_seeds} seed{'s' if n_seeds > 1 else ''})")
+        (line,) = axes.plot(grid, mean, linewidth=2.0, label=_with_seeds(label, len(curves[label])))
         axes.fill_between(grid, mean - se, mean + se, color=line.get_color(), alpha=0.2, linewidth=0)
     axes.set_xlabel("environment steps")
     axes.set_ylabel(f"training episode return (trailing {window:,.0f} steps)")
@@ -388,12 +372,11 @@ def plot_diagnostics(results: SuiteResults, env_id: str, out_png: Path) -> dict[
 
     from sb3_trpo_replay.benchmark.runner import PROGRESS_FILE
 
-    labels = [label for label in results.labels if results.is_trpo_replay(label)]
     logs: dict[str, list[Any]] = defaultdict(list)
     kl_radius = set()
     n_runs = 0
     summaries = []
-    for label in labels:
+    for label in filter(results.is_trpo_replay, results.labels):
         for run in results.runs(label, env_id):
             n_runs += 1
             path = Path(run["_dir"]) / PROGRESS_FILE
@@ -405,8 +388,7 @@ def plot_diagnostics(results: SuiteResults, env_id: str, out_png: Path) -> dict[
                 kl_radius.add(radius)
                 min_std = (algo_kwargs.get("policy_kwargs") or {}).get("min_std", _default(TRPOReplayPolicy, "min_std"))
                 summaries.append({"label": label, "seed": run["seed"], **diagnostics_summary(frame, radius, min_std)})
-    n_logs = sum(len(frames) for frames in logs.values())
-    if n_logs == 0:
+    if not summaries:
         return None
     figure = _new_figure(15, 7)
     colours = {label: f"C{index % 10}" for index, label in enumerate(results.labels)}
@@ -419,7 +401,7 @@ def plot_diagnostics(results: SuiteResults, env_id: str, out_png: Path) -> dict[
                     continue
                 steps = frame["time/total_timesteps"].to_numpy()
                 values = frame[key].rolling(20, min_periods=1).mean().to_numpy()
-                name = f"{label} ({len(frames)} seed{'s' if len(frames) > 1 else ''})" if index == 0 else None
+                name = _with_seeds(label, len(frames)) if index == 0 else None
                 axes.plot(steps, values, color=colours[label], linewidth=1.0, alpha=0.8, label=name)
                 if panel_key == "train/std_mean" and "train/std_min" in frame:
                     low = frame["train/std_min"].rolling(20, min_periods=1).mean().to_numpy()
@@ -436,7 +418,7 @@ def plot_diagnostics(results: SuiteResults, env_id: str, out_png: Path) -> dict[
     figure.tight_layout()
     out_png.parent.mkdir(parents=True, exist_ok=True)
     figure.savefig(out_png)
-    return {"runs_with_progress": n_logs, "runs": n_runs, "per_run": summaries}
+    return {"runs_with_progress": len(summaries), "runs": n_runs, "per_run": summaries}
 
 
 def _diagnostics_table(diagnostics: dict[str, dict[str, Any]]) -> list[str]:
@@ -445,14 +427,10 @@ def _diagnostics_table(diagnostics: dict[str, dict[str, Any]]) -> list[str]:
     if not rows:
         return []
 
-    def share(value: float | None) -> str:
-        return "n/a" if value is None else f"{100 * value:.1f}%"
-
-    def number(value: float | None) -> str:
-        return "n/a" if value is None else f"{value:.3g}"
-
-    def step(value: int | None) -> str:
-        return "never" if value is None else _budget_text(value)
+    def text(value: float | None, spec: str) -> str:  # spec "step": a number of steps, "never" for None
+        if spec == "step":
+            return "never" if value is None else _budget_text(int(value))
+        return "n/a" if value is None else format(value, spec)
 
     lines = [
         f"Per run: the KL, barrier and explained-variance columns count the iterations from "
@@ -468,10 +446,11 @@ def _diagnostics_table(diagnostics: dict[str, dict[str, Any]]) -> list[str]:
     ]
     for env_id, run in rows:
         lines.append(
-            f"| {env_id} | {run['label']} | {run['seed']} | {run['iterations']} | {share(run['kl_above_radius'])} "
-            f"| {number(run['kl_max'])} | {share(run['barrier_active'])} | {number(run['explained_variance_median'])} "
-            f"| {step(run['std_min_near_floor'])} | {step(run['std_mean_near_floor'])} "
-            f"| {number(run.get('replay_kl_oldest'))} | {number(run.get('replay_ess_oldest'))} |"
+            f"| {env_id} | {run['label']} | {run['seed']} | {run['iterations']} | {text(run['kl_above_radius'], '.1%')} "
+            f"| {text(run['kl_max'], '.3g')} | {text(run['barrier_active'], '.1%')} "
+            f"| {text(run['explained_variance_median'], '.3g')} "
+            f"| {text(run['std_min_near_floor'], 'step')} | {text(run['std_mean_near_floor'], 'step')} "
+            f"| {text(run.get('replay_kl_oldest'), '.3g')} | {text(run.get('replay_ess_oldest'), '.3g')} |"
         )
     return [*lines, ""]
 
@@ -487,12 +466,10 @@ def aggregate(results: SuiteResults, reps: int = 2000) -> dict[str, Any] | None:
     raw = {label: [np.asarray(_metric_values(results.runs(label, env), "final")) for env in tasks] for label in results.labels}
     normalized = normalize_per_task(raw)
     iqms = {label: bootstrap_iqm(normalized[label], reps=reps) for label in results.labels}
-    improvements = {}
-    if results.reference is not None:
-        for other in results.others:
-            improvements[other] = bootstrap_probability_of_improvement(
-                normalized[results.reference], normalized[other], reps=reps
-            )
+    improvements = {  # no others without a reference
+        other: bootstrap_probability_of_improvement(normalized[results.reference or ""], normalized[other], reps=reps)
+        for other in results.others
+    }
     return {"tasks": tasks, "iqm": iqms, "probability_of_improvement": improvements, "reference": results.reference}
 
 
@@ -535,16 +512,13 @@ def _budget_text(steps: int) -> str:
 
 def _notes(results: SuiteResults) -> list[str]:
     """Hyper-parameter entries borrowed from another task version, machines, versions, failed runs."""
-    notes = []
     borrowed = {}
     for summary in results.summaries:
-        note = summary.get("config", {}).get("hyperparams_entry_note")
-        if note:
+        if note := summary.get("config", {}).get("hyperparams_entry_note"):
             source = Path(summary["config"].get("hyperparams_file", "")).name
             version = summary.get("versions", {}).get("rl_zoo3")
             borrowed[(summary["label"], summary["env_id"])] = f"{note} (`{source}` of rl_zoo3 {version})"
-    for (label, env_id), note in sorted(borrowed.items()):
-        notes.append(f"- {label} on {env_id}: {note}.")
+    notes = [f"- {label} on {env_id}: {note}." for (label, env_id), note in sorted(borrowed.items())]
     hosts = sorted({s.get("host", {}).get("hostname", "?") for s in results.summaries})
     jobs = sorted({str(s.get("sweep", {}).get("jobs")) for s in results.summaries})
     notes.append(
@@ -604,7 +578,7 @@ def _header(results: SuiteResults) -> list[str]:
     return lines
 
 
-def _tables_section(results: SuiteResults) -> tuple[list[str], dict[str, Any]]:
+def _tables_section(results: SuiteResults) -> Section:
     """One table per metric: the final evaluation, the evaluations at the checkpoints, the training return."""
     sections = [("final", "Final evaluation return")]
     for checkpoint in CHECKPOINTS:
@@ -625,7 +599,7 @@ def _tables_section(results: SuiteResults) -> tuple[list[str], dict[str, Any]]:
     return lines, numbers
 
 
-def _curves_section(results: SuiteResults, image_dir: Path, written: list[Path]) -> tuple[list[str], dict[str, Any]]:
+def _curves_section(results: SuiteResults, image_dir: Path, written: list[Path]) -> Section:
     """The learning curves of each task (their files are appended to ``written``)."""
     lines = ["## Learning curves", ""]
     numbers = {}
@@ -637,7 +611,7 @@ def _curves_section(results: SuiteResults, image_dir: Path, written: list[Path])
     return lines, numbers
 
 
-def _diagnostics_section(results: SuiteResults, image_dir: Path, written: list[Path]) -> tuple[list[str], dict[str, Any]]:
+def _diagnostics_section(results: SuiteResults, image_dir: Path, written: list[Path]) -> Section:
     """TRPOReplay's diagnostics plots and table, for the tasks where its runs have a ``progress.csv``."""
     diagnostics = {}
     for env_id in results.env_ids:
@@ -647,7 +621,7 @@ def _diagnostics_section(results: SuiteResults, image_dir: Path, written: list[P
             diagnostics[env_id] = counts
             written.append(png)
     if not diagnostics:
-        return [], {}
+        return [], None
     lines = [
         "## TRPOReplay diagnostics",
         "",
@@ -666,9 +640,7 @@ def _diagnostics_section(results: SuiteResults, image_dir: Path, written: list[P
     return lines + _diagnostics_table(diagnostics), diagnostics
 
 
-def _aggregate_section(
-    results: SuiteResults, image_dir: Path, written: list[Path], reps: int
-) -> tuple[list[str], dict[str, Any] | None]:
+def _aggregate_section(results: SuiteResults, image_dir: Path, written: list[Path], reps: int) -> Section:
     """The IQM and probability of improvement over the tasks, with their plot."""
     numbers = aggregate(results, reps=reps)
     if numbers is None:
@@ -713,26 +685,17 @@ def write_suite_report(
         "planned_runs": results.planned_runs,
     }
     lines = _header(results)
-    tables, numbers["tables"] = _tables_section(results)
-    curves, numbers["curves"] = _curves_section(results, image_dir, written)
-    diagnostics, diagnostics_numbers = _diagnostics_section(results, image_dir, written)
-    if diagnostics_numbers:
-        numbers["diagnostics"] = diagnostics_numbers
-    aggregate_lines, aggregate_numbers = _aggregate_section(results, image_dir, written, reps)
-    if aggregate_numbers is not None:
-        numbers["aggregate"] = aggregate_numbers
-    throughput, numbers["throughput"] = _throughput_tables(results)
-    lines += [*tables, *curves, *diagnostics, *aggregate_lines]
-    lines += [
-        "## Throughput",
-        "",
-        "Environment steps per second of training (evaluations excluded)"
-        + (", and its ratio to PPO's on the same task, in the same sweep" if "ppo" in results.labels else "")
-        + ":",
-        "",
-        *throughput,
-        "",
-    ]
+    sections = {
+        "tables": _tables_section(results),
+        "curves": _curves_section(results, image_dir, written),
+        "diagnostics": _diagnostics_section(results, image_dir, written),
+        "aggregate": _aggregate_section(results, image_dir, written, reps),
+        "throughput": _throughput_section(results),
+    }
+    for key, (section, section_numbers) in sections.items():
+        lines += section
+        if section_numbers is not None:  # a section without numbers (no diagnostics, no aggregate) is left out
+            numbers[key] = section_numbers
     lines += ["## Notes", "", *_notes(results), ""]
 
     out_dir.mkdir(parents=True, exist_ok=True)

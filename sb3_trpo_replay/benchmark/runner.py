@@ -547,23 +547,17 @@ def _timing(timers: PhaseTimers, setup_time: float, learn_time: float, wall_time
 
 def _run_config(spec: RunSpec, built: BuiltRun) -> dict[str, Any]:
     """The summary's ``config``: the run's settings and the builder's exact configuration."""
+    evaluation = {key: getattr(spec, key) for key in ("eval_freq", "n_eval_episodes", "n_final_eval_episodes")}
     return {
-        "algo": spec.algo,
-        "variant": spec.variant,
-        "env_id": spec.env_id,
-        "seed": spec.seed,
-        "eval_seed": spec.eval_seed,
-        "n_timesteps": spec.n_timesteps,
-        "device": spec.device,
-        "evaluation": {
-            "eval_freq": spec.eval_freq,
-            "n_eval_episodes": spec.n_eval_episodes,
-            "n_final_eval_episodes": spec.n_final_eval_episodes,
-            "deterministic": True,
-            "eval_seed": spec.eval_seed,
-        },
+        **_spec_items(spec, "algo", "variant", "env_id", "seed", "eval_seed", "n_timesteps", "device"),
+        "evaluation": {**evaluation, "deterministic": True, "eval_seed": spec.eval_seed},
         **built.config,
     }
+
+
+def _spec_items(spec: RunSpec, *names: str) -> dict[str, Any]:
+    """The spec's attributes of these names, in this order."""
+    return {name: getattr(spec, name) for name in names}
 
 
 def execute_run(spec: RunSpec, run_dir: str | os.PathLike[str], sweep: dict[str, Any] | None = None) -> dict[str, Any]:
@@ -596,15 +590,7 @@ def execute_run(spec: RunSpec, run_dir: str | os.PathLike[str], sweep: dict[str,
     summary: dict[str, Any] = {
         "schema_version": 1,
         "status": "done",
-        "run_id": spec.run_id,
-        "suite": spec.suite,
-        "label": spec.label,
-        "algo": spec.algo,
-        "variant": spec.variant,
-        "env_id": spec.env_id,
-        "seed": spec.seed,
-        "eval_seed": spec.eval_seed,
-        "n_timesteps": spec.n_timesteps,
+        **_spec_items(spec, "run_id", "suite", "label", "algo", "variant", "env_id", "seed", "eval_seed", "n_timesteps"),
         "num_timesteps": num_timesteps,
         "final_eval": {
             "mean": float(np.mean(final_returns)),

@@ -23,10 +23,11 @@ import tempfile
 import time
 import traceback
 from collections import deque
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO, cast
+from unittest import mock
 
 from sb3_trpo_replay.atomic import write_json_atomic
 from sb3_trpo_replay.benchmark.runner import FAILED_FILE, SUMMARY_FILE, write_failure
@@ -191,19 +192,14 @@ def plan_sweep(suite: Suite, results_dir: str | os.PathLike[str], reuse: bool = 
         run_dir = spec.run_dir(results_dir)
         summary_path = run_dir / SUMMARY_FILE
         if summary_path.is_file():
-            statuses.append(RunStatus(spec, "done", _is_stale(summary_path, spec)))
+            state = "done"
         elif (run_dir / FAILED_FILE).is_file():
-            statuses.append(RunStatus(spec, "failed"))
-        elif running_elsewhere(run_dir) is not None:
-            statuses.append(RunStatus(spec, "running"))
-        elif run_dir.exists():
-            statuses.append(RunStatus(spec, "incomplete"))
+            state = "failed"
         else:
-            statuses.append(RunStatus(spec, "new"))
-        status = statuses[-1]
-        source = reusable.get(spec.training_key())
-        if status.state not in ("done", "running") and source is not None:
-            status.reusable = source
+            state = "running" if running_elsewhere(run_dir) is not None else "incomplete" if run_dir.exists() else "new"
+        stale = state == "done" and _is_stale(summary_path, spec)
+        source = reusable.get(spec.training_key()) if state not in ("done", "running") else None
+        statuses.append(RunStatus(spec, state, stale, source))
     return statuses
 
 
@@ -228,26 +224,16 @@ def reuse_run(spec: RunSpec, source_dir: Path, results_dir: Path) -> Path | None
 
 def _copy_run(source_dir: Path, run_dir: Path, summary: dict[str, Any], spec: RunSpec) -> None:
     """The files of ``source_dir`` into ``run_dir``, ``summary`` (the source's) made ``spec``'s and written last."""
-    for item in sorted(source_dir.iterdir()):
-        if item.name in (SUMMARY_FILE, FAILED_FILE, RUNNING_FILE):
-            continue
-        if item.is_dir():
-            shutil.copytree(item, run_dir / item.name)
-        else:
-            shutil.copy2(item, run_dir / item.name)
+    shutil.copytree(
+        source_dir, run_dir, ignore=shutil.ignore_patterns(SUMMARY_FILE, FAILED_FILE, RUNNING_FILE), dirs_exist_ok=True
+    )
     summary["reused_from"] = {
         "run_id": summary["run_id"],
         "fingerprint": summary["fingerprint"],
         "training_key": spec.training_key(),
     }
-    summary.update(
-        run_id=spec.run_id,
-        suite=spec.suite,
-        label=spec.label,
-        variant=spec.variant,
-        spec=spec.to_dict(),
-        fingerprint=spec.fingerprint(),
-    )
+    summary.update({key: getattr(spec, key) for key in ("run_id", "suite", "label", "variant")})
+    summary.update(spec=spec.to_dict(), fingerprint=spec.fingerprint())
     config = summary.get("config", {})
     config.update(variant=spec.variant, variant_overrides=spec.overrides)
     write_json_atomic(run_dir / SUMMARY_FILE, summary)
@@ -328,10 +314,6 @@ class SweepProgress:
         print(text, file=stream, flush=True)
         self.last_line = time.monotonic()
 
-    def begin(self) -> None:
-        """Announce the sweep."""
-        self.write(self.status_line())
-
     def started(self, run_id: str) -> None:
         """A run started."""
         self.running[run_id] = time.monotonic()
@@ -382,21 +364,6 @@ def _outcome(spec: RunSpec, run_dir: Path, no_result: str) -> tuple[bool, str]:
     return False, no_result
 
 
-@contextlib.contextmanager
-def _child_environment() -> Iterator[None]:
-    """Set :data:`SINGLE_THREAD_ENV` while a child process is started (it inherits ``os.environ``)."""
-    previous = {key: os.environ.get(key) for key in SINGLE_THREAD_ENV}
-    os.environ.update(SINGLE_THREAD_ENV)
-    try:
-        yield
-    finally:
-        for key, value in previous.items():
-            if value is None:
-                os.environ.pop(key, None)
-            else:
-                os.environ[key] = value
-
-
 def _run_local(runs: list[RunSpec], results_dir: Path, jobs: int, progress: SweepProgress, sweep: dict[str, Any]) -> None:
     """Run each spec in its own process, at most ``jobs`` at a time."""
     from sb3_trpo_replay.benchmark.runner import child_main
@@ -408,15 +375,14 @@ def _run_local(runs: list[RunSpec], results_dir: Path, jobs: int, progress: Swee
         while pending or running:
             while pending and len(running) < jobs:
                 spec = pending.popleft()
-                claimed, taken = _claim_to_run(spec, results_dir)
-                if claimed is None:
+                run_dir, taken = _claim_to_run(spec, results_dir)
+                if run_dir is None:
                     progress.left_alone(spec.run_id, str(taken))
                     continue
-                run_dir = claimed
                 process = context.Process(
                     target=child_main, args=(spec.to_dict(), str(run_dir), sweep), name=f"benchmark:{spec.run_id}"
                 )
-                with _child_environment():
+                with mock.patch.dict(os.environ, SINGLE_THREAD_ENV):  # the child inherits os.environ
                     process.start()
                 assert process.pid is not None
                 _mark_running(run_dir, process.pid)  # the run's own process from now on (it outlives a killed sweep)
@@ -561,18 +527,13 @@ def run_sweep(
     statuses = plan_runs(suite, results_dir, reuse, shard)
     _copy_reusable(statuses, results_dir)
     todo = [status.spec for status in statuses if status.state not in ("done", "reused", "running") and status.twin_of is None]
-    progress = _announce(suite, statuses, results_dir, len(todo), jobs or max(1, len(todo)), stream, progress_interval)
+    progress = SweepProgress(suite.name, len(todo), jobs=jobs or max(1, len(todo)), stream=stream, interval=progress_interval)
+    _announce(progress, statuses, results_dir)
     if not todo:
         return progress
     results_dir.mkdir(parents=True, exist_ok=True)
-    sweep = {
-        "backend": backend,
-        "jobs": jobs,
-        "address": address,
-        "suite": suite.name,
-        "shard": shard,
-        "command": " ".join(getattr(sys, "orig_argv", sys.argv)),
-    }
+    command = " ".join(getattr(sys, "orig_argv", sys.argv))
+    sweep = {"backend": backend, "jobs": jobs, "address": address, "suite": suite.name, "shard": shard, "command": command}
     if backend == "local":
         assert jobs is not None
         _run_local(todo, results_dir, jobs, progress, sweep)
@@ -592,29 +553,14 @@ def _copy_reusable(statuses: list[RunStatus], results_dir: Path) -> None:
                 status.state = "running" if running_elsewhere(status.spec.run_dir(results_dir)) else "done"
 
 
-def _announce(
-    suite: Suite,
-    statuses: list[RunStatus],
-    results_dir: Path,
-    n_todo: int,
-    jobs: int,
-    stream: TextIO | None,
-    interval: float,
-) -> SweepProgress:
-    """The progress of the ``n_todo`` runs to train, after a line per run stale, reused, busy elsewhere or a twin."""
+def _announce(progress: SweepProgress, statuses: list[RunStatus], results_dir: Path) -> None:
+    """Count the runs not to train in ``progress`` and write a line per run stale, reused, busy elsewhere or a twin."""
     twins = [status for status in statuses if status.twin_of is not None]
     busy = [status for status in statuses if status.state == "running"]
     reused = [status for status in statuses if status.state == "reused"]
     stale = [status.spec.run_id for status in statuses if status.stale]
-    progress = SweepProgress(
-        name=suite.name,
-        total=n_todo,
-        skipped=len(statuses) - n_todo - len(reused) - len(twins) - len(busy),
-        reused=len(reused),
-        jobs=jobs,
-        stream=stream,
-        interval=interval,
-    )
+    progress.skipped = len(statuses) - progress.total - len(reused) - len(twins) - len(busy)
+    progress.reused = len(reused)
     if stale:
         progress.write(
             f"warning: {len(stale)} finished run(s) were made with another configuration than the suite's now; "
@@ -627,8 +573,7 @@ def _announce(
         progress.write(f"  busy   {status.spec.run_id}: running in another sweep ({who}); left alone")
     for status in twins:
         progress.write(f"  twin   {status.spec.run_id}: the same computation as {status.twin_of} (copied after it)")
-    progress.begin()
-    return progress
+    progress.write(progress.status_line())
 
 
 def _copy_twins(twins: list[RunStatus], suite: Suite, results_dir: Path, progress: SweepProgress) -> None:
