@@ -124,24 +124,10 @@ def _build(case: SpeedCase, env_id: str, n_timesteps: int, seed: int, work_dir: 
         return model, learn
 
     from sb3_trpo_replay.benchmark.runner import build_zoo_run
-    from sb3_trpo_replay.benchmark.suites import RunSpec, trpo_replay_entry
+    from sb3_trpo_replay.benchmark.suites import DEFAULT_SETTINGS, make_runs
 
-    hyperparams = hyperparams_file = None
-    if case.algo == ALGO_NAME:
-        hyperparams, hyperparams_file = trpo_replay_entry(env_id, {})
-    spec = RunSpec(
-        suite="speed",
-        algo=case.algo,
-        variant=None,
-        env_id=env_id,
-        seed=seed,
-        n_timesteps=n_timesteps,
-        overrides=dict(case.overrides),
-        hyperparams=hyperparams,
-        hyperparams_file=hyperparams_file,
-        save_model=False,
-        vec_env=case.vec_env,
-    )
+    settings = {**DEFAULT_SETTINGS, "save_model": False, "vec_env": case.vec_env}
+    (spec,) = make_runs("speed", [(case.algo, None, dict(case.overrides), [env_id])], [seed], n_timesteps, settings)
     set_random_seed(seed)
     with contextlib.chdir(work_dir):
         built = build_zoo_run(spec, work_dir)

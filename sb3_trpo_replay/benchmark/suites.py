@@ -39,6 +39,7 @@ __all__ = [
     "load_suite",
     "load_suites_file",
     "make_custom_suite",
+    "make_runs",
     "parse_algo_label",
 ]
 
@@ -301,14 +302,6 @@ def _check_env_ids(env_ids: list[str], where: str) -> list[str]:
     return list(env_ids)
 
 
-def trpo_replay_entry(env_id: str, cache: dict[str, Any]) -> tuple[dict[str, Any], str]:
-    """TRPOReplay's entry for a task in ``hyperparams/trpo_replay.yml`` (loaded into ``cache`` once), and its path."""
-    if "entries" not in cache:
-        cache["path"] = default_hyperparams_file()
-        cache["entries"] = load_hyperparams_file(cache["path"])
-    return get_env_hyperparams(cache["entries"], env_id, cache["path"]), str(cache["path"])
-
-
 def _check_trpo_replay_keys(hyperparams: dict[str, Any], label: str) -> None:
     """A misspelt hyper-parameter fails when the suite is read, not as a ``TypeError`` inside its runs."""
     import inspect
@@ -323,7 +316,7 @@ def _check_trpo_replay_keys(hyperparams: dict[str, Any], label: str) -> None:
         )
 
 
-def _make_runs(
+def make_runs(
     suite_name: str,
     entries: list[tuple[str, str | None, dict[str, Any], list[str]]],
     seeds: list[int],
@@ -338,27 +331,19 @@ def _make_runs(
     for variant_name in {variant for _, variant, _, _ in entries if variant is not None}:
         if not re.fullmatch(r"[A-Za-z0-9_.]+", variant_name):
             raise ConfigError(f"variant name {variant_name!r}: only letters, digits, `_` and `.` (it names a folder)")
-    cache: dict[str, Any] = {}
+    path, trpo_replay_entries = default_hyperparams_file(), None  # read at the first trpo_replay entry
     runs = []
     seen: set[str] = set()
     for algo, variant, overrides, env_ids in entries:
         for env_id in env_ids:
             hyperparams = hyperparams_file = None
             if algo == ALGO_NAME:
-                hyperparams, hyperparams_file = trpo_replay_entry(env_id, cache)
+                trpo_replay_entries = trpo_replay_entries or load_hyperparams_file(path)
+                hyperparams, hyperparams_file = get_env_hyperparams(trpo_replay_entries, env_id, path), str(path)
                 _check_trpo_replay_keys(merge_overrides(hyperparams, overrides), f"{algo}-{variant}" if variant else algo)
             for seed in seeds:
                 run = RunSpec(
-                    suite=suite_name,
-                    algo=algo,
-                    variant=variant,
-                    env_id=env_id,
-                    seed=seed,
-                    n_timesteps=n_timesteps,
-                    overrides=overrides,
-                    hyperparams=hyperparams,
-                    hyperparams_file=hyperparams_file,
-                    **settings,
+                    suite_name, algo, variant, env_id, seed, n_timesteps, overrides, hyperparams, hyperparams_file, **settings
                 )
                 if run.run_id in seen:
                     raise ConfigError(f"suite {suite_name!r} names the run {run.run_id} twice")
@@ -438,7 +423,7 @@ def load_suite(name: str, path: str | os.PathLike[str] | None = None) -> Suite:
     if not isinstance(raw["algos"], list) or not raw["algos"]:
         raise ConfigError(f"{where}: algos must be a non-empty list")
     entries = [_parse_algo_entry(item, content["variants"], env_ids, where) for item in raw["algos"]]
-    runs = _make_runs(name, entries, seeds, n_timesteps, settings)
+    runs = make_runs(name, entries, seeds, n_timesteps, settings)
     reference = raw.get("reference")
     suite = Suite(name, runs, description=str(raw.get("description", "")), reference=reference, n_timesteps=n_timesteps)
     if reference is not None and reference not in suite.labels:
@@ -467,4 +452,4 @@ def make_custom_suite(
     seeds = _check_seeds(list(seeds), all_settings["eval_seed_offset"], where)
     env_ids = _check_env_ids(list(env_ids), where)
     entries = [_parse_algo_entry(label, content["variants"], env_ids, where) for label in algos]
-    return Suite(name=name, runs=_make_runs(name, entries, seeds, budget, all_settings), n_timesteps=budget)
+    return Suite(name=name, runs=make_runs(name, entries, seeds, budget, all_settings), n_timesteps=budget)
