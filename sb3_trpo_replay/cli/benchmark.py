@@ -110,11 +110,8 @@ def add_benchmark_arguments(parser: argparse.ArgumentParser) -> None:
 def _load_suite(args: argparse.Namespace):  # type: ignore[no-untyped-def]
     from sb3_trpo_replay.benchmark.suites import Suite, load_suite, make_custom_suite
 
-    custom_settings = {
-        key: getattr(args, key)
-        for key in ("eval_freq", "n_eval_episodes", "n_final_eval_episodes")
-        if getattr(args, key) is not None
-    }
+    evaluation = ("eval_freq", "n_eval_episodes", "n_final_eval_episodes")
+    custom_settings = {key: getattr(args, key) for key in evaluation if getattr(args, key) is not None}
     if args.suite is None:
         if not args.algo or not args.env or args.n_timesteps is None:
             raise ConfigError("give --suite NAME, or --algo, --env and --n-timesteps (and --seeds, default 0)")
@@ -125,14 +122,8 @@ def _load_suite(args: argparse.Namespace):  # type: ignore[no-untyped-def]
         raise ConfigError("--n-timesteps and the evaluation options are set by the suite; use them without --suite")
     names = list(dict.fromkeys(args.suite))
     suites = [load_suite(name, args.suites_file) for name in names]
-    runs = [
-        run
-        for suite in suites
-        for run in suite.runs
-        if (args.algo is None or run.label in args.algo)
-        and (args.env is None or run.env_id in args.env)
-        and (args.seeds is None or run.seed in args.seeds)
-    ]
+    wanted = {"label": args.algo, "env_id": args.env, "seed": args.seeds}  # None: any
+    runs = [run for suite in suites for run in suite.runs if all(v is None or getattr(run, k) in v for k, v in wanted.items())]
     if not runs:
         raise ConfigError(f"no run of suite(s) {', '.join(names)} matches --algo/--env/--seeds")
     if len(suites) == 1:
@@ -140,12 +131,7 @@ def _load_suite(args: argparse.Namespace):  # type: ignore[no-untyped-def]
         return suites[0]
     # One sweep over several suites: seed by seed (all of seed 0 first), so that a partial sweep covers them all
     runs.sort(key=lambda run: run.seed)
-    return Suite(
-        name="+".join(names),
-        runs=runs,
-        description=", ".join(suite.description for suite in suites),
-        combined=True,
-    )
+    return Suite(name="+".join(names), runs=runs, description=", ".join(suite.description for suite in suites), combined=True)
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -155,17 +141,15 @@ def _run(args: argparse.Namespace) -> int:
     where = args.results if suite.combined else args.results / suite.name
     if args.dry_run:
         statuses = plan_runs(suite, args.results, not args.no_reuse, args.shard)
-        for status in statuses:
+        for status in statuses:  # only runs not done are reusable or twins
             flag = " (stale: other configuration)" if status.stale else ""
-            if status.state != "done" and status.reusable is not None:
+            if status.reusable is not None:
                 flag = f" (reusable: the same computation as {status.reusable})"
             elif status.twin_of is not None:
                 flag = f" (the same computation as {status.twin_of}: copied after it)"
             print(f"{status.state:10s} {status.spec.run_id} ({status.spec.n_timesteps} steps){flag}")
         todo = sum(status.state != "done" for status in statuses)
-        copies = sum(
-            status.state != "done" and (status.reusable is not None or status.twin_of is not None) for status in statuses
-        )
+        copies = sum(status.reusable is not None or status.twin_of is not None for status in statuses)
         print(f"{len(statuses)} runs, {len(statuses) - todo} done, {copies} to copy, {todo - copies} to run, in {where}")
         return 0
     progress = run_sweep(
@@ -208,8 +192,7 @@ def _list(args: argparse.Namespace) -> int:
     from sb3_trpo_replay.benchmark.suites import load_suite, load_suites_file
     from sb3_trpo_replay.benchmark.sweep import plan_sweep
 
-    content = load_suites_file(args.suites_file)
-    for name in content["suites"]:
+    for name in load_suites_file(args.suites_file)["suites"]:
         suite = load_suite(name, args.suites_file)
         states = [status.state for status in plan_sweep(suite, args.results)]
         counts = ", ".join(
@@ -230,15 +213,8 @@ def _speed(args: argparse.Namespace) -> int:
     if args.repeats < 1:
         raise ConfigError(f"--repeats must be at least 1, got {args.repeats}")
     command = " ".join(["python -m sb3_trpo_replay", *sys.argv[1:]]) if sys.argv[1:2] == ["benchmark"] else None
-    run_speed_benchmark(
-        args.env,
-        [DEFAULT_CASES[name] for name in dict.fromkeys(names)],
-        args.n_timesteps,
-        args.repeats,
-        args.out,
-        seed=args.seed,
-        command=command,
-    )
+    cases = [DEFAULT_CASES[name] for name in dict.fromkeys(names)]
+    run_speed_benchmark(args.env, cases, args.n_timesteps, args.repeats, args.out, seed=args.seed, command=command)
     print(f"wrote {args.out / 'speed.md'} and {args.out / 'speed.json'}")
     return 0
 

@@ -133,10 +133,8 @@ def zoo_argv(script: str, argv: Sequence[str]) -> list[str]:
 
 def train_argv(argv: Sequence[str]) -> list[str]:
     """The ``zoo train`` options of ``train``: :data:`TRAIN_DEFAULTS` and ``-P`` (unless ``--no-progress-bar``) first."""
-    argv = list(argv)
-    progress_bar = "--no-progress-bar" not in argv
-    argv = [arg for arg in argv if arg != "--no-progress-bar"]
-    return [*TRAIN_DEFAULTS, *(["-P"] if progress_bar else []), *argv]
+    rest = [arg for arg in argv if arg != "--no-progress-bar"]
+    return [*TRAIN_DEFAULTS, *(["-P"] if len(rest) == len(argv) else []), *rest]
 
 
 def check_env_id(env_id: str) -> None:
@@ -312,10 +310,6 @@ ZOO = Subcommand(
 )
 
 
-def add_train_arguments(parser: argparse.ArgumentParser) -> None:
-    """``train`` takes ``rl_zoo3 train``'s options (passed on unparsed) and ``--no-progress-bar``."""
-
-
 def _newest_run_dir(argv: Sequence[str]) -> Path | None:
     """
     The newest run folder of the algorithm and environment of ``zoo train``'s options, None when there is none or
@@ -383,7 +377,7 @@ def run_train(args: argparse.Namespace) -> int:
 TRAIN = Subcommand(
     name="train",
     help="train TRPOReplay: `zoo train --algo trpo_replay --seed 0 --device cpu -P` plus a learning-curve PNG",
-    add_arguments=add_train_arguments,
+    add_arguments=lambda parser: None,  # rl_zoo3 train's options and --no-progress-bar, passed on unparsed
     run=run_train,
     pass_unknown_args=True,
 )
