@@ -59,8 +59,7 @@ class SuiteResults:
 
     def runs(self, label: str, env_id: str) -> list[dict[str, Any]]:
         """The finished runs of one algorithm on one task, by seed."""
-        found = [s for s in self.summaries if s["label"] == label and s["env_id"] == env_id]
-        return sorted(found, key=lambda s: s["seed"])
+        return sorted((s for s in self.summaries if s["label"] == label and s["env_id"] == env_id), key=lambda s: s["seed"])
 
     @property
     def others(self) -> list[str]:
@@ -76,17 +75,13 @@ def load_results(results_dir: str | os.PathLike[str]) -> dict[str, SuiteResults]
     results_dir = Path(results_dir)
     suites: dict[str, SuiteResults] = {}
     for path in sorted(results_dir.glob(f"*/*/*/seed_*/{SUMMARY_FILE}")):
-        summary = json.loads(path.read_text())
-        summary["_dir"] = str(path.parent)
-        suite = suites.setdefault(summary["suite"], SuiteResults(summary["suite"]))
-        suite.summaries.append(summary)
+        summary = {**json.loads(path.read_text()), "_dir": str(path.parent)}
+        suites.setdefault(summary["suite"], SuiteResults(summary["suite"])).summaries.append(summary)
     for path in sorted(results_dir.glob(f"*/*/*/seed_*/{FAILED_FILE}")):
-        if (path.parent / SUMMARY_FILE).is_file():
-            continue
-        record = json.loads(path.read_text())
-        record["_dir"] = str(path.parent)
-        name = record.get("spec", {}).get("suite") or path.relative_to(results_dir).parts[0]
-        suites.setdefault(name, SuiteResults(name)).failures.append(record)
+        if not (path.parent / SUMMARY_FILE).is_file():
+            record = {**json.loads(path.read_text()), "_dir": str(path.parent)}
+            name = record.get("spec", {}).get("suite") or path.relative_to(results_dir).parts[0]
+            suites.setdefault(name, SuiteResults(name)).failures.append(record)
     for suite in suites.values():
         suite.labels = list(dict.fromkeys(s["label"] for s in suite.summaries))
         suite.env_ids = list(dict.fromkeys(s["env_id"] for s in suite.summaries))
@@ -551,10 +546,8 @@ def _notes(results: SuiteResults) -> list[str]:
     return notes
 
 
-def _header(results: SuiteResults) -> list[str]:
+def _header(results: SuiteResults, budgets: list[int], seeds: list[int]) -> list[str]:
     """The title, the budget, the seeds, the evaluation protocol and a warning for partial results."""
-    budgets = sorted({int(s["n_timesteps"]) for s in results.summaries})
-    seeds = sorted({int(s["seed"]) for s in results.summaries})
     first = results.summaries[0]["config"]["evaluation"]
     offset = int(results.summaries[0]["eval_seed"]) - int(results.summaries[0]["seed"])
     lines = [f"# Benchmark suite `{results.name}`", ""]
@@ -684,7 +677,7 @@ def write_suite_report(
         "finished_runs": len(results.summaries),
         "planned_runs": results.planned_runs,
     }
-    lines = _header(results)
+    lines = _header(results, numbers["budgets"], numbers["seeds"])
     sections = {
         "tables": _tables_section(results),
         "curves": _curves_section(results, image_dir, written),

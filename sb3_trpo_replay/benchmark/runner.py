@@ -523,18 +523,11 @@ def _timing(timers: PhaseTimers, setup_time: float, learn_time: float, wall_time
     collect = max(timers.collect - timers.periodic_eval, 0.0)
     training_time = max(learn_time - timers.periodic_eval, 1e-12)
     other = max(training_time - collect - timers.train, 0.0)
+    times = {"wall": wall_time, "setup": setup_time, "learn": learn_time, "collect": collect, "train": timers.train}
+    times.update(other=other, periodic_eval=timers.periodic_eval, final_eval=timers.final_eval)
     return {
-        "wall_time_s": wall_time,
-        "setup_time_s": setup_time,
-        "learn_time_s": learn_time,
-        "collect_time_s": collect,
-        "train_time_s": timers.train,
-        "other_time_s": other,
-        "periodic_eval_time_s": timers.periodic_eval,
-        "final_eval_time_s": timers.final_eval,
-        "collect_share": collect / training_time,
-        "train_share": timers.train / training_time,
-        "other_share": other / training_time,
+        **{f"{phase}_time_s": value for phase, value in times.items()},
+        **{f"{phase}_share": times[phase] / training_time for phase in ("collect", "train", "other")},
         "env_steps_per_second": steps / training_time,
         "cpu_time_s": cpu_time,
         "n_collect_calls": timers.n_collect_calls,

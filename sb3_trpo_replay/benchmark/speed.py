@@ -255,11 +255,8 @@ def _median(values: Iterable[float]) -> float | None:
 
 def _paired_ratios(by_repeat: dict[int, dict[str, Any]], label: str, reference: str, key: str) -> list[float]:
     """Rate of ``label`` over rate of ``reference`` (``key``), per repetition in which both were measured."""
-    ratios = []
-    for row in by_repeat.values():
-        if label in row and reference in row and row[label].get(key) and row[reference].get(key):
-            ratios.append(row[label][key] / row[reference][key])
-    return ratios
+    pairs = [(row[label], row[reference]) for row in by_repeat.values() if label in row and reference in row]
+    return [rate[key] / reference_rate[key] for rate, reference_rate in pairs if rate.get(key) and reference_rate.get(key)]
 
 
 def speed_summary(data: dict[str, Any]) -> dict[str, Any]:
@@ -274,7 +271,7 @@ def speed_summary(data: dict[str, Any]) -> dict[str, Any]:
             if m["env_id"] == env_id:
                 by_repeat.setdefault(m["repeat"], {})[m["label"]] = m
         labels = list(dict.fromkeys(m["label"] for row in by_repeat.values() for m in row.values()))
-        rows = {}
+        rows = summary[env_id] = {}
         for label in labels:
             runs = [row[label] for row in by_repeat.values() if label in row]
             rows[label] = {
@@ -288,7 +285,6 @@ def speed_summary(data: dict[str, Any]) -> dict[str, Any]:
                 "share_of_raw_env": _median(_paired_ratios(by_repeat, label, RAW_ENV, "steps_per_s")),
                 "collect_ratio_to_1env": _median(_paired_ratios(by_repeat, label, SCALING_REFERENCE, "collect_steps_per_s")),
             }
-        summary[env_id] = rows
     return summary
 
 
