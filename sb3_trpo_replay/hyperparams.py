@@ -73,10 +73,7 @@ def default_hyperparams_file() -> Path:
         Path(__file__).resolve().parent.parent / "hyperparams" / HYPERPARAMS_FILE_NAME,
         Path.cwd() / "hyperparams" / HYPERPARAMS_FILE_NAME,
     ]
-    for candidate in candidates:
-        if candidate.is_file():
-            return candidate
-    return candidates[0]
+    return next((candidate for candidate in candidates if candidate.is_file()), candidates[0])
 
 
 def load_hyperparams_file(path: str | os.PathLike[str]) -> dict[str, dict[str, Any]]:
@@ -89,17 +86,13 @@ def load_hyperparams_file(path: str | os.PathLike[str]) -> dict[str, dict[str, A
             content = yaml.safe_load(file)
     except yaml.YAMLError as e:
         raise ConfigError(f"could not parse {path}: {e}") from e
-    if content is None:
-        content = {}
-    if not isinstance(content, dict):
+    if not isinstance(content, dict | None):
         raise ConfigError(f"{path} must map environment ids to hyperparameters, got a {type(content).__name__}")
     entries: dict[str, dict[str, Any]] = {}
-    for env_id, entry in content.items():
-        if entry is None:
-            entry = {}
-        if not isinstance(entry, dict):
+    for env_id, entry in (content or {}).items():
+        if not isinstance(entry, dict | None):
             raise ConfigError(f"{path}: the entry of {env_id!r} must be a mapping, got {entry!r}")
-        entries[str(env_id)] = dict(entry)
+        entries[str(env_id)] = dict(entry or {})
     return entries
 
 

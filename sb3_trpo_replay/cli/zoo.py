@@ -69,10 +69,11 @@ class _QuietParser(argparse.ArgumentParser):
         raise _ParseError(message)
 
 
-def _train_options_parser() -> argparse.ArgumentParser:
+def _parse_train_options(argv: Sequence[str]) -> argparse.Namespace | None:
     """
-    The few options of ``rl_zoo3 train`` that the defaults depend on, with the zoo's names and defaults (a subset
-    of its option strings, so that abbreviations resolve as in the zoo's parser).
+    The few options of ``rl_zoo3 train`` in ``argv`` that the defaults depend on, with the zoo's names and defaults
+    (a subset of its option strings, so that abbreviations resolve as in the zoo's parser); None when they do not
+    parse (the zoo will say why).
     """
     parser = _QuietParser(add_help=False)
     parser.add_argument("-h", "--help", action="store_true")
@@ -86,13 +87,8 @@ def _train_options_parser() -> argparse.ArgumentParser:
     parser.add_argument("--trial-id", default=None)
     parser.add_argument("-uuid", "--uuid", action="store_true")
     parser.add_argument("--gym-packages", nargs="+", default=[])
-    return parser
-
-
-def _parse_train_options(argv: Sequence[str]) -> argparse.Namespace | None:
-    """The options of ``argv`` that the defaults depend on, None when they do not parse (the zoo will say why)."""
     try:
-        known, _ = _train_options_parser().parse_known_args(list(argv))
+        known, _ = parser.parse_known_args(list(argv))
     except _ParseError:
         return None
     return known
