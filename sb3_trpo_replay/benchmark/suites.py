@@ -155,12 +155,12 @@ class RunSpec:
 
     def fingerprint(self) -> str:
         """A hash of the spec but ``hyperparams_file`` and ``verbose``: in the summary, it detects another configuration."""
-        data = {key: value for key, value in self._identity().items() if key not in ("hyperparams_file", "verbose")}
+        data = self._identity("hyperparams_file", "verbose")
         return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
 
-    def _identity(self) -> dict[str, Any]:
-        """:meth:`to_dict` without settings at a default that runs made before the setting existed had."""
-        data = self.to_dict()
+    def _identity(self, *without: str) -> dict[str, Any]:
+        """:meth:`to_dict` without these keys, nor settings at a default that runs made before the setting existed had."""
+        data = {key: value for key, value in self.to_dict().items() if key not in without}
         if data["vec_env"] == "dummy":
             del data["vec_env"]
         return data
@@ -173,11 +173,7 @@ class RunSpec:
         ``trpo_replay``), so a finished run can stand for the other (not checked against newer code, like a
         finished run that a sweep skips).
         """
-        data = {
-            key: value
-            for key, value in self._identity().items()
-            if key not in ("suite", "variant", "hyperparams_file", "verbose")
-        }
+        data = self._identity("suite", "variant", "hyperparams_file", "verbose")
         if data["hyperparams"] is not None:
             merged = _with_paper_values(merge_overrides(data["hyperparams"], data["overrides"]))
             data["hyperparams"], data["overrides"] = json.loads(json.dumps(merged, default=str)), {}
@@ -251,19 +247,14 @@ def load_suites_file(path: str | os.PathLike[str] | None = None) -> dict[str, An
 def _settings(raw: dict[str, Any], where: str) -> dict[str, Any]:
     """The settings (keys of :data:`DEFAULT_SETTINGS`) found in ``raw``, checked and converted."""
     settings: dict[str, Any] = {}
-    for key in DEFAULT_SETTINGS:
-        if key not in raw:
-            continue
-        value = raw[key]
+    for key, value in ((key, raw[key]) for key in DEFAULT_SETTINGS if key in raw):
         if key in INT_SETTINGS:
             value = as_int(f"{where}: {key}", value, minimum=INT_SETTINGS[key])
-        elif key == "save_model":
-            if not isinstance(value, bool):
-                raise ConfigError(f"{where}: save_model must be true or false, got {value!r}")
-        elif key == "vec_env":
-            if value not in VEC_ENVS:
-                raise ConfigError(f"{where}: vec_env must be one of {', '.join(VEC_ENVS)}, got {value!r}")
-        else:
+        elif key == "save_model" and not isinstance(value, bool):
+            raise ConfigError(f"{where}: save_model must be true or false, got {value!r}")
+        elif key == "vec_env" and value not in VEC_ENVS:
+            raise ConfigError(f"{where}: vec_env must be one of {', '.join(VEC_ENVS)}, got {value!r}")
+        elif key == "device":
             value = str(value)
         settings[key] = value
     return settings
