@@ -416,40 +416,6 @@ def plot_diagnostics(results: SuiteResults, env_id: str, out_png: Path) -> dict[
     return {"runs_with_progress": len(summaries), "runs": n_runs, "per_run": summaries}
 
 
-def _diagnostics_table(diagnostics: dict[str, dict[str, Any]]) -> list[str]:
-    """The per-run numbers of ``diagnostics_summary`` as a Markdown table (one row per run)."""
-    rows = [(env_id, run) for env_id, counts in diagnostics.items() for run in counts["per_run"]]
-    if not rows:
-        return []
-
-    def text(value: float | None, spec: str) -> str:  # spec "step": a number of steps, "never" for None
-        if spec == "step":
-            return "never" if value is None else _budget_text(int(value))
-        return "n/a" if value is None else format(value, spec)
-
-    lines = [
-        f"Per run: the KL, barrier and explained-variance columns count the iterations from "
-        f"{_budget_text(DIAGNOSTICS_FROM_STEPS)} steps on; the std columns give the first step at which the "
-        f"minimum and the mean of the std over the action dimensions are within {NEAR_FLOOR:.0%} of `min_std`.",
-        "",
-        "The last two columns are the medians of KL(behaviour || pi) and of the ratios' effective sample size of "
-        "the oldest segment in the buffer, measured before each update (runs made before these were logged: n/a).",
-        "",
-        "| task | algorithm | seed | iterations | KL > kl_radius | max KL | barrier active | median explained "
-        "variance | std min near floor | std mean near floor | oldest segment KL | oldest segment ESS |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
-    ]
-    for env_id, run in rows:
-        lines.append(
-            f"| {env_id} | {run['label']} | {run['seed']} | {run['iterations']} | {text(run['kl_above_radius'], '.1%')} "
-            f"| {text(run['kl_max'], '.3g')} | {text(run['barrier_active'], '.1%')} "
-            f"| {text(run['explained_variance_median'], '.3g')} "
-            f"| {text(run['std_min_near_floor'], 'step')} | {text(run['std_mean_near_floor'], 'step')} "
-            f"| {text(run.get('replay_kl_oldest'), '.3g')} | {text(run.get('replay_ess_oldest'), '.3g')} |"
-        )
-    return [*lines, ""]
-
-
 def aggregate(results: SuiteResults, reps: int = 2000) -> dict[str, Any] | None:
     """
     The IQM of each algorithm's per-task normalised final returns and the reference's probability of improvement
@@ -604,8 +570,15 @@ def _curves_section(results: SuiteResults, image_dir: Path, written: list[Path])
     return lines, numbers
 
 
+def _text(value: float | None, spec: str) -> str:
+    """``value`` in format ``spec`` ("step": a number of steps, "never" for None), "n/a" for None."""
+    if spec == "step":
+        return "never" if value is None else _budget_text(int(value))
+    return "n/a" if value is None else format(value, spec)
+
+
 def _diagnostics_section(results: SuiteResults, image_dir: Path, written: list[Path]) -> Section:
-    """TRPOReplay's diagnostics plots and table, for the tasks where its runs have a ``progress.csv``."""
+    """TRPOReplay's diagnostics plots and per-run table, for the tasks where its runs have a ``progress.csv``."""
     diagnostics = {}
     for env_id in results.env_ids:
         png = image_dir / f"diagnostics_{EnvironmentName(env_id)}.png"
@@ -630,7 +603,27 @@ def _diagnostics_section(results: SuiteResults, image_dir: Path, written: list[P
             f"{env_id}: {counts['runs_with_progress']} of {counts['runs']} TRPOReplay run(s) have a `progress.csv`.",
             "",
         ]
-    return lines + _diagnostics_table(diagnostics), diagnostics
+    lines += [
+        f"Per run: the KL, barrier and explained-variance columns count the iterations from "
+        f"{_budget_text(DIAGNOSTICS_FROM_STEPS)} steps on; the std columns give the first step at which the "
+        f"minimum and the mean of the std over the action dimensions are within {NEAR_FLOOR:.0%} of `min_std`.",
+        "",
+        "The last two columns are the medians of KL(behaviour || pi) and of the ratios' effective sample size of "
+        "the oldest segment in the buffer, measured before each update (runs made before these were logged: n/a).",
+        "",
+        "| task | algorithm | seed | iterations | KL > kl_radius | max KL | barrier active | median explained "
+        "variance | std min near floor | std mean near floor | oldest segment KL | oldest segment ESS |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for env_id, run in [(env_id, run) for env_id, counts in diagnostics.items() for run in counts["per_run"]]:
+        lines.append(
+            f"| {env_id} | {run['label']} | {run['seed']} | {run['iterations']} | {_text(run['kl_above_radius'], '.1%')} "
+            f"| {_text(run['kl_max'], '.3g')} | {_text(run['barrier_active'], '.1%')} "
+            f"| {_text(run['explained_variance_median'], '.3g')} "
+            f"| {_text(run['std_min_near_floor'], 'step')} | {_text(run['std_mean_near_floor'], 'step')} "
+            f"| {_text(run.get('replay_kl_oldest'), '.3g')} | {_text(run.get('replay_ess_oldest'), '.3g')} |"
+        )
+    return [*lines, ""], diagnostics
 
 
 def _aggregate_section(results: SuiteResults, image_dir: Path, written: list[Path], reps: int) -> Section:

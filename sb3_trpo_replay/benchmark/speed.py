@@ -25,15 +25,7 @@ from typing import Any
 from sb3_trpo_replay.atomic import atomic_path, json_safe, write_json_atomic
 from sb3_trpo_replay.hyperparams import ALGO_NAME, ConfigError
 
-__all__ = [
-    "DEFAULT_CASES",
-    "RAW_ENV",
-    "SpeedCase",
-    "measure",
-    "run_speed_benchmark",
-    "speed_summary",
-    "write_speed_report",
-]
+__all__ = ["DEFAULT_CASES", "RAW_ENV", "SpeedCase", "measure", "run_speed_benchmark", "speed_summary", "write_speed_report"]
 
 #: The label of the raw env rate (random actions, no agent)
 RAW_ENV = "env-random-actions"

@@ -155,7 +155,7 @@ def _run(args: argparse.Namespace) -> int:
     progress = run_sweep(
         suite,
         args.results,
-        jobs=args.jobs if args.jobs is not None or args.backend == "ray" else 1,
+        jobs=args.jobs,  # None: 1 local run, the cluster's CPUs with ray
         backend=args.backend,
         address=args.address,
         shard=args.shard,

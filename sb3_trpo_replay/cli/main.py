@@ -42,17 +42,13 @@ def _version() -> str:
 def build_parser() -> argparse.ArgumentParser:
     """The command line parser, with one sub-parser per subcommand."""
     parser = argparse.ArgumentParser(
-        prog=prog_name(),
-        description="TRPOReplay (trust region policy optimisation with replay buffers) for Stable-Baselines3",
+        prog=prog_name(), description="TRPOReplay (trust region policy optimisation with replay buffers) for Stable-Baselines3"
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
     for subcommand in get_subcommands():
         subparser = subparsers.add_parser(
-            subcommand.name,
-            help=subcommand.help,
-            description=subcommand.help,
-            add_help=not subcommand.pass_unknown_args,
+            subcommand.name, help=subcommand.help, description=subcommand.help, add_help=not subcommand.pass_unknown_args
         )
         subcommand.add_arguments(subparser)
         subparser.set_defaults(_run=subcommand.run, _pass_unknown_args=subcommand.pass_unknown_args)
