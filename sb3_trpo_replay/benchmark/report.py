@@ -302,9 +302,7 @@ def oldest_age_key(frame: Any, key: str) -> str | None:
     if not key.endswith("*"):
         return key if key in frame else None
     prefix = key[:-1]
-    ages = [
-        int(column[len(prefix) :]) for column in frame.columns if column.startswith(prefix) and column[len(prefix) :].isdigit()
-    ]
+    ages = [int(name[len(prefix) :]) for name in frame.columns if name.startswith(prefix) and name[len(prefix) :].isdigit()]
     return f"{prefix}{max(ages)}" if ages else None
 
 
@@ -449,8 +447,7 @@ def plot_aggregate(results: SuiteResults, numbers: dict[str, Any], out_png: Path
     improvements = numbers["probability_of_improvement"]
     figure = _new_figure(11 if improvements else 6, 0.6 * max(len(results.labels), 2) + 1.8)
     axes = figure.add_subplot(1, 2 if improvements else 1, 1)
-    iqms = {label: numbers["iqm"][label] for label in results.labels}
-    _intervals_panel(axes, iqms, results.labels, "IQM of normalised final evaluation return")
+    _intervals_panel(axes, numbers["iqm"], results.labels, "IQM of normalised final evaluation return")  # by label
     axes.set_title(f"suite {results.name}: {len(numbers['tasks'])} task(s), 95% CIs")
     if improvements:
         axes = figure.add_subplot(1, 2, 2)

@@ -116,8 +116,10 @@ def running_elsewhere(run_dir: Path) -> str | None:
     return f"pid {pid} on {hostname}"
 
 
-def _mark_running(run_dir: Path, pid: int) -> None:
-    write_json_atomic(run_dir / RUNNING_FILE, {"pid": pid, "hostname": socket.gethostname(), "started_at": time.time()})
+def _mark_running(run_dir: Path, pid: int | None = None) -> None:
+    """Mark the run as run by process ``pid`` (default: this one, whose life covers the start of the run)."""
+    marker = {"pid": os.getpid() if pid is None else pid, "hostname": socket.gethostname(), "started_at": time.time()}
+    write_json_atomic(run_dir / RUNNING_FILE, marker)
 
 
 def _unmark_running(run_dir: Path) -> None:
@@ -150,11 +152,6 @@ def _claim(spec: RunSpec, results_dir: Path, fill: Callable[[Path], None]) -> tu
         run_dir.mkdir(parents=True)
         fill(run_dir)
     return run_dir, None
-
-
-def _claim_to_run(spec: RunSpec, results_dir: Path) -> tuple[Path | None, str | None]:
-    """:func:`_claim` for this process (whose life covers the start of the run)."""
-    return _claim(spec, results_dir, lambda run_dir: _mark_running(run_dir, os.getpid()))
 
 
 def find_reusable_runs(results_dir: str | os.PathLike[str]) -> dict[str, Path]:
@@ -375,7 +372,7 @@ def _run_local(runs: list[RunSpec], results_dir: Path, jobs: int, progress: Swee
         while pending or running:
             while pending and len(running) < jobs:
                 spec = pending.popleft()
-                run_dir, taken = _claim_to_run(spec, results_dir)
+                run_dir, taken = _claim(spec, results_dir, _mark_running)
                 if run_dir is None:
                     progress.left_alone(spec.run_id, str(taken))
                     continue
@@ -473,7 +470,7 @@ def _run_ray(
         while pending or in_flight:
             while pending and len(in_flight) < limit:
                 spec = pending.popleft()
-                claimed, taken = _claim_to_run(spec, results_dir)  # this driver writes its files
+                claimed, taken = _claim(spec, results_dir, _mark_running)  # this driver writes its files
                 if claimed is None:
                     progress.left_alone(spec.run_id, str(taken))
                     continue
