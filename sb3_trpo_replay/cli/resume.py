@@ -32,10 +32,9 @@ def add_resume_arguments(parser: argparse.ArgumentParser) -> None:
 def _run_settings(run_dir: pathlib.Path) -> tuple[str, dict[str, Any], dict[str, Any]]:
     """The env id, the zoo's args.yml and the hyperparameters (config.yml) of a run folder."""
     for params_dir in sorted(p for p in run_dir.iterdir() if p.is_dir() and (p / "args.yml").is_file()):
-        with open(params_dir / "args.yml") as file:
-            args = dict(yaml.load(file, Loader=yaml.UnsafeLoader))  # the zoo writes an OrderedDict
-        with open(params_dir / "config.yml") as file:
-            config = dict(yaml.load(file, Loader=yaml.UnsafeLoader))
+        with open(params_dir / "args.yml") as args_file, open(params_dir / "config.yml") as config_file:
+            # the zoo writes OrderedDicts
+            args, config = (dict(yaml.load(file, Loader=yaml.UnsafeLoader)) for file in (args_file, config_file))
         return str(args["env"]), args, config
     raise ConfigError(f"{run_dir} is not a run folder of `train` (no */args.yml in it)")
 
@@ -65,11 +64,10 @@ def run_resume(args: argparse.Namespace) -> int:
         th.set_num_threads(int(zoo_args["num_threads"]))
     model = load_checkpoint(checkpoint, device=str(zoo_args.get("device", "auto")))
     print(f"Resuming {run_dir} from {checkpoint.name} ({model.num_timesteps} of {total} steps)")
-    callbacks: list[BaseCallback] = []
-    if save_freq > 0:
-        callbacks.append(
-            CheckpointCallback(max(save_freq // model.n_envs, 1), run_dir, name_prefix=CHECKPOINT_PREFIX, verbose=1)
-        )
+    every = max(save_freq // model.n_envs, 1)
+    callbacks: list[BaseCallback] = (
+        [CheckpointCallback(every, run_dir, name_prefix=CHECKPOINT_PREFIX, verbose=1)] if save_freq > 0 else []
+    )
     remaining = total - model.num_timesteps
     if remaining > 0:
         model.learn(remaining, callback=callbacks, reset_num_timesteps=False, progress_bar=not args.no_progress_bar)
