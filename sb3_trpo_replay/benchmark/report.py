@@ -10,6 +10,7 @@ import inspect
 import json
 import os
 from collections import defaultdict
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -214,13 +215,18 @@ def _throughput_section(results: SuiteResults) -> Section:
     return ["## Throughput", "", intro + ":", "", *speed_lines, "", note, "", *share_lines, ""], numbers
 
 
-def _new_figure(width: float, height: float) -> Any:
+@contextlib.contextmanager
+def _figure(width: float, height: float, out_png: Path) -> Iterator[Any]:
+    """A figure to draw on in the ``with`` block, laid out and saved to ``out_png`` after it."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     figure = Figure(figsize=(width, height), dpi=100)
     FigureCanvasAgg(figure)
-    return figure
+    yield figure
+    figure.tight_layout()
+    out_png.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(out_png)
 
 
 def _smoothed_curve(
@@ -252,28 +258,25 @@ def plot_learning_curves(results: SuiteResults, env_id: str, out_png: Path) -> d
     curves = {label: [load_monitor(path) for path in paths if path.is_file()] for label, paths in monitors.items()}
     window = budget / 20.0
     grid = np.linspace(budget / 100.0, budget, 100)
-    figure = _new_figure(8, 5)
-    axes = figure.add_subplot(1, 1, 1)
-    for label in results.labels:
-        if not curves[label]:
-            continue
-        per_seed = np.array([_smoothed_curve(steps, returns, grid, window) for steps, returns in curves[label]])
-        valid = np.sum(np.isfinite(per_seed), axis=0)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            mean = np.where(valid > 0, np.nansum(per_seed, axis=0) / np.maximum(valid, 1), np.nan)
-            squared = np.nansum((per_seed - mean) ** 2, axis=0)
-            se = np.where(valid > 1, np.sqrt(squared / np.maximum(valid - 1, 1)) / np.sqrt(np.maximum(valid, 1)), np.nan)
-        (line,) = axes.plot(grid, mean, linewidth=2.0, label=_with_seeds(label, len(curves[label])))
-        axes.fill_between(grid, mean - se, mean + se, color=line.get_color(), alpha=0.2, linewidth=0)
-    axes.set_xlabel("environment steps")
-    axes.set_ylabel(f"training episode return (trailing {window:,.0f} steps)")
-    axes.set_title(f"{env_id}: suite {results.name} (mean ± standard error across seeds)")
-    axes.grid(True, alpha=0.3)
-    if any(curves.values()):
-        axes.legend(loc="best")
-    figure.tight_layout()
-    out_png.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(out_png)
+    with _figure(8, 5, out_png) as figure:
+        axes = figure.add_subplot(1, 1, 1)
+        for label in results.labels:
+            if not curves[label]:
+                continue
+            per_seed = np.array([_smoothed_curve(steps, returns, grid, window) for steps, returns in curves[label]])
+            valid = np.sum(np.isfinite(per_seed), axis=0)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                mean = np.where(valid > 0, np.nansum(per_seed, axis=0) / np.maximum(valid, 1), np.nan)
+                squared = np.nansum((per_seed - mean) ** 2, axis=0)
+                se = np.where(valid > 1, np.sqrt(squared / np.maximum(valid - 1, 1)) / np.sqrt(np.maximum(valid, 1)), np.nan)
+            (line,) = axes.plot(grid, mean, linewidth=2.0, label=_with_seeds(label, len(curves[label])))
+            axes.fill_between(grid, mean - se, mean + se, color=line.get_color(), alpha=0.2, linewidth=0)
+        axes.set_xlabel("environment steps")
+        axes.set_ylabel(f"training episode return (trailing {window:,.0f} steps)")
+        axes.set_title(f"{env_id}: suite {results.name} (mean ± standard error across seeds)")
+        axes.grid(True, alpha=0.3)
+        if any(curves.values()):
+            axes.legend(loc="best")
     return {"window": window, "budget": budget}
 
 
@@ -383,34 +386,31 @@ def plot_diagnostics(results: SuiteResults, env_id: str, out_png: Path) -> dict[
                 summaries.append({"label": label, "seed": run["seed"], **diagnostics_summary(frame, radius, min_std)})
     if not summaries:
         return None
-    figure = _new_figure(15, 7)
-    colours = {label: f"C{index % 10}" for index, label in enumerate(results.labels)}
-    for panel, (panel_key, title) in enumerate(DIAGNOSTIC_KEYS, start=1):
-        axes = figure.add_subplot(2, 3, panel)
-        for label, frames in logs.items():
-            for index, frame in enumerate(frames):
-                key = oldest_age_key(frame, panel_key)
-                if key is None or "time/total_timesteps" not in frame:
-                    continue
-                steps = frame["time/total_timesteps"].to_numpy()
-                values = frame[key].rolling(20, min_periods=1).mean().to_numpy()
-                name = _with_seeds(label, len(frames)) if index == 0 else None
-                axes.plot(steps, values, color=colours[label], linewidth=1.0, alpha=0.8, label=name)
-                if panel_key == "train/std_mean" and "train/std_min" in frame:
-                    low = frame["train/std_min"].rolling(20, min_periods=1).mean().to_numpy()
-                    axes.plot(steps, low, color=colours[label], linewidth=0.8, alpha=0.6, linestyle="--")
-        if panel_key == "train/kl":
-            for radius in sorted(r for r in kl_radius if isinstance(r, (int, float))):
-                axes.axhline(radius, color="black", linewidth=0.8, linestyle=":", label=f"kl_radius {radius:g}")
-        axes.set_title(title, fontsize=10)
-        axes.set_xlabel("environment steps")
-        axes.grid(True, alpha=0.3)
-        if panel == 1:
-            axes.legend(loc="best", fontsize=8)
-    figure.suptitle(f"{env_id}: TRPOReplay diagnostics, suite {results.name} (trailing mean of 20 iterations)")
-    figure.tight_layout()
-    out_png.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(out_png)
+    with _figure(15, 7, out_png) as figure:
+        colours = {label: f"C{index % 10}" for index, label in enumerate(results.labels)}
+        for panel, (panel_key, title) in enumerate(DIAGNOSTIC_KEYS, start=1):
+            axes = figure.add_subplot(2, 3, panel)
+            for label, frames in logs.items():
+                for index, frame in enumerate(frames):
+                    key = oldest_age_key(frame, panel_key)
+                    if key is None or "time/total_timesteps" not in frame:
+                        continue
+                    steps = frame["time/total_timesteps"].to_numpy()
+                    values = frame[key].rolling(20, min_periods=1).mean().to_numpy()
+                    name = _with_seeds(label, len(frames)) if index == 0 else None
+                    axes.plot(steps, values, color=colours[label], linewidth=1.0, alpha=0.8, label=name)
+                    if panel_key == "train/std_mean" and "train/std_min" in frame:
+                        low = frame["train/std_min"].rolling(20, min_periods=1).mean().to_numpy()
+                        axes.plot(steps, low, color=colours[label], linewidth=0.8, alpha=0.6, linestyle="--")
+            if panel_key == "train/kl":
+                for radius in sorted(r for r in kl_radius if isinstance(r, (int, float))):
+                    axes.axhline(radius, color="black", linewidth=0.8, linestyle=":", label=f"kl_radius {radius:g}")
+            axes.set_title(title, fontsize=10)
+            axes.set_xlabel("environment steps")
+            axes.grid(True, alpha=0.3)
+            if panel == 1:
+                axes.legend(loc="best", fontsize=8)
+        figure.suptitle(f"{env_id}: TRPOReplay diagnostics, suite {results.name} (trailing mean of 20 iterations)")
     return {"runs_with_progress": len(summaries), "runs": n_runs, "per_run": summaries}
 
 
@@ -445,19 +445,16 @@ def _intervals_panel(axes: Any, intervals: dict[str, tuple[float, float, float]]
 def plot_aggregate(results: SuiteResults, numbers: dict[str, Any], out_png: Path) -> None:
     """Plot :func:`aggregate`'s intervals."""
     improvements = numbers["probability_of_improvement"]
-    figure = _new_figure(11 if improvements else 6, 0.6 * max(len(results.labels), 2) + 1.8)
-    axes = figure.add_subplot(1, 2 if improvements else 1, 1)
-    _intervals_panel(axes, numbers["iqm"], results.labels, "IQM of normalised final evaluation return")  # by label
-    axes.set_title(f"suite {results.name}: {len(numbers['tasks'])} task(s), 95% CIs")
-    if improvements:
-        axes = figure.add_subplot(1, 2, 2)
-        ticks = [f"P({numbers['reference']} > {other})" for other in improvements]
-        _intervals_panel(axes, improvements, ticks, "probability of improvement")
-        axes.axvline(0.5, color="gray", linestyle="--", linewidth=1)
-        axes.set_xlim(-0.02, 1.02)
-    figure.tight_layout()
-    out_png.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(out_png)
+    with _figure(11 if improvements else 6, 0.6 * max(len(results.labels), 2) + 1.8, out_png) as figure:
+        axes = figure.add_subplot(1, 2 if improvements else 1, 1)
+        _intervals_panel(axes, numbers["iqm"], results.labels, "IQM of normalised final evaluation return")  # by label
+        axes.set_title(f"suite {results.name}: {len(numbers['tasks'])} task(s), 95% CIs")
+        if improvements:
+            axes = figure.add_subplot(1, 2, 2)
+            ticks = [f"P({numbers['reference']} > {other})" for other in improvements]
+            _intervals_panel(axes, improvements, ticks, "probability of improvement")
+            axes.axvline(0.5, color="gray", linestyle="--", linewidth=1)
+            axes.set_xlim(-0.02, 1.02)
 
 
 def _budget_text(steps: int) -> str:
