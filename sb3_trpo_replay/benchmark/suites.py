@@ -76,6 +76,8 @@ INT_SETTINGS = {"eval_freq": 1, "n_eval_episodes": 1, "n_final_eval_episodes": 1
 SUITE_KEYS = ("description", "n_timesteps", "seeds", "envs", "algos", "reference")
 #: Keys of a mapping entry of ``algos``
 ALGO_ENTRY_KEYS = ("algo", "variant", "hyperparams", "envs")
+#: An entry of ``algos``, parsed: the algorithm, the variant (``None``: none), its hyper-parameters and the tasks
+Entry = tuple[str, str | None, dict[str, Any], list[str]]
 
 
 def default_suites_file() -> Path:
@@ -308,11 +310,7 @@ def _check_trpo_replay_keys(hyperparams: dict[str, Any], label: str) -> None:
 
 
 def make_runs(
-    suite_name: str,
-    entries: list[tuple[str, str | None, dict[str, Any], list[str]]],
-    seeds: list[int],
-    n_timesteps: int,
-    settings: dict[str, Any],
+    suite_name: str, entries: list[Entry], seeds: list[int], n_timesteps: int, settings: dict[str, Any]
 ) -> list[RunSpec]:
     """Expand the grid: one run per ``(algo, variant, overrides, envs)`` entry of ``algos``, task and seed."""
     if settings["n_final_eval_episodes"] < settings["n_eval_episodes"]:
@@ -355,9 +353,7 @@ def _check_seeds(seeds: Any, eval_seed_offset: int, where: str) -> list[int]:
     return seeds
 
 
-def _parse_algo_entry(
-    item: Any, variants: dict[str, Any], env_ids: list[str], where: str
-) -> tuple[str, str | None, dict[str, Any], list[str]]:
+def _parse_algo_entry(item: Any, variants: dict[str, Any], env_ids: list[str], where: str) -> Entry:
     """The algorithm, variant, hyper-parameters and tasks of an ``algos`` entry: ``ALGO[-VARIANT]`` or a mapping."""
     if isinstance(item, str):
         algo, variant = parse_algo_label(item)

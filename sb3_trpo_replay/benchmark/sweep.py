@@ -433,18 +433,11 @@ def _write_ray_files(spec: RunSpec, results_dir: Path, files: dict[str, bytes]) 
     return run_dir
 
 
-def _run_ray(
-    runs: list[RunSpec],
-    results_dir: Path,
-    jobs: int | None,
-    progress: SweepProgress,
-    sweep: dict[str, Any],
-    address: str | None,
-) -> None:
+def _run_ray(runs: list[RunSpec], results_dir: Path, jobs: int | None, progress: SweepProgress, sweep: dict[str, Any]) -> None:
     """
-    Run each spec as a Ray task (``num_cpus=1``, ``max_calls=1``: a fresh worker process per run, so that its
-    peak memory is its own; no retries: a crash is reported). At most ``jobs`` tasks are submitted at a time
-    (all of them when ``None``: Ray queues them by free CPUs).
+    Run each spec as a Ray task on the cluster at ``sweep["address"]`` (``num_cpus=1``, ``max_calls=1``: a fresh
+    worker process per run, so that its peak memory is its own; no retries: a crash is reported). At most ``jobs``
+    tasks are submitted at a time (all of them when ``None``: Ray queues them by free CPUs).
     """
     try:
         import ray
@@ -454,7 +447,7 @@ def _run_ray(
     started_here = not ray.is_initialized()
     if started_here:
         ray.init(
-            address=address,
+            address=sweep["address"],
             runtime_env={"env_vars": dict(SINGLE_THREAD_ENV)},
             include_dashboard=False,
             log_to_driver=False,
@@ -535,7 +528,7 @@ def run_sweep(
         assert jobs is not None
         _run_local(todo, results_dir, jobs, progress, sweep)
     else:
-        _run_ray(todo, results_dir, jobs, progress, sweep, address)
+        _run_ray(todo, results_dir, jobs, progress, sweep)
     _copy_twins([status for status in statuses if status.twin_of is not None], suite, results_dir, progress)
     return progress
 
