@@ -88,11 +88,9 @@ def mark_twins(statuses: list[RunStatus]) -> list[RunStatus]:
     for status in statuses:
         if status.state in ("done", "running") or status.reusable is not None:
             continue
-        key = status.spec.training_key()
-        if key in first:
-            status.twin_of = first[key]
-        else:
-            first[key] = status.spec.run_id
+        twin = first.setdefault(status.spec.training_key(), status.spec.run_id)
+        if twin != status.spec.run_id:
+            status.twin_of = twin
     return statuses
 
 
@@ -221,18 +219,13 @@ def reuse_run(spec: RunSpec, source_dir: Path, results_dir: Path) -> Path | None
 
 def _copy_run(source_dir: Path, run_dir: Path, summary: dict[str, Any], spec: RunSpec) -> None:
     """The files of ``source_dir`` into ``run_dir``, ``summary`` (the source's) made ``spec``'s and written last."""
-    shutil.copytree(
-        source_dir, run_dir, ignore=shutil.ignore_patterns(SUMMARY_FILE, FAILED_FILE, RUNNING_FILE), dirs_exist_ok=True
-    )
-    summary["reused_from"] = {
-        "run_id": summary["run_id"],
-        "fingerprint": summary["fingerprint"],
-        "training_key": spec.training_key(),
-    }
+    ignore = shutil.ignore_patterns(SUMMARY_FILE, FAILED_FILE, RUNNING_FILE)
+    shutil.copytree(source_dir, run_dir, ignore=ignore, dirs_exist_ok=True)
+    reused_from = {"run_id": summary["run_id"], "fingerprint": summary["fingerprint"], "training_key": spec.training_key()}
+    summary["reused_from"] = reused_from
     summary.update({key: getattr(spec, key) for key in ("run_id", "suite", "label", "variant")})
     summary.update(spec=spec.to_dict(), fingerprint=spec.fingerprint())
-    config = summary.get("config", {})
-    config.update(variant=spec.variant, variant_overrides=spec.overrides)
+    summary.get("config", {}).update(variant=spec.variant, variant_overrides=spec.overrides)
     write_json_atomic(run_dir / SUMMARY_FILE, summary)
 
 
@@ -241,8 +234,7 @@ def select_shard(runs: list[RunStatus], shard: str | None) -> list[RunStatus]:
     if shard is None:
         return runs
     try:
-        index_text, count_text = shard.split("/")
-        index, count = int(index_text), int(count_text)
+        index, count = (int(part) for part in shard.split("/"))
         ok = 0 <= index < count
     except ValueError:
         ok = False
