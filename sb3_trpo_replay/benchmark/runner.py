@@ -257,9 +257,8 @@ def _write_zoo_file(spec: RunSpec, run_dir: Path, entry: dict[str, Any]) -> Path
 
 def _zoo_entry(spec: RunSpec, run_dir: Path) -> tuple[Path, str, str | None, dict[str, Any] | None]:
     """
-    The hyper-parameter file for RL-Zoo (the zoo's own for a baseline; for TRPOReplay, ``RUN_DIR/zoo/trpo_replay.yml``
-    with the entry resolved when the sweep was planned), the entry that serves the task and its note, and the
-    variant's values as ``--hyperparams`` (dict kwargs merged into the entry's).
+    The hyper-parameter file for RL-Zoo (a baseline's own; TRPOReplay's entry, resolved when the sweep was planned,
+    in ``RUN_DIR/zoo``), the entry for the task, its note and the variant's values as ``--hyperparams`` (merged).
     """
     if spec.algo == ALGO_NAME:
         if spec.hyperparams is None:
@@ -283,10 +282,7 @@ def _zoo_entry(spec: RunSpec, run_dir: Path) -> tuple[Path, str, str | None, dic
 
 
 def _zoo_manager(spec: RunSpec, run_dir: Path, config_path: Path, entry_id: str, custom: dict[str, Any] | None) -> Any:
-    """
-    RL-Zoo's ``ExperimentManager`` as ``rl_zoo3.train`` makes it, reading ``entry_id`` instead of the task's own
-    entry, with its Monitor files in ``RUN_DIR/monitor`` and its config files in ``RUN_DIR/zoo``.
-    """
+    """RL-Zoo's ``ExperimentManager`` as ``rl_zoo3.train`` makes it, but for the entry read and the folders written."""
     import argparse
 
     from huggingface_sb3 import EnvironmentName
@@ -342,9 +338,8 @@ def _zoo_manager(spec: RunSpec, run_dir: Path, config_path: Path, entry_id: str,
 
 def build_zoo_run(spec: RunSpec, run_dir: Path) -> BuiltRun:
     """
-    Build an agent exactly as ``python -m rl_zoo3.train --algo ALGO --env ENV -n N --seed S`` would (TRPOReplay
-    registered in the zoo, as ``train`` builds it), with the entry chosen by :func:`find_zoo_entry`, no evaluation
-    callback of its own, and the run folder as its log folder.
+    Build an agent exactly as ``python -m rl_zoo3.train --algo ALGO --env ENV -n N --seed S`` would (TRPOReplay as
+    ``train`` builds it), with :func:`find_zoo_entry`'s entry, no evaluation callback and the run folder for its logs.
     """
     from stable_baselines3.common.vec_env import VecNormalize
 

@@ -266,9 +266,8 @@ def _variant_overrides(
     variants: dict[str, Any], algo: str, variant: str | None, where: str, seen: tuple[str, ...] = ()
 ) -> dict[str, Any]:
     """
-    The hyper-parameters of a variant (``None``: none) in the ``variants`` section of the suite file; a variant's
-    ``base: OTHER`` applies its hyper-parameters over variant ``OTHER``'s (``base: paper``: a change of the
-    paper's recipe, whatever the defaults are).
+    The hyper-parameters of a variant (``None``: none) of the suite file's ``variants``; ``base: OTHER`` applies them
+    over variant ``OTHER``'s (``base: paper``: a change of the paper's recipe, whatever the defaults are).
     """
     if variant is None:
         return {}

@@ -206,9 +206,8 @@ def plan_runs(suite: Suite, results_dir: str | os.PathLike[str], reuse: bool, sh
 
 def reuse_run(spec: RunSpec, source_dir: Path, results_dir: Path) -> Path | None:
     """
-    Make ``spec``'s run folder a copy of ``source_dir``, a finished run of the same training key, with this run's
-    identity and ``reused_from`` in the summary (the measurements are the source's). Return the folder, ``None``
-    when another sweep owns the run (the lock is held while the files are copied).
+    Make ``spec``'s run folder, under the lock, a copy of ``source_dir`` (a finished run of the same training key:
+    its measurements), with this run's identity and ``reused_from`` in the summary; ``None`` if another sweep owns it.
     """
     summary = json.loads((source_dir / SUMMARY_FILE).read_text())
     source_spec = RunSpec.from_dict(summary["spec"])
@@ -427,9 +426,8 @@ def _write_ray_files(spec: RunSpec, results_dir: Path, files: dict[str, bytes]) 
 
 def _run_ray(runs: list[RunSpec], results_dir: Path, jobs: int | None, progress: SweepProgress, sweep: dict[str, Any]) -> None:
     """
-    Run each spec as a Ray task on the cluster at ``sweep["address"]`` (``num_cpus=1``, ``max_calls=1``: a fresh
-    worker process per run, so that its peak memory is its own; no retries: a crash is reported). At most ``jobs``
-    tasks are submitted at a time (all of them when ``None``: Ray queues them by free CPUs).
+    Run each spec as a Ray task (``num_cpus=1``, ``max_calls=1``: a fresh worker process per run, so that its peak
+    memory is its own; no retries), at most ``jobs`` at a time (``None``: all, Ray queues them by free CPUs).
     """
     try:
         import ray

@@ -71,9 +71,8 @@ class _QuietParser(argparse.ArgumentParser):
 
 def _parse_train_options(argv: Sequence[str]) -> argparse.Namespace | None:
     """
-    The few options of ``rl_zoo3 train`` in ``argv`` that the defaults depend on, with the zoo's names and defaults
-    (a subset of its option strings, so that abbreviations resolve as in the zoo's parser); None when they do not
-    parse (the zoo will say why).
+    The options of ``rl_zoo3 train`` in ``argv`` that the defaults depend on, by the zoo's names and defaults (a subset
+    of its option strings, so that abbreviations resolve as in its parser); None if they do not parse (the zoo says why).
     """
     parser = _QuietParser(add_help=False)
     parser.add_argument("-h", "--help", action="store_true")
