@@ -58,15 +58,11 @@ TRAIN_DEFAULTS = ("--algo", ALGO_NAME, "--seed", "0", "--device", "cpu")
 STUDY_DB = Path(ALGO_NAME) / "optuna.db"
 
 
-class _ParseError(Exception):
-    """Raised instead of exiting by :class:`_QuietParser`."""
-
-
 class _QuietParser(argparse.ArgumentParser):
     """A parser that raises instead of printing and exiting: the zoo reports bad options itself."""
 
     def error(self, message: str) -> Any:  # type: ignore[override]
-        raise _ParseError(message)
+        raise argparse.ArgumentError(None, message)
 
 
 def _parse_train_options(argv: Sequence[str]) -> argparse.Namespace | None:
@@ -88,7 +84,7 @@ def _parse_train_options(argv: Sequence[str]) -> argparse.Namespace | None:
     parser.add_argument("--gym-packages", nargs="+", default=[])
     try:
         known, _ = parser.parse_known_args(list(argv))
-    except _ParseError:
+    except argparse.ArgumentError:
         return None
     return known
 
