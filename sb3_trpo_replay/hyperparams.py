@@ -70,8 +70,7 @@ def as_int(name: str, value: Any, minimum: int = 1) -> int:
 def default_hyperparams_file() -> Path:
     """``hyperparams/trpo_replay.yml`` next to the package folder if it exists, else under the current directory."""
     candidates = [
-        Path(__file__).resolve().parent.parent / "hyperparams" / HYPERPARAMS_FILE_NAME,
-        Path.cwd() / "hyperparams" / HYPERPARAMS_FILE_NAME,
+        folder / "hyperparams" / HYPERPARAMS_FILE_NAME for folder in (Path(__file__).resolve().parent.parent, Path.cwd())
     ]
     return next((candidate for candidate in candidates if candidate.is_file()), candidates[0])
 
