@@ -73,12 +73,10 @@ def collect_versions() -> dict[str, Any]:
     """The versions of the packages that matter for the results, Python, the platform and this checkout's commit."""
     from importlib.metadata import PackageNotFoundError, version
 
-    versions: dict[str, Any] = {}
+    versions: dict[str, Any] = dict.fromkeys(VERSION_PACKAGES)  # None: not installed
     for name in VERSION_PACKAGES:
-        try:
+        with contextlib.suppress(PackageNotFoundError):
             versions[name] = version(name)
-        except PackageNotFoundError:
-            versions[name] = None
     versions.update(python=platform.python_version(), platform=platform.platform(), git_commit=None, git_dirty=None)
     repo = Path(__file__).resolve().parents[2]
     if (repo / ".git").exists():

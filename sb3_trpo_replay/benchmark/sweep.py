@@ -125,20 +125,15 @@ def _unmark_running(run_dir: Path) -> None:
         (run_dir / RUNNING_FILE).unlink()
 
 
-def _results_lock(results_dir: Path) -> Any:
-    """The lock that sweeps on one results folder take to check and claim a run (held for milliseconds)."""
+def _claim(spec: RunSpec, results_dir: Path, fill: Callable[[Path], None]) -> tuple[Path | None, str | None]:
+    """
+    Check again, under the results folder's lock (held for milliseconds), that no other sweep owns the run (finished
+    or running it); then empty its folder and ``fill`` it. The folder (``None`` when another sweep owns it) and why not.
+    """
     from filelock import FileLock
 
     results_dir.mkdir(parents=True, exist_ok=True)
-    return FileLock(results_dir / LOCK_FILE)
-
-
-def _claim(spec: RunSpec, results_dir: Path, fill: Callable[[Path], None]) -> tuple[Path | None, str | None]:
-    """
-    Check again, under the results folder's lock, that no other sweep owns the run (finished or running it); then
-    empty its folder and ``fill`` it. Return the folder (``None`` when another sweep owns the run) and why not.
-    """
-    with _results_lock(results_dir):
+    with FileLock(results_dir / LOCK_FILE):
         run_dir = spec.run_dir(results_dir)
         if (run_dir / SUMMARY_FILE).is_file():
             return None, "finished by another sweep"
