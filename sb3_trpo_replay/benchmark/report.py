@@ -18,13 +18,8 @@ from typing import Any
 import numpy as np
 from huggingface_sb3 import EnvironmentName
 
+from sb3_trpo_replay.benchmark import stats
 from sb3_trpo_replay.benchmark.runner import CHECKPOINTS, FAILED_FILE, MONITOR_FILE, SUMMARY_FILE, load_monitor
-from sb3_trpo_replay.benchmark.stats import (
-    bootstrap_iqm,
-    bootstrap_probability_of_improvement,
-    mean_and_standard_error,
-    normalize_per_task,
-)
 from sb3_trpo_replay.hyperparams import ALGO_NAME, ConfigError
 from sb3_trpo_replay.policies import TRPOReplayPolicy
 from sb3_trpo_replay.trpo_replay import TRPOReplay
@@ -134,7 +129,7 @@ def _metric_values(runs: list[dict[str, Any]], metric: str) -> list[float]:
 
 def _cell(values: list[float]) -> dict[str, Any]:
     """Mean, standard error and number of seeds of one table cell."""
-    mean, se, n = mean_and_standard_error(values)
+    mean, se, n = stats.mean_and_standard_error(values)
     return {"mean": mean if n else None, "se": se, "n": n, "values": values}
 
 
@@ -423,10 +418,10 @@ def aggregate(results: SuiteResults, reps: int = 2000) -> dict[str, Any] | None:
     if not tasks:
         return None
     raw = {label: [np.asarray(_metric_values(results.runs(label, env), "final")) for env in tasks] for label in results.labels}
-    normalized = normalize_per_task(raw)
-    iqms = {label: bootstrap_iqm(normalized[label], reps=reps) for label in results.labels}
+    normalized = stats.normalize_per_task(raw)
+    iqms = {label: stats.bootstrap_iqm(normalized[label], reps=reps) for label in results.labels}
     improvements = {  # no others without a reference
-        other: bootstrap_probability_of_improvement(normalized[results.reference or ""], normalized[other], reps=reps)
+        other: stats.bootstrap_probability_of_improvement(normalized[results.reference or ""], normalized[other], reps=reps)
         for other in results.others
     }
     return {"tasks": tasks, "iqm": iqms, "probability_of_improvement": improvements, "reference": results.reference}
