@@ -257,23 +257,20 @@ def run_zoo_script(script: str, argv: Sequence[str], prog: str | None = None) ->
     return 0
 
 
-def _zoo_usage(prog: str) -> str:
-    """The help text of ``zoo`` (``prog``: ``python -m sb3_trpo_replay zoo``)."""
-    lines = [
-        f"usage: {prog} SCRIPT [rl_zoo3 options]",
-        "",
-        "Run an RL-Zoo (rl_zoo3) script with TRPOReplay registered as --algo trpo_replay.",
-        "",
-        "scripts:",
-        *(f"  {name:<15} {help_}" for name, help_ in SCRIPTS.items()),
-        "",
-        f"`{prog} SCRIPT --help` lists the script's options (the zoo's). Defaults added in front of them:",
-        "  --algo trpo_replay; for train with trpo_replay: --conf-file hyperparams/trpo_replay.yml, and with",
-        "  -optimize: --storage sqlite:///LOG_FOLDER/trpo_replay/optuna.db --study-name trpo_replay-ENV.",
-        "  Plot scripts also take --save-figures DIR (write PNG files instead of showing the figures).",
-        "See docs/zoo.md.",
-    ]
-    return "\n".join(lines)
+#: The help text of ``zoo`` (``prog``: ``python -m sb3_trpo_replay zoo``)
+ZOO_USAGE = """\
+usage: {prog} SCRIPT [rl_zoo3 options]
+
+Run an RL-Zoo (rl_zoo3) script with TRPOReplay registered as --algo trpo_replay.
+
+scripts:
+{scripts}
+
+`{prog} SCRIPT --help` lists the script's options (the zoo's). Defaults added in front of them:
+  --algo trpo_replay; for train with trpo_replay: --conf-file hyperparams/trpo_replay.yml, and with
+  -optimize: --storage sqlite:///LOG_FOLDER/trpo_replay/optuna.db --study-name trpo_replay-ENV.
+  Plot scripts also take --save-figures DIR (write PNG files instead of showing the figures).
+See docs/zoo.md."""
 
 
 def add_zoo_arguments(parser: argparse.ArgumentParser) -> None:
@@ -287,7 +284,8 @@ def run_zoo(args: argparse.Namespace) -> int:
     prog = f"{prog_name()} zoo"
     if args.script is None or args.script in ("help", "-h", "--help"):
         wants_help = args.script is not None or any(arg in ("-h", "--help") for arg in extra_args)
-        print(_zoo_usage(prog), file=sys.stdout if wants_help else sys.stderr)
+        scripts = "\n".join(f"  {name:<15} {help_}" for name, help_ in SCRIPTS.items())
+        print(ZOO_USAGE.format(prog=prog, scripts=scripts), file=sys.stdout if wants_help else sys.stderr)
         return 0 if wants_help else 2
     return run_zoo_script(args.script, extra_args, prog=f"{prog} {args.script}")
 
@@ -319,29 +317,25 @@ def _newest_run_dir(argv: Sequence[str]) -> Path | None:
     return log_path / f"{env_name}_{run_id}" if run_id > 0 else None
 
 
-def _train_usage(prog: str) -> str:
-    """The help text of ``train``."""
-    return "\n".join(
-        [
-            f"usage: {prog} train [--no-progress-bar] [rl_zoo3 train options]",
-            "",
-            "Train with RL-Zoo's train script, then write learning_curve.png in the run folder:",
-            f"  {prog} zoo train {' '.join(TRAIN_DEFAULTS)} -P [options]",
-            "The defaults can be overridden; --no-progress-bar drops -P.",
-            "",
-            "Common options (all of rl_zoo3 train's are accepted):",
-            "  --env ENV_ID            task (an entry of hyperparams/trpo_replay.yml, e.g. Walker2d-v5)",
-            "  -n N                    training steps (default: the entry's n_timesteps)",
-            "  --seed S                seed (default 0)",
-            "  -f LOG_FOLDER           log folder (default logs)",
-            "  --hyperparams K:V ...   override entries of the hyper-parameter file",
-            "  -conf FILE              another hyper-parameter file (default hyperparams/trpo_replay.yml)",
-            "  --vec-env subproc       training envs in subprocesses (with n_envs > 1)",
-            "  --save-freq N           checkpoints every N steps (resume them with `resume`)",
-            "",
-            f"`{prog} zoo train --help` lists every option (RL-Zoo's own list). See docs/zoo.md.",
-        ]
-    )
+#: The help text of ``train``
+TRAIN_USAGE = """\
+usage: {prog} train [--no-progress-bar] [rl_zoo3 train options]
+
+Train with RL-Zoo's train script, then write learning_curve.png in the run folder:
+  {prog} zoo train {defaults} -P [options]
+The defaults can be overridden; --no-progress-bar drops -P.
+
+Common options (all of rl_zoo3 train's are accepted):
+  --env ENV_ID            task (an entry of hyperparams/trpo_replay.yml, e.g. Walker2d-v5)
+  -n N                    training steps (default: the entry's n_timesteps)
+  --seed S                seed (default 0)
+  -f LOG_FOLDER           log folder (default logs)
+  --hyperparams K:V ...   override entries of the hyper-parameter file
+  -conf FILE              another hyper-parameter file (default hyperparams/trpo_replay.yml)
+  --vec-env subproc       training envs in subprocesses (with n_envs > 1)
+  --save-freq N           checkpoints every N steps (resume them with `resume`)
+
+`{prog} zoo train --help` lists every option (RL-Zoo's own list). See docs/zoo.md."""
 
 
 def run_train(args: argparse.Namespace) -> int:
@@ -349,7 +343,7 @@ def run_train(args: argparse.Namespace) -> int:
     argv = train_argv(getattr(args, "extra_args", []))
     if any(arg in ("-h", "--help") for arg in argv):
         # Our own help, without RL-Zoo's option list: that one needs rl_zoo3 and torch (`zoo train --help`)
-        print(_train_usage(prog_name()))
+        print(TRAIN_USAGE.format(prog=prog_name(), defaults=" ".join(TRAIN_DEFAULTS)))
         return 0
     status = run_zoo_script("train", argv, prog=f"{prog_name()} train")
     if status != 0:
