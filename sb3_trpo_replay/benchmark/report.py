@@ -691,8 +691,7 @@ def write_reports(
     """Write the report of each suite (or of ``suites``) of the results folder; return the written files."""
     found = load_results(results_dir)
     if suites:
-        missing = sorted(set(suites) - set(found))
-        if missing:
+        if missing := sorted(set(suites) - set(found)):
             raise ConfigError(f"no results of suite(s) {', '.join(missing)} under {results_dir}")
         found = {name: found[name] for name in suites}
     written = []

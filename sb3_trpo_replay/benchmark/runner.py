@@ -197,12 +197,10 @@ def find_zoo_entry(entries: dict[str, Any], env_id: str) -> tuple[str, str | Non
     """
     if env_id in entries:
         return env_id, None
-    match = re.fullmatch(r"(.+)-v(\d+)", env_id)
-    if match:
+    if match := re.fullmatch(r"(.+)-v(\d+)", env_id):
         base, version = match.group(1), int(match.group(2))
         pattern = re.compile(re.escape(base) + r"-v(\d+)")
-        older = [int(m.group(1)) for m in map(pattern.fullmatch, map(str, entries)) if m and int(m.group(1)) < version]
-        if older:
+        if older := [int(m.group(1)) for m in map(pattern.fullmatch, map(str, entries)) if m and int(m.group(1)) < version]:
             entry = f"{base}-v{max(older)}"
             return entry, f"RL-Zoo has no {env_id} entry: its tuned {entry} entry is used"
     if "default" in entries:

@@ -236,8 +236,7 @@ def load_suites_file(path: str | os.PathLike[str] | None = None) -> dict[str, An
         raise ConfigError(f"could not parse {path}: {e}") from e
     if not isinstance(content, dict):
         raise ConfigError(f"{path}: expected a mapping with `defaults`, `variants` and `suites`")
-    unknown = sorted(set(content) - {"defaults", "variants", "suites"})
-    if unknown:
+    if unknown := sorted(set(content) - {"defaults", "variants", "suites"}):
         raise ConfigError(f"{path}: unknown top-level key(s) {', '.join(unknown)} (expected defaults, variants, suites)")
     for key in ("defaults", "variants", "suites"):
         content[key] = content.get(key) or {}
@@ -301,8 +300,7 @@ def _check_trpo_replay_keys(hyperparams: dict[str, Any], label: str) -> None:
     from sb3_trpo_replay.trpo_replay import TRPOReplay
 
     known = set(inspect.signature(TRPOReplay.__init__).parameters) | set(ZOO_ENTRY_KEYS)
-    unknown = sorted(set(hyperparams) - known - {"self", "env", "_init_setup_model"})
-    if unknown:
+    if unknown := sorted(set(hyperparams) - known - {"self", "env", "_init_setup_model"}):
         raise ConfigError(
             f"{label}: unknown hyper-parameter(s) {', '.join(unknown)} (neither TRPOReplay arguments nor RL-Zoo keys)"
         )
@@ -346,8 +344,7 @@ def _check_seeds(seeds: Any, eval_seed_offset: int, where: str) -> list[int]:
     seeds = [as_int(f"{where}: seed", seed, minimum=0) for seed in seeds]
     if len(set(seeds)) != len(seeds):
         raise ConfigError(f"{where}: repeated seeds in {seeds}")
-    clash = sorted({seed + eval_seed_offset for seed in seeds} & set(seeds))
-    if clash:
+    if clash := sorted({seed + eval_seed_offset for seed in seeds} & set(seeds)):
         raise ConfigError(f"{where}: evaluation seeds (seed + {eval_seed_offset}) must not be training seeds: {clash}")
     return seeds
 
@@ -393,14 +390,12 @@ def load_suite(name: str, path: str | os.PathLike[str] | None = None) -> Suite:
     where = f"suite {name!r}"
     if not isinstance(raw, dict):
         raise ConfigError(f"{where} must be a mapping")
-    unknown = sorted(set(raw) - set(SUITE_KEYS) - set(DEFAULT_SETTINGS))
-    if unknown:
+    if unknown := sorted(set(raw) - set(SUITE_KEYS) - set(DEFAULT_SETTINGS)):
         raise ConfigError(f"{where}: unknown key(s) {', '.join(unknown)}")
     for key in ("n_timesteps", "seeds", "envs", "algos"):
         if key not in raw:
             raise ConfigError(f"{where}: `{key}` is missing")
-    unknown_defaults = sorted(set(content["defaults"]) - set(DEFAULT_SETTINGS))
-    if unknown_defaults:
+    if unknown_defaults := sorted(set(content["defaults"]) - set(DEFAULT_SETTINGS)):
         raise ConfigError(f"suite file `defaults`: unknown key(s) {', '.join(unknown_defaults)}")
     settings = _all_settings(content, raw, where)
     n_timesteps = as_int(f"{where}: n_timesteps", raw["n_timesteps"])

@@ -207,8 +207,7 @@ def _speed(args: argparse.Namespace) -> int:
     from sb3_trpo_replay.benchmark.speed import DEFAULT_CASES, run_speed_benchmark
 
     names = args.cases or list(DEFAULT_CASES)
-    unknown = [name for name in names if name not in DEFAULT_CASES]
-    if unknown:
+    if unknown := [name for name in names if name not in DEFAULT_CASES]:
         raise ConfigError(f"unknown speed case(s) {', '.join(unknown)}; known: {', '.join(DEFAULT_CASES)}")
     if args.repeats < 1:
         raise ConfigError(f"--repeats must be at least 1, got {args.repeats}")
