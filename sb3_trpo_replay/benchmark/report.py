@@ -387,8 +387,7 @@ def plot_diagnostics(results: SuiteResults, env_id: str, out_png: Path) -> dict[
             axes = figure.add_subplot(2, 3, panel)
             for label, frames in logs.items():
                 for index, frame in enumerate(frames):
-                    key = oldest_age_key(frame, panel_key)
-                    if key is None or "time/total_timesteps" not in frame:
+                    if (key := oldest_age_key(frame, panel_key)) is None or "time/total_timesteps" not in frame:
                         continue
                     steps = frame["time/total_timesteps"].to_numpy()
                     values = frame[key].rolling(20, min_periods=1).mean().to_numpy()
@@ -571,8 +570,7 @@ def _diagnostics_section(results: SuiteResults, image_dir: Path, written: list[P
     diagnostics = {}
     for env_id in results.env_ids:
         png = image_dir / f"diagnostics_{EnvironmentName(env_id)}.png"
-        counts = plot_diagnostics(results, env_id, png)
-        if counts is not None:
+        if (counts := plot_diagnostics(results, env_id, png)) is not None:
             diagnostics[env_id] = counts
             written.append(png)
     if not diagnostics:

@@ -137,8 +137,7 @@ def _claim(spec: RunSpec, results_dir: Path, fill: Callable[[Path], None]) -> tu
         run_dir = spec.run_dir(results_dir)
         if (run_dir / SUMMARY_FILE).is_file():
             return None, "finished by another sweep"
-        who = running_elsewhere(run_dir)
-        if who is not None:
+        if (who := running_elsewhere(run_dir)) is not None:
             return None, f"running in another sweep ({who})"
         if run_dir.exists():
             shutil.rmtree(run_dir)

@@ -72,8 +72,7 @@ def run_resume(args: argparse.Namespace) -> int:
     if remaining > 0:
         model.learn(remaining, callback=callbacks, reset_num_timesteps=False, progress_bar=not args.no_progress_bar)
     model.save(run_dir / f"{env_id}.zip")
-    env = model.get_env()
-    if env is not None:
+    if (env := model.get_env()) is not None:
         env.close()  # flushes the Monitor files
     print(f"Saved agent to {run_dir / f'{env_id}.zip'}")
     if any(run_dir.glob("*monitor.csv")):

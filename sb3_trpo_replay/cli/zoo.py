@@ -157,8 +157,7 @@ def _check_train(argv: Sequence[str]) -> None:
             importlib.import_module(module)
         except ImportError as error:
             raise ConfigError(f"could not import gym package {module!r}: {error}") from error
-    conf_file = known.conf_file
-    if conf_file is not None and conf_file.endswith((".yml", ".yaml")):
+    if (conf_file := known.conf_file) is not None and conf_file.endswith((".yml", ".yaml")):
         entries = load_hyperparams_file(conf_file)
         if known.env not in entries and "default" not in entries and "atari" not in entries:
             get_env_hyperparams(entries, known.env, conf_file)
@@ -188,8 +187,7 @@ def _pop_save_figures(argv: list[str]) -> tuple[list[str], Path | None]:
     items = iter(argv)
     for arg in items:
         if arg == "--save-figures":
-            value = next(items, None)
-            if value is None:
+            if (value := next(items, None)) is None:
                 raise ConfigError("--save-figures needs a folder")
             folder = Path(value)
         elif arg.startswith("--save-figures="):
