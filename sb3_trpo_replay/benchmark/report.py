@@ -527,10 +527,9 @@ def _header(results: SuiteResults, budgets: list[int], seeds: list[int]) -> list
 
 def _tables_section(results: SuiteResults) -> Section:
     """One table per metric: the final evaluation, the evaluations at the checkpoints, the training return."""
+    budget = max(int(s["n_timesteps"]) for s in results.summaries)
     sections = [("final", "Final evaluation return")]
-    for checkpoint in CHECKPOINTS:
-        if any(int(s["n_timesteps"]) >= checkpoint for s in results.summaries):
-            sections.append((str(checkpoint), f"Evaluation return at {_budget_text(checkpoint)} steps"))
+    sections += [(str(c), f"Evaluation return at {_budget_text(c)} steps") for c in CHECKPOINTS if c <= budget]
     sections.append(("train_last_100k", "Mean training episode return over the last 100k steps"))
     lines: list[str] = []
     numbers = {}

@@ -392,9 +392,8 @@ def load_suite(name: str, path: str | os.PathLike[str] | None = None) -> Suite:
         raise ConfigError(f"{where} must be a mapping")
     if unknown := sorted(set(raw) - set(SUITE_KEYS) - set(DEFAULT_SETTINGS)):
         raise ConfigError(f"{where}: unknown key(s) {', '.join(unknown)}")
-    for key in ("n_timesteps", "seeds", "envs", "algos"):
-        if key not in raw:
-            raise ConfigError(f"{where}: `{key}` is missing")
+    if missing := [key for key in ("n_timesteps", "seeds", "envs", "algos") if key not in raw]:
+        raise ConfigError(f"{where}: `{missing[0]}` is missing")
     if unknown_defaults := sorted(set(content["defaults"]) - set(DEFAULT_SETTINGS)):
         raise ConfigError(f"suite file `defaults`: unknown key(s) {', '.join(unknown_defaults)}")
     settings = _all_settings(content, raw, where)
