@@ -6,6 +6,7 @@ write its results into its folder, ``summary.json`` last (the layout is in ``doc
 
 from __future__ import annotations
 
+import argparse
 import contextlib
 import json
 import os
@@ -279,8 +280,6 @@ def _zoo_entry(spec: RunSpec, run_dir: Path) -> tuple[Path, str, str | None, dic
 
 def _zoo_manager(spec: RunSpec, run_dir: Path, config_path: Path, entry_id: str, custom: dict[str, Any] | None) -> Any:
     """RL-Zoo's ``ExperimentManager`` as ``rl_zoo3.train`` makes it, but for the entry read and the folders written."""
-    import argparse
-
     from huggingface_sb3 import EnvironmentName
     from rl_zoo3.exp_manager import ExperimentManager
 

@@ -73,11 +73,9 @@ DEFAULT_CASES: dict[str, SpeedCase] = {
 def _pin(n_cpus: int) -> list[int]:
     """Pin this process (and the processes it starts) to the first ``n_cpus`` cores it may use."""
     available = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
-    if not available:
-        return []
-    cpus = available[:n_cpus]
-    os.sched_setaffinity(0, cpus)
-    return cpus
+    if available:
+        os.sched_setaffinity(0, available[:n_cpus])
+    return available[:n_cpus]
 
 
 def _raw_env_rate(env_id: str, n_timesteps: int, seed: int) -> dict[str, Any]:
