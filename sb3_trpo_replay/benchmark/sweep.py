@@ -405,9 +405,8 @@ def _ray_task(spec_data: dict[str, Any], sweep: dict[str, Any]) -> dict[str, byt
         return {str(path.relative_to(run_dir)): path.read_bytes() for path in sorted(run_dir.rglob("*")) if path.is_file()}
 
 
-def _write_ray_files(spec: RunSpec, results_dir: Path, files: dict[str, bytes]) -> Path:
+def _write_ray_files(run_dir: Path, files: dict[str, bytes]) -> None:
     """Write a Ray task's files into the run's folder, ``summary.json`` last and atomically."""
-    run_dir = spec.run_dir(results_dir)
     summary = files.pop(SUMMARY_FILE, None)
     for relative, content in files.items():
         path = run_dir / relative
@@ -415,7 +414,6 @@ def _write_ray_files(spec: RunSpec, results_dir: Path, files: dict[str, bytes]) 
         path.write_bytes(content)
     if summary is not None:
         write_json_atomic(run_dir / SUMMARY_FILE, json.loads(summary))
-    return run_dir
 
 
 def _run_ray(runs: list[RunSpec], results_dir: Path, jobs: int | None, progress: SweepProgress, sweep: dict[str, Any]) -> None:
@@ -441,24 +439,23 @@ def _run_ray(runs: list[RunSpec], results_dir: Path, jobs: int | None, progress:
         progress.jobs = max(1, int(ray.cluster_resources().get("CPU", 1)))
     remote = ray.remote(num_cpus=1, max_calls=1, max_retries=0)(_ray_task)
     pending = deque(runs)
-    in_flight: dict[Any, RunSpec] = {}
+    in_flight: dict[Any, tuple[RunSpec, Path]] = {}
     limit = jobs if jobs is not None else len(runs)
     try:
         while pending or in_flight:
             while pending and len(in_flight) < limit:
                 spec = pending.popleft()
-                claimed, taken = _claim(spec, results_dir, _mark_running)  # this driver writes its files
-                if claimed is None:
+                run_dir, taken = _claim(spec, results_dir, _mark_running)  # this driver writes its files
+                if run_dir is None:
                     progress.left_alone(spec.run_id, str(taken))
                     continue
-                in_flight[remote.remote(spec.to_dict(), sweep)] = spec
+                in_flight[remote.remote(spec.to_dict(), sweep)] = (spec, run_dir)
                 progress.started(spec.run_id)
             ready, _ = ray.wait(list(in_flight), num_returns=1, timeout=min(progress.interval, 5.0))
             for ref in ready:
-                spec = in_flight.pop(ref)
-                run_dir = spec.run_dir(results_dir)
+                spec, run_dir = in_flight.pop(ref)
                 try:
-                    _write_ray_files(spec, results_dir, ray.get(ref))
+                    _write_ray_files(run_dir, ray.get(ref))
                     ok, detail = _outcome(spec, run_dir, "the Ray task returned no result")
                 except Exception as e:  # the task's worker died, the node was lost, ...
                     detail = f"{type(e).__name__}: {e}"
@@ -468,10 +465,10 @@ def _run_ray(runs: list[RunSpec], results_dir: Path, jobs: int | None, progress:
                 progress.finished(spec.run_id, ok, detail.splitlines()[0] if detail else "")
             progress.tick()
     finally:
-        for ref, spec in in_flight.items():
+        for ref, (_, run_dir) in in_flight.items():
             with contextlib.suppress(Exception):
                 ray.cancel(ref, force=True)
-            _unmark_running(spec.run_dir(results_dir))
+            _unmark_running(run_dir)
         if started_here:
             ray.shutdown()
 
