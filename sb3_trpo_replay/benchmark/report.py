@@ -128,7 +128,6 @@ def _metric_values(runs: list[dict[str, Any]], metric: str) -> list[float]:
 
 
 def _cell(values: list[float]) -> dict[str, Any]:
-    """Mean, standard error and number of seeds of one table cell."""
     mean, se, n = stats.mean_and_standard_error(values)
     return {"mean": mean if n else None, "se": se, "n": n, "values": values}
 

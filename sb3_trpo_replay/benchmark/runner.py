@@ -539,7 +539,6 @@ def _run_config(spec: RunSpec, built: BuiltRun) -> dict[str, Any]:
 
 
 def _spec_items(spec: RunSpec, *names: str) -> dict[str, Any]:
-    """The spec's attributes of these names, in this order."""
     return {name: getattr(spec, name) for name in names}
 
 
