@@ -270,12 +270,11 @@ def _zoo_entry(spec: RunSpec, run_dir: Path) -> tuple[Path, str, str | None, dic
         config_path = _write_zoo_file(spec, run_dir, entry)
         entries = {spec.env_id: entry}
     entry_id, entry_note = find_zoo_entry(entries, spec.env_id)
-    entry_note = minatar_note or entry_note
     custom = None
     if spec.overrides:
         merged = merge_overrides(dict(entries[entry_id]), spec.overrides)
         custom = {key: merged[key] for key in spec.overrides}
-    return config_path, entry_id, entry_note, custom
+    return config_path, entry_id, minatar_note or entry_note, custom
 
 
 def _zoo_manager(spec: RunSpec, run_dir: Path, config_path: Path, entry_id: str, custom: dict[str, Any] | None) -> Any:
