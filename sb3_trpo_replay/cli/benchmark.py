@@ -169,10 +169,8 @@ def _run(args: argparse.Namespace) -> int:
     )
     if progress.failures:
         print("Failed runs (FAILED.json has the traceback, log.txt the output):", file=sys.stderr)
-        for run_id in progress.failures:
-            print(f"  {args.results / run_id}", file=sys.stderr)
-        return 1
-    return 0
+        print("\n".join(f"  {args.results / run_id}" for run_id in progress.failures), file=sys.stderr)
+    return 1 if progress.failures else 0
 
 
 def _report(args: argparse.Namespace) -> int:
@@ -183,8 +181,7 @@ def _report(args: argparse.Namespace) -> int:
     )
     if not written:
         raise ConfigError(f"no finished run under {args.results}")
-    for path in written:
-        print(f"wrote {path}")
+    print("\n".join(f"wrote {path}" for path in written))
     return 0
 
 
