@@ -238,10 +238,6 @@ def _smoothed_curve(
     return np.where(count > 0, sums / np.maximum(count, 1), np.nan)
 
 
-def _with_seeds(label: str, n_seeds: int) -> str:
-    return f"{label} ({n_seeds} seed{'s' if n_seeds > 1 else ''})"
-
-
 def plot_learning_curves(results: SuiteResults, env_id: str, out_png: Path) -> dict[str, Any]:
     """
     Plot the training-episode return against environment steps, mean ± standard error over seeds per algorithm,
@@ -263,7 +259,8 @@ def plot_learning_curves(results: SuiteResults, env_id: str, out_png: Path) -> d
                 mean = np.where(valid > 0, np.nansum(per_seed, axis=0) / np.maximum(valid, 1), np.nan)
                 squared = np.nansum((per_seed - mean) ** 2, axis=0)
                 se = np.where(valid > 1, np.sqrt(squared / np.maximum(valid - 1, 1)) / np.sqrt(np.maximum(valid, 1)), np.nan)
-            (line,) = axes.plot(grid, mean, linewidth=2.0, label=_with_seeds(label, len(curves[label])))
+            n_seeds = len(curves[label])
+            (line,) = axes.plot(grid, mean, linewidth=2.0, label=f"{label} ({n_seeds} seed{'s' if n_seeds > 1 else ''})")
             axes.fill_between(grid, mean - se, mean + se, color=line.get_color(), alpha=0.2, linewidth=0)
         axes.set_xlabel("environment steps")
         axes.set_ylabel(f"training episode return (trailing {window:,.0f} steps)")
@@ -390,7 +387,7 @@ def plot_diagnostics(results: SuiteResults, env_id: str, out_png: Path) -> dict[
                         continue
                     steps = frame["time/total_timesteps"].to_numpy()
                     values = frame[key].rolling(20, min_periods=1).mean().to_numpy()
-                    name = _with_seeds(label, len(frames)) if index == 0 else None
+                    name = f"{label} ({len(frames)} seed{'s' if len(frames) > 1 else ''})" if index == 0 else None
                     axes.plot(steps, values, color=colours[label], linewidth=1.0, alpha=0.8, label=name)
                     if panel_key == "train/std_mean" and "train/std_min" in frame:
                         low = frame["train/std_min"].rolling(20, min_periods=1).mean().to_numpy()
