@@ -5,10 +5,12 @@
 
 from __future__ import annotations
 
+import contextlib
 import inspect
 import json
 import os
 from collections import defaultdict
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -16,18 +18,16 @@ from typing import Any
 import numpy as np
 from huggingface_sb3 import EnvironmentName
 
+from sb3_trpo_replay.benchmark import stats
 from sb3_trpo_replay.benchmark.runner import CHECKPOINTS, FAILED_FILE, MONITOR_FILE, SUMMARY_FILE, load_monitor
-from sb3_trpo_replay.benchmark.stats import (
-    bootstrap_iqm,
-    bootstrap_probability_of_improvement,
-    mean_and_standard_error,
-    normalize_per_task,
-)
 from sb3_trpo_replay.hyperparams import ALGO_NAME, ConfigError
 from sb3_trpo_replay.policies import TRPOReplayPolicy
 from sb3_trpo_replay.trpo_replay import TRPOReplay
 
 __all__ = ["SuiteResults", "load_results", "write_reports", "write_suite_report"]
+
+#: A section of a report: its Markdown lines and its numbers in the JSON file (``None``: no numbers, left out)
+Section = tuple[list[str], dict[str, Any] | None]
 
 
 @dataclass
@@ -55,8 +55,7 @@ class SuiteResults:
 
     def runs(self, label: str, env_id: str) -> list[dict[str, Any]]:
         """The finished runs of one algorithm on one task, by seed."""
-        found = [s for s in self.summaries if s["label"] == label and s["env_id"] == env_id]
-        return sorted(found, key=lambda s: s["seed"])
+        return sorted((s for s in self.summaries if s["label"] == label and s["env_id"] == env_id), key=lambda s: s["seed"])
 
     @property
     def others(self) -> list[str]:
@@ -72,17 +71,13 @@ def load_results(results_dir: str | os.PathLike[str]) -> dict[str, SuiteResults]
     results_dir = Path(results_dir)
     suites: dict[str, SuiteResults] = {}
     for path in sorted(results_dir.glob(f"*/*/*/seed_*/{SUMMARY_FILE}")):
-        summary = json.loads(path.read_text())
-        summary["_dir"] = str(path.parent)
-        suite = suites.setdefault(summary["suite"], SuiteResults(summary["suite"]))
-        suite.summaries.append(summary)
+        summary = {**json.loads(path.read_text()), "_dir": str(path.parent)}
+        suites.setdefault(summary["suite"], SuiteResults(summary["suite"])).summaries.append(summary)
     for path in sorted(results_dir.glob(f"*/*/*/seed_*/{FAILED_FILE}")):
-        if (path.parent / SUMMARY_FILE).is_file():
-            continue
-        record = json.loads(path.read_text())
-        record["_dir"] = str(path.parent)
-        name = record.get("spec", {}).get("suite") or path.relative_to(results_dir).parts[0]
-        suites.setdefault(name, SuiteResults(name)).failures.append(record)
+        if not (path.parent / SUMMARY_FILE).is_file():
+            record = {**json.loads(path.read_text()), "_dir": str(path.parent)}
+            name = record.get("spec", {}).get("suite") or path.relative_to(results_dir).parts[0]
+            suites.setdefault(name, SuiteResults(name)).failures.append(record)
     for suite in suites.values():
         suite.labels = list(dict.fromkeys(s["label"] for s in suite.summaries))
         suite.env_ids = list(dict.fromkeys(s["env_id"] for s in suite.summaries))
@@ -99,10 +94,8 @@ def _order(results: SuiteResults, suites_file: str | os.PathLike[str] | None) ->
     from sb3_trpo_replay.benchmark.suites import load_suite
 
     definition = None
-    try:
+    with contextlib.suppress(ConfigError):
         definition = load_suite(results.name, suites_file)
-    except ConfigError:
-        pass
     if definition is not None:
         results.description = definition.description
         results.planned_runs = len(definition.runs)
@@ -115,10 +108,7 @@ def _order(results: SuiteResults, suites_file: str | os.PathLike[str] | None) ->
         results.env_ids.sort()
     if results.reference is None:
         candidates = [label for label in results.labels if results.is_trpo_replay(label)]
-        if ALGO_NAME in candidates:
-            results.reference = ALGO_NAME
-        elif candidates:
-            results.reference = candidates[0]
+        results.reference = ALGO_NAME if ALGO_NAME in candidates else next(iter(candidates), None)
 
 
 def _format(value: float | None) -> str:
@@ -128,29 +118,18 @@ def _format(value: float | None) -> str:
 
 
 def _metric_values(runs: list[dict[str, Any]], metric: str) -> list[float]:
-    values = []
-    for run in runs:
-        if metric == "final":
-            value = run["final_eval"]["mean"]
-        elif metric == "train_last_100k":
-            value = run.get("train_return_last_100k")
-        else:
-            value = run.get("eval_return_at", {}).get(metric)
-        if value is not None:
-            values.append(float(value))
-    return values
+    if metric == "final":
+        values = [run["final_eval"]["mean"] for run in runs]
+    elif metric == "train_last_100k":
+        values = [run.get("train_return_last_100k") for run in runs]
+    else:
+        values = [run.get("eval_return_at", {}).get(metric) for run in runs]
+    return [float(value) for value in values if value is not None]
 
 
-def _cell_stats(results: SuiteResults, metric: str) -> dict[str, dict[str, dict[str, Any]]]:
-    """Mean, standard error and seeds per task and label."""
-    cells: dict[str, dict[str, dict[str, Any]]] = {}
-    for env_id in results.env_ids:
-        cells[env_id] = {}
-        for label in results.labels:
-            values = _metric_values(results.runs(label, env_id), metric)
-            mean, se, n = mean_and_standard_error(values)
-            cells[env_id][label] = {"mean": mean if n else None, "se": se, "n": n, "values": values}
-    return cells
+def _cell(values: list[float]) -> dict[str, Any]:
+    mean, se, n = stats.mean_and_standard_error(values)
+    return {"mean": mean if n else None, "se": se, "n": n, "values": values}
 
 
 def _ratio(reference: float | None, other: float | None) -> float | None:
@@ -162,7 +141,6 @@ def _ratio(reference: float | None, other: float | None) -> float | None:
 
 def _metric_table(results: SuiteResults, metric: str) -> tuple[list[str], dict[str, Any]]:
     """One table's Markdown lines (task x algorithm, best in bold, ratio of the reference to the best other) and numbers."""
-    cells = _cell_stats(results, metric)
     others = results.others
     ratio_title = None
     if results.reference is not None and others:
@@ -172,22 +150,17 @@ def _metric_table(results: SuiteResults, metric: str) -> tuple[list[str], dict[s
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     numbers: dict[str, Any] = {}
     for env_id in results.env_ids:
-        row = cells[env_id]
-        means = {label: row[label]["mean"] for label in results.labels if row[label]["mean"] is not None}
-        best = max(means.values()) if means else None
+        row = {label: _cell(_metric_values(results.runs(label, env_id), metric)) for label in results.labels}
+        means = {label: cell["mean"] for label, cell in row.items() if cell["mean"] is not None}
+        best = max(means.values(), default=None)
         texts = [env_id]
-        for label in results.labels:
-            stats = row[label]
-            if stats["mean"] is None:
-                texts.append("n/a")
-                continue
-            text = _format(stats["mean"]) + (f" ± {_format(stats['se'])}" if stats["se"] is not None else "")
-            text += f" ({stats['n']})"
-            texts.append(f"**{text}**" if stats["mean"] == best else text)
+        for cell in row.values():
+            text = _format(cell["mean"]) + (f" ± {_format(cell['se'])}" if cell["se"] is not None else "") + f" ({cell['n']})"
+            texts.append("n/a" if cell["mean"] is None else f"**{text}**" if cell["mean"] == best else text)
         ratio = None
         if ratio_title:
             other_means = [means[label] for label in others if label in means]
-            ratio = _ratio(means.get(results.reference or ""), max(other_means) if other_means else None)
+            ratio = _ratio(means.get(results.reference or ""), max(other_means, default=None))
             texts.append(f"{ratio:.2f}" if ratio is not None else "n/a")
         lines.append("| " + " | ".join(texts) + " |")
         numbers[env_id] = {"cells": row, "ratio_reference_to_best_other": ratio}
@@ -198,7 +171,7 @@ def _metric_table(results: SuiteResults, metric: str) -> tuple[list[str], dict[s
 TIMING_KEYS = ("env_steps_per_second", "collect_share", "train_share")
 
 
-def _throughput_tables(results: SuiteResults) -> tuple[list[str], dict[str, Any]]:
+def _throughput_section(results: SuiteResults) -> Section:
     """Environment steps per second (and the ratio to PPO), time shares and peak memory."""
     header = ["| task | " + " | ".join(results.labels) + " |", "|" + "---|" * (len(results.labels) + 1)]
     speed_lines, share_lines = list(header), list(header)
@@ -206,8 +179,7 @@ def _throughput_tables(results: SuiteResults) -> tuple[list[str], dict[str, Any]
     for env_id in results.env_ids:
         row: dict[str, Any] = {}
         for label in results.labels:
-            runs = results.runs(label, env_id)
-            if runs:
+            if runs := results.runs(label, env_id):
                 timing = {key: float(np.mean([run["timing"][key] for run in runs])) for key in TIMING_KEYS}
                 memory = float(np.mean([run["peak_memory_mb"] for run in runs]))
                 row[label] = {**timing, "peak_memory_mb": memory, "n": len(runs)}
@@ -230,17 +202,25 @@ def _throughput_tables(results: SuiteResults) -> tuple[list[str], dict[str, Any]
         speed_lines.append("| " + " | ".join(speed_texts) + " |")
         share_lines.append("| " + " | ".join(share_texts) + " |")
         numbers[env_id] = row
+    intro = "Environment steps per second of training (evaluations excluded)" + (
+        ", and its ratio to PPO's on the same task, in the same sweep" if "ppo" in results.labels else ""
+    )
     note = "Share of the training time spent collecting / training, and peak memory:"
-    return [*speed_lines, "", note, "", *share_lines], numbers
+    return ["## Throughput", "", intro + ":", "", *speed_lines, "", note, "", *share_lines, ""], numbers
 
 
-def _new_figure(width: float, height: float) -> Any:
+@contextlib.contextmanager
+def _figure(width: float, height: float, out_png: Path) -> Iterator[Any]:
+    """A figure to draw on in the ``with`` block, laid out and saved to ``out_png`` after it."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     figure = Figure(figsize=(width, height), dpi=100)
     FigureCanvasAgg(figure)
-    return figure
+    yield figure
+    figure.tight_layout()
+    out_png.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(out_png)
 
 
 def _smoothed_curve(
@@ -264,37 +244,30 @@ def plot_learning_curves(results: SuiteResults, env_id: str, out_png: Path) -> d
     each seed's curve a trailing mean over 5% of the budget (at least five episodes); return the window and budget.
     """
     budget = max(int(s["n_timesteps"]) for s in results.summaries if s["env_id"] == env_id)
-    curves: dict[str, list[tuple[np.ndarray, np.ndarray]]] = defaultdict(list)
-    for label in results.labels:
-        for run in results.runs(label, env_id):
-            monitor = Path(run["_dir"]) / MONITOR_FILE
-            if monitor.is_file():
-                curves[label].append(load_monitor(monitor))
+    monitors = {label: [Path(run["_dir"]) / MONITOR_FILE for run in results.runs(label, env_id)] for label in results.labels}
+    curves = {label: [load_monitor(path) for path in paths if path.is_file()] for label, paths in monitors.items()}
     window = budget / 20.0
     grid = np.linspace(budget / 100.0, budget, 100)
-    figure = _new_figure(8, 5)
-    axes = figure.add_subplot(1, 1, 1)
-    for label in results.labels:
-        if not curves[label]:
-            continue
-        per_seed = np.array([_smoothed_curve(steps, returns, grid, window) for steps, returns in curves[label]])
-        valid = np.sum(np.isfinite(per_seed), axis=0)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            mean = np.where(valid > 0, np.nansum(per_seed, axis=0) / np.maximum(valid, 1), np.nan)
-            squared = np.nansum((per_seed - mean) ** 2, axis=0)
-            se = np.where(valid > 1, np.sqrt(squared / np.maximum(valid - 1, 1)) / np.sqrt(np.maximum(valid, 1)), np.nan)
-        n_seeds = len(curves[label])
-        (line,) = axes.plot(grid, mean, linewidth=2.0, label=f"{label} ({n_seeds} seed{'s' if n_seeds > 1 else ''})")
-        axes.fill_between(grid, mean - se, mean + se, color=line.get_color(), alpha=0.2, linewidth=0)
-    axes.set_xlabel("environment steps")
-    axes.set_ylabel(f"training episode return (trailing {window:,.0f} steps)")
-    axes.set_title(f"{env_id}: suite {results.name} (mean ± standard error across seeds)")
-    axes.grid(True, alpha=0.3)
-    if any(curves.values()):
-        axes.legend(loc="best")
-    figure.tight_layout()
-    out_png.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(out_png)
+    with _figure(8, 5, out_png) as figure:
+        axes = figure.add_subplot(1, 1, 1)
+        for label in results.labels:
+            if not curves[label]:
+                continue
+            per_seed = np.array([_smoothed_curve(steps, returns, grid, window) for steps, returns in curves[label]])
+            valid = np.sum(np.isfinite(per_seed), axis=0)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                mean = np.where(valid > 0, np.nansum(per_seed, axis=0) / np.maximum(valid, 1), np.nan)
+                squared = np.nansum((per_seed - mean) ** 2, axis=0)
+                se = np.where(valid > 1, np.sqrt(squared / np.maximum(valid - 1, 1)) / np.sqrt(np.maximum(valid, 1)), np.nan)
+            n_seeds = len(curves[label])
+            (line,) = axes.plot(grid, mean, linewidth=2.0, label=f"{label} ({n_seeds} seed{'s' if n_seeds > 1 else ''})")
+            axes.fill_between(grid, mean - se, mean + se, color=line.get_color(), alpha=0.2, linewidth=0)
+        axes.set_xlabel("environment steps")
+        axes.set_ylabel(f"training episode return (trailing {window:,.0f} steps)")
+        axes.set_title(f"{env_id}: suite {results.name} (mean ± standard error across seeds)")
+        axes.grid(True, alpha=0.3)
+        if any(curves.values()):
+            axes.legend(loc="best")
     return {"window": window, "budget": budget}
 
 
@@ -323,9 +296,7 @@ def oldest_age_key(frame: Any, key: str) -> str | None:
     if not key.endswith("*"):
         return key if key in frame else None
     prefix = key[:-1]
-    ages = [
-        int(column[len(prefix) :]) for column in frame.columns if column.startswith(prefix) and column[len(prefix) :].isdigit()
-    ]
+    ages = [int(name[len(prefix) :]) for name in frame.columns if name.startswith(prefix) and name[len(prefix) :].isdigit()]
     return f"{prefix}{max(ages)}" if ages else None
 
 
@@ -388,12 +359,11 @@ def plot_diagnostics(results: SuiteResults, env_id: str, out_png: Path) -> dict[
 
     from sb3_trpo_replay.benchmark.runner import PROGRESS_FILE
 
-    labels = [label for label in results.labels if results.is_trpo_replay(label)]
     logs: dict[str, list[Any]] = defaultdict(list)
     kl_radius = set()
     n_runs = 0
     summaries = []
-    for label in labels:
+    for label in filter(results.is_trpo_replay, results.labels):
         for run in results.runs(label, env_id):
             n_runs += 1
             path = Path(run["_dir"]) / PROGRESS_FILE
@@ -405,75 +375,33 @@ def plot_diagnostics(results: SuiteResults, env_id: str, out_png: Path) -> dict[
                 kl_radius.add(radius)
                 min_std = (algo_kwargs.get("policy_kwargs") or {}).get("min_std", _default(TRPOReplayPolicy, "min_std"))
                 summaries.append({"label": label, "seed": run["seed"], **diagnostics_summary(frame, radius, min_std)})
-    n_logs = sum(len(frames) for frames in logs.values())
-    if n_logs == 0:
+    if not summaries:
         return None
-    figure = _new_figure(15, 7)
-    colours = {label: f"C{index % 10}" for index, label in enumerate(results.labels)}
-    for panel, (panel_key, title) in enumerate(DIAGNOSTIC_KEYS, start=1):
-        axes = figure.add_subplot(2, 3, panel)
-        for label, frames in logs.items():
-            for index, frame in enumerate(frames):
-                key = oldest_age_key(frame, panel_key)
-                if key is None or "time/total_timesteps" not in frame:
-                    continue
-                steps = frame["time/total_timesteps"].to_numpy()
-                values = frame[key].rolling(20, min_periods=1).mean().to_numpy()
-                name = f"{label} ({len(frames)} seed{'s' if len(frames) > 1 else ''})" if index == 0 else None
-                axes.plot(steps, values, color=colours[label], linewidth=1.0, alpha=0.8, label=name)
-                if panel_key == "train/std_mean" and "train/std_min" in frame:
-                    low = frame["train/std_min"].rolling(20, min_periods=1).mean().to_numpy()
-                    axes.plot(steps, low, color=colours[label], linewidth=0.8, alpha=0.6, linestyle="--")
-        if panel_key == "train/kl":
-            for radius in sorted(r for r in kl_radius if isinstance(r, (int, float))):
-                axes.axhline(radius, color="black", linewidth=0.8, linestyle=":", label=f"kl_radius {radius:g}")
-        axes.set_title(title, fontsize=10)
-        axes.set_xlabel("environment steps")
-        axes.grid(True, alpha=0.3)
-        if panel == 1:
-            axes.legend(loc="best", fontsize=8)
-    figure.suptitle(f"{env_id}: TRPOReplay diagnostics, suite {results.name} (trailing mean of 20 iterations)")
-    figure.tight_layout()
-    out_png.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(out_png)
-    return {"runs_with_progress": n_logs, "runs": n_runs, "per_run": summaries}
-
-
-def _diagnostics_table(diagnostics: dict[str, dict[str, Any]]) -> list[str]:
-    """The per-run numbers of ``diagnostics_summary`` as a Markdown table (one row per run)."""
-    rows = [(env_id, run) for env_id, counts in diagnostics.items() for run in counts["per_run"]]
-    if not rows:
-        return []
-
-    def share(value: float | None) -> str:
-        return "n/a" if value is None else f"{100 * value:.1f}%"
-
-    def number(value: float | None) -> str:
-        return "n/a" if value is None else f"{value:.3g}"
-
-    def step(value: int | None) -> str:
-        return "never" if value is None else _budget_text(value)
-
-    lines = [
-        f"Per run: the KL, barrier and explained-variance columns count the iterations from "
-        f"{_budget_text(DIAGNOSTICS_FROM_STEPS)} steps on; the std columns give the first step at which the "
-        f"minimum and the mean of the std over the action dimensions are within {NEAR_FLOOR:.0%} of `min_std`.",
-        "",
-        "The last two columns are the medians of KL(behaviour || pi) and of the ratios' effective sample size of "
-        "the oldest segment in the buffer, measured before each update (runs made before these were logged: n/a).",
-        "",
-        "| task | algorithm | seed | iterations | KL > kl_radius | max KL | barrier active | median explained "
-        "variance | std min near floor | std mean near floor | oldest segment KL | oldest segment ESS |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
-    ]
-    for env_id, run in rows:
-        lines.append(
-            f"| {env_id} | {run['label']} | {run['seed']} | {run['iterations']} | {share(run['kl_above_radius'])} "
-            f"| {number(run['kl_max'])} | {share(run['barrier_active'])} | {number(run['explained_variance_median'])} "
-            f"| {step(run['std_min_near_floor'])} | {step(run['std_mean_near_floor'])} "
-            f"| {number(run.get('replay_kl_oldest'))} | {number(run.get('replay_ess_oldest'))} |"
-        )
-    return [*lines, ""]
+    with _figure(15, 7, out_png) as figure:
+        colours = {label: f"C{index % 10}" for index, label in enumerate(results.labels)}
+        for panel, (panel_key, title) in enumerate(DIAGNOSTIC_KEYS, start=1):
+            axes = figure.add_subplot(2, 3, panel)
+            for label, frames in logs.items():
+                for index, frame in enumerate(frames):
+                    if (key := oldest_age_key(frame, panel_key)) is None or "time/total_timesteps" not in frame:
+                        continue
+                    steps = frame["time/total_timesteps"].to_numpy()
+                    values = frame[key].rolling(20, min_periods=1).mean().to_numpy()
+                    name = f"{label} ({len(frames)} seed{'s' if len(frames) > 1 else ''})" if index == 0 else None
+                    axes.plot(steps, values, color=colours[label], linewidth=1.0, alpha=0.8, label=name)
+                    if panel_key == "train/std_mean" and "train/std_min" in frame:
+                        low = frame["train/std_min"].rolling(20, min_periods=1).mean().to_numpy()
+                        axes.plot(steps, low, color=colours[label], linewidth=0.8, alpha=0.6, linestyle="--")
+            if panel_key == "train/kl":
+                for radius in sorted(r for r in kl_radius if isinstance(r, (int, float))):
+                    axes.axhline(radius, color="black", linewidth=0.8, linestyle=":", label=f"kl_radius {radius:g}")
+            axes.set_title(title, fontsize=10)
+            axes.set_xlabel("environment steps")
+            axes.grid(True, alpha=0.3)
+            if panel == 1:
+                axes.legend(loc="best", fontsize=8)
+        figure.suptitle(f"{env_id}: TRPOReplay diagnostics, suite {results.name} (trailing mean of 20 iterations)")
+    return {"runs_with_progress": len(summaries), "runs": n_runs, "per_run": summaries}
 
 
 def aggregate(results: SuiteResults, reps: int = 2000) -> dict[str, Any] | None:
@@ -485,14 +413,12 @@ def aggregate(results: SuiteResults, reps: int = 2000) -> dict[str, Any] | None:
     if not tasks:
         return None
     raw = {label: [np.asarray(_metric_values(results.runs(label, env), "final")) for env in tasks] for label in results.labels}
-    normalized = normalize_per_task(raw)
-    iqms = {label: bootstrap_iqm(normalized[label], reps=reps) for label in results.labels}
-    improvements = {}
-    if results.reference is not None:
-        for other in results.others:
-            improvements[other] = bootstrap_probability_of_improvement(
-                normalized[results.reference], normalized[other], reps=reps
-            )
+    normalized = stats.normalize_per_task(raw)
+    iqms = {label: stats.bootstrap_iqm(normalized[label], reps=reps) for label in results.labels}
+    improvements = {  # no others without a reference
+        other: stats.bootstrap_probability_of_improvement(normalized[results.reference or ""], normalized[other], reps=reps)
+        for other in results.others
+    }
     return {"tasks": tasks, "iqm": iqms, "probability_of_improvement": improvements, "reference": results.reference}
 
 
@@ -509,20 +435,16 @@ def _intervals_panel(axes: Any, intervals: dict[str, tuple[float, float, float]]
 def plot_aggregate(results: SuiteResults, numbers: dict[str, Any], out_png: Path) -> None:
     """Plot :func:`aggregate`'s intervals."""
     improvements = numbers["probability_of_improvement"]
-    figure = _new_figure(11 if improvements else 6, 0.6 * max(len(results.labels), 2) + 1.8)
-    axes = figure.add_subplot(1, 2 if improvements else 1, 1)
-    iqms = {label: numbers["iqm"][label] for label in results.labels}
-    _intervals_panel(axes, iqms, results.labels, "IQM of normalised final evaluation return")
-    axes.set_title(f"suite {results.name}: {len(numbers['tasks'])} task(s), 95% CIs")
-    if improvements:
-        axes = figure.add_subplot(1, 2, 2)
-        ticks = [f"P({numbers['reference']} > {other})" for other in improvements]
-        _intervals_panel(axes, improvements, ticks, "probability of improvement")
-        axes.axvline(0.5, color="gray", linestyle="--", linewidth=1)
-        axes.set_xlim(-0.02, 1.02)
-    figure.tight_layout()
-    out_png.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(out_png)
+    with _figure(11 if improvements else 6, 0.6 * max(len(results.labels), 2) + 1.8, out_png) as figure:
+        axes = figure.add_subplot(1, 2 if improvements else 1, 1)
+        _intervals_panel(axes, numbers["iqm"], results.labels, "IQM of normalised final evaluation return")  # by label
+        axes.set_title(f"suite {results.name}: {len(numbers['tasks'])} task(s), 95% CIs")
+        if improvements:
+            axes = figure.add_subplot(1, 2, 2)
+            ticks = [f"P({numbers['reference']} > {other})" for other in improvements]
+            _intervals_panel(axes, improvements, ticks, "probability of improvement")
+            axes.axvline(0.5, color="gray", linestyle="--", linewidth=1)
+            axes.set_xlim(-0.02, 1.02)
 
 
 def _budget_text(steps: int) -> str:
@@ -535,16 +457,13 @@ def _budget_text(steps: int) -> str:
 
 def _notes(results: SuiteResults) -> list[str]:
     """Hyper-parameter entries borrowed from another task version, machines, versions, failed runs."""
-    notes = []
     borrowed = {}
     for summary in results.summaries:
-        note = summary.get("config", {}).get("hyperparams_entry_note")
-        if note:
+        if note := summary.get("config", {}).get("hyperparams_entry_note"):
             source = Path(summary["config"].get("hyperparams_file", "")).name
             version = summary.get("versions", {}).get("rl_zoo3")
             borrowed[(summary["label"], summary["env_id"])] = f"{note} (`{source}` of rl_zoo3 {version})"
-    for (label, env_id), note in sorted(borrowed.items()):
-        notes.append(f"- {label} on {env_id}: {note}.")
+    notes = [f"- {label} on {env_id}: {note}." for (label, env_id), note in sorted(borrowed.items())]
     hosts = sorted({s.get("host", {}).get("hostname", "?") for s in results.summaries})
     jobs = sorted({str(s.get("sweep", {}).get("jobs")) for s in results.summaries})
     notes.append(
@@ -577,10 +496,8 @@ def _notes(results: SuiteResults) -> list[str]:
     return notes
 
 
-def _header(results: SuiteResults) -> list[str]:
+def _header(results: SuiteResults, budgets: list[int], seeds: list[int]) -> list[str]:
     """The title, the budget, the seeds, the evaluation protocol and a warning for partial results."""
-    budgets = sorted({int(s["n_timesteps"]) for s in results.summaries})
-    seeds = sorted({int(s["seed"]) for s in results.summaries})
     first = results.summaries[0]["config"]["evaluation"]
     offset = int(results.summaries[0]["eval_seed"]) - int(results.summaries[0]["seed"])
     lines = [f"# Benchmark suite `{results.name}`", ""]
@@ -604,12 +521,11 @@ def _header(results: SuiteResults) -> list[str]:
     return lines
 
 
-def _tables_section(results: SuiteResults) -> tuple[list[str], dict[str, Any]]:
+def _tables_section(results: SuiteResults) -> Section:
     """One table per metric: the final evaluation, the evaluations at the checkpoints, the training return."""
+    budget = max(int(s["n_timesteps"]) for s in results.summaries)
     sections = [("final", "Final evaluation return")]
-    for checkpoint in CHECKPOINTS:
-        if any(int(s["n_timesteps"]) >= checkpoint for s in results.summaries):
-            sections.append((str(checkpoint), f"Evaluation return at {_budget_text(checkpoint)} steps"))
+    sections += [(str(c), f"Evaluation return at {_budget_text(c)} steps") for c in CHECKPOINTS if c <= budget]
     sections.append(("train_last_100k", "Mean training episode return over the last 100k steps"))
     lines: list[str] = []
     numbers = {}
@@ -625,7 +541,7 @@ def _tables_section(results: SuiteResults) -> tuple[list[str], dict[str, Any]]:
     return lines, numbers
 
 
-def _curves_section(results: SuiteResults, image_dir: Path, written: list[Path]) -> tuple[list[str], dict[str, Any]]:
+def _curves_section(results: SuiteResults, image_dir: Path, written: list[Path]) -> Section:
     """The learning curves of each task (their files are appended to ``written``)."""
     lines = ["## Learning curves", ""]
     numbers = {}
@@ -637,17 +553,23 @@ def _curves_section(results: SuiteResults, image_dir: Path, written: list[Path])
     return lines, numbers
 
 
-def _diagnostics_section(results: SuiteResults, image_dir: Path, written: list[Path]) -> tuple[list[str], dict[str, Any]]:
-    """TRPOReplay's diagnostics plots and table, for the tasks where its runs have a ``progress.csv``."""
+def _text(value: float | None, spec: str) -> str:
+    """``value`` in format ``spec`` ("step": a number of steps, "never" for None), "n/a" for None."""
+    if spec == "step":
+        return "never" if value is None else _budget_text(int(value))
+    return "n/a" if value is None else format(value, spec)
+
+
+def _diagnostics_section(results: SuiteResults, image_dir: Path, written: list[Path]) -> Section:
+    """TRPOReplay's diagnostics plots and per-run table, for the tasks where its runs have a ``progress.csv``."""
     diagnostics = {}
     for env_id in results.env_ids:
         png = image_dir / f"diagnostics_{EnvironmentName(env_id)}.png"
-        counts = plot_diagnostics(results, env_id, png)
-        if counts is not None:
+        if (counts := plot_diagnostics(results, env_id, png)) is not None:
             diagnostics[env_id] = counts
             written.append(png)
     if not diagnostics:
-        return [], {}
+        return [], None
     lines = [
         "## TRPOReplay diagnostics",
         "",
@@ -663,12 +585,30 @@ def _diagnostics_section(results: SuiteResults, image_dir: Path, written: list[P
             f"{env_id}: {counts['runs_with_progress']} of {counts['runs']} TRPOReplay run(s) have a `progress.csv`.",
             "",
         ]
-    return lines + _diagnostics_table(diagnostics), diagnostics
+    lines += [
+        f"Per run: the KL, barrier and explained-variance columns count the iterations from "
+        f"{_budget_text(DIAGNOSTICS_FROM_STEPS)} steps on; the std columns give the first step at which the "
+        f"minimum and the mean of the std over the action dimensions are within {NEAR_FLOOR:.0%} of `min_std`.",
+        "",
+        "The last two columns are the medians of KL(behaviour || pi) and of the ratios' effective sample size of "
+        "the oldest segment in the buffer, measured before each update (runs made before these were logged: n/a).",
+        "",
+        "| task | algorithm | seed | iterations | KL > kl_radius | max KL | barrier active | median explained "
+        "variance | std min near floor | std mean near floor | oldest segment KL | oldest segment ESS |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for env_id, run in [(env_id, run) for env_id, counts in diagnostics.items() for run in counts["per_run"]]:
+        lines.append(
+            f"| {env_id} | {run['label']} | {run['seed']} | {run['iterations']} | {_text(run['kl_above_radius'], '.1%')} "
+            f"| {_text(run['kl_max'], '.3g')} | {_text(run['barrier_active'], '.1%')} "
+            f"| {_text(run['explained_variance_median'], '.3g')} "
+            f"| {_text(run['std_min_near_floor'], 'step')} | {_text(run['std_mean_near_floor'], 'step')} "
+            f"| {_text(run.get('replay_kl_oldest'), '.3g')} | {_text(run.get('replay_ess_oldest'), '.3g')} |"
+        )
+    return [*lines, ""], diagnostics
 
 
-def _aggregate_section(
-    results: SuiteResults, image_dir: Path, written: list[Path], reps: int
-) -> tuple[list[str], dict[str, Any] | None]:
+def _aggregate_section(results: SuiteResults, image_dir: Path, written: list[Path], reps: int) -> Section:
     """The IQM and probability of improvement over the tasks, with their plot."""
     numbers = aggregate(results, reps=reps)
     if numbers is None:
@@ -712,27 +652,18 @@ def write_suite_report(
         "finished_runs": len(results.summaries),
         "planned_runs": results.planned_runs,
     }
-    lines = _header(results)
-    tables, numbers["tables"] = _tables_section(results)
-    curves, numbers["curves"] = _curves_section(results, image_dir, written)
-    diagnostics, diagnostics_numbers = _diagnostics_section(results, image_dir, written)
-    if diagnostics_numbers:
-        numbers["diagnostics"] = diagnostics_numbers
-    aggregate_lines, aggregate_numbers = _aggregate_section(results, image_dir, written, reps)
-    if aggregate_numbers is not None:
-        numbers["aggregate"] = aggregate_numbers
-    throughput, numbers["throughput"] = _throughput_tables(results)
-    lines += [*tables, *curves, *diagnostics, *aggregate_lines]
-    lines += [
-        "## Throughput",
-        "",
-        "Environment steps per second of training (evaluations excluded)"
-        + (", and its ratio to PPO's on the same task, in the same sweep" if "ppo" in results.labels else "")
-        + ":",
-        "",
-        *throughput,
-        "",
-    ]
+    lines = _header(results, numbers["budgets"], numbers["seeds"])
+    sections = {
+        "tables": _tables_section(results),
+        "curves": _curves_section(results, image_dir, written),
+        "diagnostics": _diagnostics_section(results, image_dir, written),
+        "aggregate": _aggregate_section(results, image_dir, written, reps),
+        "throughput": _throughput_section(results),
+    }
+    for key, (section, section_numbers) in sections.items():
+        lines += section
+        if section_numbers is not None:  # a section without numbers (no diagnostics, no aggregate) is left out
+            numbers[key] = section_numbers
     lines += ["## Notes", "", *_notes(results), ""]
 
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -753,8 +684,7 @@ def write_reports(
     """Write the report of each suite (or of ``suites``) of the results folder; return the written files."""
     found = load_results(results_dir)
     if suites:
-        missing = sorted(set(suites) - set(found))
-        if missing:
+        if missing := sorted(set(suites) - set(found)):
             raise ConfigError(f"no results of suite(s) {', '.join(missing)} under {results_dir}")
         found = {name: found[name] for name in suites}
     written = []

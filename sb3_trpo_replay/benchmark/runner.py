@@ -6,6 +6,7 @@ write its results into its folder, ``summary.json`` last (the layout is in ``doc
 
 from __future__ import annotations
 
+import argparse
 import contextlib
 import json
 import os
@@ -73,12 +74,10 @@ def collect_versions() -> dict[str, Any]:
     """The versions of the packages that matter for the results, Python, the platform and this checkout's commit."""
     from importlib.metadata import PackageNotFoundError, version
 
-    versions: dict[str, Any] = {}
+    versions: dict[str, Any] = dict.fromkeys(VERSION_PACKAGES)  # None: not installed
     for name in VERSION_PACKAGES:
-        try:
+        with contextlib.suppress(PackageNotFoundError):
             versions[name] = version(name)
-        except PackageNotFoundError:
-            versions[name] = None
     versions.update(python=platform.python_version(), platform=platform.platform(), git_commit=None, git_dirty=None)
     repo = Path(__file__).resolve().parents[2]
     if (repo / ".git").exists():
@@ -199,12 +198,10 @@ def find_zoo_entry(entries: dict[str, Any], env_id: str) -> tuple[str, str | Non
     """
     if env_id in entries:
         return env_id, None
-    match = re.fullmatch(r"(.+)-v(\d+)", env_id)
-    if match:
+    if match := re.fullmatch(r"(.+)-v(\d+)", env_id):
         base, version = match.group(1), int(match.group(2))
         pattern = re.compile(re.escape(base) + r"-v(\d+)")
-        older = [int(m.group(1)) for m in map(pattern.fullmatch, map(str, entries)) if m and int(m.group(1)) < version]
-        if older:
+        if older := [int(m.group(1)) for m in map(pattern.fullmatch, map(str, entries)) if m and int(m.group(1)) < version]:
             entry = f"{base}-v{max(older)}"
             return entry, f"RL-Zoo has no {env_id} entry: its tuned {entry} entry is used"
     if "default" in entries:
@@ -257,9 +254,8 @@ def _write_zoo_file(spec: RunSpec, run_dir: Path, entry: dict[str, Any]) -> Path
 
 def _zoo_entry(spec: RunSpec, run_dir: Path) -> tuple[Path, str, str | None, dict[str, Any] | None]:
     """
-    The hyper-parameter file for RL-Zoo (the zoo's own for a baseline; for TRPOReplay, ``RUN_DIR/zoo/trpo_replay.yml``
-    with the entry resolved when the sweep was planned), the entry that serves the task and its note, and the
-    variant's values as ``--hyperparams`` (dict kwargs merged into the entry's).
+    The hyper-parameter file for RL-Zoo (a baseline's own; TRPOReplay's entry, resolved when the sweep was planned,
+    in ``RUN_DIR/zoo``), the entry for the task, its note and the variant's values as ``--hyperparams`` (merged).
     """
     if spec.algo == ALGO_NAME:
         if spec.hyperparams is None:
@@ -274,21 +270,15 @@ def _zoo_entry(spec: RunSpec, run_dir: Path) -> tuple[Path, str, str | None, dic
         config_path = _write_zoo_file(spec, run_dir, entry)
         entries = {spec.env_id: entry}
     entry_id, entry_note = find_zoo_entry(entries, spec.env_id)
-    entry_note = minatar_note or entry_note
     custom = None
     if spec.overrides:
         merged = merge_overrides(dict(entries[entry_id]), spec.overrides)
         custom = {key: merged[key] for key in spec.overrides}
-    return config_path, entry_id, entry_note, custom
+    return config_path, entry_id, minatar_note or entry_note, custom
 
 
 def _zoo_manager(spec: RunSpec, run_dir: Path, config_path: Path, entry_id: str, custom: dict[str, Any] | None) -> Any:
-    """
-    RL-Zoo's ``ExperimentManager`` as ``rl_zoo3.train`` makes it, reading ``entry_id`` instead of the task's own
-    entry, with its Monitor files in ``RUN_DIR/monitor`` and its config files in ``RUN_DIR/zoo``.
-    """
-    import argparse
-
+    """RL-Zoo's ``ExperimentManager`` as ``rl_zoo3.train`` makes it, but for the entry read and the folders written."""
     from huggingface_sb3 import EnvironmentName
     from rl_zoo3.exp_manager import ExperimentManager
 
@@ -342,9 +332,8 @@ def _zoo_manager(spec: RunSpec, run_dir: Path, config_path: Path, entry_id: str,
 
 def build_zoo_run(spec: RunSpec, run_dir: Path) -> BuiltRun:
     """
-    Build an agent exactly as ``python -m rl_zoo3.train --algo ALGO --env ENV -n N --seed S`` would (TRPOReplay
-    registered in the zoo, as ``train`` builds it), with the entry chosen by :func:`find_zoo_entry`, no evaluation
-    callback of its own, and the run folder as its log folder.
+    Build an agent exactly as ``python -m rl_zoo3.train --algo ALGO --env ENV -n N --seed S`` would (TRPOReplay as
+    ``train`` builds it), with :func:`find_zoo_entry`'s entry, no evaluation callback and the run folder for its logs.
     """
     from stable_baselines3.common.vec_env import VecNormalize
 
@@ -523,18 +512,11 @@ def _timing(timers: PhaseTimers, setup_time: float, learn_time: float, wall_time
     collect = max(timers.collect - timers.periodic_eval, 0.0)
     training_time = max(learn_time - timers.periodic_eval, 1e-12)
     other = max(training_time - collect - timers.train, 0.0)
+    times = {"wall": wall_time, "setup": setup_time, "learn": learn_time, "collect": collect, "train": timers.train}
+    times.update(other=other, periodic_eval=timers.periodic_eval, final_eval=timers.final_eval)
     return {
-        "wall_time_s": wall_time,
-        "setup_time_s": setup_time,
-        "learn_time_s": learn_time,
-        "collect_time_s": collect,
-        "train_time_s": timers.train,
-        "other_time_s": other,
-        "periodic_eval_time_s": timers.periodic_eval,
-        "final_eval_time_s": timers.final_eval,
-        "collect_share": collect / training_time,
-        "train_share": timers.train / training_time,
-        "other_share": other / training_time,
+        **{f"{phase}_time_s": value for phase, value in times.items()},
+        **{f"{phase}_share": times[phase] / training_time for phase in ("collect", "train", "other")},
         "env_steps_per_second": steps / training_time,
         "cpu_time_s": cpu_time,
         "n_collect_calls": timers.n_collect_calls,
@@ -547,23 +529,16 @@ def _timing(timers: PhaseTimers, setup_time: float, learn_time: float, wall_time
 
 def _run_config(spec: RunSpec, built: BuiltRun) -> dict[str, Any]:
     """The summary's ``config``: the run's settings and the builder's exact configuration."""
+    evaluation = {key: getattr(spec, key) for key in ("eval_freq", "n_eval_episodes", "n_final_eval_episodes")}
     return {
-        "algo": spec.algo,
-        "variant": spec.variant,
-        "env_id": spec.env_id,
-        "seed": spec.seed,
-        "eval_seed": spec.eval_seed,
-        "n_timesteps": spec.n_timesteps,
-        "device": spec.device,
-        "evaluation": {
-            "eval_freq": spec.eval_freq,
-            "n_eval_episodes": spec.n_eval_episodes,
-            "n_final_eval_episodes": spec.n_final_eval_episodes,
-            "deterministic": True,
-            "eval_seed": spec.eval_seed,
-        },
+        **_spec_items(spec, "algo", "variant", "env_id", "seed", "eval_seed", "n_timesteps", "device"),
+        "evaluation": {**evaluation, "deterministic": True, "eval_seed": spec.eval_seed},
         **built.config,
     }
+
+
+def _spec_items(spec: RunSpec, *names: str) -> dict[str, Any]:
+    return {name: getattr(spec, name) for name in names}
 
 
 def execute_run(spec: RunSpec, run_dir: str | os.PathLike[str], sweep: dict[str, Any] | None = None) -> dict[str, Any]:
@@ -596,15 +571,7 @@ def execute_run(spec: RunSpec, run_dir: str | os.PathLike[str], sweep: dict[str,
     summary: dict[str, Any] = {
         "schema_version": 1,
         "status": "done",
-        "run_id": spec.run_id,
-        "suite": spec.suite,
-        "label": spec.label,
-        "algo": spec.algo,
-        "variant": spec.variant,
-        "env_id": spec.env_id,
-        "seed": spec.seed,
-        "eval_seed": spec.eval_seed,
-        "n_timesteps": spec.n_timesteps,
+        **_spec_items(spec, "run_id", "suite", "label", "algo", "variant", "env_id", "seed", "eval_seed", "n_timesteps"),
         "num_timesteps": num_timesteps,
         "final_eval": {
             "mean": float(np.mean(final_returns)),

@@ -25,15 +25,7 @@ from typing import Any
 from sb3_trpo_replay.atomic import atomic_path, json_safe, write_json_atomic
 from sb3_trpo_replay.hyperparams import ALGO_NAME, ConfigError
 
-__all__ = [
-    "DEFAULT_CASES",
-    "RAW_ENV",
-    "SpeedCase",
-    "measure",
-    "run_speed_benchmark",
-    "speed_summary",
-    "write_speed_report",
-]
+__all__ = ["DEFAULT_CASES", "RAW_ENV", "SpeedCase", "measure", "run_speed_benchmark", "speed_summary", "write_speed_report"]
 
 #: The label of the raw env rate (random actions, no agent)
 RAW_ENV = "env-random-actions"
@@ -81,11 +73,9 @@ DEFAULT_CASES: dict[str, SpeedCase] = {
 def _pin(n_cpus: int) -> list[int]:
     """Pin this process (and the processes it starts) to the first ``n_cpus`` cores it may use."""
     available = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
-    if not available:
-        return []
-    cpus = available[:n_cpus]
-    os.sched_setaffinity(0, cpus)
-    return cpus
+    if available:
+        os.sched_setaffinity(0, available[:n_cpus])
+    return available[:n_cpus]
 
 
 def _raw_env_rate(env_id: str, n_timesteps: int, seed: int) -> dict[str, Any]:
@@ -124,24 +114,10 @@ def _build(case: SpeedCase, env_id: str, n_timesteps: int, seed: int, work_dir: 
         return model, learn
 
     from sb3_trpo_replay.benchmark.runner import build_zoo_run
-    from sb3_trpo_replay.benchmark.suites import RunSpec, trpo_replay_entry
+    from sb3_trpo_replay.benchmark.suites import DEFAULT_SETTINGS, make_runs
 
-    hyperparams = hyperparams_file = None
-    if case.algo == ALGO_NAME:
-        hyperparams, hyperparams_file = trpo_replay_entry(env_id, {})
-    spec = RunSpec(
-        suite="speed",
-        algo=case.algo,
-        variant=None,
-        env_id=env_id,
-        seed=seed,
-        n_timesteps=n_timesteps,
-        overrides=dict(case.overrides),
-        hyperparams=hyperparams,
-        hyperparams_file=hyperparams_file,
-        save_model=False,
-        vec_env=case.vec_env,
-    )
+    settings = {**DEFAULT_SETTINGS, "save_model": False, "vec_env": case.vec_env}
+    (spec,) = make_runs("speed", [(case.algo, None, dict(case.overrides), [env_id])], [seed], n_timesteps, settings)
     set_random_seed(seed)
     with contextlib.chdir(work_dir):
         built = build_zoo_run(spec, work_dir)
@@ -254,8 +230,7 @@ def run_speed_benchmark(
                 data["measurements"].append(result)
                 write_json_atomic(out_dir / "speed.json", json_safe(data))
                 progress(f"[{repeat + 1}/{repeats}] {env_id:16s} {case.label:28s} {result['steps_per_s']:8.0f} steps/s")
-    data["load_average_end"] = list(os.getloadavg())
-    data["finished_at"] = time.time()
+    data.update(load_average_end=list(os.getloadavg()), finished_at=time.time())
     data["summary"] = speed_summary(data)
     write_json_atomic(out_dir / "speed.json", json_safe(data))
     write_speed_report(data, out_dir / "speed.md")
@@ -269,11 +244,8 @@ def _median(values: Iterable[float]) -> float | None:
 
 def _paired_ratios(by_repeat: dict[int, dict[str, Any]], label: str, reference: str, key: str) -> list[float]:
     """Rate of ``label`` over rate of ``reference`` (``key``), per repetition in which both were measured."""
-    ratios = []
-    for row in by_repeat.values():
-        if label in row and reference in row and row[label].get(key) and row[reference].get(key):
-            ratios.append(row[label][key] / row[reference][key])
-    return ratios
+    pairs = [(row[label], row[reference]) for row in by_repeat.values() if label in row and reference in row]
+    return [rate[key] / reference_rate[key] for rate, reference_rate in pairs if rate.get(key) and reference_rate.get(key)]
 
 
 def speed_summary(data: dict[str, Any]) -> dict[str, Any]:
@@ -288,7 +260,7 @@ def speed_summary(data: dict[str, Any]) -> dict[str, Any]:
             if m["env_id"] == env_id:
                 by_repeat.setdefault(m["repeat"], {})[m["label"]] = m
         labels = list(dict.fromkeys(m["label"] for row in by_repeat.values() for m in row.values()))
-        rows = {}
+        rows = summary[env_id] = {}
         for label in labels:
             runs = [row[label] for row in by_repeat.values() if label in row]
             rows[label] = {
@@ -302,7 +274,6 @@ def speed_summary(data: dict[str, Any]) -> dict[str, Any]:
                 "share_of_raw_env": _median(_paired_ratios(by_repeat, label, RAW_ENV, "steps_per_s")),
                 "collect_ratio_to_1env": _median(_paired_ratios(by_repeat, label, SCALING_REFERENCE, "collect_steps_per_s")),
             }
-        summary[env_id] = rows
     return summary
 
 

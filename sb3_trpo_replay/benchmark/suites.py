@@ -39,6 +39,7 @@ __all__ = [
     "load_suite",
     "load_suites_file",
     "make_custom_suite",
+    "make_runs",
     "parse_algo_label",
 ]
 
@@ -75,6 +76,8 @@ INT_SETTINGS = {"eval_freq": 1, "n_eval_episodes": 1, "n_final_eval_episodes": 1
 SUITE_KEYS = ("description", "n_timesteps", "seeds", "envs", "algos", "reference")
 #: Keys of a mapping entry of ``algos``
 ALGO_ENTRY_KEYS = ("algo", "variant", "hyperparams", "envs")
+#: An entry of ``algos``, parsed: the algorithm, the variant (``None``: none), its hyper-parameters and the tasks
+Entry = tuple[str, str | None, dict[str, Any], list[str]]
 
 
 def default_suites_file() -> Path:
@@ -154,12 +157,12 @@ class RunSpec:
 
     def fingerprint(self) -> str:
         """A hash of the spec but ``hyperparams_file`` and ``verbose``: in the summary, it detects another configuration."""
-        data = {key: value for key, value in self._identity().items() if key not in ("hyperparams_file", "verbose")}
+        data = self._identity("hyperparams_file", "verbose")
         return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
 
-    def _identity(self) -> dict[str, Any]:
-        """:meth:`to_dict` without settings at a default that runs made before the setting existed had."""
-        data = self.to_dict()
+    def _identity(self, *without: str) -> dict[str, Any]:
+        """:meth:`to_dict` without these keys, nor settings at a default that runs made before the setting existed had."""
+        data = {key: value for key, value in self.to_dict().items() if key not in without}
         if data["vec_env"] == "dummy":
             del data["vec_env"]
         return data
@@ -172,11 +175,7 @@ class RunSpec:
         ``trpo_replay``), so a finished run can stand for the other (not checked against newer code, like a
         finished run that a sweep skips).
         """
-        data = {
-            key: value
-            for key, value in self._identity().items()
-            if key not in ("suite", "variant", "hyperparams_file", "verbose")
-        }
+        data = self._identity("suite", "variant", "hyperparams_file", "verbose")
         if data["hyperparams"] is not None:
             merged = _with_paper_values(merge_overrides(data["hyperparams"], data["overrides"]))
             data["hyperparams"], data["overrides"] = json.loads(json.dumps(merged, default=str)), {}
@@ -237,8 +236,7 @@ def load_suites_file(path: str | os.PathLike[str] | None = None) -> dict[str, An
         raise ConfigError(f"could not parse {path}: {e}") from e
     if not isinstance(content, dict):
         raise ConfigError(f"{path}: expected a mapping with `defaults`, `variants` and `suites`")
-    unknown = sorted(set(content) - {"defaults", "variants", "suites"})
-    if unknown:
+    if unknown := sorted(set(content) - {"defaults", "variants", "suites"}):
         raise ConfigError(f"{path}: unknown top-level key(s) {', '.join(unknown)} (expected defaults, variants, suites)")
     for key in ("defaults", "variants", "suites"):
         content[key] = content.get(key) or {}
@@ -250,19 +248,14 @@ def load_suites_file(path: str | os.PathLike[str] | None = None) -> dict[str, An
 def _settings(raw: dict[str, Any], where: str) -> dict[str, Any]:
     """The settings (keys of :data:`DEFAULT_SETTINGS`) found in ``raw``, checked and converted."""
     settings: dict[str, Any] = {}
-    for key in DEFAULT_SETTINGS:
-        if key not in raw:
-            continue
-        value = raw[key]
+    for key, value in ((key, raw[key]) for key in DEFAULT_SETTINGS if key in raw):
         if key in INT_SETTINGS:
             value = as_int(f"{where}: {key}", value, minimum=INT_SETTINGS[key])
-        elif key == "save_model":
-            if not isinstance(value, bool):
-                raise ConfigError(f"{where}: save_model must be true or false, got {value!r}")
-        elif key == "vec_env":
-            if value not in VEC_ENVS:
-                raise ConfigError(f"{where}: vec_env must be one of {', '.join(VEC_ENVS)}, got {value!r}")
-        else:
+        elif key == "save_model" and not isinstance(value, bool):
+            raise ConfigError(f"{where}: save_model must be true or false, got {value!r}")
+        elif key == "vec_env" and value not in VEC_ENVS:
+            raise ConfigError(f"{where}: vec_env must be one of {', '.join(VEC_ENVS)}, got {value!r}")
+        elif key == "device":
             value = str(value)
         settings[key] = value
     return settings
@@ -272,9 +265,8 @@ def _variant_overrides(
     variants: dict[str, Any], algo: str, variant: str | None, where: str, seen: tuple[str, ...] = ()
 ) -> dict[str, Any]:
     """
-    The hyper-parameters of a variant (``None``: none) in the ``variants`` section of the suite file; a variant's
-    ``base: OTHER`` applies its hyper-parameters over variant ``OTHER``'s (``base: paper``: a change of the
-    paper's recipe, whatever the defaults are).
+    The hyper-parameters of a variant (``None``: none) of the suite file's ``variants``; ``base: OTHER`` applies them
+    over variant ``OTHER``'s (``base: paper``: a change of the paper's recipe, whatever the defaults are).
     """
     if variant is None:
         return {}
@@ -301,14 +293,6 @@ def _check_env_ids(env_ids: list[str], where: str) -> list[str]:
     return list(env_ids)
 
 
-def trpo_replay_entry(env_id: str, cache: dict[str, Any]) -> tuple[dict[str, Any], str]:
-    """TRPOReplay's entry for a task in ``hyperparams/trpo_replay.yml`` (loaded into ``cache`` once), and its path."""
-    if "entries" not in cache:
-        cache["path"] = default_hyperparams_file()
-        cache["entries"] = load_hyperparams_file(cache["path"])
-    return get_env_hyperparams(cache["entries"], env_id, cache["path"]), str(cache["path"])
-
-
 def _check_trpo_replay_keys(hyperparams: dict[str, Any], label: str) -> None:
     """A misspelt hyper-parameter fails when the suite is read, not as a ``TypeError`` inside its runs."""
     import inspect
@@ -316,19 +300,14 @@ def _check_trpo_replay_keys(hyperparams: dict[str, Any], label: str) -> None:
     from sb3_trpo_replay.trpo_replay import TRPOReplay
 
     known = set(inspect.signature(TRPOReplay.__init__).parameters) | set(ZOO_ENTRY_KEYS)
-    unknown = sorted(set(hyperparams) - known - {"self", "env", "_init_setup_model"})
-    if unknown:
+    if unknown := sorted(set(hyperparams) - known - {"self", "env", "_init_setup_model"}):
         raise ConfigError(
             f"{label}: unknown hyper-parameter(s) {', '.join(unknown)} (neither TRPOReplay arguments nor RL-Zoo keys)"
         )
 
 
-def _make_runs(
-    suite_name: str,
-    entries: list[tuple[str, str | None, dict[str, Any], list[str]]],
-    seeds: list[int],
-    n_timesteps: int,
-    settings: dict[str, Any],
+def make_runs(
+    suite_name: str, entries: list[Entry], seeds: list[int], n_timesteps: int, settings: dict[str, Any]
 ) -> list[RunSpec]:
     """Expand the grid: one run per ``(algo, variant, overrides, envs)`` entry of ``algos``, task and seed."""
     if settings["n_final_eval_episodes"] < settings["n_eval_episodes"]:
@@ -338,27 +317,19 @@ def _make_runs(
     for variant_name in {variant for _, variant, _, _ in entries if variant is not None}:
         if not re.fullmatch(r"[A-Za-z0-9_.]+", variant_name):
             raise ConfigError(f"variant name {variant_name!r}: only letters, digits, `_` and `.` (it names a folder)")
-    cache: dict[str, Any] = {}
+    path, trpo_replay_entries = default_hyperparams_file(), None  # read at the first trpo_replay entry
     runs = []
     seen: set[str] = set()
     for algo, variant, overrides, env_ids in entries:
         for env_id in env_ids:
             hyperparams = hyperparams_file = None
             if algo == ALGO_NAME:
-                hyperparams, hyperparams_file = trpo_replay_entry(env_id, cache)
+                trpo_replay_entries = trpo_replay_entries or load_hyperparams_file(path)
+                hyperparams, hyperparams_file = get_env_hyperparams(trpo_replay_entries, env_id, path), str(path)
                 _check_trpo_replay_keys(merge_overrides(hyperparams, overrides), f"{algo}-{variant}" if variant else algo)
             for seed in seeds:
                 run = RunSpec(
-                    suite=suite_name,
-                    algo=algo,
-                    variant=variant,
-                    env_id=env_id,
-                    seed=seed,
-                    n_timesteps=n_timesteps,
-                    overrides=overrides,
-                    hyperparams=hyperparams,
-                    hyperparams_file=hyperparams_file,
-                    **settings,
+                    suite_name, algo, variant, env_id, seed, n_timesteps, overrides, hyperparams, hyperparams_file, **settings
                 )
                 if run.run_id in seen:
                     raise ConfigError(f"suite {suite_name!r} names the run {run.run_id} twice")
@@ -373,15 +344,12 @@ def _check_seeds(seeds: Any, eval_seed_offset: int, where: str) -> list[int]:
     seeds = [as_int(f"{where}: seed", seed, minimum=0) for seed in seeds]
     if len(set(seeds)) != len(seeds):
         raise ConfigError(f"{where}: repeated seeds in {seeds}")
-    clash = sorted({seed + eval_seed_offset for seed in seeds} & set(seeds))
-    if clash:
+    if clash := sorted({seed + eval_seed_offset for seed in seeds} & set(seeds)):
         raise ConfigError(f"{where}: evaluation seeds (seed + {eval_seed_offset}) must not be training seeds: {clash}")
     return seeds
 
 
-def _parse_algo_entry(
-    item: Any, variants: dict[str, Any], env_ids: list[str], where: str
-) -> tuple[str, str | None, dict[str, Any], list[str]]:
+def _parse_algo_entry(item: Any, variants: dict[str, Any], env_ids: list[str], where: str) -> Entry:
     """The algorithm, variant, hyper-parameters and tasks of an ``algos`` entry: ``ALGO[-VARIANT]`` or a mapping."""
     if isinstance(item, str):
         algo, variant = parse_algo_label(item)
@@ -422,14 +390,11 @@ def load_suite(name: str, path: str | os.PathLike[str] | None = None) -> Suite:
     where = f"suite {name!r}"
     if not isinstance(raw, dict):
         raise ConfigError(f"{where} must be a mapping")
-    unknown = sorted(set(raw) - set(SUITE_KEYS) - set(DEFAULT_SETTINGS))
-    if unknown:
+    if unknown := sorted(set(raw) - set(SUITE_KEYS) - set(DEFAULT_SETTINGS)):
         raise ConfigError(f"{where}: unknown key(s) {', '.join(unknown)}")
-    for key in ("n_timesteps", "seeds", "envs", "algos"):
-        if key not in raw:
-            raise ConfigError(f"{where}: `{key}` is missing")
-    unknown_defaults = sorted(set(content["defaults"]) - set(DEFAULT_SETTINGS))
-    if unknown_defaults:
+    if missing := [key for key in ("n_timesteps", "seeds", "envs", "algos") if key not in raw]:
+        raise ConfigError(f"{where}: `{missing[0]}` is missing")
+    if unknown_defaults := sorted(set(content["defaults"]) - set(DEFAULT_SETTINGS)):
         raise ConfigError(f"suite file `defaults`: unknown key(s) {', '.join(unknown_defaults)}")
     settings = _all_settings(content, raw, where)
     n_timesteps = as_int(f"{where}: n_timesteps", raw["n_timesteps"])
@@ -438,7 +403,7 @@ def load_suite(name: str, path: str | os.PathLike[str] | None = None) -> Suite:
     if not isinstance(raw["algos"], list) or not raw["algos"]:
         raise ConfigError(f"{where}: algos must be a non-empty list")
     entries = [_parse_algo_entry(item, content["variants"], env_ids, where) for item in raw["algos"]]
-    runs = _make_runs(name, entries, seeds, n_timesteps, settings)
+    runs = make_runs(name, entries, seeds, n_timesteps, settings)
     reference = raw.get("reference")
     suite = Suite(name, runs, description=str(raw.get("description", "")), reference=reference, n_timesteps=n_timesteps)
     if reference is not None and reference not in suite.labels:
@@ -467,4 +432,4 @@ def make_custom_suite(
     seeds = _check_seeds(list(seeds), all_settings["eval_seed_offset"], where)
     env_ids = _check_env_ids(list(env_ids), where)
     entries = [_parse_algo_entry(label, content["variants"], env_ids, where) for label in algos]
-    return Suite(name=name, runs=_make_runs(name, entries, seeds, budget, all_settings), n_timesteps=budget)
+    return Suite(name=name, runs=make_runs(name, entries, seeds, budget, all_settings), n_timesteps=budget)

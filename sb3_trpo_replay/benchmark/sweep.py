@@ -87,11 +87,9 @@ def mark_twins(statuses: list[RunStatus]) -> list[RunStatus]:
     for status in statuses:
         if status.state in ("done", "running") or status.reusable is not None:
             continue
-        key = status.spec.training_key()
-        if key in first:
-            status.twin_of = first[key]
-        else:
-            first[key] = status.spec.run_id
+        twin = first.setdefault(status.spec.training_key(), status.spec.run_id)
+        if twin != status.spec.run_id:
+            status.twin_of = twin
     return statuses
 
 
@@ -115,8 +113,10 @@ def running_elsewhere(run_dir: Path) -> str | None:
     return f"pid {pid} on {hostname}"
 
 
-def _mark_running(run_dir: Path, pid: int) -> None:
-    write_json_atomic(run_dir / RUNNING_FILE, {"pid": pid, "hostname": socket.gethostname(), "started_at": time.time()})
+def _mark_running(run_dir: Path, pid: int | None = None) -> None:
+    """Mark the run as run by process ``pid`` (default: this one, whose life covers the start of the run)."""
+    marker = {"pid": os.getpid() if pid is None else pid, "hostname": socket.gethostname(), "started_at": time.time()}
+    write_json_atomic(run_dir / RUNNING_FILE, marker)
 
 
 def _unmark_running(run_dir: Path) -> None:
@@ -124,36 +124,25 @@ def _unmark_running(run_dir: Path) -> None:
         (run_dir / RUNNING_FILE).unlink()
 
 
-def _results_lock(results_dir: Path) -> Any:
-    """The lock that sweeps on one results folder take to check and claim a run (held for milliseconds)."""
+def _claim(spec: RunSpec, results_dir: Path, fill: Callable[[Path], None]) -> tuple[Path | None, str | None]:
+    """
+    Check again, under the results folder's lock (held for milliseconds), that no other sweep owns the run (finished
+    or running it); then empty its folder and ``fill`` it. The folder (``None`` when another sweep owns it) and why not.
+    """
     from filelock import FileLock
 
     results_dir.mkdir(parents=True, exist_ok=True)
-    return FileLock(results_dir / LOCK_FILE)
-
-
-def _claim(spec: RunSpec, results_dir: Path, fill: Callable[[Path], None]) -> tuple[Path | None, str | None]:
-    """
-    Check again, under the results folder's lock, that no other sweep owns the run (finished or running it); then
-    empty its folder and ``fill`` it. Return the folder (``None`` when another sweep owns the run) and why not.
-    """
-    with _results_lock(results_dir):
+    with FileLock(results_dir / LOCK_FILE):
         run_dir = spec.run_dir(results_dir)
         if (run_dir / SUMMARY_FILE).is_file():
             return None, "finished by another sweep"
-        who = running_elsewhere(run_dir)
-        if who is not None:
+        if (who := running_elsewhere(run_dir)) is not None:
             return None, f"running in another sweep ({who})"
         if run_dir.exists():
             shutil.rmtree(run_dir)
         run_dir.mkdir(parents=True)
         fill(run_dir)
     return run_dir, None
-
-
-def _claim_to_run(spec: RunSpec, results_dir: Path) -> tuple[Path | None, str | None]:
-    """:func:`_claim` for this process (whose life covers the start of the run)."""
-    return _claim(spec, results_dir, lambda run_dir: _mark_running(run_dir, os.getpid()))
 
 
 def find_reusable_runs(results_dir: str | os.PathLike[str]) -> dict[str, Path]:
@@ -191,19 +180,14 @@ def plan_sweep(suite: Suite, results_dir: str | os.PathLike[str], reuse: bool = 
         run_dir = spec.run_dir(results_dir)
         summary_path = run_dir / SUMMARY_FILE
         if summary_path.is_file():
-            statuses.append(RunStatus(spec, "done", _is_stale(summary_path, spec)))
+            state = "done"
         elif (run_dir / FAILED_FILE).is_file():
-            statuses.append(RunStatus(spec, "failed"))
-        elif running_elsewhere(run_dir) is not None:
-            statuses.append(RunStatus(spec, "running"))
-        elif run_dir.exists():
-            statuses.append(RunStatus(spec, "incomplete"))
+            state = "failed"
         else:
-            statuses.append(RunStatus(spec, "new"))
-        status = statuses[-1]
-        source = reusable.get(spec.training_key())
-        if status.state not in ("done", "running") and source is not None:
-            status.reusable = source
+            state = "running" if running_elsewhere(run_dir) is not None else "incomplete" if run_dir.exists() else "new"
+        stale = state == "done" and _is_stale(summary_path, spec)
+        source = reusable.get(spec.training_key()) if state not in ("done", "running") else None
+        statuses.append(RunStatus(spec, state, stale, source))
     return statuses
 
 
@@ -215,9 +199,8 @@ def plan_runs(suite: Suite, results_dir: str | os.PathLike[str], reuse: bool, sh
 
 def reuse_run(spec: RunSpec, source_dir: Path, results_dir: Path) -> Path | None:
     """
-    Make ``spec``'s run folder a copy of ``source_dir``, a finished run of the same training key, with this run's
-    identity and ``reused_from`` in the summary (the measurements are the source's). Return the folder, ``None``
-    when another sweep owns the run (the lock is held while the files are copied).
+    Make ``spec``'s run folder, under the lock, a copy of ``source_dir`` (a finished run of the same training key:
+    its measurements), with this run's identity and ``reused_from`` in the summary; ``None`` if another sweep owns it.
     """
     summary = json.loads((source_dir / SUMMARY_FILE).read_text())
     source_spec = RunSpec.from_dict(summary["spec"])
@@ -228,28 +211,13 @@ def reuse_run(spec: RunSpec, source_dir: Path, results_dir: Path) -> Path | None
 
 def _copy_run(source_dir: Path, run_dir: Path, summary: dict[str, Any], spec: RunSpec) -> None:
     """The files of ``source_dir`` into ``run_dir``, ``summary`` (the source's) made ``spec``'s and written last."""
-    for item in sorted(source_dir.iterdir()):
-        if item.name in (SUMMARY_FILE, FAILED_FILE, RUNNING_FILE):
-            continue
-        if item.is_dir():
-            shutil.copytree(item, run_dir / item.name)
-        else:
-            shutil.copy2(item, run_dir / item.name)
-    summary["reused_from"] = {
-        "run_id": summary["run_id"],
-        "fingerprint": summary["fingerprint"],
-        "training_key": spec.training_key(),
-    }
-    summary.update(
-        run_id=spec.run_id,
-        suite=spec.suite,
-        label=spec.label,
-        variant=spec.variant,
-        spec=spec.to_dict(),
-        fingerprint=spec.fingerprint(),
-    )
-    config = summary.get("config", {})
-    config.update(variant=spec.variant, variant_overrides=spec.overrides)
+    ignore = shutil.ignore_patterns(SUMMARY_FILE, FAILED_FILE, RUNNING_FILE)
+    shutil.copytree(source_dir, run_dir, ignore=ignore, dirs_exist_ok=True)
+    reused_from = {"run_id": summary["run_id"], "fingerprint": summary["fingerprint"], "training_key": spec.training_key()}
+    summary["reused_from"] = reused_from
+    summary.update({key: getattr(spec, key) for key in ("run_id", "suite", "label", "variant")})
+    summary.update(spec=spec.to_dict(), fingerprint=spec.fingerprint())
+    summary.get("config", {}).update(variant=spec.variant, variant_overrides=spec.overrides)
     write_json_atomic(run_dir / SUMMARY_FILE, summary)
 
 
@@ -258,8 +226,7 @@ def select_shard(runs: list[RunStatus], shard: str | None) -> list[RunStatus]:
     if shard is None:
         return runs
     try:
-        index_text, count_text = shard.split("/")
-        index, count = int(index_text), int(count_text)
+        index, count = (int(part) for part in shard.split("/"))
         ok = 0 <= index < count
     except ValueError:
         ok = False
@@ -328,10 +295,6 @@ class SweepProgress:
         print(text, file=stream, flush=True)
         self.last_line = time.monotonic()
 
-    def begin(self) -> None:
-        """Announce the sweep."""
-        self.write(self.status_line())
-
     def started(self, run_id: str) -> None:
         """A run started."""
         self.running[run_id] = time.monotonic()
@@ -382,21 +345,6 @@ def _outcome(spec: RunSpec, run_dir: Path, no_result: str) -> tuple[bool, str]:
     return False, no_result
 
 
-@contextlib.contextmanager
-def _child_environment() -> Iterator[None]:
-    """Set :data:`SINGLE_THREAD_ENV` while a child process is started (it inherits ``os.environ``)."""
-    previous = {key: os.environ.get(key) for key in SINGLE_THREAD_ENV}
-    os.environ.update(SINGLE_THREAD_ENV)
-    try:
-        yield
-    finally:
-        for key, value in previous.items():
-            if value is None:
-                os.environ.pop(key, None)
-            else:
-                os.environ[key] = value
-
-
 def _run_local(runs: list[RunSpec], results_dir: Path, jobs: int, progress: SweepProgress, sweep: dict[str, Any]) -> None:
     """Run each spec in its own process, at most ``jobs`` at a time."""
     from sb3_trpo_replay.benchmark.runner import child_main
@@ -408,11 +356,10 @@ def _run_local(runs: list[RunSpec], results_dir: Path, jobs: int, progress: Swee
         while pending or running:
             while pending and len(running) < jobs:
                 spec = pending.popleft()
-                claimed, taken = _claim_to_run(spec, results_dir)
-                if claimed is None:
+                run_dir, taken = _claim(spec, results_dir, _mark_running)
+                if run_dir is None:
                     progress.left_alone(spec.run_id, str(taken))
                     continue
-                run_dir = claimed
                 process = context.Process(
                     target=child_main, args=(spec.to_dict(), str(run_dir), sweep), name=f"benchmark:{spec.run_id}"
                 )
@@ -443,6 +390,21 @@ def _run_local(runs: list[RunSpec], results_dir: Path, jobs: int, progress: Swee
             _unmark_running(run_dir)
 
 
+@contextlib.contextmanager
+def _child_environment() -> Iterator[None]:
+    """Set :data:`SINGLE_THREAD_ENV` while a child process is started (it inherits ``os.environ``)."""
+    previous = {key: os.environ.get(key) for key in SINGLE_THREAD_ENV}
+    os.environ.update(SINGLE_THREAD_ENV)
+    try:
+        yield
+    finally:
+        for key, value in previous.items():
+            if value is None:
+                os.environ.pop(key, None)
+            else:
+                os.environ[key] = value
+
+
 def _ray_task(spec_data: dict[str, Any], sweep: dict[str, Any]) -> dict[str, bytes]:
     """A run as a Ray task: work in a temporary folder of the node, return the files by path in the run's folder."""
     import torch as th
@@ -457,9 +419,8 @@ def _ray_task(spec_data: dict[str, Any], sweep: dict[str, Any]) -> dict[str, byt
         return {str(path.relative_to(run_dir)): path.read_bytes() for path in sorted(run_dir.rglob("*")) if path.is_file()}
 
 
-def _write_ray_files(spec: RunSpec, results_dir: Path, files: dict[str, bytes]) -> Path:
+def _write_ray_files(run_dir: Path, files: dict[str, bytes]) -> None:
     """Write a Ray task's files into the run's folder, ``summary.json`` last and atomically."""
-    run_dir = spec.run_dir(results_dir)
     summary = files.pop(SUMMARY_FILE, None)
     for relative, content in files.items():
         path = run_dir / relative
@@ -467,21 +428,12 @@ def _write_ray_files(spec: RunSpec, results_dir: Path, files: dict[str, bytes]) 
         path.write_bytes(content)
     if summary is not None:
         write_json_atomic(run_dir / SUMMARY_FILE, json.loads(summary))
-    return run_dir
 
 
-def _run_ray(
-    runs: list[RunSpec],
-    results_dir: Path,
-    jobs: int | None,
-    progress: SweepProgress,
-    sweep: dict[str, Any],
-    address: str | None,
-) -> None:
+def _run_ray(runs: list[RunSpec], results_dir: Path, jobs: int | None, progress: SweepProgress, sweep: dict[str, Any]) -> None:
     """
-    Run each spec as a Ray task (``num_cpus=1``, ``max_calls=1``: a fresh worker process per run, so that its
-    peak memory is its own; no retries: a crash is reported). At most ``jobs`` tasks are submitted at a time
-    (all of them when ``None``: Ray queues them by free CPUs).
+    Run each spec as a Ray task (``num_cpus=1``, ``max_calls=1``: a fresh worker process per run, so that its peak
+    memory is its own; no retries), at most ``jobs`` at a time (``None``: all, Ray queues them by free CPUs).
     """
     try:
         import ray
@@ -491,7 +443,7 @@ def _run_ray(
     started_here = not ray.is_initialized()
     if started_here:
         ray.init(
-            address=address,
+            address=sweep["address"],
             runtime_env={"env_vars": dict(SINGLE_THREAD_ENV)},
             include_dashboard=False,
             log_to_driver=False,
@@ -501,24 +453,23 @@ def _run_ray(
         progress.jobs = max(1, int(ray.cluster_resources().get("CPU", 1)))
     remote = ray.remote(num_cpus=1, max_calls=1, max_retries=0)(_ray_task)
     pending = deque(runs)
-    in_flight: dict[Any, RunSpec] = {}
+    in_flight: dict[Any, tuple[RunSpec, Path]] = {}
     limit = jobs if jobs is not None else len(runs)
     try:
         while pending or in_flight:
             while pending and len(in_flight) < limit:
                 spec = pending.popleft()
-                claimed, taken = _claim_to_run(spec, results_dir)  # this driver writes its files
-                if claimed is None:
+                run_dir, taken = _claim(spec, results_dir, _mark_running)  # this driver writes its files
+                if run_dir is None:
                     progress.left_alone(spec.run_id, str(taken))
                     continue
-                in_flight[remote.remote(spec.to_dict(), sweep)] = spec
+                in_flight[remote.remote(spec.to_dict(), sweep)] = (spec, run_dir)
                 progress.started(spec.run_id)
             ready, _ = ray.wait(list(in_flight), num_returns=1, timeout=min(progress.interval, 5.0))
             for ref in ready:
-                spec = in_flight.pop(ref)
-                run_dir = spec.run_dir(results_dir)
+                spec, run_dir = in_flight.pop(ref)
                 try:
-                    _write_ray_files(spec, results_dir, ray.get(ref))
+                    _write_ray_files(run_dir, ray.get(ref))
                     ok, detail = _outcome(spec, run_dir, "the Ray task returned no result")
                 except Exception as e:  # the task's worker died, the node was lost, ...
                     detail = f"{type(e).__name__}: {e}"
@@ -528,10 +479,10 @@ def _run_ray(
                 progress.finished(spec.run_id, ok, detail.splitlines()[0] if detail else "")
             progress.tick()
     finally:
-        for ref, spec in in_flight.items():
+        for ref, (_, run_dir) in in_flight.items():
             with contextlib.suppress(Exception):
                 ray.cancel(ref, force=True)
-            _unmark_running(spec.run_dir(results_dir))
+            _unmark_running(run_dir)
         if started_here:
             ray.shutdown()
 
@@ -561,23 +512,18 @@ def run_sweep(
     statuses = plan_runs(suite, results_dir, reuse, shard)
     _copy_reusable(statuses, results_dir)
     todo = [status.spec for status in statuses if status.state not in ("done", "reused", "running") and status.twin_of is None]
-    progress = _announce(suite, statuses, results_dir, len(todo), jobs or max(1, len(todo)), stream, progress_interval)
+    progress = SweepProgress(suite.name, len(todo), jobs=jobs or max(1, len(todo)), stream=stream, interval=progress_interval)
+    _announce(progress, statuses, results_dir)
     if not todo:
         return progress
     results_dir.mkdir(parents=True, exist_ok=True)
-    sweep = {
-        "backend": backend,
-        "jobs": jobs,
-        "address": address,
-        "suite": suite.name,
-        "shard": shard,
-        "command": " ".join(getattr(sys, "orig_argv", sys.argv)),
-    }
+    command = " ".join(getattr(sys, "orig_argv", sys.argv))
+    sweep = {"backend": backend, "jobs": jobs, "address": address, "suite": suite.name, "shard": shard, "command": command}
     if backend == "local":
         assert jobs is not None
         _run_local(todo, results_dir, jobs, progress, sweep)
     else:
-        _run_ray(todo, results_dir, jobs, progress, sweep, address)
+        _run_ray(todo, results_dir, jobs, progress, sweep)
     _copy_twins([status for status in statuses if status.twin_of is not None], suite, results_dir, progress)
     return progress
 
@@ -592,29 +538,14 @@ def _copy_reusable(statuses: list[RunStatus], results_dir: Path) -> None:
                 status.state = "running" if running_elsewhere(status.spec.run_dir(results_dir)) else "done"
 
 
-def _announce(
-    suite: Suite,
-    statuses: list[RunStatus],
-    results_dir: Path,
-    n_todo: int,
-    jobs: int,
-    stream: TextIO | None,
-    interval: float,
-) -> SweepProgress:
-    """The progress of the ``n_todo`` runs to train, after a line per run stale, reused, busy elsewhere or a twin."""
+def _announce(progress: SweepProgress, statuses: list[RunStatus], results_dir: Path) -> None:
+    """Count the runs not to train in ``progress`` and write a line per run stale, reused, busy elsewhere or a twin."""
     twins = [status for status in statuses if status.twin_of is not None]
     busy = [status for status in statuses if status.state == "running"]
     reused = [status for status in statuses if status.state == "reused"]
     stale = [status.spec.run_id for status in statuses if status.stale]
-    progress = SweepProgress(
-        name=suite.name,
-        total=n_todo,
-        skipped=len(statuses) - n_todo - len(reused) - len(twins) - len(busy),
-        reused=len(reused),
-        jobs=jobs,
-        stream=stream,
-        interval=interval,
-    )
+    progress.skipped = len(statuses) - progress.total - len(reused) - len(twins) - len(busy)
+    progress.reused = len(reused)
     if stale:
         progress.write(
             f"warning: {len(stale)} finished run(s) were made with another configuration than the suite's now; "
@@ -627,8 +558,7 @@ def _announce(
         progress.write(f"  busy   {status.spec.run_id}: running in another sweep ({who}); left alone")
     for status in twins:
         progress.write(f"  twin   {status.spec.run_id}: the same computation as {status.twin_of} (copied after it)")
-    progress.begin()
-    return progress
+    progress.write(progress.status_line())
 
 
 def _copy_twins(twins: list[RunStatus], suite: Suite, results_dir: Path, progress: SweepProgress) -> None:

@@ -58,21 +58,17 @@ TRAIN_DEFAULTS = ("--algo", ALGO_NAME, "--seed", "0", "--device", "cpu")
 STUDY_DB = Path(ALGO_NAME) / "optuna.db"
 
 
-class _ParseError(Exception):
-    """Raised instead of exiting by :class:`_QuietParser`."""
-
-
 class _QuietParser(argparse.ArgumentParser):
     """A parser that raises instead of printing and exiting: the zoo reports bad options itself."""
 
     def error(self, message: str) -> Any:  # type: ignore[override]
-        raise _ParseError(message)
+        raise argparse.ArgumentError(None, message)
 
 
-def _train_options_parser() -> argparse.ArgumentParser:
+def _parse_train_options(argv: Sequence[str]) -> argparse.Namespace | None:
     """
-    The few options of ``rl_zoo3 train`` that the defaults depend on, with the zoo's names and defaults (a subset
-    of its option strings, so that abbreviations resolve as in the zoo's parser).
+    The options of ``rl_zoo3 train`` in ``argv`` that the defaults depend on, by the zoo's names and defaults (a subset
+    of its option strings, so that abbreviations resolve as in its parser); None if they do not parse (the zoo says why).
     """
     parser = _QuietParser(add_help=False)
     parser.add_argument("-h", "--help", action="store_true")
@@ -86,14 +82,9 @@ def _train_options_parser() -> argparse.ArgumentParser:
     parser.add_argument("--trial-id", default=None)
     parser.add_argument("-uuid", "--uuid", action="store_true")
     parser.add_argument("--gym-packages", nargs="+", default=[])
-    return parser
-
-
-def _parse_train_options(argv: Sequence[str]) -> argparse.Namespace | None:
-    """The options of ``argv`` that the defaults depend on, None when they do not parse (the zoo will say why)."""
     try:
-        known, _ = _train_options_parser().parse_known_args(list(argv))
-    except _ParseError:
+        known, _ = parser.parse_known_args(list(argv))
+    except argparse.ArgumentError:
         return None
     return known
 
@@ -133,10 +124,8 @@ def zoo_argv(script: str, argv: Sequence[str]) -> list[str]:
 
 def train_argv(argv: Sequence[str]) -> list[str]:
     """The ``zoo train`` options of ``train``: :data:`TRAIN_DEFAULTS` and ``-P`` (unless ``--no-progress-bar``) first."""
-    argv = list(argv)
-    progress_bar = "--no-progress-bar" not in argv
-    argv = [arg for arg in argv if arg != "--no-progress-bar"]
-    return [*TRAIN_DEFAULTS, *(["-P"] if progress_bar else []), *argv]
+    rest = [arg for arg in argv if arg != "--no-progress-bar"]
+    return [*TRAIN_DEFAULTS, *(["-P"] if len(rest) == len(argv) else []), *rest]
 
 
 def check_env_id(env_id: str) -> None:
@@ -168,8 +157,7 @@ def _check_train(argv: Sequence[str]) -> None:
             importlib.import_module(module)
         except ImportError as error:
             raise ConfigError(f"could not import gym package {module!r}: {error}") from error
-    conf_file = known.conf_file
-    if conf_file is not None and conf_file.endswith((".yml", ".yaml")):
+    if (conf_file := known.conf_file) is not None and conf_file.endswith((".yml", ".yaml")):
         entries = load_hyperparams_file(conf_file)
         if known.env not in entries and "default" not in entries and "atari" not in entries:
             get_env_hyperparams(entries, known.env, conf_file)
@@ -199,8 +187,7 @@ def _pop_save_figures(argv: list[str]) -> tuple[list[str], Path | None]:
     items = iter(argv)
     for arg in items:
         if arg == "--save-figures":
-            value = next(items, None)
-            if value is None:
+            if (value := next(items, None)) is None:
                 raise ConfigError("--save-figures needs a folder")
             folder = Path(value)
         elif arg.startswith("--save-figures="):
@@ -268,23 +255,20 @@ def run_zoo_script(script: str, argv: Sequence[str], prog: str | None = None) ->
     return 0
 
 
-def _zoo_usage(prog: str) -> str:
-    """The help text of ``zoo`` (``prog``: ``python -m sb3_trpo_replay zoo``)."""
-    lines = [
-        f"usage: {prog} SCRIPT [rl_zoo3 options]",
-        "",
-        "Run an RL-Zoo (rl_zoo3) script with TRPOReplay registered as --algo trpo_replay.",
-        "",
-        "scripts:",
-        *(f"  {name:<15} {help_}" for name, help_ in SCRIPTS.items()),
-        "",
-        f"`{prog} SCRIPT --help` lists the script's options (the zoo's). Defaults added in front of them:",
-        "  --algo trpo_replay; for train with trpo_replay: --conf-file hyperparams/trpo_replay.yml, and with",
-        "  -optimize: --storage sqlite:///LOG_FOLDER/trpo_replay/optuna.db --study-name trpo_replay-ENV.",
-        "  Plot scripts also take --save-figures DIR (write PNG files instead of showing the figures).",
-        "See docs/zoo.md.",
-    ]
-    return "\n".join(lines)
+#: The help text of ``zoo`` (``prog``: ``python -m sb3_trpo_replay zoo``)
+ZOO_USAGE = """\
+usage: {prog} SCRIPT [rl_zoo3 options]
+
+Run an RL-Zoo (rl_zoo3) script with TRPOReplay registered as --algo trpo_replay.
+
+scripts:
+{scripts}
+
+`{prog} SCRIPT --help` lists the script's options (the zoo's). Defaults added in front of them:
+  --algo trpo_replay; for train with trpo_replay: --conf-file hyperparams/trpo_replay.yml, and with
+  -optimize: --storage sqlite:///LOG_FOLDER/trpo_replay/optuna.db --study-name trpo_replay-ENV.
+  Plot scripts also take --save-figures DIR (write PNG files instead of showing the figures).
+See docs/zoo.md."""
 
 
 def add_zoo_arguments(parser: argparse.ArgumentParser) -> None:
@@ -298,7 +282,8 @@ def run_zoo(args: argparse.Namespace) -> int:
     prog = f"{prog_name()} zoo"
     if args.script is None or args.script in ("help", "-h", "--help"):
         wants_help = args.script is not None or any(arg in ("-h", "--help") for arg in extra_args)
-        print(_zoo_usage(prog), file=sys.stdout if wants_help else sys.stderr)
+        scripts = "\n".join(f"  {name:<15} {help_}" for name, help_ in SCRIPTS.items())
+        print(ZOO_USAGE.format(prog=prog, scripts=scripts), file=sys.stdout if wants_help else sys.stderr)
         return 0 if wants_help else 2
     return run_zoo_script(args.script, extra_args, prog=f"{prog} {args.script}")
 
@@ -310,10 +295,6 @@ ZOO = Subcommand(
     run=run_zoo,
     pass_unknown_args=True,
 )
-
-
-def add_train_arguments(parser: argparse.ArgumentParser) -> None:
-    """``train`` takes ``rl_zoo3 train``'s options (passed on unparsed) and ``--no-progress-bar``."""
 
 
 def _newest_run_dir(argv: Sequence[str]) -> Path | None:
@@ -334,29 +315,25 @@ def _newest_run_dir(argv: Sequence[str]) -> Path | None:
     return log_path / f"{env_name}_{run_id}" if run_id > 0 else None
 
 
-def _train_usage(prog: str) -> str:
-    """The help text of ``train``."""
-    return "\n".join(
-        [
-            f"usage: {prog} train [--no-progress-bar] [rl_zoo3 train options]",
-            "",
-            "Train with RL-Zoo's train script, then write learning_curve.png in the run folder:",
-            f"  {prog} zoo train {' '.join(TRAIN_DEFAULTS)} -P [options]",
-            "The defaults can be overridden; --no-progress-bar drops -P.",
-            "",
-            "Common options (all of rl_zoo3 train's are accepted):",
-            "  --env ENV_ID            task (an entry of hyperparams/trpo_replay.yml, e.g. Walker2d-v5)",
-            "  -n N                    training steps (default: the entry's n_timesteps)",
-            "  --seed S                seed (default 0)",
-            "  -f LOG_FOLDER           log folder (default logs)",
-            "  --hyperparams K:V ...   override entries of the hyper-parameter file",
-            "  -conf FILE              another hyper-parameter file (default hyperparams/trpo_replay.yml)",
-            "  --vec-env subproc       training envs in subprocesses (with n_envs > 1)",
-            "  --save-freq N           checkpoints every N steps (resume them with `resume`)",
-            "",
-            f"`{prog} zoo train --help` lists every option (RL-Zoo's own list). See docs/zoo.md.",
-        ]
-    )
+#: The help text of ``train``
+TRAIN_USAGE = """\
+usage: {prog} train [--no-progress-bar] [rl_zoo3 train options]
+
+Train with RL-Zoo's train script, then write learning_curve.png in the run folder:
+  {prog} zoo train {defaults} -P [options]
+The defaults can be overridden; --no-progress-bar drops -P.
+
+Common options (all of rl_zoo3 train's are accepted):
+  --env ENV_ID            task (an entry of hyperparams/trpo_replay.yml, e.g. Walker2d-v5)
+  -n N                    training steps (default: the entry's n_timesteps)
+  --seed S                seed (default 0)
+  -f LOG_FOLDER           log folder (default logs)
+  --hyperparams K:V ...   override entries of the hyper-parameter file
+  -conf FILE              another hyper-parameter file (default hyperparams/trpo_replay.yml)
+  --vec-env subproc       training envs in subprocesses (with n_envs > 1)
+  --save-freq N           checkpoints every N steps (resume them with `resume`)
+
+`{prog} zoo train --help` lists every option (RL-Zoo's own list). See docs/zoo.md."""
 
 
 def run_train(args: argparse.Namespace) -> int:
@@ -364,7 +341,7 @@ def run_train(args: argparse.Namespace) -> int:
     argv = train_argv(getattr(args, "extra_args", []))
     if any(arg in ("-h", "--help") for arg in argv):
         # Our own help, without RL-Zoo's option list: that one needs rl_zoo3 and torch (`zoo train --help`)
-        print(_train_usage(prog_name()))
+        print(TRAIN_USAGE.format(prog=prog_name(), defaults=" ".join(TRAIN_DEFAULTS)))
         return 0
     status = run_zoo_script("train", argv, prog=f"{prog_name()} train")
     if status != 0:
@@ -383,7 +360,7 @@ def run_train(args: argparse.Namespace) -> int:
 TRAIN = Subcommand(
     name="train",
     help="train TRPOReplay: `zoo train --algo trpo_replay --seed 0 --device cpu -P` plus a learning-curve PNG",
-    add_arguments=add_train_arguments,
+    add_arguments=lambda parser: None,  # rl_zoo3 train's options and --no-progress-bar, passed on unparsed
     run=run_train,
     pass_unknown_args=True,
 )
