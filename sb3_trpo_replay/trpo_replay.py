@@ -126,7 +126,8 @@ class TRPOReplay(OnPolicyAlgorithm):
         generalised clipping: ``-min(r A, clip(r, c - eps, c + eps) A)`` with ``r = pi / mu``,
         ``c = pi_old / mu`` and ``eps = clip_range * 2 / (n_segments + 1)``; the default)
     :param rho_max: Truncation of the importance weight for ``importance_weighting="truncated"``
-    :param clip_range: PPO's clip range that ``importance_weighting="clip"`` scales to the number of segments
+    :param clip_range: PPO's clip range that ``importance_weighting="clip"`` scales to the number of segments;
+        a float or a schedule of the remaining progress, as in PPO
     :param advantage_estimator: ``"gae"`` (the paper's: TD(lambda) targets and GAE, no correction for the older
         policies) or ``"vtrace"`` (the default: V-trace targets and advantages relative to each sample's behaviour
         policy; see :meth:`MultiPolicyRolloutBuffer.compute_returns_and_advantage`)
@@ -186,7 +187,7 @@ class TRPOReplay(OnPolicyAlgorithm):
         barrier_kl_states: str = "buffer",
         importance_weighting: str = "clip",
         rho_max: float = 1.0,
-        clip_range: float = 0.2,
+        clip_range: float | Schedule = 0.2,
         advantage_estimator: str = "vtrace",
         vtrace_rho_bar: float = 1.0,
         vtrace_c_bar: float = 1.0,
@@ -290,6 +291,7 @@ class TRPOReplay(OnPolicyAlgorithm):
             raise TypeError(f"TRPOReplay needs a TRPOReplayPolicy subclass, got {self.policy_class!r}")
         self._setup_lr_schedule()
         self.vf_lr_schedule = FloatSchedule(self.vf_learning_rate)
+        self.clip_range_schedule = FloatSchedule(self.clip_range)
         self.set_random_seed(self.seed)
         _check_spaces(self.observation_space, self.action_space)
 
@@ -667,7 +669,8 @@ class TRPOReplay(OnPolicyAlgorithm):
         old_distribution = self.policy.distribution_from_params(old_params)
         behaviour = self.policy.distribution_from_params(data.behaviour_params)
         n_segments = int(data.segment_ages.max().item()) + 1
-        clip_eps = self.clip_range * 2.0 / (n_segments + 1)
+        clip_range = self.clip_range_schedule(self._current_progress_remaining)
+        clip_eps = clip_range * 2.0 / (n_segments + 1)
         # c = pi_old / mu, the centre of GePPO's clipping interval
         clip_centre = th.exp(old_log_prob - data.old_log_prob)
 
@@ -716,6 +719,7 @@ class TRPOReplay(OnPolicyAlgorithm):
                 ratio = th.exp(distribution.log_prob(actions) - data.old_log_prob)
                 outside = (ratio - clip_centre).abs() > clip_eps
                 replay_stats["replay/clip_fraction"] = outside.float().mean().item()
+                replay_stats["train/clip_range"] = clip_range
         stats = {
             "policy_loss": float(np.mean(policy_losses)),
             "kl": final_kl,
@@ -932,7 +936,7 @@ def _check_hyperparameters(
     barrier_kl_states: str,
     importance_weighting: str,
     rho_max: float,
-    clip_range: float,
+    clip_range: float | Schedule,
     advantage_estimator: str,
     vtrace_rho_bar: float,
     vtrace_c_bar: float,
@@ -1001,7 +1005,7 @@ def _check_replay_correction(
     *,
     importance_weighting: str,
     rho_max: float,
-    clip_range: float,
+    clip_range: float | Schedule,
     advantage_estimator: str,
     vtrace_rho_bar: float,
     vtrace_c_bar: float,
@@ -1014,7 +1018,8 @@ def _check_replay_correction(
         raise ValueError(f"Unknown importance_weighting {importance_weighting!r}; choose one of {IMPORTANCE_WEIGHTINGS}")
     if advantage_estimator not in ADVANTAGE_ESTIMATORS:
         raise ValueError(f"Unknown advantage_estimator {advantage_estimator!r}; choose one of {ADVANTAGE_ESTIMATORS}")
-    bounds = dict(rho_max=rho_max, clip_range=clip_range, vtrace_rho_bar=vtrace_rho_bar, vtrace_c_bar=vtrace_c_bar)
+    _check_positive_rate("clip_range", clip_range)
+    bounds = dict(rho_max=rho_max, vtrace_rho_bar=vtrace_rho_bar, vtrace_c_bar=vtrace_c_bar)
     for name, bound in bounds.items():
         if not bound > 0:
             raise ValueError(f"{name} must be > 0, got {bound}")

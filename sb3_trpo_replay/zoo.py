@@ -80,9 +80,10 @@ class ZooTRPOReplay(TRPOReplay):
     holds no algorithm class, ``TRPOReplay.load`` reads them), with adaptations to how the zoo calls it.
 
     - ``load``: the zoo's ``enjoy`` and ``record_video`` always pass
-      ``custom_objects={"learning_rate": 0.0, "lr_schedule": lambda _: 0.0, ...}`` (a workaround for
-      schedules pickled by old Python versions). K-FAC refuses a zero step size, so those zero
-      placeholders are dropped and the saved learning rate is kept; other custom objects are passed on.
+      ``custom_objects={"learning_rate": 0.0, "lr_schedule": lambda _: 0.0, "clip_range": lambda _: 0.0}``
+      (a workaround for schedules pickled by old Python versions). K-FAC refuses a zero step size and a zero
+      clip range freezes GePPO's clipped objective, so those zero placeholders are dropped and the saved values
+      are kept; other custom objects are passed on.
     - ``learn``: a non-finite loss (``RuntimeError`` of TRPOReplay) is raised as
       :class:`TrainingDivergedError`, which ``-optimize`` prunes.
     - ``load_replay_buffer`` accepts (and ignores) the zoo's ``truncate_last_traj``, so that ``train -i``
@@ -104,7 +105,7 @@ class ZooTRPOReplay(TRPOReplay):
             custom_objects = {
                 key: value
                 for key, value in custom_objects.items()
-                if not (key in ("learning_rate", "lr_schedule") and _is_zero_placeholder(value))
+                if not (key in ("learning_rate", "lr_schedule", "clip_range") and _is_zero_placeholder(value))
             }
         model = super().load(
             path,

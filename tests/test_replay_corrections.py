@@ -255,6 +255,24 @@ def test_every_correction_trains(weighting, estimator, env):
     assert all(th.isfinite(p).all() for p in model.policy.parameters())
 
 
+def test_clip_range_schedule_sets_the_clipping_interval_of_each_iteration(monkeypatch):
+    # a float or an SB3 schedule of the remaining progress, as PPO's clip_range; eps = clip_range * 2 / (K + 1)
+    model = TRPOReplay("MlpPolicy", "Pendulum-v1", seed=0, clip_range=lambda progress: 0.4 * progress, **SMALL)
+    seen = []
+    objective = model._policy_objective
+
+    def recording(log_prob, behaviour_log_prob, advantages, clip_centre, clip_eps):
+        seen.append((model._current_progress_remaining, model.rollout_buffer.n_segments, clip_eps))
+        return objective(log_prob, behaviour_log_prob, advantages, clip_centre, clip_eps)
+
+    monkeypatch.setattr(model, "_policy_objective", recording)
+    model.learn(64 * 4)
+    assert len(seen) == 4 * SMALL["n_policy_updates"]
+    for progress, n_segments, eps in seen:
+        assert eps == pytest.approx(0.4 * progress * 2 / (n_segments + 1))
+    assert model.logger.name_to_value["train/clip_range"] == pytest.approx(0.4 * seen[-1][0])
+
+
 def test_the_defaults_are_the_paper_with_the_corrections(tmp_path):
     paper = TRPOReplay("MlpPolicy", "Pendulum-v1", **PAPER_KWARGS)
     default = TRPOReplay("MlpPolicy", "Pendulum-v1")

@@ -270,7 +270,7 @@ def test_load_with_the_zoo_custom_objects(tmp_path: Path) -> None:
     # What rl_zoo3's enjoy and record_video pass to every load (a zero K-FAC step, which K-FAC refuses)
     custom_objects = {"learning_rate": 0.0, "lr_schedule": lambda _: 0.0, "clip_range": lambda _: 0.0}
     loaded = ZooTRPOReplay.load(path, custom_objects=custom_objects, device="cpu", seed=0)
-    assert loaded.learning_rate == pytest.approx(3e-3)
+    assert loaded.learning_rate == pytest.approx(3e-3) and loaded.clip_range_schedule(0.5) == pytest.approx(0.2)
     obs = np.zeros((1, 4), dtype=np.float32)
     np.testing.assert_array_equal(loaded.predict(obs, deterministic=True)[0], model.predict(obs, deterministic=True)[0])
     # Other custom objects still apply
