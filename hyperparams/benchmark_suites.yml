@@ -264,6 +264,32 @@ variants:
       scale_rewards: true
       kfac_kwargs: {kl_clip: 0.03}
       policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
+    # the other levers of issue 11 on the chosen set: K-FAC momentum reset each iteration (mr), the barrier on
+    # KL(behaviour_k || pi) of every stored segment with radius kl_radius * (age + 1) (beh), a lower std floor
+    # (minstd05: 0.05 instead of 0.2); each was screened only on the truncated-weights sets before, or not at all
+    geppo_logstd_rs_vt_kl3_sistd_mr:
+      base: paper
+      reset_momentum: true
+      importance_weighting: clip
+      advantage_estimator: vtrace
+      scale_rewards: true
+      kfac_kwargs: {kl_clip: 0.03}
+      policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
+    geppo_logstd_rs_vt_kl3_sistd_beh:
+      base: paper
+      barrier_kl_states: behaviour
+      importance_weighting: clip
+      advantage_estimator: vtrace
+      scale_rewards: true
+      kfac_kwargs: {kl_clip: 0.03}
+      policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
+    geppo_logstd_rs_vt_kl3_sistd_minstd05:
+      base: paper
+      importance_weighting: clip
+      advantage_estimator: vtrace
+      scale_rewards: true
+      kfac_kwargs: {kl_clip: 0.03}
+      policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false, min_std: 0.05}
     # the ablation of geppo_logstd_rs_vt_kl3_sistd (the 1M leader; see `ablation11_geppo`)
     geppo_logstd_rs_kl3_sistd:  # without V-trace
       base: paper
@@ -418,6 +444,9 @@ suites:
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_lr2
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_vf30
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_clip4
+      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_mr
+      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_beh
+      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_minstd05
     reference: trpo_replay-paper
 
   ablation11:
