@@ -4,6 +4,7 @@ import copy
 import io
 import json
 import math
+import numbers
 import pathlib
 import warnings
 import zipfile
@@ -915,6 +916,8 @@ def _check_spaces(observation_space: spaces.Space, action_space: spaces.Space) -
 
 
 def _check_positive_rate(name: str, value: float | Schedule) -> None:
+    if not (callable(value) or isinstance(value, numbers.Real)) or isinstance(value, bool):
+        raise TypeError(f"{name} must be a number or a schedule (a function of the remaining progress), got {value!r}")
     initial = value(1.0) if callable(value) else value
     if not initial > 0:
         raise ValueError(f"{name} must be > 0, got {initial}")

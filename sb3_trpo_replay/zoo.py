@@ -74,6 +74,20 @@ def _is_zero_placeholder(value: Any) -> bool:
         return False
 
 
+def _zoo_schedule(key: str, value: str) -> Any:
+    """
+    RL-Zoo's ``lin_<initial value>`` string as the zoo's linear schedule, a number written as a string (YAML
+    reads ``1e-3`` without a dot as one) as that number; a clear error for any other string.
+    """
+    from rl_zoo3.utils import linear_schedule
+
+    kind, _, initial = value.partition("_")
+    try:
+        return linear_schedule(float(initial)) if kind == "lin" else float(value)
+    except ValueError:
+        raise ValueError(f"{key}: {value!r} is not a number or a zoo schedule string 'lin_<initial value>'") from None
+
+
 class ZooTRPOReplay(TRPOReplay):
     """
     ``TRPOReplay`` as registered in the zoo's ``ALGOS``: the same algorithm, saving the same files (a zip
@@ -88,7 +102,15 @@ class ZooTRPOReplay(TRPOReplay):
       :class:`TrainingDivergedError`, which ``-optimize`` prunes.
     - ``load_replay_buffer`` accepts (and ignores) the zoo's ``truncate_last_traj``, so that ``train -i``
       resumes with the buffer saved by ``--save-replay-buffer``.
+    - ``vf_learning_rate`` takes the zoo's ``lin_<initial value>`` strings, as ``learning_rate`` does (the
+      zoo parses them only for the keys it knows), and numbers that YAML read as strings (``1e-3``).
     """
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        rate = kwargs.get("vf_learning_rate")
+        if isinstance(rate, str):
+            kwargs["vf_learning_rate"] = _zoo_schedule("vf_learning_rate", rate)
+        super().__init__(*args, **kwargs)
 
     @classmethod
     def load(  # type: ignore[override]

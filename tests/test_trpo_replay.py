@@ -307,6 +307,8 @@ def test_non_finite_env_output_stops_training_with_step_and_env_index(what):
         (dict(advantage_estimator="retrace"), ValueError, "advantage_estimator"),
         (dict(rho_max=0.0), ValueError, "rho_max"),
         (dict(clip_range=-0.2), ValueError, "clip_range"),
+        (dict(clip_range="lin_0.2"), TypeError, "clip_range must be a number or a schedule"),
+        (dict(vf_learning_rate="1e-3"), TypeError, "vf_learning_rate must be a number or a schedule"),
         (dict(vtrace_c_bar=0.0), ValueError, "vtrace_c_bar"),
         (dict(min_segment_ess=1.5), ValueError, "min_segment_ess"),
         (dict(reset_momentum=True, preconditioner="adam"), ValueError, "reset_momentum"),
