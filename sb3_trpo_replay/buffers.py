@@ -40,6 +40,41 @@ def _map2(fn: Callable[[np.ndarray, Any], None], store: Any, obs: Any) -> None:
         fn(store, obs)
 
 
+def _time_major(x: np.ndarray) -> np.ndarray:
+    """``(segments, steps, envs)`` -> contiguous ``(steps, segments * envs)``."""
+    return np.ascontiguousarray(np.swapaxes(x, 0, 1)).reshape(x.shape[1], -1)
+
+
+def _segment_major(rows: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+    """The inverse of :func:`_time_major` for an array of ``shape`` ``(segments, steps, envs)``."""
+    return np.ascontiguousarray(np.swapaxes(rows.reshape(shape[1], shape[0], shape[2]), 0, 1))
+
+
+def _backward_recursion(terms: np.ndarray, decay: np.ndarray) -> np.ndarray:
+    """``x_t = terms_t + decay_t * x_{t+1}`` backwards over the steps of ``(segments, steps, envs)`` arrays,
+    ``x`` zero after each segment's last step (float32, the same operations as step by step)."""
+    term_rows, decay_rows = _time_major(terms), _time_major(decay)
+    out = np.empty_like(term_rows)
+    carry, scratch = np.zeros_like(term_rows[0]), np.empty_like(term_rows[0])
+    for step in range(len(term_rows) - 1, -1, -1):
+        np.multiply(decay_rows[step], carry, out=scratch)
+        carry = np.add(term_rows[step], scratch, out=out[step])
+    return _segment_major(out, terms.shape)
+
+
+def _vtrace_recursion(rho_deltas: np.ndarray, traces: np.ndarray, discounts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """V-trace's ``c_t = rho_deltas_t + traces_t * f_t`` with ``f_t = discounts_t * c_{t+1}``, backwards over the
+    steps of ``(segments, steps, envs)`` arrays; returns ``(c, f)``."""
+    rho_delta_rows, trace_rows, discount_rows = _time_major(rho_deltas), _time_major(traces), _time_major(discounts)
+    corrections, futures = np.empty_like(rho_delta_rows), np.empty_like(rho_delta_rows)
+    correction, scratch = np.zeros_like(rho_delta_rows[0]), np.empty_like(rho_delta_rows[0])
+    for step in range(len(rho_delta_rows) - 1, -1, -1):
+        future = np.multiply(discount_rows[step], correction, out=futures[step])
+        np.multiply(trace_rows[step], future, out=scratch)
+        correction = np.add(rho_delta_rows[step], scratch, out=corrections[step])
+    return _segment_major(corrections, rho_deltas.shape), _segment_major(futures, rho_deltas.shape)
+
+
 class MultiPolicyRolloutBuffer(BaseBuffer):
     """
     Ring buffer of the last ``replay_segments`` rollout segments (the paper's policy replay buffer R_p,
@@ -142,6 +177,8 @@ class MultiPolicyRolloutBuffer(BaseBuffer):
         self.segment_slots: list[int] = []
         self.write_slot = -1
         self._flat: dict[str, Any] | None = None
+        #: ``log pi(a|s)`` of the stored actions used by the last V-trace computation, ``(segments, steps, envs)``
+        self.current_log_probs: np.ndarray | None = None
 
     def start_segment(self) -> None:
         """Start writing a new segment into the slot that no finished segment uses."""
@@ -215,6 +252,7 @@ class MultiPolicyRolloutBuffer(BaseBuffer):
             self.segment_slots.pop(0)  # the oldest policy's segment leaves the buffer
         self.write_slot = -1
         self._flat = None
+        self.current_log_probs = None
 
     def newest_observations(self) -> Obs:
         """Raw observations of the newest finished segment, one row per transition."""
@@ -233,6 +271,7 @@ class MultiPolicyRolloutBuffer(BaseBuffer):
         predict_log_prob: Callable[[PyTorchObs, th.Tensor], th.Tensor] | None = None,
         rho_bar: float = 1.0,
         c_bar: float = 1.0,
+        log_prob: np.ndarray | None = None,
     ) -> None:
         """
         Values, returns (the critic's targets) and advantages for every stored segment, from one batched pass
@@ -260,6 +299,8 @@ class MultiPolicyRolloutBuffer(BaseBuffer):
         :param predict_log_prob: ``(observations, actions) -> log pi(a|s)`` of the current policy, for V-trace
         :param rho_bar: V-trace truncation of the importance weight of the TD errors
         :param c_bar: V-trace truncation of the traces
+        :param log_prob: For V-trace, ``log pi(a|s)`` of the stored actions as an earlier call with the same
+            policy left it in :attr:`current_log_probs`, instead of calling ``predict_log_prob`` again
         """
         if self.n_segments == 0:
             raise RuntimeError("the buffer holds no finished segment")
@@ -284,27 +325,28 @@ class MultiPolicyRolloutBuffer(BaseBuffer):
         next_values[truncated] = terminal_values
         deltas = self.rewards[slots] * np.float32(reward_scale) + self.gamma * next_values - values
         not_done = 1.0 - dones
-        advantages = np.zeros_like(values)
-        if predict_log_prob is None:
-            last_gae_lam = np.zeros((n_seg, n_envs), dtype=np.float32)
-            for step in reversed(range(n)):
-                last_gae_lam = deltas[:, step] + self.gamma * self.gae_lambda * not_done[:, step] * last_gae_lam
-                advantages[:, step] = last_gae_lam
+        # The backward recursions run over time-major rows (one contiguous row of every segment and env per
+        # step) with in-place float32 ufuncs; the element-wise products that do not depend on the recursion
+        # are taken over the whole buffer first, each in the same order of operations as step by step.
+        if predict_log_prob is None and log_prob is None:
+            # A_t = delta_t + (gamma * lambda * not_done_t) * A_{t+1}
+            advantages = _backward_recursion(deltas, self.gamma * self.gae_lambda * not_done)
             # TD(lambda) estimator, as SB3's RolloutBuffer
             returns = advantages + values
         else:
-            actions = self.actions[slots].reshape(n_obs, self.action_dim)
-            log_prob = self._predict_log_prob(predict_log_prob, obs, actions, chunk_size).reshape(n_seg, n, n_envs)
+            if log_prob is None:
+                assert predict_log_prob is not None
+                actions = self.actions[slots].reshape(n_obs, self.action_dim)
+                log_prob = self._predict_log_prob(predict_log_prob, obs, actions, chunk_size).reshape(n_seg, n, n_envs)
+            elif log_prob.shape != values.shape:
+                raise ValueError(f"log_prob has shape {log_prob.shape}, the stored segments {values.shape}")
+            self.current_log_probs = log_prob
             ratios = np.exp(np.minimum(log_prob - self.log_probs[slots], 50.0))
             rhos = np.minimum(rho_bar, ratios)
             traces = self.gae_lambda * np.minimum(c_bar, ratios)
-            corrections = np.zeros_like(values)  # v_t - V(s_t)
-            next_correction = np.zeros((n_seg, n_envs), dtype=np.float32)
-            for step in reversed(range(n)):
-                future = self.gamma * not_done[:, step] * next_correction
-                advantages[:, step] = deltas[:, step] + self.gae_lambda * future
-                next_correction = rhos[:, step] * deltas[:, step] + traces[:, step] * future
-                corrections[:, step] = next_correction
+            # future_t = gamma * not_done_t * (v_{t+1} - V(s_{t+1})), the correction of step t + 1 carried back
+            corrections, futures = _vtrace_recursion(rhos * deltas, traces, self.gamma * not_done)  # v_t - V(s_t)
+            advantages = deltas + self.gae_lambda * futures
             returns = corrections + values
         self.values[slots] = values
         self.advantages[slots] = advantages

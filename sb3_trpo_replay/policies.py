@@ -280,9 +280,18 @@ class TRPOReplayPolicy(ActorCriticPolicy):
 
     def _features(self, obs: PyTorchObs, features_extractor: BaseFeaturesExtractor) -> th.Tensor:
         """Normalise (running statistics), preprocess (one-hot, images / 255) and extract features."""
-        if self.normalize_observations:
-            obs = self.obs_normalizer(obs)
+        return self._normalized_features(self.normalize_obs(obs), features_extractor)
+
+    def _normalized_features(self, obs: PyTorchObs, features_extractor: BaseFeaturesExtractor) -> th.Tensor:
         return features_extractor(preprocess_obs(obs, self.observation_space, normalize_images=self.normalize_images))
+
+    def normalize_obs(self, obs: PyTorchObs) -> PyTorchObs:
+        """
+        The observations as the networks see them before preprocessing: normalised with the running statistics
+        if ``normalize_observations`` (element-wise, so normalising a batch once and indexing it gives the same
+        values as normalising each minibatch), unchanged otherwise.
+        """
+        return self.obs_normalizer(obs) if self.normalize_observations else obs
 
     def _get_action_dist_from_latent(self, latent_pi: th.Tensor) -> Distribution:
         mean_actions = self.action_net(latent_pi)
@@ -378,7 +387,11 @@ class TRPOReplayPolicy(ActorCriticPolicy):
         )
 
     def predict_values(self, obs: PyTorchObs) -> th.Tensor:
-        latent_vf = self.mlp_extractor.forward_critic(self._features(obs, self.vf_features_extractor))
+        return self.predict_values_normalized(self.normalize_obs(obs))
+
+    def predict_values_normalized(self, obs: PyTorchObs) -> th.Tensor:
+        """:meth:`predict_values` of observations already passed through :meth:`normalize_obs`."""
+        latent_vf = self.mlp_extractor.forward_critic(self._normalized_features(obs, self.vf_features_extractor))
         return self.value_net(latent_vf)
 
     def forward(self, obs: th.Tensor, deterministic: bool = False) -> tuple[th.Tensor, th.Tensor, th.Tensor]:

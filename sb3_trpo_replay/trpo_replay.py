@@ -576,8 +576,9 @@ class TRPOReplay(OnPolicyAlgorithm):
         explained_var = explained_variance(data.old_values.cpu().numpy(), data.returns.cpu().numpy())
         value_losses = self._fit_critic()
 
-        # Stage 4: values and advantages for every stored segment with the fitted critic (eq. 21).
-        self._compute_targets()
+        # Stage 4: values and advantages for every stored segment with the fitted critic (eq. 21); the actor's
+        # log-probabilities of V-trace are those of stage 3 unless the critic's optimiser moved actor parameters.
+        self._compute_targets(reuse_log_prob=self._critic_fit_keeps_the_actor())
         data = buffer.all_samples()
         explained_var_fitted = explained_variance(data.old_values.cpu().numpy(), data.returns.cpu().numpy())
 
@@ -597,15 +598,27 @@ class TRPOReplay(OnPolicyAlgorithm):
         self.logger.record("train/vf_learning_rate", vf_learning_rate)
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
 
-    def _compute_targets(self) -> None:
-        """Values, returns and advantages of the whole buffer with the current critic (and policy, for V-trace)."""
+    def _compute_targets(self, reuse_log_prob: bool = False) -> None:
+        """
+        Values, returns and advantages of the whole buffer with the current critic (and policy, for V-trace).
+
+        :param reuse_log_prob: V-trace with the log-probabilities of the previous call (the policy has not
+            changed since)
+        """
+        vtrace = self.advantage_estimator == "vtrace"
         self.rollout_buffer.compute_returns_and_advantage(
             self.policy.predict_values,
             reward_scale=self.reward_scale,
-            predict_log_prob=self._log_prob if self.advantage_estimator == "vtrace" else None,
+            predict_log_prob=self._log_prob if vtrace else None,
             rho_bar=self.vtrace_rho_bar,
             c_bar=self.vtrace_c_bar,
+            log_prob=self.rollout_buffer.current_log_probs if vtrace and reuse_log_prob else None,
         )
+
+    def _critic_fit_keeps_the_actor(self) -> bool:
+        """Whether the critic's optimiser holds no parameter of the actor (then the fit leaves the policy as it was)."""
+        critic = {id(param) for group in self.policy.optimizer.param_groups for param in group["params"]}
+        return not any(id(param) in critic for param in self.policy.actor_parameters())
 
     def _log_prob(self, observations: Any, actions: th.Tensor) -> th.Tensor:
         """log pi(a|s) of the current policy for buffered (float) actions."""
@@ -620,7 +633,11 @@ class TRPOReplay(OnPolicyAlgorithm):
         are gathered).
         """
         data = self.rollout_buffer.all_samples()
-        observations, returns = data.observations, data.returns
+        # normalised once: the statistics do not change during the fit (images are not normalised, and are
+        # scaled per minibatch, so the buffer keeps them as uint8)
+        with th.no_grad():
+            observations = self.policy.normalize_obs(data.observations)
+        returns = data.returns
         value_losses = []
         minibatches = self._cycle_minibatch_indices(self.vf_batch_size)
         for _ in range(self.n_vf_updates):
@@ -630,7 +647,7 @@ class TRPOReplay(OnPolicyAlgorithm):
                 if isinstance(observations, dict)
                 else observations[index]
             )
-            values = self.policy.predict_values(batch_observations).flatten()
+            values = self.policy.predict_values_normalized(batch_observations).flatten()
             value_loss = F.mse_loss(values, returns[index])
             loss = value_loss.item()
             if not math.isfinite(loss):

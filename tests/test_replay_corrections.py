@@ -273,6 +273,20 @@ def test_clip_range_schedule_sets_the_clipping_interval_of_each_iteration(monkey
     assert model.logger.name_to_value["train/clip_range"] == pytest.approx(0.4 * seen[-1][0])
 
 
+def test_vtrace_log_probs_are_computed_once_per_iteration_unless_the_critic_fit_moves_the_actor(monkeypatch):
+    model, _ = trained(advantage_estimator="vtrace")
+    calls = []
+    log_prob = model._log_prob
+    monkeypatch.setattr(model, "_log_prob", lambda obs, actions: calls.append(1) or log_prob(obs, actions))
+    model.train()
+    assert len(calls) == 1  # stage 4 reuses stage 3's: the critic's optimiser holds no actor parameter
+    # a critic optimiser that also moves an actor parameter: stage 4 computes them again
+    model.policy.optimizer.add_param_group({"params": [model.policy.action_net.bias]})
+    calls.clear()
+    model.train()
+    assert len(calls) == 2
+
+
 def test_the_defaults_are_the_paper_with_the_corrections(tmp_path):
     paper = TRPOReplay("MlpPolicy", "Pendulum-v1", **PAPER_KWARGS)
     default = TRPOReplay("MlpPolicy", "Pendulum-v1")

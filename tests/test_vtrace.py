@@ -115,3 +115,55 @@ def test_reward_scale_scales_the_stored_rewards_only():
     buffer2 = buffer
     np.testing.assert_allclose(buffer2.returns[buffer2.segment_slots[0]], targets, rtol=1e-4, atol=1e-4)
     np.testing.assert_allclose(buffer2.advantages[buffer2.segment_slots[0]], vtrace_advantages, rtol=1e-4, atol=1e-4)
+
+
+def test_recursions_are_the_step_by_step_float32_loops_bit_for_bit():
+    """The time-major recursions do the same float32 operations, in the same order, as a loop over the steps
+    of (segments, steps, envs) arrays (the loop the published runs were trained with), so they equal it exactly."""
+    from sb3_trpo_replay.buffers import _backward_recursion, _vtrace_recursion
+
+    rng = np.random.default_rng(6)
+    shape = (3, 57, 2)
+    deltas, rhos, traces = (rng.normal(size=shape).astype(np.float32) for _ in range(3))
+    not_done = (rng.random(shape) > 0.1).astype(np.float32)
+    gamma, lam = 0.99, 0.97
+
+    expected = np.zeros_like(deltas)
+    last = np.zeros((shape[0], shape[2]), dtype=np.float32)
+    for step in reversed(range(shape[1])):
+        last = deltas[:, step] + gamma * lam * not_done[:, step] * last
+        expected[:, step] = last
+    np.testing.assert_array_equal(_backward_recursion(deltas, gamma * lam * not_done), expected)
+
+    expected_corrections, expected_advantages = np.zeros_like(deltas), np.zeros_like(deltas)
+    correction = np.zeros((shape[0], shape[2]), dtype=np.float32)
+    for step in reversed(range(shape[1])):
+        future = gamma * not_done[:, step] * correction
+        expected_advantages[:, step] = deltas[:, step] + lam * future
+        correction = rhos[:, step] * deltas[:, step] + traces[:, step] * future
+        expected_corrections[:, step] = correction
+    corrections, futures = _vtrace_recursion(rhos * deltas, traces, gamma * not_done)
+    assert corrections.dtype == futures.dtype == np.float32
+    np.testing.assert_array_equal(corrections, expected_corrections)
+    np.testing.assert_array_equal(deltas + lam * futures, expected_advantages)
+
+
+def test_precomputed_log_probs_give_the_same_targets_and_are_checked():
+    rng = np.random.default_rng(7)
+    buffer = make_buffer(6, 2)
+    for _ in range(2):
+        seg = random_segment(rng, 6, 2, p_done=0.2, p_trunc=0.5)
+        seg["log_probs"] = stored_log_pi(seg, 0.0) + rng.normal(scale=0.5, size=seg["log_probs"].shape)
+        fill(buffer, seg)
+    buffer.compute_returns_and_advantage(value_fn, predict_log_prob=log_prob_fn(0.3), rho_bar=1.0, c_bar=0.5)
+    returns, advantages, log_probs = buffer.returns.copy(), buffer.advantages.copy(), buffer.current_log_probs
+    assert log_probs is not None and log_probs.shape == (2, 6, 2)
+
+    def must_not_be_called(obs, actions):
+        raise AssertionError("predict_log_prob was called")
+
+    buffer.compute_returns_and_advantage(value_fn, predict_log_prob=must_not_be_called, c_bar=0.5, log_prob=log_probs)
+    np.testing.assert_array_equal(buffer.returns, returns)
+    np.testing.assert_array_equal(buffer.advantages, advantages)
+    with pytest.raises(ValueError, match="log_prob has shape"):
+        buffer.compute_returns_and_advantage(value_fn, log_prob=log_probs[:1])
