@@ -290,6 +290,17 @@ variants:
       scale_rewards: true
       kfac_kwargs: {kl_clip: 0.03}
       policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false, min_std: 0.05}
+    # 2 envs of 500 steps (the same 1000 steps per segment), RL-Zoo TRPO's own 2 envs: the throughput lever of
+    # issue 13 (1.1-1.2x TRPO's steps/s in the speed report, against 0.9-1.1x with 1 env), if it learns as well
+    geppo_logstd_rs_vt_kl3_sistd_2envs:
+      base: paper
+      n_envs: 2
+      n_steps: 500
+      importance_weighting: clip
+      advantage_estimator: vtrace
+      scale_rewards: true
+      kfac_kwargs: {kl_clip: 0.03}
+      policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
     # the ablation of geppo_logstd_rs_vt_kl3_sistd (the 1M leader; see `ablation11_geppo`)
     geppo_logstd_rs_kl3_sistd:  # without V-trace
       base: paper
@@ -447,6 +458,7 @@ suites:
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_mr
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_beh
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_minstd05
+      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_2envs
     reference: trpo_replay-paper
 
   ablation11:
