@@ -123,6 +123,8 @@ def test_logger_keys():
         "train/vf_learning_rate",
         "train/n_updates",
         "replay/segments_used",
+        "replay/clip_fraction",
+        "train/clip_range",  # the default importance_weighting="clip"
         *(f"replay/{name}_age{age}" for name in ("kl", "ess", "ratio_mean", "truncated") for age in (0, 1, 2)),
     }
     assert expected <= set(values)
