@@ -271,8 +271,8 @@ def test_trpo_replay_is_built_as_train_builds_it(tmp_path):
 
     from sb3_trpo_replay.benchmark.runner import build_zoo_run
 
-    # the zoo turns a float clip_range into a schedule, as it does for PPO
-    zoo = {**TINY_TRPO_REPLAY, "learning_rate": "lin_1e-2", "clip_range": 0.4, "normalize": True, "frame_stack": 2}
+    # the zoo turns clip_range into a schedule, as it does for PPO (a float into a constant one)
+    zoo = {**TINY_TRPO_REPLAY, "learning_rate": "lin_1e-2", "clip_range": "lin_0.4", "normalize": True, "frame_stack": 2}
     variants = {"zoo": zoo}
     suites_file = write_suites_file(tmp_path / "s.yml", {}, variants)
     (spec,) = make_custom_suite("unit", ["trpo_replay-zoo"], ["Pendulum-v1"], [0], 400, path=suites_file).runs
@@ -282,7 +282,9 @@ def test_trpo_replay_is_built_as_train_builds_it(tmp_path):
     assert type(built.model).__name__ == "ZooTRPOReplay" and built.model.n_steps == 200
     assert isinstance(built.model.learning_rate, SimpleLinearSchedule)
     assert built.model.lr_schedule(1.0) == pytest.approx(1e-2) and built.model.lr_schedule(0.25) == pytest.approx(2.5e-3)
-    assert built.model.clip_range_schedule(0.5) == pytest.approx(0.4)
+    assert built.model.clip_range_schedule(1.0) == pytest.approx(0.4) and built.model.clip_range_schedule(
+        0.5
+    ) == pytest.approx(0.2)
     assert isinstance(built.model.get_vec_normalize_env(), VecNormalize) and isinstance(built.model.get_env(), VecFrameStack)
     assert isinstance(built.eval_env, VecFrameStack) and not built.eval_env.venv.training
     assert built.config["normalize"] is True and built.config["frame_stack"] == 2
