@@ -336,26 +336,6 @@ variants:
       scale_rewards: true
       kfac_kwargs: {kl_clip: 0.03}
       policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
-    # the rest of the ablation of trunc_logstd_rs_vt_kl3_sistd (one change removed at a time; see `ablation11`)
-    trunc_logstd_vt_kl3_sistd:  # without reward scaling
-      base: paper
-      importance_weighting: truncated
-      advantage_estimator: vtrace
-      kfac_kwargs: {kl_clip: 0.03}
-      policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
-    trunc_logstd_rs_vt_sistd:  # K-FAC's KL clip at its default (0.01)
-      base: paper
-      importance_weighting: truncated
-      advantage_estimator: vtrace
-      scale_rewards: true
-      policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
-    trunc_rs_vt_kl3_sistd:  # the paper's sigmoid bound of the std
-      base: paper
-      importance_weighting: truncated
-      advantage_estimator: vtrace
-      scale_rewards: true
-      kfac_kwargs: {kl_clip: 0.03}
-      policy_kwargs: {state_dependent_std: false}
     trunc_logstd_rs_vt_kl3_sistd_mr:
       base: paper
       importance_weighting: truncated
@@ -460,25 +440,6 @@ suites:
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_minstd05
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_2envs
     reference: trpo_replay-paper
-
-  ablation11:
-    description: >-
-      the candidate trunc_logstd_rs_vt_kl3_sistd minus one change at a time (300k steps, tuning seeds; runs that
-      are the same computation as a `tuning` run are copied from it)
-    n_timesteps: !!float 3e5
-    seeds: [101, 102]
-    envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5]
-    algos:
-      - trpo_replay-trunc_logstd_rs_vt_kl3_sistd    # the candidate
-      - trpo_replay-logstd_rs_vt_kl3_sistd          # - truncated importance weights
-      - trpo_replay-trunc_logstd_rs_kl3_sistd       # - V-trace (GAE targets and advantages)
-      - trpo_replay-trunc_logstd_vt_kl3_sistd       # - reward scaling
-      - trpo_replay-trunc_logstd_rs_vt_sistd        # - K-FAC KL clip 0.03 (back to 0.01)
-      - trpo_replay-trunc_rs_vt_kl3_sistd           # - log-clamp std (the paper's sigmoid bound)
-      - trpo_replay-trunc_logstd_rs_vt_kl3          # - state-independent std (the paper's state-dependent one)
-      - trpo_replay-trunc_logstd_rs_vt_kl3_sistd_rs1  # - replay (1 segment)
-      - trpo_replay-paper                           # everything removed
-    reference: trpo_replay-trunc_logstd_rs_vt_kl3_sistd
 
   ablation11_geppo:
     description: >-
