@@ -301,6 +301,25 @@ variants:
       scale_rewards: true
       kfac_kwargs: {kl_clip: 0.03}
       policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
+    # half the new data per update (n_steps 500): replay should pay most where each update sees little fresh data
+    # (GePPO's setting: smaller batches, more frequent updates); 3 segments then fit 1500 samples against 500
+    geppo_logstd_rs_vt_kl3_sistd_n500:
+      base: paper
+      n_steps: 500
+      importance_weighting: clip
+      advantage_estimator: vtrace
+      scale_rewards: true
+      kfac_kwargs: {kl_clip: 0.03}
+      policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
+    geppo_logstd_rs_vt_kl3_sistd_n500_rs1:
+      base: paper
+      n_steps: 500
+      replay_segments: 1
+      importance_weighting: clip
+      advantage_estimator: vtrace
+      scale_rewards: true
+      kfac_kwargs: {kl_clip: 0.03}
+      policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
     # the ablation of geppo_logstd_rs_vt_kl3_sistd (the 1M leader; see `ablation11_geppo`)
     geppo_logstd_rs_kl3_sistd:  # without V-trace
       base: paper
@@ -439,6 +458,8 @@ suites:
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_beh
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_minstd05
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_2envs
+      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_n500
+      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_n500_rs1
     reference: trpo_replay-paper
 
   ablation11_geppo:
