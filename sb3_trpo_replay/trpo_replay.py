@@ -113,7 +113,8 @@ class TRPOReplay(OnPolicyAlgorithm):
     :param n_vf_updates: Critic minibatch steps per iteration (paper: N_ITER_VF_UPDATE)
     :param vf_batch_size: Critic minibatch size, drawn across all stored segments
     :param n_policy_updates: Policy steps per iteration (paper: N_ITER_PL_UPDATE)
-    :param kl_radius: Trust-region radius of the barrier (paper: DELTA)
+    :param kl_radius: Trust-region radius of the barrier (paper: DELTA); a float or a schedule of the remaining
+        progress
     :param barrier_coef: Slope of the linear KL barrier (paper: alpha)
     :param barrier_kl_states: Where the barrier's KL is measured: ``"buffer"`` (all stored states, against a
         frozen copy of the pre-update policy), ``"newest"`` (the newest segment's states, against the stored
@@ -183,7 +184,7 @@ class TRPOReplay(OnPolicyAlgorithm):
         n_vf_updates: int = 100,
         vf_batch_size: int = 1000,
         n_policy_updates: int = 10,
-        kl_radius: float = 0.1,
+        kl_radius: float | Schedule = 0.1,
         barrier_coef: float = 100.0,
         barrier_kl_states: str = "buffer",
         importance_weighting: str = "clip",
@@ -293,6 +294,7 @@ class TRPOReplay(OnPolicyAlgorithm):
         self._setup_lr_schedule()
         self.vf_lr_schedule = FloatSchedule(self.vf_learning_rate)
         self.clip_range_schedule = FloatSchedule(self.clip_range)
+        self.kl_radius_schedule = FloatSchedule(self.kl_radius)
         self.set_random_seed(self.seed)
         _check_spaces(self.observation_space, self.action_space)
 
@@ -596,6 +598,7 @@ class TRPOReplay(OnPolicyAlgorithm):
         self.logger.record("train/n_segments", buffer.n_segments)
         self.logger.record("train/learning_rate", learning_rate)
         self.logger.record("train/vf_learning_rate", vf_learning_rate)
+        self.logger.record("train/kl_radius", self.kl_radius_schedule(progress))
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
 
     def _compute_targets(self, reuse_log_prob: bool = False) -> None:
@@ -811,14 +814,15 @@ class TRPOReplay(OnPolicyAlgorithm):
         The KL the barrier measures (``barrier_kl_states``; with ``"behaviour"``, the largest of the segments')
         and its excess over the radius (0 inside the trust region).
         """
+        kl_radius = self.kl_radius_schedule(self._current_progress_remaining)
         if self.barrier_kl_states != "behaviour":
             kl = self._kl(old_distribution, params, kl_mask)
-            return kl, F.relu(kl - self.kl_radius)
+            return kl, F.relu(kl - kl_radius)
         per_state = kl_divergence_per_state(behaviour, self.policy.distribution_from_params(params))
         n_segments = int(segment_ages.max().item()) + 1
         counts = th.bincount(segment_ages, minlength=n_segments).to(per_state.dtype)
         per_segment = th.zeros(n_segments, dtype=per_state.dtype).index_add_(0, segment_ages, per_state) / counts
-        radii = self.kl_radius * th.arange(1, n_segments + 1, dtype=per_state.dtype)
+        radii = kl_radius * th.arange(1, n_segments + 1, dtype=per_state.dtype)
         return per_segment.max(), F.relu(per_segment - radii).mean()
 
     def _kl(self, old_distribution: Any, new_params: th.Tensor, kl_mask: th.Tensor | None) -> th.Tensor:
@@ -951,7 +955,7 @@ def _check_hyperparameters(
     n_vf_updates: int,
     vf_batch_size: int,
     n_policy_updates: int,
-    kl_radius: float,
+    kl_radius: float | Schedule,
     barrier_coef: float,
     barrier_kl_states: str,
     importance_weighting: str,
@@ -983,7 +987,12 @@ def _check_hyperparameters(
     for name, fraction in ranges:
         if not 0.0 <= fraction <= 1.0:
             raise ValueError(f"{name} must be in [0, 1], got {fraction}")
-    for name, fraction in (("kl_radius", kl_radius), ("barrier_coef", barrier_coef)):
+    if not (callable(kl_radius) or isinstance(kl_radius, numbers.Real)) or isinstance(kl_radius, bool):
+        raise TypeError(f"kl_radius must be a number or a schedule (a function of the remaining progress), got {kl_radius!r}")
+    for name, fraction in (
+        ("kl_radius", kl_radius(1.0) if callable(kl_radius) else kl_radius),
+        ("barrier_coef", barrier_coef),
+    ):
         if not fraction >= 0:
             raise ValueError(f"{name} must be >= 0, got {fraction}")
     if preconditioner not in PRECONDITIONERS:

@@ -102,14 +102,15 @@ class ZooTRPOReplay(TRPOReplay):
       :class:`TrainingDivergedError`, which ``-optimize`` prunes.
     - ``load_replay_buffer`` accepts (and ignores) the zoo's ``truncate_last_traj``, so that ``train -i``
       resumes with the buffer saved by ``--save-replay-buffer``.
-    - ``vf_learning_rate`` takes the zoo's ``lin_<initial value>`` strings, as ``learning_rate`` does (the
-      zoo parses them only for the keys it knows), and numbers that YAML read as strings (``1e-3``).
+    - ``vf_learning_rate`` and ``kl_radius`` take the zoo's ``lin_<initial value>`` strings, as
+      ``learning_rate`` does (the zoo parses them only for the keys it knows), and numbers that YAML read as
+      strings (``1e-3``).
     """
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
-        rate = kwargs.get("vf_learning_rate")
-        if isinstance(rate, str):
-            kwargs["vf_learning_rate"] = _zoo_schedule("vf_learning_rate", rate)
+        for key in ("vf_learning_rate", "kl_radius"):
+            if isinstance(kwargs.get(key), str):
+                kwargs[key] = _zoo_schedule(key, kwargs[key])
         super().__init__(*args, **kwargs)
 
     @classmethod

@@ -147,6 +147,26 @@ def test_trust_region_around_every_stored_policy_equals_reference():
     assert excess.item() > 0
 
 
+@pytest.mark.parametrize("barrier_kl_states", ["buffer", "behaviour"])
+def test_kl_radius_schedule_sets_the_radius_of_each_iteration(barrier_kl_states):
+    # the same excess as a constant radius of the schedule's value at the current progress
+    scheduled, data = trained(barrier_kl_states=barrier_kl_states, kl_radius=lambda progress: 0.004 * progress)
+    constant = TRPOReplay("MlpPolicy", "Pendulum-v1", barrier_kl_states=barrier_kl_states, kl_radius=0.001, **SMALL)
+    scheduled._current_progress_remaining = 0.25
+    with th.no_grad():
+        scheduled.policy.action_net.bias.add_(0.3)
+        params = scheduled.policy.distribution_params(scheduled.policy.get_distribution(data.observations))
+        old = scheduled.policy.distribution_from_params(params.clone() + 0.05)
+        behaviour = scheduled.policy.distribution_from_params(data.behaviour_params)
+        args = (params, old, None, behaviour, data.segment_ages)
+        kl, excess = scheduled._trust_region_excess(*args)
+        expected_kl, expected = TRPOReplay._trust_region_excess(constant, *args)
+    assert excess.item() > 0 and (kl.item(), excess.item()) == (expected_kl.item(), expected.item())
+    scheduled._current_progress_remaining = 1.0
+    scheduled.train()
+    assert scheduled.logger.name_to_value["train/kl_radius"] == pytest.approx(0.004)
+
+
 @pytest.mark.parametrize("parametrization", ["sigmoid", "log_clamp"])
 def test_std_parametrizations(parametrization):
     dist = BoundedStdGaussianDistribution(2, min_std=0.2, max_std=5.0, std_parametrization=parametrization)

@@ -277,9 +277,11 @@ def test_load_with_the_zoo_custom_objects(tmp_path: Path) -> None:
     assert ZooTRPOReplay.load(path, custom_objects={"learning_rate": 5e-3}).learning_rate == pytest.approx(5e-3)
 
 
-def test_vf_learning_rate_takes_the_zoo_schedule_strings() -> None:
+def test_vf_learning_rate_and_kl_radius_take_the_zoo_schedule_strings() -> None:
     model = ZooTRPOReplay("MlpPolicy", "CartPole-v1", n_steps=32, vf_learning_rate="lin_2e-3", n_vf_updates=1)
     assert model.vf_lr_schedule(1.0) == pytest.approx(2e-3) and model.vf_lr_schedule(0.25) == pytest.approx(5e-4)
+    radius = ZooTRPOReplay("MlpPolicy", "CartPole-v1", kl_radius="lin_0.2").kl_radius_schedule
+    assert radius(1.0) == pytest.approx(0.2) and radius(0.5) == pytest.approx(0.1)
     # YAML reads 1e-3 (no dot) as a string
     assert ZooTRPOReplay("MlpPolicy", "CartPole-v1", vf_learning_rate="1e-3").vf_lr_schedule(0.5) == pytest.approx(1e-3)
     for bad in ("exp_1e-3", "lin_fast", "fast"):
