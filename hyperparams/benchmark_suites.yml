@@ -320,6 +320,16 @@ variants:
       scale_rewards: true
       kfac_kwargs: {kl_clip: 0.03}
       policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
+    # akl2 = lr_target_kl 0.02: the step size adapts so that each iteration moves ~0.02 nats (the chosen set moves
+    # ~0.003 with 3 segments, its 1-segment runs ~0.012-0.02; K-FAC's kl_clip never binds with GePPO's clipping)
+    geppo_logstd_rs_vt_kl3_sistd_akl2:
+      base: paper
+      lr_target_kl: 0.02
+      importance_weighting: clip
+      advantage_estimator: vtrace
+      scale_rewards: true
+      kfac_kwargs: {kl_clip: 0.03}
+      policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
     # the ablation of geppo_logstd_rs_vt_kl3_sistd (the 1M leader; see `ablation11_geppo`)
     geppo_logstd_rs_kl3_sistd:  # without V-trace
       base: paper
@@ -460,6 +470,7 @@ suites:
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_2envs
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_n500
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_n500_rs1
+      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_akl2
     reference: trpo_replay-paper
 
   ablation11_geppo:

@@ -105,6 +105,11 @@ class TRPOReplay(OnPolicyAlgorithm):
     :param env: The environment to learn from (if registered in Gym, can be str)
     :param learning_rate: Step size of the policy preconditioner (paper: PL_STEP_SIZE); a float or a schedule
         of the remaining progress (from 1 to 0)
+    :param lr_target_kl: ``None`` (the paper's: the step size is ``learning_rate``) or the KL per iteration to
+        aim for: after each iteration the step size's factor ``lr_factor`` is divided by 1.5 if
+        ``KL(pi_old || pi)`` after the update (``train/kl``) was above ``2 * lr_target_kl`` and multiplied by 1.5
+        if it was below ``lr_target_kl / 2`` (the adaptive step size of Rudin et al. 2021's PPO), within
+        ``[0.01, 100]``; the step size is ``learning_rate`` times the factor
     :param n_steps: Steps per env in one rollout segment (paper: TIMESTEPS_PER_BATCH)
     :param replay_segments: Number of segments, one per policy, kept in the buffer (paper: RBP_CAPACITY)
     :param gamma: Discount factor
@@ -176,6 +181,7 @@ class TRPOReplay(OnPolicyAlgorithm):
         policy: str | type[TRPOReplayPolicy],
         env: GymEnv | str,
         learning_rate: float | Schedule = 1e-2,
+        lr_target_kl: float | None = None,
         n_steps: int = 1000,
         replay_segments: int = 3,
         gamma: float = 0.99,
@@ -211,6 +217,7 @@ class TRPOReplay(OnPolicyAlgorithm):
     ):
         _check_hyperparameters(
             learning_rate=learning_rate,
+            lr_target_kl=lr_target_kl,
             vf_learning_rate=vf_learning_rate,
             n_steps=n_steps,
             replay_segments=replay_segments,
@@ -257,6 +264,9 @@ class TRPOReplay(OnPolicyAlgorithm):
             _init_setup_model=False,
         )
         self.replay_segments = replay_segments
+        self.lr_target_kl = lr_target_kl
+        #: The adaptive factor of the step size (1 unless ``lr_target_kl`` is set), saved with the model
+        self.lr_factor = 1.0
         self.vf_learning_rate = vf_learning_rate
         self.n_vf_updates = n_vf_updates
         self.vf_batch_size = vf_batch_size
@@ -568,7 +578,8 @@ class TRPOReplay(OnPolicyAlgorithm):
         self.policy.set_training_mode(True)
         buffer = self.rollout_buffer
         progress = self._current_progress_remaining
-        learning_rate, vf_learning_rate = self.lr_schedule(progress), self.vf_lr_schedule(progress)
+        learning_rate = self.lr_schedule(progress) * self.lr_factor
+        vf_learning_rate = self.vf_lr_schedule(progress)
         update_learning_rate(self.actor_optimizer, learning_rate)
         update_learning_rate(self.policy.optimizer, vf_learning_rate)
 
@@ -588,6 +599,8 @@ class TRPOReplay(OnPolicyAlgorithm):
         if self.reset_momentum and isinstance(self.actor_optimizer, KFACOptimizer):
             self.actor_optimizer.reset_momentum()
         policy_stats = self._update_policy(data)
+        if self.lr_target_kl is not None:
+            self._adapt_lr_factor(policy_stats["kl"])
 
         self._n_updates += 1
         self.logger.record("train/value_loss", float(np.mean(value_losses)) if value_losses else float("nan"))
@@ -599,7 +612,17 @@ class TRPOReplay(OnPolicyAlgorithm):
         self.logger.record("train/learning_rate", learning_rate)
         self.logger.record("train/vf_learning_rate", vf_learning_rate)
         self.logger.record("train/kl_radius", self.kl_radius_schedule(progress))
+        if self.lr_target_kl is not None:
+            self.logger.record("train/lr_factor", self.lr_factor)
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+
+    def _adapt_lr_factor(self, kl: float) -> None:
+        """The step size's factor for the next iteration from this iteration's KL (see ``lr_target_kl``)."""
+        assert self.lr_target_kl is not None
+        if kl > 2.0 * self.lr_target_kl:
+            self.lr_factor = max(self.lr_factor / 1.5, 0.01)
+        elif kl < self.lr_target_kl / 2.0:
+            self.lr_factor = min(self.lr_factor * 1.5, 100.0)
 
     def _compute_targets(self, reuse_log_prob: bool = False) -> None:
         """
@@ -947,6 +970,7 @@ def _check_positive_rate(name: str, value: float | Schedule) -> None:
 def _check_hyperparameters(
     *,
     learning_rate: float | Schedule,
+    lr_target_kl: float | None,
     vf_learning_rate: float | Schedule,
     n_steps: int,
     replay_segments: int,
@@ -973,6 +997,10 @@ def _check_hyperparameters(
     """Clear errors for bad hyper-parameters, before anything is built."""
     _check_positive_rate("learning_rate", learning_rate)
     _check_positive_rate("vf_learning_rate", vf_learning_rate)
+    if lr_target_kl is not None and not (
+        isinstance(lr_target_kl, numbers.Real) and not isinstance(lr_target_kl, bool) and lr_target_kl > 0
+    ):
+        raise ValueError(f"lr_target_kl must be None or > 0, got {lr_target_kl!r}")
     integers: tuple[tuple[str, int, int], ...] = (
         ("n_steps", n_steps, 1),
         ("replay_segments", replay_segments, 1),

@@ -307,6 +307,33 @@ def test_vtrace_log_probs_are_computed_once_per_iteration_unless_the_critic_fit_
     assert len(calls) == 2
 
 
+def test_lr_target_kl_adapts_the_step_size_between_iterations(tmp_path):
+    model = TRPOReplay("MlpPolicy", "Pendulum-v1", seed=0, lr_target_kl=0.01, **SMALL)
+    for kl, factor in [(0.05, 1 / 1.5), (0.019, 1 / 1.5), (0.001, 1.0), (0.0049, 1.5), (0.01, 1.5)]:
+        model._adapt_lr_factor(kl)
+        assert model.lr_factor == pytest.approx(factor)
+    for _ in range(20):
+        model._adapt_lr_factor(1.0)
+    assert model.lr_factor == pytest.approx(0.01)
+    for _ in range(30):
+        model._adapt_lr_factor(0.0)
+    assert model.lr_factor == pytest.approx(100.0)
+
+    # in training: the KL per iteration stays far below a target of 1 nat, so the factor grows by 1.5 per
+    # iteration and the step size of each iteration is learning_rate times the factor it starts with
+    model = TRPOReplay("MlpPolicy", "Pendulum-v1", seed=0, learning_rate=1e-3, lr_target_kl=1.0, **SMALL)
+    model.learn(64 * 3)
+    assert model.lr_factor == pytest.approx(1.5**3)
+    assert model.logger.name_to_value["train/lr_factor"] == pytest.approx(1.5**3)
+    assert model.logger.name_to_value["train/learning_rate"] == pytest.approx(1e-3 * 1.5**2)
+    assert model.actor_optimizer.param_groups[0]["lr"] == pytest.approx(1e-3 * 1.5**2)
+    model.save(tmp_path / "model.zip")
+    assert TRPOReplay.load(tmp_path / "model.zip").lr_factor == pytest.approx(1.5**3)
+    # off (the paper's): the factor stays 1 and is not logged
+    model = TRPOReplay("MlpPolicy", "Pendulum-v1", seed=0, **SMALL).learn(64 * 3)
+    assert model.lr_factor == 1.0 and "train/lr_factor" not in model.logger.name_to_value
+
+
 def test_the_defaults_are_the_paper_with_the_corrections(tmp_path):
     paper = TRPOReplay("MlpPolicy", "Pendulum-v1", **PAPER_KWARGS)
     default = TRPOReplay("MlpPolicy", "Pendulum-v1")

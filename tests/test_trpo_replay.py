@@ -313,6 +313,8 @@ def test_non_finite_env_output_stops_training_with_step_and_env_index(what):
         (dict(clip_range="lin_0.2"), TypeError, "clip_range must be a number or a schedule"),
         (dict(vf_learning_rate="1e-3"), TypeError, "vf_learning_rate must be a number or a schedule"),
         (dict(kl_radius="lin_0.1"), TypeError, "kl_radius must be a number or a schedule"),
+        (dict(lr_target_kl=0.0), ValueError, "lr_target_kl must be None or > 0"),
+        (dict(lr_target_kl="0.01"), ValueError, "lr_target_kl must be None or > 0"),
         (dict(kl_radius=lambda _: -0.1), ValueError, "kl_radius must be >= 0"),
         (dict(vtrace_c_bar=0.0), ValueError, "vtrace_c_bar"),
         (dict(min_segment_ess=1.5), ValueError, "min_segment_ess"),
