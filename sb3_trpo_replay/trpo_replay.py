@@ -959,10 +959,15 @@ def _check_spaces(observation_space: spaces.Space, action_space: spaces.Space) -
             )
 
 
-def _check_positive_rate(name: str, value: float | Schedule) -> None:
+def _initial_value(name: str, value: float | Schedule) -> float:
+    """The value at the start of training of a number or a schedule; a clear error for anything else."""
     if not (callable(value) or isinstance(value, numbers.Real)) or isinstance(value, bool):
         raise TypeError(f"{name} must be a number or a schedule (a function of the remaining progress), got {value!r}")
-    initial = value(1.0) if callable(value) else value
+    return value(1.0) if callable(value) else value
+
+
+def _check_positive_rate(name: str, value: float | Schedule) -> None:
+    initial = _initial_value(name, value)
     if not initial > 0:
         raise ValueError(f"{name} must be > 0, got {initial}")
 
@@ -1015,12 +1020,7 @@ def _check_hyperparameters(
     for name, fraction in ranges:
         if not 0.0 <= fraction <= 1.0:
             raise ValueError(f"{name} must be in [0, 1], got {fraction}")
-    if not (callable(kl_radius) or isinstance(kl_radius, numbers.Real)) or isinstance(kl_radius, bool):
-        raise TypeError(f"kl_radius must be a number or a schedule (a function of the remaining progress), got {kl_radius!r}")
-    for name, fraction in (
-        ("kl_radius", kl_radius(1.0) if callable(kl_radius) else kl_radius),
-        ("barrier_coef", barrier_coef),
-    ):
+    for name, fraction in (("kl_radius", _initial_value("kl_radius", kl_radius)), ("barrier_coef", barrier_coef)):
         if not fraction >= 0:
             raise ValueError(f"{name} must be >= 0, got {fraction}")
     if preconditioner not in PRECONDITIONERS:
