@@ -330,6 +330,36 @@ variants:
       scale_rewards: true
       kfac_kwargs: {kl_clip: 0.03}
       policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
+    # The std, not the trust region, is what binds the chosen set (larger steps collapse it): an entropy term
+    # alone (ent01) and with twice the step size (lr2_ent01). mr_lr25: the momentum reset with 2.5x the step size,
+    # since with Baselines' convention a reset shrinks a steady direction's move over 10 steps to ~41%, so _mr
+    # alone also took smaller steps.
+    geppo_logstd_rs_vt_kl3_sistd_ent01:
+      base: paper
+      ent_coef: 0.01
+      importance_weighting: clip
+      advantage_estimator: vtrace
+      scale_rewards: true
+      kfac_kwargs: {kl_clip: 0.03}
+      policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
+    geppo_logstd_rs_vt_kl3_sistd_lr2_ent01:
+      base: paper
+      learning_rate: 0.02
+      ent_coef: 0.01
+      importance_weighting: clip
+      advantage_estimator: vtrace
+      scale_rewards: true
+      kfac_kwargs: {kl_clip: 0.03}
+      policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
+    geppo_logstd_rs_vt_kl3_sistd_mr_lr25:
+      base: paper
+      learning_rate: 0.025
+      reset_momentum: true
+      importance_weighting: clip
+      advantage_estimator: vtrace
+      scale_rewards: true
+      kfac_kwargs: {kl_clip: 0.03}
+      policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
     # the ablation of geppo_logstd_rs_vt_kl3_sistd (the 1M leader; see `ablation11_geppo`)
     geppo_logstd_rs_kl3_sistd:  # without V-trace
       base: paper
@@ -471,6 +501,9 @@ suites:
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_n500
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_n500_rs1
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_akl2
+      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_ent01
+      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_lr2_ent01
+      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_mr_lr25
     reference: trpo_replay-paper
 
   ablation11_geppo:

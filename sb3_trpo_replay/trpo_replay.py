@@ -149,6 +149,8 @@ class TRPOReplay(OnPolicyAlgorithm):
         ``norm_reward`` rule, without clipping); the raw rewards stay in the buffer and the current scale is
         applied at every reuse (the paper's: ``False``)
     :param normalize_advantage: Whether to normalise the advantages over the whole buffer
+    :param ent_coef: Entropy coefficient of the policy loss, as in PPO: the loss gains ``-ent_coef * H``, ``H``
+        the current policy's mean entropy over the stored states (the paper's: 0, no entropy term)
     :param preconditioner: ``"kfac"`` (the paper's) or ``"adam"`` (ablation)
     :param kfac_kwargs: K-FAC settings: ``damping`` (1e-2), ``stat_decay`` (0.99), ``kl_clip`` (0.03 here; the
         paper's and ACKTR's 0.01), ``momentum`` (0.9), ``update_freq`` (2: eigen-decomposition every 2 steps)
@@ -203,6 +205,7 @@ class TRPOReplay(OnPolicyAlgorithm):
         reset_momentum: bool = False,
         scale_rewards: bool = True,
         normalize_advantage: bool = True,
+        ent_coef: float = 0.0,
         preconditioner: str = "kfac",
         kfac_kwargs: dict[str, Any] | None = None,
         rollout_buffer_class: type[MultiPolicyRolloutBuffer] | None = None,
@@ -237,6 +240,7 @@ class TRPOReplay(OnPolicyAlgorithm):
             vtrace_c_bar=vtrace_c_bar,
             min_segment_ess=min_segment_ess,
             reset_momentum=reset_momentum,
+            ent_coef=ent_coef,
             preconditioner=preconditioner,
             kfac_kwargs=kfac_kwargs,
             rollout_buffer_class=rollout_buffer_class,
@@ -248,7 +252,7 @@ class TRPOReplay(OnPolicyAlgorithm):
             n_steps=n_steps,
             gamma=gamma,
             gae_lambda=gae_lambda,
-            ent_coef=0.0,
+            ent_coef=ent_coef,
             vf_coef=0.0,
             max_grad_norm=0.0,
             use_sde=False,
@@ -719,7 +723,7 @@ class TRPOReplay(OnPolicyAlgorithm):
         clip_centre = th.exp(old_log_prob - data.old_log_prob)
 
         kfac = self.actor_optimizer if isinstance(self.actor_optimizer, KFACOptimizer) else None
-        policy_losses, barrier_active, step_scales, fallbacks = [], [], [], 0
+        policy_losses, entropy_losses, barrier_active, step_scales, fallbacks = [], [], [], [], 0
         for _ in range(self.n_policy_updates):
             self.actor_optimizer.zero_grad()
             if kfac is not None:
@@ -742,6 +746,13 @@ class TRPOReplay(OnPolicyAlgorithm):
             params = self.policy.distribution_params(distribution)
             kl, excess = self._trust_region_excess(params, old_distribution, kl_mask, behaviour, data.segment_ages)
             loss = policy_loss + self.barrier_coef * excess
+            # (with ent_coef 0, for the log only, as PPO's train/entropy_loss)
+            with th.set_grad_enabled(self.ent_coef != 0):
+                entropy = distribution.entropy()
+                assert entropy is not None  # every distribution of TRPOReplay's policies has one
+                entropy_loss = -entropy.mean()
+            if self.ent_coef != 0:
+                loss = loss + self.ent_coef * entropy_loss
             if not th.isfinite(loss):
                 raise RuntimeError(
                     f"Non-finite policy loss (policy term {policy_loss.item()}, KL {kl.item()}); the policy was not "
@@ -750,6 +761,7 @@ class TRPOReplay(OnPolicyAlgorithm):
             loss.backward()
             self.actor_optimizer.step()
             policy_losses.append(policy_loss.item())
+            entropy_losses.append(entropy_loss.item())
             barrier_active.append(float(excess.item() > 0))
             if kfac is not None:
                 step_scales.append(kfac.last_step_scale)
@@ -766,6 +778,7 @@ class TRPOReplay(OnPolicyAlgorithm):
                 replay_stats["train/clip_range"] = clip_range
         stats = {
             "policy_loss": float(np.mean(policy_losses)),
+            "entropy_loss": float(np.mean(entropy_losses)),
             "kl": final_kl,
             "barrier_active": float(np.mean(barrier_active)),
         }
@@ -995,6 +1008,7 @@ def _check_hyperparameters(
     vtrace_c_bar: float,
     min_segment_ess: float,
     reset_momentum: bool,
+    ent_coef: float,
     preconditioner: str,
     kfac_kwargs: dict[str, Any] | None,
     rollout_buffer_class: type | None,
@@ -1023,6 +1037,8 @@ def _check_hyperparameters(
     for name, fraction in (("kl_radius", _initial_value("kl_radius", kl_radius)), ("barrier_coef", barrier_coef)):
         if not fraction >= 0:
             raise ValueError(f"{name} must be >= 0, got {fraction}")
+    if isinstance(ent_coef, bool) or not isinstance(ent_coef, numbers.Real) or not math.isfinite(ent_coef):
+        raise ValueError(f"ent_coef must be a finite number, got {ent_coef!r}")
     if preconditioner not in PRECONDITIONERS:
         raise ValueError(f"Unknown preconditioner {preconditioner!r}; choose one of {PRECONDITIONERS}")
     if barrier_kl_states not in BARRIER_KL_STATES:

@@ -334,6 +334,36 @@ def test_lr_target_kl_adapts_the_step_size_between_iterations(tmp_path):
     assert model.lr_factor == 1.0 and "train/lr_factor" not in model.logger.name_to_value
 
 
+def test_ent_coef_adds_minus_ent_coef_times_the_entropy_to_the_policy_loss(monkeypatch, tmp_path):
+    # Reference: with a state-independent log-std the entropy is sum_i log std_i + const in every state, so the
+    # term -ent_coef * H moves the gradient of the log-std by -ent_coef in each dimension and nothing else.
+    grads, stats = {}, {}
+    for coef in (0.0, 0.5):
+        model, data = trained(n_policy_updates=1)  # the same model and buffer twice
+        model.ent_coef = coef
+        log_std = model.policy.std_net.raw_std.detach().clone()
+        recorded = []
+        step = model.actor_optimizer.step
+
+        def recording_step(step=step, recorded=recorded, model=model):
+            recorded.append({name: p.grad.clone() for name, p in model.policy.named_parameters() if p.grad is not None})
+            step()
+
+        monkeypatch.setattr(model.actor_optimizer, "step", recording_step)
+        th.manual_seed(1)  # the same sampled actions of the Fisher pass
+        stats[coef] = model._update_policy(data)
+        (grads[coef],) = recorded
+    assert grads[0.0].keys() == grads[0.5].keys() and "std_net.raw_std" in grads[0.0]
+    for name, grad in grads[0.5].items():
+        expected = th.full_like(grad, -0.5) if name == "std_net.raw_std" else th.zeros_like(grad)
+        np.testing.assert_allclose((grad - grads[0.0][name]).numpy(), expected.numpy(), atol=1e-5, err_msg=name)
+    # train/entropy_loss is minus the mean entropy (logged with ent_coef 0 too, as PPO's)
+    entropy = float((log_std + 0.5 * math.log(2 * math.pi * math.e)).sum())
+    assert stats[0.0]["entropy_loss"] == stats[0.5]["entropy_loss"] == pytest.approx(-entropy, rel=1e-5)
+    model.save(tmp_path / "model")
+    assert TRPOReplay.load(tmp_path / "model").ent_coef == 0.5
+
+
 def test_the_defaults_are_the_paper_with_the_corrections(tmp_path):
     paper = TRPOReplay("MlpPolicy", "Pendulum-v1", **PAPER_KWARGS)
     default = TRPOReplay("MlpPolicy", "Pendulum-v1")

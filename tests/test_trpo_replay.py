@@ -315,6 +315,8 @@ def test_non_finite_env_output_stops_training_with_step_and_env_index(what):
         (dict(kl_radius="lin_0.1"), TypeError, "kl_radius must be a number or a schedule"),
         (dict(lr_target_kl=0.0), ValueError, "lr_target_kl must be None or > 0"),
         (dict(lr_target_kl="0.01"), ValueError, "lr_target_kl must be None or > 0"),
+        (dict(ent_coef=float("nan")), ValueError, "ent_coef must be a finite number"),
+        (dict(ent_coef="0.01"), ValueError, "ent_coef must be a finite number"),
         (dict(kl_radius=lambda _: -0.1), ValueError, "kl_radius must be >= 0"),
         (dict(vtrace_c_bar=0.0), ValueError, "vtrace_c_bar"),
         (dict(min_segment_ess=1.5), ValueError, "min_segment_ess"),
