@@ -351,6 +351,15 @@ variants:
       scale_rewards: true
       kfac_kwargs: {kl_clip: 0.03}
       policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false}
+    # std05: a lower initial std (0.5 for 1.0): the chosen set's std decays slowly (HalfCheetah-v5 0.95 at 50k
+    # steps, 0.6 at 300k, 0.26 at 1M in `core`) while RL-Zoo's PPO starts at 0.135 (log_std_init -2)
+    geppo_logstd_rs_vt_kl3_sistd_std05:
+      base: paper
+      importance_weighting: clip
+      advantage_estimator: vtrace
+      scale_rewards: true
+      kfac_kwargs: {kl_clip: 0.03}
+      policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false, std_init: 0.5}
     geppo_logstd_rs_vt_kl3_sistd_mr_lr25:
       base: paper
       learning_rate: 0.025
@@ -503,6 +512,7 @@ suites:
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_akl2
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_ent01
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_lr2_ent01
+      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_mr_lr25
     reference: trpo_replay-paper
 
