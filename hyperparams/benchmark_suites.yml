@@ -470,6 +470,12 @@ suites:
     n_timesteps: !!float 3e5
     seeds: [101, 102]
     envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5]
+    # Only what was run (or is queued): planned variants that never ran are not listed. Dropped unrun when GePPO's
+    # clipping won at 1M: trunc, trunc_logstd, trunc_logstd_rs, trunc_logstd_rs_vt_mr, trunc_logstd_rs_kl3_sistd
+    # and the truncated-weights set with mr, rs1, lin, minstd05, beh, lr3_kl10, rs5, 2envs, lr2, vf30,
+    # geppo_logstd_rs_vt; n500_rs1 once n500 lost (0.65). Inert at 300k steps (the same computation as the chosen
+    # set's runs, see docs/trpo_replay.md): the chosen set with minstd05, left out (its std never falls below 0.46
+    # there), and with beh, kept with its one run (Hopper-v5 seed 101 logs the same values at every iteration).
     algos:
       - trpo_replay-trunc_logstd_rs_vt
       - trpo_replay-trunc_logstd_rs_vt_kl3
@@ -480,24 +486,7 @@ suites:
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd
       - trpo_replay-trunc_logstd_rs_vt_kl3_sistd_lin
       - trpo_replay-logstd_rs_vt_kl3_sistd
-      - trpo_replay-trunc_logstd_rs_kl3_sistd
-      - trpo_replay-trunc_logstd_rs_vt_kl3_sistd_mr
-      - trpo_replay-trunc_logstd_rs_vt_kl3_rs1
       - trpo_replay-geppo_logstd_rs_vt_kl3
-      - trpo_replay-trunc_logstd_rs_vt_kl3_lin
-      - trpo_replay-trunc_logstd_rs_vt_kl3_minstd05
-      - trpo_replay-trunc_logstd_rs_vt_kl3_mr
-      - trpo_replay-trunc_logstd_rs_vt_kl3_beh
-      - trpo_replay-trunc_logstd_rs_vt_lr3_kl10
-      - trpo_replay-trunc_logstd_rs_vt_kl3_rs5
-      - trpo_replay-geppo_logstd_rs_vt
-      - trpo_replay-trunc
-      - trpo_replay-trunc_logstd_rs
-      - trpo_replay-trunc_logstd
-      - trpo_replay-trunc_logstd_rs_vt_mr
-      - trpo_replay-trunc_logstd_rs_vt_kl3_sistd_vf30
-      - trpo_replay-trunc_logstd_rs_vt_kl3_sistd_2envs
-      - trpo_replay-trunc_logstd_rs_vt_kl3_sistd_lr2
       - trpo_replay-ratio_logstd_rs_vt_kl3_sistd
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_ess90
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_lr2
@@ -505,10 +494,8 @@ suites:
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_clip4
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_mr
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_beh
-      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_minstd05
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_2envs
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_n500
-      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_n500_rs1
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_akl2
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_ent01
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_lr2_ent01
