@@ -538,6 +538,9 @@ suites:
       # third: level with the two in the screen's mean (1.00 against 1.01 and 0.97), and its step size decays
       # over the whole budget, so 300k steps say little about it at 1M (added after the sweep of the two began)
       - trpo_replay-trunc_logstd_rs_vt_kl3_sistd_lin
+      # the first screened lever above the chosen set (mean ratio 1.07): a third of the critic's minibatch steps,
+      # also 0.3x the critic's cost per iteration (issue 13)
+      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_vf30
     reference: trpo_replay-trunc_logstd_rs_vt_kl3_sistd
 
   pixels:
