@@ -541,6 +541,8 @@ suites:
       # the first screened lever above the chosen set (mean ratio 1.07): a third of the critic's minibatch steps,
       # also 0.3x the critic's cost per iteration (issue 13)
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_vf30
+      # the best screened lever (1.31, ahead on all three tasks): the initial std 0.5 instead of 1.0
+      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05
     reference: trpo_replay-trunc_logstd_rs_vt_kl3_sistd
 
   pixels:
