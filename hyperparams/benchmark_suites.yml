@@ -360,6 +360,17 @@ variants:
       scale_rewards: true
       kfac_kwargs: {kl_clip: 0.03}
       policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false, std_init: 0.5}
+    # std05 with the lower floor 0.05: at 1M steps (tuning1m, Hopper-v5 seed 101) std05's std sits at the 0.2
+    # floor from 700k steps while its raw log-std drifts to -1.9..-2.3 (the floor is -1.61): the policy asks for
+    # a std near 0.1-0.15 (RL-Zoo's PPO uses 0.135). At 300k steps the floor does not bind (the same computation
+    # as std05), so this is a 1M-step candidate only.
+    geppo_logstd_rs_vt_kl3_sistd_std05_minstd05:
+      base: paper
+      importance_weighting: clip
+      advantage_estimator: vtrace
+      scale_rewards: true
+      kfac_kwargs: {kl_clip: 0.03}
+      policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false, std_init: 0.5, min_std: 0.05}
     geppo_logstd_rs_vt_kl3_sistd_mr_lr25:
       base: paper
       learning_rate: 0.025
@@ -543,6 +554,8 @@ suites:
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_vf30
       # the best screened lever (1.31, ahead on all three tasks): the initial std 0.5 instead of 1.0
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05
+      # its floor binds at 1M (see the variant): the same with min_std 0.05
+      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_minstd05
     reference: trpo_replay-trunc_logstd_rs_vt_kl3_sistd
 
   pixels:
