@@ -972,9 +972,14 @@ def _check_spaces(observation_space: spaces.Space, action_space: spaces.Space) -
             )
 
 
+def _is_number(value: Any) -> bool:
+    """A real number (``bool`` is not one here)."""
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
+
+
 def _initial_value(name: str, value: float | Schedule) -> float:
     """The value at the start of training of a number or a schedule; a clear error for anything else."""
-    if not (callable(value) or isinstance(value, numbers.Real)) or isinstance(value, bool):
+    if not (callable(value) or _is_number(value)):
         raise TypeError(f"{name} must be a number or a schedule (a function of the remaining progress), got {value!r}")
     return value(1.0) if callable(value) else value
 
@@ -1016,9 +1021,7 @@ def _check_hyperparameters(
     """Clear errors for bad hyper-parameters, before anything is built."""
     _check_positive_rate("learning_rate", learning_rate)
     _check_positive_rate("vf_learning_rate", vf_learning_rate)
-    if lr_target_kl is not None and not (
-        isinstance(lr_target_kl, numbers.Real) and not isinstance(lr_target_kl, bool) and lr_target_kl > 0
-    ):
+    if lr_target_kl is not None and not (_is_number(lr_target_kl) and lr_target_kl > 0):
         raise ValueError(f"lr_target_kl must be None or > 0, got {lr_target_kl!r}")
     integers: tuple[tuple[str, int, int], ...] = (
         ("n_steps", n_steps, 1),
@@ -1037,7 +1040,7 @@ def _check_hyperparameters(
     for name, fraction in (("kl_radius", _initial_value("kl_radius", kl_radius)), ("barrier_coef", barrier_coef)):
         if not fraction >= 0:
             raise ValueError(f"{name} must be >= 0, got {fraction}")
-    if isinstance(ent_coef, bool) or not isinstance(ent_coef, numbers.Real) or not math.isfinite(ent_coef):
+    if not (_is_number(ent_coef) and math.isfinite(ent_coef)):
         raise ValueError(f"ent_coef must be a finite number, got {ent_coef!r}")
     if preconditioner not in PRECONDITIONERS:
         raise ValueError(f"Unknown preconditioner {preconditioner!r}; choose one of {PRECONDITIONERS}")
