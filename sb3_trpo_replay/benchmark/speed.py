@@ -53,12 +53,14 @@ class SpeedCase:
     n_cpus: int = 1
 
 
-#: The cases of a default run: TRPOReplay as configured (1 env), with 2 envs of half the steps (the same 1000 steps
+#: The cases of a default run: TRPOReplay as configured (1 env), with 30 critic steps instead of 100 (the tuning
+#: suites' ``_vf30`` lever), with 2 envs of half the steps (the same 1000 steps
 #: per segment) in one process and in two, the zoo's tuned PPO and TRPO, SB3's defaults, and the raw env
 DEFAULT_CASES: dict[str, SpeedCase] = {
     case.label: case
     for case in (
         SpeedCase(ALGO_NAME, ALGO_NAME),
+        SpeedCase(f"{ALGO_NAME}-vf30", ALGO_NAME, {"n_vf_updates": 30}),
         SpeedCase(f"{ALGO_NAME}-2envs", ALGO_NAME, {"n_envs": 2, "n_steps": 500}),
         SpeedCase(f"{ALGO_NAME}-2envs-subproc", ALGO_NAME, {"n_envs": 2, "n_steps": 500}, vec_env="subproc", n_cpus=2),
         SpeedCase("trpo", "trpo"),
@@ -303,7 +305,8 @@ def write_speed_report(data: dict[str, Any], path: Path) -> None:
         f"stable-baselines3 {versions.get('stable-baselines3')}, sb3-contrib {versions.get('sb3-contrib')}, "
         f"rl_zoo3 {versions.get('rl_zoo3')}, torch {versions.get('torch')}",
         "",
-        "Cases: `trpo_replay` is `hyperparams/trpo_replay.yml`'s entry (1 env); `-2envs` the same with `n_envs: 2, "
+        "Cases: `trpo_replay` is `hyperparams/trpo_replay.yml`'s entry (1 env); `-vf30` the same with "
+        "`n_vf_updates: 30` (the tuning suites' `_vf30`); `-2envs` the same with `n_envs: 2, "
         "n_steps: 500` (1000 steps per segment, as with 1 env), `-subproc` with `SubprocVecEnv`; `trpo` and `ppo` "
         "are RL-Zoo's tuned entries (TRPO: 2 envs and VecNormalize); `-sb3-defaults` are `ALGO('MlpPolicy', env)`; "
         f"`{RAW_ENV}` is the task alone (`gym.make`, random actions), the ceiling.",
