@@ -360,6 +360,16 @@ variants:
       scale_rewards: true
       kfac_kwargs: {kl_clip: 0.03}
       policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false, std_init: 0.5}
+    # std05 and vf30 together: the two levers that beat the chosen set in the screen (1.31 and 1.07); vf30 is also
+    # 0.3x the critic's cost per iteration (issue 13)
+    geppo_logstd_rs_vt_kl3_sistd_std05_vf30:
+      base: paper
+      n_vf_updates: 30
+      importance_weighting: clip
+      advantage_estimator: vtrace
+      scale_rewards: true
+      kfac_kwargs: {kl_clip: 0.03}
+      policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false, std_init: 0.5}
     # std05 with the lower floor 0.05: at 1M steps (tuning1m, Hopper-v5 seed 101) std05's std sits at the 0.2
     # floor from 700k steps while its raw log-std drifts to -1.9..-2.3 (the floor is -1.61): the policy asks for
     # a std near 0.1-0.15 (RL-Zoo's PPO uses 0.135). At 300k steps the floor does not bind (the same computation
@@ -512,6 +522,7 @@ suites:
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_lr2_ent01
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_mr_lr25
+      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30
     reference: trpo_replay-paper
 
   ablation11_geppo:
@@ -556,6 +567,8 @@ suites:
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05
       # its floor binds at 1M (see the variant): the same with min_std 0.05
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_minstd05
+      # the two together (added after their 1M runs began)
+      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30
     reference: trpo_replay-trunc_logstd_rs_vt_kl3_sistd
 
   pixels:
