@@ -35,8 +35,9 @@ class BoundedStdGaussianDistribution(DiagGaussianDistribution):
       reaches ``min_std`` stays there.
     - ``"log_clamp"``: ``raw`` is the log-std, clamped to ``[log min_std, log max_std]`` with a straight-through
       gradient (``log std = raw + (clamp(raw) - raw).detach()``): the value is bounded, and
-      ``d log(std) / d raw = 1`` everywhere, so the Fisher of ``raw`` never vanishes and a std at a bound
-      comes back as soon as the policy gradient says so.
+      ``d log(std) / d raw = 1`` everywhere, so the Fisher of ``raw`` never vanishes. While the gradient keeps
+      pushing past a bound, ``raw`` drifts beyond it (the std stays at the bound); once the gradient turns,
+      ``raw`` has that drift to climb back before the std moves.
 
     :param action_dim: Dimension of the action space
     :param min_std: Lower bound of each std element (paper: MIN_COV_EL)
