@@ -370,6 +370,10 @@ variants:
       scale_rewards: true
       kfac_kwargs: {kl_clip: 0.03}
       policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false, std_init: 0.5}
+    # the candidate of `tuning1m` without replay (1 segment), for the `replay` suite
+    geppo_logstd_rs_vt_kl3_sistd_std05_vf30_rs1:
+      base: geppo_logstd_rs_vt_kl3_sistd_std05_vf30
+      replay_segments: 1
     # std05 with the lower floor 0.05: at 1M steps (tuning1m, Hopper-v5 seed 101) std05's std sits at the 0.2
     # floor from 700k steps while its raw log-std drifts to -1.9..-2.3 (the floor is -1.61): the policy asks for
     # a std near 0.1-0.15 (RL-Zoo's PPO uses 0.135). At 300k steps the floor does not bind (the same computation
@@ -451,8 +455,9 @@ suites:
     envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5]
     # trpo_replay is the constructor's defaults (hyperparams/trpo_replay.yml): the set chosen in `tuning1m`
     # (issue 11), so its runs are copies of those first made as trpo_replay-geppo_logstd_rs_vt_kl3_sistd;
-    # trpo_replay-paper the paper's exact recipe
-    algos: [trpo_replay, trpo_replay-paper, ppo, trpo]
+    # trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30 the candidate that `tuning1m` chose since (on the evaluation seeds before it may
+    # become the defaults); trpo_replay-paper the paper's exact recipe
+    algos: [trpo_replay, trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30, trpo_replay-paper, ppo, trpo]
     reference: trpo_replay
 
   replay:
@@ -467,6 +472,9 @@ suites:
       - trpo_replay-rs1
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_rs1
+      # the candidate that `tuning1m` chose since (its 3 segments are core's runs of it)
+      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30
+      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30_rs1
     reference: trpo_replay-geppo_logstd_rs_vt_kl3_sistd
 
   ddpg:

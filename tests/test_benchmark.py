@@ -98,14 +98,14 @@ def write_suites_file(path: Path, suites: dict[str, Any], variants: dict[str, An
 def test_suite_file_defines_the_suites_of_the_issue():
     core = load_suite("core")
     assert core.n_timesteps == 1_000_000
-    chosen = "trpo_replay-geppo_logstd_rs_vt_kl3_sistd"
-    assert core.labels == ["trpo_replay", "trpo_replay-paper", "ppo", "trpo"]
+    chosen, candidate = "trpo_replay-geppo_logstd_rs_vt_kl3_sistd", "trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30"
+    assert core.labels == ["trpo_replay", candidate, "trpo_replay-paper", "ppo", "trpo"]
     assert {run.env_id for run in core.runs} == {"Hopper-v5", "Walker2d-v5", "HalfCheetah-v5"}
     # the evaluation seeds 0-4 (issue 11)
-    assert {run.seed for run in core.runs} == {0, 1, 2, 3, 4} and len(core.runs) == 4 * 3 * 5
+    assert {run.seed for run in core.runs} == {0, 1, 2, 3, 4} and len(core.runs) == 5 * 3 * 5
 
     replay = load_suite("replay")
-    assert replay.labels == ["trpo_replay-rs3", "trpo_replay-rs1", chosen, f"{chosen}_rs1"]
+    assert replay.labels == ["trpo_replay-rs3", "trpo_replay-rs1", chosen, f"{chosen}_rs1", candidate, f"{candidate}_rs1"]
     assert {run.overrides.get("replay_segments", 3) for run in replay.runs} == {1, 3}
     assert {run.env_id for run in replay.runs} == {"Hopper-v5", "Walker2d-v5"}
 
@@ -415,6 +415,13 @@ def test_the_paper_variant_and_the_defaults_have_their_own_training_keys():
         defaults, paper = by_label["trpo_replay", env_id, 0], by_label["trpo_replay-paper", env_id, 0]
         assert defaults.training_key() == by_label[chosen, env_id, 0].training_key() != paper.training_key()
         assert paper.training_key() == by_label["trpo_replay-rs3", env_id, 0].training_key()
+        # the candidate is one computation in both suites, and not the defaults'
+        keys = {
+            run.training_key()
+            for run in [*core.runs, *replay.runs]
+            if (run.label, run.env_id, run.seed) == ("trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30", env_id, 0)
+        }
+        assert len(keys) == 1 and defaults.training_key() not in keys
     # ... a value that differs from the paper's, spelled or not, is another computation
     paper = by_label["trpo_replay-paper", "Hopper-v5", 0]
     changed = dataclasses.replace(paper, overrides={**paper.overrides, "kfac_kwargs": {"kl_clip": 0.03}})
@@ -521,11 +528,11 @@ def test_a_sweep_of_several_suites_goes_seed_by_seed(tmp_path, capsys):
     assert main([*argv, "--seeds", "1", "2"]) == 0
     lines = capsys.readouterr().out.splitlines()
     seeds = [int(line.split("seed_")[1][0]) for line in lines[:-1]]
-    assert len(seeds) == 2 * (12 + 8) and seeds == sorted(seeds)
+    assert len(seeds) == 2 * (15 + 12) and seeds == sorted(seeds)
     assert {line.split()[1].split("/")[0] for line in lines[:-1]} == {"core", "replay"}
-    # per seed, copies of a twin: replay's rs3 (= core's trpo_replay-paper) and replay's chosen set (= core's
-    # trpo_replay, the defaults)
-    assert lines[-1] == f"40 runs, 0 done, 8 to copy, 32 to run, in {tmp_path}"
+    # per seed, copies of a twin: replay's rs3 (= core's trpo_replay-paper), replay's chosen set (= core's
+    # trpo_replay, the defaults) and replay's candidate (= core's run of it)
+    assert lines[-1] == f"54 runs, 0 done, 12 to copy, 42 to run, in {tmp_path}"
 
 
 def test_a_run_in_progress_in_another_sweep_is_left_alone(tmp_path):
@@ -624,7 +631,7 @@ def test_cli_errors(tmp_path, capsys):
     assert main(["benchmark", "run", "--suite", "nope"]) == 2
     assert main(["benchmark", "report", "--results", str(tmp_path)]) == 2
     assert main(["benchmark", "list", "--results", str(tmp_path)]) == 0
-    assert "core: 60 runs" in capsys.readouterr().out
+    assert "core: 75 runs" in capsys.readouterr().out
 
 
 # ---------------------------------------------------------------------------------------------
