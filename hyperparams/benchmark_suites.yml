@@ -455,8 +455,8 @@ suites:
     envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5]
     # trpo_replay is the constructor's defaults (hyperparams/trpo_replay.yml): the set chosen in `tuning1m`
     # (issue 11), so its runs are copies of those first made as trpo_replay-geppo_logstd_rs_vt_kl3_sistd;
-    # trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30 the candidate that `tuning1m` chose since (on the evaluation seeds before it may
-    # become the defaults); trpo_replay-paper the paper's exact recipe
+    # trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30 the candidate that `tuning1m` chose since (on the
+    # evaluation seeds before it may become the defaults); trpo_replay-paper the paper's exact recipe
     algos: [trpo_replay, trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30, trpo_replay-paper, ppo, trpo]
     reference: trpo_replay
 

@@ -54,8 +54,8 @@ class SpeedCase:
 
 
 #: The cases of a default run: TRPOReplay as configured (1 env), with 30 critic steps instead of 100 (the tuning
-#: suites' ``_vf30`` lever), with 2 envs of half the steps (the same 1000 steps
-#: per segment) in one process and in two, the zoo's tuned PPO and TRPO, SB3's defaults, and the raw env
+#: suites' ``_vf30`` lever), with 2 envs of half the steps (the same 1000 steps per segment) in one process and
+#: in two, the zoo's tuned PPO and TRPO, SB3's defaults, and the raw env
 DEFAULT_CASES: dict[str, SpeedCase] = {
     case.label: case
     for case in (
