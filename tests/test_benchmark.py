@@ -95,10 +95,14 @@ def write_suites_file(path: Path, suites: dict[str, Any], variants: dict[str, An
 # ---------------------------------------------------------------------------------------------
 
 
+#: The set `tuning1m` chose after the defaults' (issue 11), run on the evaluation seeds before it may become them
+CANDIDATE = "trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30"
+
+
 def test_suite_file_defines_the_suites_of_the_issue():
     core = load_suite("core")
     assert core.n_timesteps == 1_000_000
-    chosen, candidate = "trpo_replay-geppo_logstd_rs_vt_kl3_sistd", "trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30"
+    chosen, candidate = "trpo_replay-geppo_logstd_rs_vt_kl3_sistd", CANDIDATE
     assert core.labels == ["trpo_replay", candidate, "trpo_replay-paper", "ppo", "trpo"]
     assert {run.env_id for run in core.runs} == {"Hopper-v5", "Walker2d-v5", "HalfCheetah-v5"}
     # the evaluation seeds 0-4 (issue 11)
@@ -419,7 +423,7 @@ def test_the_paper_variant_and_the_defaults_have_their_own_training_keys():
         keys = {
             run.training_key()
             for run in [*core.runs, *replay.runs]
-            if (run.label, run.env_id, run.seed) == ("trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30", env_id, 0)
+            if (run.label, run.env_id, run.seed) == (CANDIDATE, env_id, 0)
         }
         assert len(keys) == 1 and defaults.training_key() not in keys
     # ... a value that differs from the paper's, spelled or not, is another computation
