@@ -39,11 +39,12 @@ variants:
       reset_momentum: false
       scale_rewards: false
       min_segment_ess: 0.0
+      n_vf_updates: 100
       kfac_kwargs: {kl_clip: 0.01, momentum: 0.9}
-      policy_kwargs: {min_std: 0.2, max_std: 5.0, std_parametrization: sigmoid, state_dependent_std: true}
+      policy_kwargs: {min_std: 0.2, max_std: 5.0, std_init: 1.0, std_parametrization: sigmoid, state_dependent_std: true}
     # Off-policy corrections of the replayed segments (issue 11), screened in the `tuning` suite, each a change
-    # of the paper's recipe. The one chosen at 1M steps, geppo_logstd_rs_vt_kl3_sistd, is now TRPOReplay's
-    # defaults (sb3_trpo_replay.CORRECTIONS). Each name lists its changes from the paper: trunc = truncated importance weights min(1, pi/mu) on the
+    # of the paper's recipe. The one chosen at 1M steps, geppo_logstd_rs_vt_kl3_sistd_std05_vf30 (`tuning1m`'s
+    # second stage), is now TRPOReplay's defaults (sb3_trpo_replay.CORRECTIONS). Each name lists its changes from the paper: trunc = truncated importance weights min(1, pi/mu) on the
     # score function, logstd = clamped log-std head (not absorbing at the floor), rs = reward scaling,
     # vt = V-trace targets and advantages, geppo = GePPO's clipped surrogate, mr = K-FAC momentum reset each
     # iteration, kl3 / kl10 = K-FAC kl_clip 0.03 / 0.1 (larger steps; the paper's is 0.01)
@@ -370,7 +371,7 @@ variants:
       scale_rewards: true
       kfac_kwargs: {kl_clip: 0.03}
       policy_kwargs: {std_parametrization: log_clamp, state_dependent_std: false, std_init: 0.5}
-    # the candidate of `tuning1m` without replay (1 segment), for the `replay` suite
+    # the chosen set without replay (1 segment), for the `replay` suite
     geppo_logstd_rs_vt_kl3_sistd_std05_vf30_rs1:
       base: geppo_logstd_rs_vt_kl3_sistd_std05_vf30
       replay_segments: 1
@@ -454,10 +455,9 @@ suites:
     seeds: [0, 1, 2, 3, 4]
     envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5]
     # trpo_replay is the constructor's defaults (hyperparams/trpo_replay.yml): the set chosen in `tuning1m`
-    # (issue 11), so its runs are copies of those first made as trpo_replay-geppo_logstd_rs_vt_kl3_sistd;
-    # trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30 the candidate that `tuning1m` chose since (on the
-    # evaluation seeds before it may become the defaults); trpo_replay-paper the paper's exact recipe
-    algos: [trpo_replay, trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30, trpo_replay-paper, ppo, trpo]
+    # (issue 11), geppo_logstd_rs_vt_kl3_sistd_std05_vf30; trpo_replay-geppo_logstd_rs_vt_kl3_sistd the set chosen
+    # before it (the defaults until std05 and vf30 joined), trpo_replay-paper the paper's exact recipe
+    algos: [trpo_replay, trpo_replay-geppo_logstd_rs_vt_kl3_sistd, trpo_replay-paper, ppo, trpo]
     reference: trpo_replay
 
   replay:
@@ -466,16 +466,16 @@ suites:
     seeds: [0, 1, 2, 3, 4]
     envs: [Hopper-v5, Walker2d-v5]
     # the paper's recipe (trpo_replay-rs3 is core's trpo_replay-paper), then the defaults, the set chosen in
-    # `tuning1m` (its 3 segments are core's trpo_replay runs)
+    # `tuning1m` (its 3 segments are core's trpo_replay runs), then the set chosen before it (its 3 segments are
+    # core's trpo_replay-geppo_logstd_rs_vt_kl3_sistd)
     algos:
       - trpo_replay-rs3
       - trpo_replay-rs1
-      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd
-      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_rs1
-      # the candidate that `tuning1m` chose since (its 3 segments are core's runs of it)
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30_rs1
-    reference: trpo_replay-geppo_logstd_rs_vt_kl3_sistd
+      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd
+      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_rs1
+    reference: trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30
 
   ddpg:
     description: TRPOReplay (the paper's recipe) against SB3 DDPG (RL-Zoo's tuned hyper-parameters) at a 300k-step budget

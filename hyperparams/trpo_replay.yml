@@ -13,9 +13,9 @@
 #   `learning_rate` may be a zoo schedule string (`lin_1e-2`); `vf_learning_rate` must be a number.
 #
 # The paper uses ONE set of hyperparameters for all tasks (its table). TRPOReplay's constructor defaults are that
-# set with six corrections chosen by the benchmarks (sb3_trpo_replay.CORRECTIONS; docs/trpo_replay.md): GePPO's
-# clipped surrogate on the replayed segments, V-trace targets and advantages, reward scaling, K-FAC kl_clip 0.03
-# and a clamped, state-independent log-std. The MuJoCo entries below are the defaults, every value written out so
+# set with eight corrections chosen by the benchmarks (sb3_trpo_replay.CORRECTIONS; docs/trpo_replay.md): GePPO's
+# clipped surrogate on the replayed segments, V-trace targets and advantages, reward scaling, K-FAC kl_clip 0.03,
+# 30 critic minibatch steps instead of 100, and a clamped, state-independent log-std starting at 0.5. The MuJoCo entries below are the defaults, every value written out so
 # that every run's config.yml records it. The paper's exact recipe is sb3_trpo_replay.PAPER_KWARGS, and the
 # `paper` variant of hyperparams/benchmark_suites.yml (`--algo trpo_replay-paper` in a benchmark suite).
 # Other K-FAC settings (kfac_kwargs) are left to the constructor's defaults, ACKTR's.
@@ -39,17 +39,18 @@ Ant-v5: &defaults
   gamma: 0.99
   gae_lambda: 0.97
   vf_learning_rate: !!float 1e-3   # VF_STEP_SIZE
-  n_vf_updates: 100                # N_ITER_VF_UPDATE
+  n_vf_updates: 30                 # N_ITER_VF_UPDATE (the paper: 100)
   vf_batch_size: 1000
-  # the corrections (the paper: none, gae, false, kl_clip 0.01)
+  # the corrections (the paper: none, gae, false, kl_clip 0.01; n_vf_updates above, std_init below)
   importance_weighting: clip       # GePPO's clipped surrogate around each segment's behaviour policy
   advantage_estimator: vtrace      # V-trace targets and advantages
   scale_rewards: true              # rewards / running std of the discounted return
   kfac_kwargs:
     kl_clip: 0.03
   # 64-64 tanh actor and critic, std bounded to [MIN_COV_EL, MAX_COV_EL], running observation normalisation;
-  # the std a clamped log-std, state-independent (the paper: sigmoid bound, an output of the actor)
-  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=nn.Tanh, min_std=0.2, max_std=5.0, std_parametrization='log_clamp', state_dependent_std=False, normalize_observations=True)"
+  # the std a clamped log-std, state-independent, starting at 0.5 (the paper: sigmoid bound, an output of the
+  # actor, starting at 1.0)
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=nn.Tanh, min_std=0.2, max_std=5.0, std_init=0.5, std_parametrization='log_clamp', state_dependent_std=False, normalize_observations=True)"
 
 HalfCheetah-v5:
   <<: *defaults

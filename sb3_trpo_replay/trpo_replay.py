@@ -62,21 +62,23 @@ PAPER_KWARGS: dict[str, Any] = dict(
     scale_rewards=False,
     min_segment_ess=0.0,
     kfac_kwargs=dict(kl_clip=0.01, momentum=0.9),
-    policy_kwargs=dict(min_std=0.2, max_std=5.0, std_parametrization="sigmoid", state_dependent_std=True),
+    policy_kwargs=dict(min_std=0.2, max_std=5.0, std_init=1.0, std_parametrization="sigmoid", state_dependent_std=True),
 )
 
 #: What the constructor's defaults change in the paper's recipe: the set chosen by the 1M-step tuning stage
-#: (``geppo_logstd_rs_vt_kl3_sistd``, docs/trpo_replay.md): GePPO's clipped surrogate on the replayed segments,
-#: V-trace targets and advantages, reward scaling, K-FAC ``kl_clip`` 0.03, and a clamped, state-independent
-#: log-std. ``kfac_kwargs`` and ``policy_kwargs`` entries are filled in where the user's dicts omit them (the
-#: policy ones for a :class:`~sb3_trpo_replay.policies.TRPOReplayPolicy` on a ``Box`` action space); the policy
-#: classes' own defaults stay the paper's, so that models saved before this change load as they were trained.
+#: (``geppo_logstd_rs_vt_kl3_sistd_std05_vf30``, docs/trpo_replay.md): GePPO's clipped surrogate on the replayed
+#: segments, V-trace targets and advantages, reward scaling, K-FAC ``kl_clip`` 0.03, 30 critic minibatch steps
+#: per iteration instead of 100, and a clamped, state-independent log-std that starts at 0.5 instead of 1.0.
+#: ``kfac_kwargs`` and ``policy_kwargs`` entries are filled in where the user's dicts omit them (the policy ones
+#: for a :class:`~sb3_trpo_replay.policies.TRPOReplayPolicy` on a ``Box`` action space); the policy classes' own
+#: defaults stay the paper's, so that models saved before this change load as they were trained.
 CORRECTIONS: dict[str, Any] = dict(
     importance_weighting="clip",
     advantage_estimator="vtrace",
     scale_rewards=True,
+    n_vf_updates=30,
     kfac_kwargs=dict(kl_clip=0.03),
-    policy_kwargs=dict(std_parametrization="log_clamp", state_dependent_std=False),
+    policy_kwargs=dict(std_parametrization="log_clamp", state_dependent_std=False, std_init=0.5),
 )
 
 #: Attributes whose constructor default is not the paper's value: a model file saved without one (before the
@@ -97,9 +99,10 @@ class TRPOReplay(OnPolicyAlgorithm):
     The defaults are the paper's recipe (:data:`PAPER_KWARGS`, one keyword argument away:
     ``TRPOReplay("MlpPolicy", env, **PAPER_KWARGS)``) with the corrections of :data:`CORRECTIONS`, which the
     benchmarks measured to pay: the replayed segments weighed against their behaviour policies (GePPO's clipped
-    surrogate, V-trace targets and advantages), reward scaling, K-FAC ``kl_clip`` 0.03 and a clamped,
-    state-independent log-std (``policy_kwargs`` ``std_parametrization="log_clamp"``,
-    ``state_dependent_std=False``, filled in for continuous actions where ``policy_kwargs`` omits them).
+    surrogate, V-trace targets and advantages), reward scaling, K-FAC ``kl_clip`` 0.03, 30 critic steps
+    (``n_vf_updates``; the paper's 100) and a clamped, state-independent log-std that starts at 0.5
+    (``policy_kwargs`` ``std_parametrization="log_clamp"``, ``state_dependent_std=False``, ``std_init=0.5``,
+    filled in for continuous actions where ``policy_kwargs`` omits them).
 
     :param policy: The policy model to use (``MlpPolicy``, ``CnnPolicy``, ``MultiInputPolicy``)
     :param env: The environment to learn from (if registered in Gym, can be str)
@@ -115,7 +118,7 @@ class TRPOReplay(OnPolicyAlgorithm):
     :param gamma: Discount factor
     :param gae_lambda: GAE lambda, also the lambda of the critic's TD(lambda) targets
     :param vf_learning_rate: Adam step size of the critic (paper: VF_STEP_SIZE); a float or a schedule
-    :param n_vf_updates: Critic minibatch steps per iteration (paper: N_ITER_VF_UPDATE)
+    :param n_vf_updates: Critic minibatch steps per iteration (paper: N_ITER_VF_UPDATE, 100)
     :param vf_batch_size: Critic minibatch size, drawn across all stored segments
     :param n_policy_updates: Policy steps per iteration (paper: N_ITER_PL_UPDATE)
     :param kl_radius: Trust-region radius of the barrier (paper: DELTA); a float or a schedule of the remaining
@@ -189,7 +192,7 @@ class TRPOReplay(OnPolicyAlgorithm):
         gamma: float = 0.99,
         gae_lambda: float = 0.97,
         vf_learning_rate: float | Schedule = 1e-3,
-        n_vf_updates: int = 100,
+        n_vf_updates: int = 30,
         vf_batch_size: int = 1000,
         n_policy_updates: int = 10,
         kl_radius: float | Schedule = 0.1,

@@ -95,21 +95,20 @@ def write_suites_file(path: Path, suites: dict[str, Any], variants: dict[str, An
 # ---------------------------------------------------------------------------------------------
 
 
-#: The set `tuning1m` chose after the defaults' (issue 11), run on the evaluation seeds before it may become them
-CANDIDATE = "trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30"
+#: The set `tuning1m` chose (issue 11), TRPOReplay's defaults, and the set chosen before it (the defaults until then)
+CHOSEN, BEFORE = "trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30", "trpo_replay-geppo_logstd_rs_vt_kl3_sistd"
 
 
 def test_suite_file_defines_the_suites_of_the_issue():
     core = load_suite("core")
     assert core.n_timesteps == 1_000_000
-    chosen, candidate = "trpo_replay-geppo_logstd_rs_vt_kl3_sistd", CANDIDATE
-    assert core.labels == ["trpo_replay", candidate, "trpo_replay-paper", "ppo", "trpo"]
+    assert core.labels == ["trpo_replay", BEFORE, "trpo_replay-paper", "ppo", "trpo"]
     assert {run.env_id for run in core.runs} == {"Hopper-v5", "Walker2d-v5", "HalfCheetah-v5"}
     # the evaluation seeds 0-4 (issue 11)
     assert {run.seed for run in core.runs} == {0, 1, 2, 3, 4} and len(core.runs) == 5 * 3 * 5
 
     replay = load_suite("replay")
-    assert replay.labels == ["trpo_replay-rs3", "trpo_replay-rs1", chosen, f"{chosen}_rs1", candidate, f"{candidate}_rs1"]
+    assert replay.labels == ["trpo_replay-rs3", "trpo_replay-rs1", CHOSEN, f"{CHOSEN}_rs1", BEFORE, f"{BEFORE}_rs1"]
     assert {run.overrides.get("replay_segments", 3) for run in replay.runs} == {1, 3}
     assert {run.env_id for run in replay.runs} == {"Hopper-v5", "Walker2d-v5"}
 
@@ -410,22 +409,21 @@ def test_a_variant_may_change_another_one(tmp_path):
 
 
 def test_the_paper_variant_and_the_defaults_have_their_own_training_keys():
-    # `paper` spells out PAPER_KWARGS, and the defaults are the chosen set: core's trpo_replay runs are copies of
-    # the chosen set's (first made under its variant name), replay's rs3 runs copies of core's trpo_replay-paper
+    # `paper` spells out PAPER_KWARGS, and the defaults are the chosen set: replay's chosen-set runs are copies of
+    # core's trpo_replay, replay's rs3 runs copies of core's trpo_replay-paper, and the set chosen before is one
+    # computation in both suites (whatever the defaults now are)
     core, replay = load_suite("core", default_suites_file()), load_suite("replay", default_suites_file())
     by_label = {(run.label, run.env_id, run.seed): run for run in [*core.runs, *replay.runs]}
-    chosen = "trpo_replay-geppo_logstd_rs_vt_kl3_sistd"
     for env_id in ("Hopper-v5", "Walker2d-v5"):
         defaults, paper = by_label["trpo_replay", env_id, 0], by_label["trpo_replay-paper", env_id, 0]
-        assert defaults.training_key() == by_label[chosen, env_id, 0].training_key() != paper.training_key()
+        assert defaults.training_key() == by_label[CHOSEN, env_id, 0].training_key() != paper.training_key()
         assert paper.training_key() == by_label["trpo_replay-rs3", env_id, 0].training_key()
-        # the candidate is one computation in both suites, and not the defaults'
         keys = {
             run.training_key()
             for run in [*core.runs, *replay.runs]
-            if (run.label, run.env_id, run.seed) == (CANDIDATE, env_id, 0)
+            if (run.label, run.env_id, run.seed) == (BEFORE, env_id, 0)
         }
-        assert len(keys) == 1 and defaults.training_key() not in keys
+        assert len(keys) == 1 and not keys & {defaults.training_key(), paper.training_key()}
     # ... a value that differs from the paper's, spelled or not, is another computation
     paper = by_label["trpo_replay-paper", "Hopper-v5", 0]
     changed = dataclasses.replace(paper, overrides={**paper.overrides, "kfac_kwargs": {"kl_clip": 0.03}})
@@ -535,7 +533,7 @@ def test_a_sweep_of_several_suites_goes_seed_by_seed(tmp_path, capsys):
     assert len(seeds) == 2 * (15 + 12) and seeds == sorted(seeds)
     assert {line.split()[1].split("/")[0] for line in lines[:-1]} == {"core", "replay"}
     # per seed, copies of a twin: replay's rs3 (= core's trpo_replay-paper), replay's chosen set (= core's
-    # trpo_replay, the defaults) and replay's candidate (= core's run of it)
+    # trpo_replay, the defaults) and the set chosen before (= core's run of it)
     assert lines[-1] == f"54 runs, 0 done, 12 to copy, 42 to run, in {tmp_path}"
 
 

@@ -82,7 +82,9 @@ def test_policy_objective_gradient_equals_reference(weighting):
 
 
 def test_replay_diagnostics_equal_reference():
-    model, data = trained(rho_max=1.1, min_segment_ess=0.0)
+    # the paper's initial std (1.0): the policy moves by more per update than from the defaults' 0.5, so that the
+    # ages' KLs are ordered (the last check), not level within float noise after 4 short iterations
+    model, data = trained(rho_max=1.1, min_segment_ess=0.0, policy_kwargs=dict(std_init=1.0))
     with th.no_grad():
         current = model.policy.get_distribution(data.observations)
         log_prob = current.log_prob(data.actions)
@@ -102,7 +104,7 @@ def test_replay_diagnostics_equal_reference():
         assert stats[f"replay/ess_age{age}"] == pytest.approx(r.sum() ** 2 / (len(r) * (r**2).sum()), rel=1e-5)
         assert stats[f"replay/ratio_mean_age{age}"] == pytest.approx(r.mean(), rel=1e-5)
         assert stats[f"replay/truncated_age{age}"] == pytest.approx(np.mean(r > 1.1 * (1 + 1e-4)), abs=1e-6)
-    # the newest segment was collected by the current policy (up to the observation statistics' update)
+    # the newest segment's behaviour policy is one update from the current one, the oldest's three
     assert stats["replay/kl_age0"] < stats["replay/kl_age2"]
     assert stats["replay/segments_used"] == 3
 
@@ -382,7 +384,7 @@ def test_the_defaults_are_the_paper_with_the_corrections(tmp_path):
     assert set(CORRECTIONS) <= set(PAPER_KWARGS)
     # the user's policy_kwargs win; the std corrections are not given to a policy of discrete actions
     mixed = TRPOReplay("MlpPolicy", "Pendulum-v1", policy_kwargs=dict(state_dependent_std=True), _init_setup_model=False)
-    assert mixed.policy_kwargs == {"std_parametrization": "log_clamp", "state_dependent_std": True}
+    assert mixed.policy_kwargs == {"std_parametrization": "log_clamp", "state_dependent_std": True, "std_init": 0.5}
     assert TRPOReplay("MlpPolicy", "CartPole-v1", _init_setup_model=False).policy_kwargs == {}
 
     # A model saved before the options existed (no such attribute in its file) loads with the paper's values

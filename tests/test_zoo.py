@@ -22,6 +22,7 @@ from rl_zoo3 import hyperparams_opt, utils  # noqa: E402
 from rl_zoo3.exp_manager import ExperimentManager  # noqa: E402
 from torch import nn  # noqa: E402
 
+from sb3_trpo_replay import PAPER_KWARGS as PAPER  # noqa: E402
 from sb3_trpo_replay import TRPOReplay  # noqa: E402
 from sb3_trpo_replay.cli.main import main  # noqa: E402
 from sb3_trpo_replay.cli.zoo import (  # noqa: E402
@@ -42,8 +43,8 @@ from sb3_trpo_replay.zoo import (  # noqa: E402
 )
 
 BOX2D_ENVS = ["LunarLander-v3", "LunarLanderContinuous-v3"]
-#: The paper's numeric hyper-parameters: TRPOReplay's constructor defaults (its corrections change none of them)
-PAPER_KWARGS = (
+#: TRPOReplay's numeric hyper-parameters (the paper's, except the corrections' n_vf_updates)
+NUMERIC_KWARGS = (
     "learning_rate",
     "n_steps",
     "replay_segments",
@@ -147,9 +148,9 @@ def test_hyperparams_file_covers_the_tasks() -> None:
         entry = entries[env_id]
         assert entry["n_timesteps"] == 1_000_000, env_id
         assert entry["policy"] == "MlpPolicy", env_id
-        # One set of hyper-parameters for every task: the constructor's defaults (the paper's numbers)
+        # One set of hyper-parameters for every task: the constructor's defaults
         assert entry == entries["Ant-v5"], env_id
-        for key in PAPER_KWARGS:
+        for key in NUMERIC_KWARGS:
             assert entry[key] == defaults[key].default, (env_id, key)
     assert entries["Pendulum-v1"]["n_timesteps"] == 100_000
     assert entries["CartPole-v1"]["n_timesteps"] == 100_000
@@ -332,9 +333,10 @@ def test_search_space_contains_the_paper_values() -> None:
     }
     hyperparams = sample_trpo_replay_params(optuna.trial.FixedTrial(paper), 1, 1, {})
     defaults = inspect.signature(TRPOReplay.__init__).parameters
-    for key in PAPER_KWARGS:
-        if key != "vf_batch_size":
-            assert hyperparams[key] == pytest.approx(defaults[key].default), key
+    sampled = set(hyperparams) - {"policy_kwargs"}
+    assert sampled <= set(PAPER) and sampled <= set(defaults)
+    for key in sampled:
+        assert hyperparams[key] == pytest.approx(PAPER[key]), key
     assert hyperparams["policy_kwargs"] == {"net_arch": {"pi": [64, 64], "vf": [64, 64]}, "activation_fn": nn.Tanh}
     # The converter turns stored parameters back into the same hyperparameters (`--trial-id`)
     assert convert_trpo_replay_params(paper) == hyperparams

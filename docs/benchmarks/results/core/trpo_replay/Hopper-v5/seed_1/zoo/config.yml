@@ -11,10 +11,13 @@
     - clip
   - - kfac_kwargs
     - kl_clip: 0.03
+      momentum: 0.9
   - - kl_radius
     - 0.1
   - - learning_rate
     - 0.01
+  - - min_segment_ess
+    - 0.0
   - - n_policy_updates
     - 10
   - - n_steps
@@ -22,7 +25,7 @@
   - - n_timesteps
     - 1000000.0
   - - n_vf_updates
-    - 100
+    - 30
   - - policy
     - MlpPolicy
   - - policy_kwargs
@@ -38,9 +41,12 @@
         - 64
       normalize_observations: true
       state_dependent_std: false
+      std_init: 0.5
       std_parametrization: log_clamp
   - - replay_segments
     - 3
+  - - reset_momentum
+    - false
   - - scale_rewards
     - true
   - - vf_batch_size

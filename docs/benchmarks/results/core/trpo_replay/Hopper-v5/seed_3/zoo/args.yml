@@ -4,7 +4,7 @@
   - - benchmark_suite
     - core
   - - conf_file
-    - /work/main/docs/benchmarks/results/core/trpo_replay-geppo_logstd_rs_vt_kl3_sistd/Hopper-v5/seed_3/zoo/trpo_replay.yml
+    - /work/main/docs/benchmarks/results/core/trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30/Hopper-v5/seed_3/zoo/trpo_replay.yml
   - - device
     - cpu
   - - env
@@ -16,6 +16,9 @@
       importance_weighting: clip
       kfac_kwargs:
         kl_clip: 0.03
+        momentum: 0.9
+      min_segment_ess: 0.0
+      n_vf_updates: 30
       policy_kwargs:
         activation_fn: !!python/name:torch.nn.modules.activation.Tanh ''
         max_std: 5.0
@@ -29,7 +32,9 @@
           - 64
         normalize_observations: true
         state_dependent_std: false
+        std_init: 0.5
         std_parametrization: log_clamp
+      reset_momentum: false
       scale_rewards: true
   - - n_timesteps
     - 1000000
