@@ -77,8 +77,9 @@ def test_report_has_one_table_per_task(tmp_path):
 
 
 def test_speed_command_end_to_end(tmp_path):
-    """Each kind of case once (zoo-built TRPOReplay and a baseline, SB3 defaults, subprocess envs, raw env)."""
-    cases = ["trpo_replay", "trpo_replay-2envs-subproc", "ppo-sb3-defaults", RAW_ENV]
+    """Each kind of case once (zoo-built TRPOReplay and a baseline, SB3 defaults, subprocess envs, raw env bare and
+    behind SubprocVecEnv)."""
+    cases = ["trpo_replay", "trpo_replay-2envs-subproc", "ppo-sb3-defaults", RAW_ENV, f"{RAW_ENV}-2envs-subproc"]
     command = [sys.executable, "-m", "sb3_trpo_replay", "benchmark", "speed", "--env", "CartPole-v1", "-n", "300"]
     command += ["--repeats", "1", "--out", str(tmp_path), "--cases", *cases]
     done = subprocess.run(command, cwd=REPO_ROOT, env=subprocess_env(), capture_output=True, text=True, timeout=600)
@@ -90,6 +91,10 @@ def test_speed_command_end_to_end(tmp_path):
     assert len(by_label["trpo_replay"]["cpus"]) == 1  # pinned to one core; two for subprocess envs
     assert len(by_label["trpo_replay-2envs-subproc"]["cpus"]) == min(2, len(os.sched_getaffinity(0)))
     assert by_label["trpo_replay"]["num_timesteps"] >= 300 and by_label[RAW_ENV]["num_timesteps"] == 300
+    # the raw env behind SubprocVecEnv: 2 envs stepped together, on two cores
+    raw_subproc = by_label[f"{RAW_ENV}-2envs-subproc"]
+    assert raw_subproc["n_envs"] == 2 and raw_subproc["num_timesteps"] == 300
+    assert len(raw_subproc["cpus"]) == min(2, len(os.sched_getaffinity(0)))
     assert all(m["steps_per_s"] > 0 for m in data["measurements"])
     assert "## CartPole-v1" in (tmp_path / "speed.md").read_text()
 

@@ -41,7 +41,10 @@ class SpeedCase:
     One way to train that the speed benchmark measures.
 
     :param algo: ``trpo_replay``, a zoo algorithm, or :data:`RAW_ENV` (random actions)
-    :param overrides: hyper-parameters over the RL-Zoo entry (``hyperparams/trpo_replay.yml`` for TRPOReplay)
+    :param overrides: hyper-parameters over the RL-Zoo entry (``hyperparams/trpo_replay.yml`` for TRPOReplay);
+        for :data:`RAW_ENV` only ``n_envs``
+    :param vec_env: ``dummy`` or ``subproc`` (for :data:`RAW_ENV`: ``dummy`` with one env is the bare ``gym.make``
+        env, anything else a ``make_vec_env`` vectorised env stepped with random actions)
     :param sb3_defaults: built as ``ALGO("MlpPolicy", env)`` with SB3's defaults and one env, not from RL-Zoo
     """
 
@@ -53,14 +56,15 @@ class SpeedCase:
     n_cpus: int = 1
 
 
-#: The cases of a default run: TRPOReplay as configured (1 env), with 30 critic steps instead of 100 (the tuning
-#: suites' ``_vf30`` lever), with 2 envs of half the steps (the same 1000 steps per segment) in one process and
-#: in two, the zoo's tuned PPO and TRPO, SB3's defaults, and the raw env
+#: The cases of a default run: TRPOReplay as configured (1 env), with the paper's 100 critic steps instead of the
+#: defaults' 30, with 2 envs of half the steps (the same 1000 steps per segment) in one process and in two, the
+#: zoo's tuned PPO and TRPO, SB3's defaults, the raw env, and the raw env behind ``SubprocVecEnv`` with 1 and 2
+#: envs (what subprocess envs cost and give with no agent at all: the ceiling of the ``-subproc`` case)
 DEFAULT_CASES: dict[str, SpeedCase] = {
     case.label: case
     for case in (
         SpeedCase(ALGO_NAME, ALGO_NAME),
-        SpeedCase(f"{ALGO_NAME}-vf30", ALGO_NAME, {"n_vf_updates": 30}),
+        SpeedCase(f"{ALGO_NAME}-vf100", ALGO_NAME, {"n_vf_updates": 100}),
         SpeedCase(f"{ALGO_NAME}-2envs", ALGO_NAME, {"n_envs": 2, "n_steps": 500}),
         SpeedCase(f"{ALGO_NAME}-2envs-subproc", ALGO_NAME, {"n_envs": 2, "n_steps": 500}, vec_env="subproc", n_cpus=2),
         SpeedCase("trpo", "trpo"),
@@ -68,6 +72,8 @@ DEFAULT_CASES: dict[str, SpeedCase] = {
         SpeedCase("trpo-sb3-defaults", "trpo", sb3_defaults=True),
         SpeedCase("ppo-sb3-defaults", "ppo", sb3_defaults=True),
         SpeedCase(RAW_ENV, RAW_ENV),
+        SpeedCase(f"{RAW_ENV}-subproc", RAW_ENV, {"n_envs": 1}, vec_env="subproc", n_cpus=2),
+        SpeedCase(f"{RAW_ENV}-2envs-subproc", RAW_ENV, {"n_envs": 2}, vec_env="subproc", n_cpus=2),
     )
 }
 
@@ -80,7 +86,10 @@ def _pin(n_cpus: int) -> list[int]:
     return available[:n_cpus]
 
 
-def _raw_env_rate(env_id: str, n_timesteps: int, seed: int) -> dict[str, Any]:
+def _raw_env_rate(case: SpeedCase, env_id: str, n_timesteps: int, seed: int) -> dict[str, Any]:
+    n_envs = int(case.overrides.get("n_envs", 1))
+    if case.vec_env != "dummy" or n_envs != 1:
+        return _raw_vec_env_rate(env_id, n_envs, case.vec_env, n_timesteps, seed)
     import gymnasium as gym
 
     env = gym.make(env_id)
@@ -94,6 +103,26 @@ def _raw_env_rate(env_id: str, n_timesteps: int, seed: int) -> dict[str, Any]:
     elapsed = time.perf_counter() - start
     env.close()
     return {"num_timesteps": n_timesteps, "learn_time_s": elapsed, "steps_per_s": n_timesteps / elapsed}
+
+
+def _raw_vec_env_rate(env_id: str, n_envs: int, vec_env: str, n_timesteps: int, seed: int) -> dict[str, Any]:
+    """The rate of ``make_vec_env``'s env (as the training cases build it) stepped with random actions."""
+    import numpy as np
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    env = make_vec_env(env_id, n_envs=n_envs, seed=seed, vec_env_cls=SubprocVecEnv if vec_env == "subproc" else DummyVecEnv)
+    env.action_space.seed(seed)
+    env.reset()
+    for _ in range(10):  # the workers' first steps (their imports are done, their caches not warm)
+        env.step(np.stack([env.action_space.sample() for _ in range(n_envs)]))
+    steps, start = 0, time.perf_counter()
+    while steps < n_timesteps:
+        env.step(np.stack([env.action_space.sample() for _ in range(n_envs)]))
+        steps += n_envs
+    elapsed = time.perf_counter() - start
+    env.close()
+    return {"num_timesteps": steps, "n_envs": n_envs, "learn_time_s": elapsed, "steps_per_s": steps / elapsed}
 
 
 def _build(case: SpeedCase, env_id: str, n_timesteps: int, seed: int, work_dir: Path) -> tuple[Any, Callable[[], None]]:
@@ -141,7 +170,7 @@ def measure(case_data: dict[str, Any], env_id: str, n_timesteps: int, seed: int)
     th.set_num_threads(1)
     result: dict[str, Any] = {"label": case.label, "env_id": env_id, "seed": seed, "cpus": cpus}
     if case.algo == RAW_ENV:
-        return {**result, **_raw_env_rate(env_id, n_timesteps, seed)}
+        return {**result, **_raw_env_rate(case, env_id, n_timesteps, seed)}
 
     from stable_baselines3.common.logger import configure as configure_logger
 
@@ -305,11 +334,13 @@ def write_speed_report(data: dict[str, Any], path: Path) -> None:
         f"stable-baselines3 {versions.get('stable-baselines3')}, sb3-contrib {versions.get('sb3-contrib')}, "
         f"rl_zoo3 {versions.get('rl_zoo3')}, torch {versions.get('torch')}",
         "",
-        "Cases: `trpo_replay` is `hyperparams/trpo_replay.yml`'s entry (1 env); `-vf30` the same with "
-        "`n_vf_updates: 30` (the tuning suites' `_vf30`); `-2envs` the same with `n_envs: 2, "
+        "Cases: `trpo_replay` is `hyperparams/trpo_replay.yml`'s entry (1 env); `-vf100` the same with the "
+        "paper's `n_vf_updates: 100` (the defaults: 30); `-2envs` the same with `n_envs: 2, "
         "n_steps: 500` (1000 steps per segment, as with 1 env), `-subproc` with `SubprocVecEnv`; `trpo` and `ppo` "
         "are RL-Zoo's tuned entries (TRPO: 2 envs and VecNormalize); `-sb3-defaults` are `ALGO('MlpPolicy', env)`; "
-        f"`{RAW_ENV}` is the task alone (`gym.make`, random actions), the ceiling.",
+        f"`{RAW_ENV}` is the task alone (`gym.make`, random actions), the ceiling; `{RAW_ENV}-subproc` and "
+        f"`{RAW_ENV}-2envs-subproc` the same behind `make_vec_env`'s `SubprocVecEnv` with 1 and 2 envs (no agent: "
+        "what the subprocess envs alone cost and give).",
         "",
     ]
     for env_id, rows in summary.items():
