@@ -44,10 +44,11 @@ variants:
       policy_kwargs: {min_std: 0.2, max_std: 5.0, std_init: 1.0, std_parametrization: sigmoid, state_dependent_std: true}
     # Off-policy corrections of the replayed segments (issue 11), screened in the `tuning` suite, each a change
     # of the paper's recipe. The one chosen at 1M steps, geppo_logstd_rs_vt_kl3_sistd_std05_vf30 (`tuning1m`'s
-    # second stage), is now TRPOReplay's defaults (sb3_trpo_replay.CORRECTIONS). Each name lists its changes from the paper: trunc = truncated importance weights min(1, pi/mu) on the
-    # score function, logstd = clamped log-std head (not absorbing at the floor), rs = reward scaling,
-    # vt = V-trace targets and advantages, geppo = GePPO's clipped surrogate, mr = K-FAC momentum reset each
-    # iteration, kl3 / kl10 = K-FAC kl_clip 0.03 / 0.1 (larger steps; the paper's is 0.01)
+    # second stage), is now TRPOReplay's defaults (sb3_trpo_replay.CORRECTIONS). Each name lists its changes from
+    # the paper: trunc = truncated importance weights min(1, pi/mu) on the score function, logstd = clamped
+    # log-std head (not absorbing at the floor), rs = reward scaling, vt = V-trace targets and advantages,
+    # geppo = GePPO's clipped surrogate, mr = K-FAC momentum reset each iteration, kl3 / kl10 = K-FAC kl_clip
+    # 0.03 / 0.1 (larger steps; the paper's is 0.01)
     trunc: {base: paper, importance_weighting: truncated}
     trunc_logstd: {base: paper, importance_weighting: truncated, policy_kwargs: {std_parametrization: log_clamp}}
     trunc_logstd_rs: {base: paper, importance_weighting: truncated, scale_rewards: true, policy_kwargs: {std_parametrization: log_clamp}}

@@ -15,8 +15,8 @@
 # The paper uses ONE set of hyperparameters for all tasks (its table). TRPOReplay's constructor defaults are that
 # set with eight corrections chosen by the benchmarks (sb3_trpo_replay.CORRECTIONS; docs/trpo_replay.md): GePPO's
 # clipped surrogate on the replayed segments, V-trace targets and advantages, reward scaling, K-FAC kl_clip 0.03,
-# 30 critic minibatch steps instead of 100, and a clamped, state-independent log-std starting at 0.5. The MuJoCo entries below are the defaults, every value written out so
-# that every run's config.yml records it. The paper's exact recipe is sb3_trpo_replay.PAPER_KWARGS, and the
+# 30 critic minibatch steps instead of 100, and a clamped, state-independent log-std starting at 0.5. The MuJoCo
+# entries below are the defaults, every value written out so that every run's config.yml records it. The paper's exact recipe is sb3_trpo_replay.PAPER_KWARGS, and the
 # `paper` variant of hyperparams/benchmark_suites.yml (`--algo trpo_replay-paper` in a benchmark suite).
 # Other K-FAC settings (kfac_kwargs) are left to the constructor's defaults, ACKTR's.
 # Observations are normalised inside the policy (policy kwarg `normalize_observations=True`, saved with
