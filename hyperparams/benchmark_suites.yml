@@ -376,6 +376,23 @@ variants:
     geppo_logstd_rs_vt_kl3_sistd_std05_vf30_rs1:
       base: geppo_logstd_rs_vt_kl3_sistd_std05_vf30
       replay_segments: 1
+    # Levers for the replay (issue 11's second item: 3 segments must beat 1 on Hopper-v5 too), each with 3 and 1
+    # segments, on the chosen set (`tuning_replay`). lin: the policy step size decays linearly to 0 (Hopper-v5's
+    # late decline: eval seed 2 scores 3516 at 300k and 1200 at 1M; with the truncated weights, lin lifted Hopper-v5
+    # from 2422 to 3245 at 1M). minstd05: the floor 0.05 instead of 0.2 (with 3 segments the mean std reaches the
+    # 0.2 floor at 492k-662k steps on Hopper-v5, with 1 segment at 811k-911k or never)
+    geppo_logstd_rs_vt_kl3_sistd_std05_vf30_lin:
+      base: geppo_logstd_rs_vt_kl3_sistd_std05_vf30
+      learning_rate: lin_1e-2
+    geppo_logstd_rs_vt_kl3_sistd_std05_vf30_lin_rs1:
+      base: geppo_logstd_rs_vt_kl3_sistd_std05_vf30_lin
+      replay_segments: 1
+    geppo_logstd_rs_vt_kl3_sistd_std05_vf30_minstd05:
+      base: geppo_logstd_rs_vt_kl3_sistd_std05_vf30
+      policy_kwargs: {min_std: 0.05}
+    geppo_logstd_rs_vt_kl3_sistd_std05_vf30_minstd05_rs1:
+      base: geppo_logstd_rs_vt_kl3_sistd_std05_vf30_minstd05
+      replay_segments: 1
     # std05 with the lower floor 0.05: at 1M steps (tuning1m, Hopper-v5 seed 101) std05's std sits at the 0.2
     # floor from 700k steps while its raw log-std drifts to -1.9..-2.3 (the floor is -1.61): the policy asks for
     # a std near 0.1-0.15 (RL-Zoo's PPO uses 0.135). At 300k steps the floor does not bind (the same computation
@@ -579,6 +596,23 @@ suites:
       # the two together (added after their 1M runs began)
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30
     reference: trpo_replay-trunc_logstd_rs_vt_kl3_sistd
+
+  tuning_replay:
+    description: >-
+      levers that could make 3 segments beat 1 with the chosen set (issue 11's second item), each with 3 and 1
+      segments, at 1M steps on 3 tuning seeds (>= 100)
+    n_timesteps: !!float 1e6
+    seeds: [101, 102, 103]
+    envs: [Hopper-v5, Walker2d-v5]
+    algos:
+      # the chosen set (its 3-segment runs are tuning1m's geppo_logstd_rs_vt_kl3_sistd_std05_vf30) and without replay
+      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30
+      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30_rs1
+      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30_lin
+      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30_lin_rs1
+      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30_minstd05
+      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30_minstd05_rs1
+    reference: trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30
 
   pixels:
     description: >-
