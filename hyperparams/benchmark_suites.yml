@@ -387,6 +387,13 @@ variants:
     geppo_logstd_rs_vt_kl3_sistd_std05_vf30_lin_rs1:
       base: geppo_logstd_rs_vt_kl3_sistd_std05_vf30_lin
       replay_segments: 1
+    # segadv: normalize_advantage "segment", each segment's advantages centred on its own mean (at 100k steps of
+    # Hopper-v5, tuning seed 105, the normalised advantages' mean is -0.15 on the newest segment and +0.11 on the
+    # oldest: the shared critic's error differs between the segments' policies). With 1 segment it is the same
+    # computation as the chosen set's (a test checks it), so its 1-segment runs are _rs1's.
+    geppo_logstd_rs_vt_kl3_sistd_std05_vf30_segadv:
+      base: geppo_logstd_rs_vt_kl3_sistd_std05_vf30
+      normalize_advantage: segment
     geppo_logstd_rs_vt_kl3_sistd_std05_vf30_minstd05:
       base: geppo_logstd_rs_vt_kl3_sistd_std05_vf30
       policy_kwargs: {min_std: 0.05}
@@ -612,6 +619,8 @@ suites:
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30_lin_rs1
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30_minstd05
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30_minstd05_rs1
+      # (added after the sweep began; its 1-segment runs are _rs1's, the same computation)
+      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30_segadv
     reference: trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30
 
   pixels:

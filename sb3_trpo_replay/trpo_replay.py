@@ -151,7 +151,10 @@ class TRPOReplay(OnPolicyAlgorithm):
     :param scale_rewards: Divide the rewards by the running std of the discounted return (VecNormalize's
         ``norm_reward`` rule, without clipping); the raw rewards stay in the buffer and the current scale is
         applied at every reuse (the paper's: ``False``)
-    :param normalize_advantage: Whether to normalise the advantages over the whole buffer
+    :param normalize_advantage: Whether to normalise the advantages over the whole buffer (``True``, as PPO);
+        ``"segment"``: centre each segment's advantages on that segment's mean (a per-segment baseline: the
+        shared critic's error differs between the policies that collected the segments), then divide by the std
+        of the centred advantages over the whole buffer; with one segment the same as ``True``
     :param ent_coef: Entropy coefficient of the policy loss, as in PPO: the loss gains ``-ent_coef * H``, ``H``
         the current policy's mean entropy over the stored states (the paper's: 0, no entropy term)
     :param preconditioner: ``"kfac"`` (the paper's) or ``"adam"`` (ablation)
@@ -207,7 +210,7 @@ class TRPOReplay(OnPolicyAlgorithm):
         min_segment_ess: float = 0.0,
         reset_momentum: bool = False,
         scale_rewards: bool = True,
-        normalize_advantage: bool = True,
+        normalize_advantage: bool | str = True,
         ent_coef: float = 0.0,
         preconditioner: str = "kfac",
         kfac_kwargs: dict[str, Any] | None = None,
@@ -243,6 +246,7 @@ class TRPOReplay(OnPolicyAlgorithm):
             vtrace_c_bar=vtrace_c_bar,
             min_segment_ess=min_segment_ess,
             reset_momentum=reset_momentum,
+            normalize_advantage=normalize_advantage,
             ent_coef=ent_coef,
             preconditioner=preconditioner,
             kfac_kwargs=kfac_kwargs,
@@ -698,13 +702,24 @@ class TRPOReplay(OnPolicyAlgorithm):
         while True:
             yield from self.rollout_buffer.minibatch_indices(batch_size)
 
+    def _normalized_advantages(self, advantages: th.Tensor, segment_ages: th.Tensor) -> th.Tensor:
+        """The advantages of the policy term, normalised as ``normalize_advantage`` says."""
+        if not self.normalize_advantage or len(advantages) < 2:
+            return advantages
+        ages = th.unique(segment_ages)
+        if self.normalize_advantage != "segment" or len(ages) == 1:
+            return (advantages - advantages.mean()) / (advantages.std() + 1e-8)
+        centred = advantages.clone()
+        for age in ages:
+            in_segment = segment_ages == age
+            centred[in_segment] = advantages[in_segment] - advantages[in_segment].mean()
+        return centred / (centred.std() + 1e-8)
+
     def _update_policy(self, data: MultiPolicyRolloutBufferSamples) -> dict[str, float]:
         observations, actions = data.observations, data.actions
         if isinstance(self.action_space, spaces.Discrete):
             actions = actions.long().flatten()
-        advantages = data.advantages
-        if self.normalize_advantage and len(advantages) > 1:
-            advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
+        advantages = self._normalized_advantages(data.advantages, data.segment_ages)
 
         # pi_old: the policy before this update, frozen for the n_policy_updates steps.
         with th.no_grad():
@@ -1016,6 +1031,7 @@ def _check_hyperparameters(
     vtrace_c_bar: float,
     min_segment_ess: float,
     reset_momentum: bool,
+    normalize_advantage: bool | str,
     ent_coef: float,
     preconditioner: str,
     kfac_kwargs: dict[str, Any] | None,
@@ -1059,6 +1075,7 @@ def _check_hyperparameters(
         min_segment_ess=min_segment_ess,
         reset_momentum=reset_momentum,
         preconditioner=preconditioner,
+        normalize_advantage=normalize_advantage,
     )
     unknown = set(kfac_kwargs or {}) - set(KFAC_DEFAULTS) - {"eigen_eps", "precondition_conv"}
     if unknown:
@@ -1091,8 +1108,11 @@ def _check_replay_correction(
     min_segment_ess: float,
     reset_momentum: bool,
     preconditioner: str,
+    normalize_advantage: bool | str,
 ) -> None:
     """Clear errors for bad settings of the off-policy corrections of the replayed segments."""
+    if normalize_advantage not in (True, False, "segment"):
+        raise ValueError(f"normalize_advantage must be True, False or 'segment', got {normalize_advantage!r}")
     if importance_weighting not in IMPORTANCE_WEIGHTINGS:
         raise ValueError(f"Unknown importance_weighting {importance_weighting!r}; choose one of {IMPORTANCE_WEIGHTINGS}")
     if advantage_estimator not in ADVANTAGE_ESTIMATORS:

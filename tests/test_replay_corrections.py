@@ -406,3 +406,44 @@ def test_the_defaults_are_the_paper_with_the_corrections(tmp_path):
     default.save(tmp_path / "new.zip")
     loaded = TRPOReplay.load(tmp_path / "new.zip")
     assert (loaded.importance_weighting, loaded.advantage_estimator, loaded.scale_rewards) == ("clip", "vtrace", True)
+
+
+def test_segment_advantage_normalisation_equals_reference(monkeypatch):
+    model, data = trained(normalize_advantage="segment")
+    advantages, ages = data.advantages.numpy().astype(np.float64), data.segment_ages.numpy()
+    assert set(ages) == {0, 1, 2}
+    # Reference: one loop per segment, then one division by the std of the centred buffer
+    centred = np.empty_like(advantages)
+    for age in set(ages):
+        members = [i for i in range(len(ages)) if ages[i] == age]
+        mean = sum(advantages[i] for i in members) / len(members)
+        for i in members:
+            centred[i] = advantages[i] - mean
+    expected = centred / (np.std(centred, ddof=1) + 1e-8)
+    normalised = model._normalized_advantages(data.advantages, data.segment_ages)
+    np.testing.assert_allclose(normalised.numpy(), expected, rtol=1e-4, atol=1e-5)
+    for age in (0, 1, 2):
+        assert abs(float(normalised[data.segment_ages == age].mean())) < 1e-5
+    # the policy term gets them
+    seen = []
+    objective = model._policy_objective
+
+    def recording(log_prob, behaviour_log_prob, advantages, *args):
+        seen.append(advantages.clone())
+        return objective(log_prob, behaviour_log_prob, advantages, *args)
+
+    monkeypatch.setattr(model, "_policy_objective", recording)
+    model._update_policy(data)
+    np.testing.assert_allclose(seen[0].numpy(), normalised.numpy())
+    # True: over the whole buffer, as PPO; with one segment "segment" is the same computation
+    model.normalize_advantage = True
+    whole = (advantages - advantages.mean()) / (advantages.std(ddof=1) + 1e-8)
+    np.testing.assert_allclose(model._normalized_advantages(data.advantages, data.segment_ages).numpy(), whole, atol=1e-5)
+    newest = data.segment_ages == 0
+    one = model._normalized_advantages(data.advantages[newest], data.segment_ages[newest])
+    model.normalize_advantage = "segment"
+    assert th.equal(model._normalized_advantages(data.advantages[newest], data.segment_ages[newest]), one)
+    model.normalize_advantage = False
+    assert th.equal(model._normalized_advantages(data.advantages, data.segment_ages), data.advantages)
+    with pytest.raises(ValueError, match="normalize_advantage must be True, False or 'segment'"):
+        TRPOReplay("MlpPolicy", "Pendulum-v1", normalize_advantage="segments")
