@@ -726,6 +726,13 @@ class TRPOReplay(OnPolicyAlgorithm):
             old_distribution_now = self.policy.get_distribution(observations)
             old_log_prob = old_distribution_now.log_prob(actions)
             replay_stats, sample_weights = self._replay_diagnostics(data, old_distribution_now, old_log_prob)
+            # per segment age, the mean of the advantages normalised over the whole buffer (0 on average over
+            # the buffer; a segment's offset is the shared critic's error for its policy)
+            if len(data.advantages) > 1:
+                scaled = (data.advantages - data.advantages.mean()) / (data.advantages.std() + 1e-8)
+                for age in range(int(data.segment_ages.max().item()) + 1):
+                    in_segment = data.segment_ages == age
+                    replay_stats[f"replay/advantage_mean_age{age}"] = scaled[in_segment].mean().item()
         if self.barrier_kl_states == "newest":
             kl_mask = data.segment_ages == 0
             old_params = data.behaviour_params[kl_mask]

@@ -433,11 +433,14 @@ def test_segment_advantage_normalisation_equals_reference(monkeypatch):
         return objective(log_prob, behaviour_log_prob, advantages, *args)
 
     monkeypatch.setattr(model, "_policy_objective", recording)
-    model._update_policy(data)
+    stats = model._update_policy(data)
     np.testing.assert_allclose(seen[0].numpy(), normalised.numpy())
+    # the diagnostic: each segment's mean of the advantages normalised over the whole buffer
+    whole = (advantages - advantages.mean()) / (advantages.std(ddof=1) + 1e-8)
+    for age in (0, 1, 2):
+        assert stats[f"replay/advantage_mean_age{age}"] == pytest.approx(whole[ages == age].mean(), abs=1e-5)
     # True: over the whole buffer, as PPO; with one segment "segment" is the same computation
     model.normalize_advantage = True
-    whole = (advantages - advantages.mean()) / (advantages.std(ddof=1) + 1e-8)
     np.testing.assert_allclose(model._normalized_advantages(data.advantages, data.segment_ages).numpy(), whole, atol=1e-5)
     newest = data.segment_ages == 0
     one = model._normalized_advantages(data.advantages[newest], data.segment_ages[newest])
