@@ -387,9 +387,10 @@ variants:
     geppo_logstd_rs_vt_kl3_sistd_std05_vf30_lin_rs1:
       base: geppo_logstd_rs_vt_kl3_sistd_std05_vf30_lin
       replay_segments: 1
-    # segadv: normalize_advantage "segment", each segment's advantages centred on its own mean (at 100k steps of
-    # Hopper-v5, tuning seed 105, the normalised advantages' mean is -0.15 on the newest segment and +0.11 on the
-    # oldest: the shared critic's error differs between the segments' policies). With 1 segment it is the same
+    # segadv: normalize_advantage "segment", each segment's advantages centred on its own mean (from 90k to 150k
+    # steps of Hopper-v5, tuning seed 105, the chosen set's buffer-normalised advantages average -0.16 to -0.20 on
+    # the newest segment and +0.12 to +0.14 on the oldest, replay/advantage_mean_age{k}: the shared critic's error
+    # differs between the segments' policies). With 1 segment it is the same
     # computation as the chosen set's (a test checks it), so its 1-segment runs are _rs1's.
     geppo_logstd_rs_vt_kl3_sistd_std05_vf30_segadv:
       base: geppo_logstd_rs_vt_kl3_sistd_std05_vf30
