@@ -609,6 +609,11 @@ suites:
     description: >-
       levers that could make 3 segments beat 1 with the chosen set (issue 11's second item), each with 3 and 1
       segments, at 1M steps on 3 tuning seeds (>= 100)
+    # The rule, written when 4 of the lever runs were in (Hopper-v5 seed 101 of lin and lin_rs1): a lever
+    # replaces the defaults only if, on these seeds, (a) its 3 segments beat its 1 segment on Hopper-v5 and
+    # Walker2d-v5, (b) its 3-segment mean ratio to the chosen set's over the two tasks is above 1.05, and (c) on
+    # HalfCheetah-v5 (3 runs, only for a lever that passes (a) and (b)) it keeps at least 0.9 of the chosen set's
+    # mean. The best such lever then runs on the evaluation seeds; none: the defaults stay.
     n_timesteps: !!float 1e6
     seeds: [101, 102, 103]
     envs: [Hopper-v5, Walker2d-v5]
