@@ -619,9 +619,10 @@ suites:
     envs: [Hopper-v5, Walker2d-v5]
     algos:
       # the chosen set (its 3-segment runs are tuning1m's geppo_logstd_rs_vt_kl3_sistd_std05_vf30) and without replay
-      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30
+      # (HalfCheetah-v5 only for the chosen set, copies of tuning1m's, and for the lever that passed (a) and (b))
+      - {algo: trpo_replay, variant: geppo_logstd_rs_vt_kl3_sistd_std05_vf30, envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5]}
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30_rs1
-      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30_lin
+      - {algo: trpo_replay, variant: geppo_logstd_rs_vt_kl3_sistd_std05_vf30_lin, envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5]}
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30_lin_rs1
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30_minstd05
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30_minstd05_rs1
