@@ -619,7 +619,7 @@ suites:
     envs: [Hopper-v5, Walker2d-v5]
     algos:
       # the chosen set (its 3-segment runs are tuning1m's geppo_logstd_rs_vt_kl3_sistd_std05_vf30) and without replay
-      # (HalfCheetah-v5 only for the chosen set, copies of tuning1m's, and for the lever that passed (a) and (b))
+      # (HalfCheetah-v5 only for the chosen set, copies of tuning1m's, and for the levers that could pass (a) and (b))
       - {algo: trpo_replay, variant: geppo_logstd_rs_vt_kl3_sistd_std05_vf30, envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5]}
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30_rs1
       - {algo: trpo_replay, variant: geppo_logstd_rs_vt_kl3_sistd_std05_vf30_lin, envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5]}
@@ -627,7 +627,7 @@ suites:
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30_minstd05
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30_minstd05_rs1
       # (added after the sweep began; its 1-segment runs are _rs1's, the same computation)
-      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30_segadv
+      - {algo: trpo_replay, variant: geppo_logstd_rs_vt_kl3_sistd_std05_vf30_segadv, envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5]}
     reference: trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30
 
   pixels:
