@@ -483,7 +483,15 @@ suites:
     # trpo_replay is the constructor's defaults (hyperparams/trpo_replay.yml): the set chosen in `tuning1m`
     # (issue 11), geppo_logstd_rs_vt_kl3_sistd_std05_vf30; trpo_replay-geppo_logstd_rs_vt_kl3_sistd the set chosen
     # before it (the defaults until std05 and vf30 joined), trpo_replay-paper the paper's exact recipe
-    algos: [trpo_replay, trpo_replay-geppo_logstd_rs_vt_kl3_sistd, trpo_replay-paper, ppo, trpo]
+    # trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30_segadv: the defaults with the per-segment advantage
+    # baseline, the lever `tuning_replay` chose (issue 11's second item), on the evaluation seeds
+    algos:
+      - trpo_replay
+      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd
+      - trpo_replay-paper
+      - ppo
+      - trpo
+      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30_segadv
     reference: trpo_replay
 
   replay:
@@ -501,6 +509,9 @@ suites:
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30_rs1
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_rs1
+      # the defaults with the per-segment advantage baseline (its 3 segments are core's runs of the label; with 1
+      # segment it is the same computation as trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30_rs1)
+      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30_segadv
     reference: trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30
 
   ddpg:
