@@ -633,11 +633,12 @@ suites:
       # (HalfCheetah-v5 only for the chosen set, copies of tuning1m's, and for the levers that could pass (a) and (b))
       - {algo: trpo_replay, variant: geppo_logstd_rs_vt_kl3_sistd_std05_vf30, envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5]}
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30_rs1
-      - {algo: trpo_replay, variant: geppo_logstd_rs_vt_kl3_sistd_std05_vf30_lin, envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5]}
+      # lin failed (a) on Hopper-v5 (3514 against its 1 segment's 3556), so its Walker2d-v5 runs stopped after
+      # seeds 101 (both) and 102 (3 segments), and it has no HalfCheetah-v5 runs
+      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30_lin
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30_lin_rs1
-      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30_minstd05
-      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30_minstd05_rs1
-      # (added after the sweep began; its 1-segment runs are _rs1's, the same computation)
+      # (added after the sweep began; its 1-segment runs are _rs1's, the same computation). minstd05 and
+      # minstd05_rs1 were dropped unrun: segadv passed (a) and (b) first, and the runs went to its checks
       - {algo: trpo_replay, variant: geppo_logstd_rs_vt_kl3_sistd_std05_vf30_segadv, envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5]}
     reference: trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30
 
