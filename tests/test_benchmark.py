@@ -771,6 +771,27 @@ def test_report_tables_and_plots(tmp_path):
     assert set(numbers["aggregate"]["iqm"]) == set(finals)
 
 
+def test_aggregate_leaves_out_an_algorithm_missing_a_task(tmp_path):
+    # a third algorithm with runs on Hopper only: the aggregate keeps both tasks and leaves it out
+    results = tmp_path / "results"
+    finals = {"trpo_replay": [300.0, 320.0, 340.0], "ppo": [200.0, 210.0, 220.0]}
+    for env_id in ("Hopper-v5", "Walker2d-v5"):
+        for label, values in finals.items():
+            for seed, final in enumerate(values):
+                fake_run(results, label, env_id, seed, final, speed=500.0)
+    report_module.write_reports(results, tmp_path / "before", bootstrap_reps=50)
+    before = json.loads((tmp_path / "before" / "fake.json").read_text())["aggregate"]
+    fake_run(results, "trpo", "Hopper-v5", 0, 1000.0, speed=500.0)
+    report_module.write_reports(results, tmp_path / "out", bootstrap_reps=50)
+    numbers = json.loads((tmp_path / "out" / "fake.json").read_text())["aggregate"]
+    assert numbers["tasks"] == ["Hopper-v5", "Walker2d-v5"] and numbers["left_out"] == ["trpo"]
+    assert set(numbers["iqm"]) == set(finals) and before["left_out"] == []
+    # the left-out run moves nothing (not the normalisation either)
+    for label in finals:
+        assert numbers["iqm"][label][0] == pytest.approx(before["iqm"][label][0])
+    assert "Left out (no finished run on some of these tasks yet): trpo." in (tmp_path / "out" / "fake.md").read_text()
+
+
 def test_report_marks_partial_results(tmp_path):
     results = tmp_path / "results"
     for seed in range(3):

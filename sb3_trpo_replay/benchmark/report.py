@@ -407,19 +407,34 @@ def plot_diagnostics(results: SuiteResults, env_id: str, out_png: Path) -> dict[
 def aggregate(results: SuiteResults, reps: int = 2000) -> dict[str, Any] | None:
     """
     The IQM of each algorithm's per-task normalised final returns and the reference's probability of improvement
-    over each other, with 95% stratified-bootstrap intervals, over the tasks where every algorithm has a run.
+    over each other, with 95% stratified-bootstrap intervals, over every task that has runs. An algorithm without
+    runs on one of them is left out (``left_out``), unless that leaves the reference out or fewer than two
+    algorithms: then the aggregate covers only the tasks where every algorithm has a run.
     """
-    tasks = [env for env in results.env_ids if all(results.runs(label, env) for label in results.labels)]
+    covered = [env for env in results.env_ids if any(results.runs(label, env) for label in results.labels)]
+    labels = [label for label in results.labels if all(results.runs(label, env) for env in covered)]
+    tasks = covered
+    if len(labels) < 2 or (results.reference is not None and results.reference not in labels):
+        labels = list(results.labels)
+        tasks = [env for env in results.env_ids if all(results.runs(label, env) for label in labels)]
     if not tasks:
         return None
-    raw = {label: [np.asarray(_metric_values(results.runs(label, env), "final")) for env in tasks] for label in results.labels}
+    raw = {label: [np.asarray(_metric_values(results.runs(label, env), "final")) for env in tasks] for label in labels}
     normalized = stats.normalize_per_task(raw)
-    iqms = {label: stats.bootstrap_iqm(normalized[label], reps=reps) for label in results.labels}
+    iqms = {label: stats.bootstrap_iqm(normalized[label], reps=reps) for label in labels}
     improvements = {  # no others without a reference
         other: stats.bootstrap_probability_of_improvement(normalized[results.reference or ""], normalized[other], reps=reps)
         for other in results.others
+        if other in labels
     }
-    return {"tasks": tasks, "iqm": iqms, "probability_of_improvement": improvements, "reference": results.reference}
+    return {
+        "tasks": tasks,
+        "labels": labels,
+        "left_out": [label for label in results.labels if label not in labels],
+        "iqm": iqms,
+        "probability_of_improvement": improvements,
+        "reference": results.reference,
+    }
 
 
 def _intervals_panel(axes: Any, intervals: dict[str, tuple[float, float, float]], ticks: list[str], xlabel: str) -> None:
@@ -435,9 +450,10 @@ def _intervals_panel(axes: Any, intervals: dict[str, tuple[float, float, float]]
 def plot_aggregate(results: SuiteResults, numbers: dict[str, Any], out_png: Path) -> None:
     """Plot :func:`aggregate`'s intervals."""
     improvements = numbers["probability_of_improvement"]
-    with _figure(11 if improvements else 6, 0.6 * max(len(results.labels), 2) + 1.8, out_png) as figure:
+    labels = numbers["labels"]
+    with _figure(11 if improvements else 6, 0.6 * max(len(labels), 2) + 1.8, out_png) as figure:
         axes = figure.add_subplot(1, 2 if improvements else 1, 1)
-        _intervals_panel(axes, numbers["iqm"], results.labels, "IQM of normalised final evaluation return")  # by label
+        _intervals_panel(axes, numbers["iqm"], labels, "IQM of normalised final evaluation return")  # by label
         axes.set_title(f"suite {results.name}: {len(numbers['tasks'])} task(s), 95% CIs")
         if improvements:
             axes = figure.add_subplot(1, 2, 2)
@@ -626,13 +642,15 @@ def _aggregate_section(results: SuiteResults, image_dir: Path, written: list[Pat
         "| algorithm | IQM [95% CI] |" + (f" P({results.reference} > algorithm) [95% CI] |" if results.reference else ""),
         "|---|---|" + ("---|" if results.reference else ""),
     ]
-    for label in results.labels:
+    for label in numbers["labels"]:
         point, low, high = numbers["iqm"][label]
         row = f"| {label} | {point:.2f} [{low:.2f}, {high:.2f}] |"
         if results.reference:
             improvement = numbers["probability_of_improvement"].get(label)
             row += f" {improvement[0]:.2f} [{improvement[1]:.2f}, {improvement[2]:.2f}] |" if improvement else " |"
         lines.append(row)
+    if numbers["left_out"]:
+        lines += ["", "Left out (no finished run on some of these tasks yet): " + ", ".join(numbers["left_out"]) + "."]
     return [*lines, "", f"![aggregate]({results.name}/{png.name})", ""], numbers
 
 
