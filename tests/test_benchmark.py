@@ -102,13 +102,15 @@ CHOSEN, BEFORE = "trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30", "trpo_re
 def test_suite_file_defines_the_suites_of_the_issue():
     core = load_suite("core")
     assert core.n_timesteps == 1_000_000
-    assert core.labels == ["trpo_replay", BEFORE, "trpo_replay-paper", "ppo", "trpo"]
+    # and the lever tuning_replay chose, the defaults with the per-segment advantage baseline
+    assert core.labels == ["trpo_replay", BEFORE, "trpo_replay-paper", "ppo", "trpo", f"{CHOSEN}_segadv"]
     assert {run.env_id for run in core.runs} == {"Hopper-v5", "Walker2d-v5", "HalfCheetah-v5"}
     # the evaluation seeds 0-4 (issue 11)
-    assert {run.seed for run in core.runs} == {0, 1, 2, 3, 4} and len(core.runs) == 5 * 3 * 5
+    assert {run.seed for run in core.runs} == {0, 1, 2, 3, 4} and len(core.runs) == 6 * 3 * 5
 
     replay = load_suite("replay")
-    assert replay.labels == ["trpo_replay-rs3", "trpo_replay-rs1", CHOSEN, f"{CHOSEN}_rs1", BEFORE, f"{BEFORE}_rs1"]
+    labels = ["trpo_replay-rs3", "trpo_replay-rs1", CHOSEN, f"{CHOSEN}_rs1", BEFORE, f"{BEFORE}_rs1", f"{CHOSEN}_segadv"]
+    assert replay.labels == labels
     assert {run.overrides.get("replay_segments", 3) for run in replay.runs} == {1, 3}
     assert {run.env_id for run in replay.runs} == {"Hopper-v5", "Walker2d-v5"}
 
@@ -530,11 +532,11 @@ def test_a_sweep_of_several_suites_goes_seed_by_seed(tmp_path, capsys):
     assert main([*argv, "--seeds", "1", "2"]) == 0
     lines = capsys.readouterr().out.splitlines()
     seeds = [int(line.split("seed_")[1][0]) for line in lines[:-1]]
-    assert len(seeds) == 2 * (15 + 12) and seeds == sorted(seeds)
+    assert len(seeds) == 2 * (18 + 14) and seeds == sorted(seeds)
     assert {line.split()[1].split("/")[0] for line in lines[:-1]} == {"core", "replay"}
     # per seed, copies of a twin: replay's rs3 (= core's trpo_replay-paper), replay's chosen set (= core's
-    # trpo_replay, the defaults) and the set chosen before (= core's run of it)
-    assert lines[-1] == f"54 runs, 0 done, 12 to copy, 42 to run, in {tmp_path}"
+    # trpo_replay, the defaults), the set chosen before and segadv (= core's runs of them)
+    assert lines[-1] == f"64 runs, 0 done, 16 to copy, 48 to run, in {tmp_path}"
 
 
 def test_a_run_in_progress_in_another_sweep_is_left_alone(tmp_path):
@@ -633,7 +635,7 @@ def test_cli_errors(tmp_path, capsys):
     assert main(["benchmark", "run", "--suite", "nope"]) == 2
     assert main(["benchmark", "report", "--results", str(tmp_path)]) == 2
     assert main(["benchmark", "list", "--results", str(tmp_path)]) == 0
-    assert "core: 75 runs" in capsys.readouterr().out
+    assert "core: 90 runs" in capsys.readouterr().out
 
 
 # ---------------------------------------------------------------------------------------------
