@@ -484,7 +484,8 @@ suites:
     # (issue 11), geppo_logstd_rs_vt_kl3_sistd_std05_vf30; trpo_replay-geppo_logstd_rs_vt_kl3_sistd the set chosen
     # before it (the defaults until std05 and vf30 joined), trpo_replay-paper the paper's exact recipe
     # trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30_segadv: the defaults with the per-segment advantage
-    # baseline, the lever `tuning_replay` chose (issue 11's second item), on the evaluation seeds
+    # baseline, the lever `tuning_replay` chose (issue 11's second item), on the evaluation seeds; it lost to 1
+    # segment on Hopper-v5 there (2447 against 3245), so the defaults stay
     algos:
       - trpo_replay
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd
