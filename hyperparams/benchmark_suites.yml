@@ -401,6 +401,18 @@ variants:
     geppo_logstd_rs_vt_kl3_sistd_std05_vf30_minstd05_rs1:
       base: geppo_logstd_rs_vt_kl3_sistd_std05_vf30_minstd05
       replay_segments: 1
+    # cb: the critic sees the behaviour policy, V(s, mu) with mu's mean and log-std as inputs (the authors' code fed
+    # its critic the behaviour mean and std; issue 11's last lever of section 1 not tried before). With V-trace
+    # (rho_bar = 1) each segment's targets have their own fixed point, the value of the policy min(mu_k, pi)
+    # normalised, which one critic of s alone can only average over the segments (the shared critic's per-segment
+    # bias that segadv removed only in the mean). With 1 segment the critic still sees mu (the policy before the
+    # update), so its 1-segment runs are its own.
+    geppo_logstd_rs_vt_kl3_sistd_std05_vf30_cb:
+      base: geppo_logstd_rs_vt_kl3_sistd_std05_vf30
+      policy_kwargs: {critic_sees_behaviour: true}
+    geppo_logstd_rs_vt_kl3_sistd_std05_vf30_cb_rs1:
+      base: geppo_logstd_rs_vt_kl3_sistd_std05_vf30_cb
+      replay_segments: 1
     # std05 with the lower floor 0.05: at 1M steps (tuning1m, Hopper-v5 seed 101) std05's std sits at the 0.2
     # floor from 700k steps while its raw log-std drifts to -1.9..-2.3 (the floor is -1.61): the policy asks for
     # a std near 0.1-0.15 (RL-Zoo's PPO uses 0.135). At 300k steps the floor does not bind (the same computation
@@ -641,6 +653,10 @@ suites:
       # (added after the sweep began; its 1-segment runs are _rs1's, the same computation). minstd05 and
       # minstd05_rs1 were dropped unrun: segadv passed (a) and (b) first, and the runs went to its checks
       - {algo: trpo_replay, variant: geppo_logstd_rs_vt_kl3_sistd_std05_vf30_segadv, envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5]}
+      # (added after segadv lost on the evaluation seeds, with the rule above unchanged and written before its first
+      # run; Hopper-v5 first, Walker2d-v5 only if it passes (a) there, HalfCheetah-v5 only if it passes (a) and (b))
+      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30_cb
+      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30_cb_rs1
     reference: trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30
 
   pixels:

@@ -518,11 +518,14 @@ class TRPOReplay(OnPolicyAlgorithm):
 
             # Time-outs keep their terminal observation; the buffer bootstraps them at every reuse (GH #633).
             terminal_observations = {}
+            terminal_behaviour_params = {}
             for idx, done in enumerate(dones):
                 terminal_obs = infos[idx].get("terminal_observation")
                 if done and terminal_obs is not None and infos[idx].get("TimeLimit.truncated", False):
                     self._check_finite("terminal observation", _batch_of_one(terminal_obs), n_steps, env_index=idx)
                     terminal_observations[idx] = terminal_obs
+                    if self.policy.critic_sees_behaviour:
+                        terminal_behaviour_params[idx] = self._behaviour_params(_batch_of_one(terminal_obs))
 
             rollout_buffer.add(
                 self._last_obs,  # type: ignore[arg-type]
@@ -533,17 +536,26 @@ class TRPOReplay(OnPolicyAlgorithm):
                 log_probs,
                 behaviour_params,
                 terminal_observations,
+                terminal_behaviour_params,
             )
             self._last_obs = new_obs  # type: ignore[assignment]
             self._last_episode_starts = dones
 
-        rollout_buffer.end_segment(new_obs)  # type: ignore[arg-type]
+        # a critic that sees the behaviour policy bootstraps the segment's end with this policy's parameters
+        last_behaviour_params = self._behaviour_params(new_obs) if self.policy.critic_sees_behaviour else None
+        rollout_buffer.end_segment(new_obs, last_behaviour_params)  # type: ignore[arg-type]
         if self.policy.normalize_observations:
             self.policy.obs_normalizer.update(rollout_buffer.newest_observations())
 
         callback.update_locals(locals())
         callback.on_rollout_end()
         return True
+
+    def _behaviour_params(self, obs: Any) -> th.Tensor:
+        """The collecting policy's ``distribution_params()`` at raw observations (a batch)."""
+        with th.inference_mode():
+            obs_tensor = obs_as_tensor(obs, self.device)  # type: ignore[arg-type]
+            return self.policy.distribution_params(self.policy.get_distribution(obs_tensor))
 
     def _update_return_rms(self, rewards: np.ndarray, dones: np.ndarray) -> None:
         """Fold the discounted return of every env into ``return_rms`` (as VecNormalize does)."""
@@ -650,6 +662,7 @@ class TRPOReplay(OnPolicyAlgorithm):
             rho_bar=self.vtrace_rho_bar,
             c_bar=self.vtrace_c_bar,
             log_prob=self.rollout_buffer.current_log_probs if vtrace and reuse_log_prob else None,
+            behaviour_input=self.policy.critic_sees_behaviour,
         )
 
     def _critic_fit_keeps_the_actor(self) -> bool:
@@ -675,6 +688,8 @@ class TRPOReplay(OnPolicyAlgorithm):
         with th.no_grad():
             observations = self.policy.normalize_obs(data.observations)
         returns = data.returns
+        # a critic that sees the behaviour policy fits each step's value under the policy that collected it
+        behaviour_params = data.behaviour_params if self.policy.critic_sees_behaviour else None
         value_losses = []
         minibatches = self._cycle_minibatch_indices(self.vf_batch_size)
         for _ in range(self.n_vf_updates):
@@ -684,7 +699,8 @@ class TRPOReplay(OnPolicyAlgorithm):
                 if isinstance(observations, dict)
                 else observations[index]
             )
-            values = self.policy.predict_values_normalized(batch_observations).flatten()
+            batch_params = None if behaviour_params is None else behaviour_params[index]
+            values = self.policy.predict_values_normalized(batch_observations, batch_params).flatten()
             value_loss = F.mse_loss(values, returns[index])
             loss = value_loss.item()
             if not math.isfinite(loss):
