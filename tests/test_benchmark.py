@@ -791,7 +791,14 @@ def test_aggregate_leaves_out_an_algorithm_missing_a_task(tmp_path):
     # the left-out run moves nothing (not the normalisation either)
     for label in finals:
         assert numbers["iqm"][label][0] == pytest.approx(before["iqm"][label][0])
-    assert "Left out (no finished run on some of these tasks yet): trpo." in (tmp_path / "out" / "fake.md").read_text()
+    markdown = (tmp_path / "out" / "fake.md").read_text()
+    assert "Left out (no finished run on some of these tasks): trpo." in markdown
+    # and every algorithm over the tasks where each has runs (Hopper-v5): trpo's one run is the best there
+    every = numbers["every_label"]
+    assert every["tasks"] == ["Hopper-v5"] and every["labels"] == [*finals, "trpo"]
+    assert every["iqm"]["trpo"][0] == pytest.approx(1.0) and every["iqm"]["ppo"][0] < every["iqm"]["trpo_replay"][0]
+    assert "Every algorithm over the 1 task(s) where each has runs (Hopper-v5)" in markdown
+    assert "every_label" not in before
 
 
 def test_report_marks_partial_results(tmp_path):

@@ -410,15 +410,27 @@ def aggregate(results: SuiteResults, reps: int = 2000) -> dict[str, Any] | None:
     over each other, with 95% stratified-bootstrap intervals, over every task that has runs. An algorithm without
     runs on one of them is left out (``left_out``), unless that leaves the reference out or fewer than two
     algorithms: then the aggregate covers only the tasks where every algorithm has a run.
+
+    When algorithms are left out, ``every_label`` holds the same numbers for all the algorithms over the tasks
+    where each has runs (``None`` if there is no such task).
     """
     covered = [env for env in results.env_ids if any(results.runs(label, env) for label in results.labels)]
     labels = [label for label in results.labels if all(results.runs(label, env) for env in covered)]
     tasks = covered
+    common = [env for env in results.env_ids if all(results.runs(label, env) for label in results.labels)]
     if len(labels) < 2 or (results.reference is not None and results.reference not in labels):
-        labels = list(results.labels)
-        tasks = [env for env in results.env_ids if all(results.runs(label, env) for label in labels)]
+        labels, tasks = list(results.labels), common
     if not tasks:
         return None
+    numbers = _aggregate_over(results, labels, tasks, reps)
+    numbers["left_out"] = [label for label in results.labels if label not in labels]
+    if numbers["left_out"]:
+        numbers["every_label"] = _aggregate_over(results, list(results.labels), common, reps) if common else None
+    return numbers
+
+
+def _aggregate_over(results: SuiteResults, labels: list[str], tasks: list[str], reps: int) -> dict[str, Any]:
+    """:func:`aggregate`'s numbers for these algorithms over these tasks (each has runs on every one)."""
     raw = {label: [np.asarray(_metric_values(results.runs(label, env), "final")) for env in tasks] for label in labels}
     normalized = stats.normalize_per_task(raw)
     iqms = {label: stats.bootstrap_iqm(normalized[label], reps=reps) for label in labels}
@@ -430,7 +442,6 @@ def aggregate(results: SuiteResults, reps: int = 2000) -> dict[str, Any] | None:
     return {
         "tasks": tasks,
         "labels": labels,
-        "left_out": [label for label in results.labels if label not in labels],
         "iqm": iqms,
         "probability_of_improvement": improvements,
         "reference": results.reference,
@@ -624,6 +635,22 @@ def _diagnostics_section(results: SuiteResults, image_dir: Path, written: list[P
     return [*lines, ""], diagnostics
 
 
+def _aggregate_table(results: SuiteResults, numbers: dict[str, Any]) -> list[str]:
+    """The rows of one aggregate: IQM, and the reference's probability of improvement."""
+    lines = [
+        "| algorithm | IQM [95% CI] |" + (f" P({results.reference} > algorithm) [95% CI] |" if results.reference else ""),
+        "|---|---|" + ("---|" if results.reference else ""),
+    ]
+    for label in numbers["labels"]:
+        point, low, high = numbers["iqm"][label]
+        row = f"| {label} | {point:.2f} [{low:.2f}, {high:.2f}] |"
+        if results.reference:
+            improvement = numbers["probability_of_improvement"].get(label)
+            row += f" {improvement[0]:.2f} [{improvement[1]:.2f}, {improvement[2]:.2f}] |" if improvement else " |"
+        lines.append(row)
+    return lines
+
+
 def _aggregate_section(results: SuiteResults, image_dir: Path, written: list[Path], reps: int) -> Section:
     """The IQM and probability of improvement over the tasks, with their plot."""
     numbers = aggregate(results, reps=reps)
@@ -636,21 +663,22 @@ def _aggregate_section(results: SuiteResults, image_dir: Path, written: list[Pat
         "## Aggregate over tasks",
         "",
         "Final evaluation returns normalised per task (0: the worst run of any algorithm on the task, 1: the "
-        f"best), over {len(numbers['tasks'])} task(s); 95% stratified-bootstrap intervals "
-        f"({reps} samples), as rliable computes them.",
+        f"best), over {len(numbers['tasks'])} task(s) ({', '.join(numbers['tasks'])}); 95% stratified-bootstrap "
+        f"intervals ({reps} samples), as rliable computes them.",
         "",
-        "| algorithm | IQM [95% CI] |" + (f" P({results.reference} > algorithm) [95% CI] |" if results.reference else ""),
-        "|---|---|" + ("---|" if results.reference else ""),
+        *_aggregate_table(results, numbers),
     ]
-    for label in numbers["labels"]:
-        point, low, high = numbers["iqm"][label]
-        row = f"| {label} | {point:.2f} [{low:.2f}, {high:.2f}] |"
-        if results.reference:
-            improvement = numbers["probability_of_improvement"].get(label)
-            row += f" {improvement[0]:.2f} [{improvement[1]:.2f}, {improvement[2]:.2f}] |" if improvement else " |"
-        lines.append(row)
     if numbers["left_out"]:
-        lines += ["", "Left out (no finished run on some of these tasks yet): " + ", ".join(numbers["left_out"]) + "."]
+        lines += ["", "Left out (no finished run on some of these tasks): " + ", ".join(numbers["left_out"]) + "."]
+        every = numbers.get("every_label")
+        if every is not None:
+            lines += [
+                "",
+                f"Every algorithm over the {len(every['tasks'])} task(s) where each has runs "
+                f"({', '.join(every['tasks'])}), normalised over these algorithms:",
+                "",
+                *_aggregate_table(results, every),
+            ]
     return [*lines, "", f"![aggregate]({results.name}/{png.name})", ""], numbers
 
 
