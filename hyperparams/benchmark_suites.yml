@@ -654,9 +654,10 @@ suites:
       # minstd05_rs1 were dropped unrun: segadv passed (a) and (b) first, and the runs went to its checks
       - {algo: trpo_replay, variant: geppo_logstd_rs_vt_kl3_sistd_std05_vf30_segadv, envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5]}
       # (added after segadv lost on the evaluation seeds, with the rule above unchanged and written before its first
-      # run; Hopper-v5 first, Walker2d-v5 only if it passes (a) there, HalfCheetah-v5 only if it passes (a) and (b))
-      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30_cb
-      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30_cb_rs1
+      # run; Hopper-v5 first, Walker2d-v5 only if it passes (a) there, HalfCheetah-v5 only if it passes (a) and (b)).
+      # cb failed (a) on Hopper-v5 (3218 against its 1 segment's 3497), so it has no Walker2d-v5 or HalfCheetah-v5 runs
+      - {algo: trpo_replay, variant: geppo_logstd_rs_vt_kl3_sistd_std05_vf30_cb, envs: [Hopper-v5]}
+      - {algo: trpo_replay, variant: geppo_logstd_rs_vt_kl3_sistd_std05_vf30_cb_rs1, envs: [Hopper-v5]}
     reference: trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30
 
   pixels:
