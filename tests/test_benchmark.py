@@ -771,6 +771,7 @@ def test_report_tables_and_plots(tmp_path):
     # trpo_replay is better than ppo on every seed of every task
     assert numbers["aggregate"]["probability_of_improvement"]["ppo"][0] == 1.0
     assert set(numbers["aggregate"]["iqm"]) == set(finals)
+    assert "late_eval" not in numbers["tables"]  # no run has its evaluations.npz
 
 
 def test_aggregate_leaves_out_an_algorithm_missing_a_task(tmp_path):
@@ -799,6 +800,26 @@ def test_aggregate_leaves_out_an_algorithm_missing_a_task(tmp_path):
     assert every["iqm"]["trpo"][0] == pytest.approx(1.0) and every["iqm"]["ppo"][0] < every["iqm"]["trpo_replay"][0]
     assert "Every algorithm over the 1 task(s) where each has runs (Hopper-v5)" in markdown
     assert "every_label" not in before
+
+
+def test_report_late_evaluation_mean(tmp_path):
+    # the mean of every periodic evaluation from 60% of the budget (100k) on, all episodes, the last one included
+    results = tmp_path / "results"
+    evaluations = {"trpo_replay": [10.0, 20.0, 30.0, 40.0, 50.0], "ppo": [5.0, 5.0, 1.0, 3.0, 8.0]}
+    for label, means in evaluations.items():
+        fake_run(results, label, "Hopper-v5", 0, means[-1], speed=500.0)
+        rows = np.asarray(means)[:, None] + np.array([[-1.0, 1.0]])  # two episodes per evaluation
+        np.savez(
+            results / "fake" / label / "Hopper-v5" / "seed_0" / "evaluations.npz",
+            timesteps=np.arange(1, 6) * 20_000,
+            results=rows,
+        )
+    fake_run(results, "trpo", "Hopper-v5", 0, 7.0, speed=500.0)  # no evaluations.npz: no value
+    report_module.write_reports(results, tmp_path / "out", bootstrap_reps=50)
+    cells = json.loads((tmp_path / "out" / "fake.json").read_text())["tables"]["late_eval"]["Hopper-v5"]["cells"]
+    assert cells["trpo_replay"]["values"] == [pytest.approx(40.0)] and cells["ppo"]["values"] == [pytest.approx(4.0)]
+    assert cells["trpo"]["n"] == 0
+    assert "## Mean periodic evaluation return over the last 40% of the budget" in (tmp_path / "out" / "fake.md").read_text()
 
 
 def test_report_marks_partial_results(tmp_path):

@@ -19,12 +19,22 @@ import numpy as np
 from huggingface_sb3 import EnvironmentName
 
 from sb3_trpo_replay.benchmark import stats
-from sb3_trpo_replay.benchmark.runner import CHECKPOINTS, FAILED_FILE, MONITOR_FILE, SUMMARY_FILE, load_monitor
+from sb3_trpo_replay.benchmark.runner import (
+    CHECKPOINTS,
+    EVALUATIONS_FILE,
+    FAILED_FILE,
+    MONITOR_FILE,
+    SUMMARY_FILE,
+    load_monitor,
+)
 from sb3_trpo_replay.hyperparams import ALGO_NAME, ConfigError
 from sb3_trpo_replay.policies import TRPOReplayPolicy
 from sb3_trpo_replay.trpo_replay import TRPOReplay
 
 __all__ = ["SuiteResults", "load_results", "write_reports", "write_suite_report"]
+
+#: The late evaluation metric averages the periodic evaluations from this fraction of the budget on
+LATE_FRACTION = 0.6
 
 #: A section of a report: its Markdown lines and its numbers in the JSON file (``None``: no numbers, left out)
 Section = tuple[list[str], dict[str, Any] | None]
@@ -122,9 +132,25 @@ def _metric_values(runs: list[dict[str, Any]], metric: str) -> list[float]:
         values = [run["final_eval"]["mean"] for run in runs]
     elif metric == "train_last_100k":
         values = [run.get("train_return_last_100k") for run in runs]
+    elif metric == "late_eval":
+        values = [_late_eval(run) for run in runs]
     else:
         values = [run.get("eval_return_at", {}).get(metric) for run in runs]
     return [float(value) for value in values if value is not None]
+
+
+def _late_eval(run: dict[str, Any]) -> float | None:
+    """
+    The mean of a run's periodic evaluations (``evaluations.npz``, every episode) from ``LATE_FRACTION`` of its
+    budget on, the last one included; ``None`` without the file or such an evaluation.
+    """
+    path = Path(run["_dir"]) / EVALUATIONS_FILE
+    if not path.is_file():
+        return None
+    with np.load(path) as data:
+        timesteps, returns = data["timesteps"], data["results"]
+    late = timesteps >= LATE_FRACTION * float(run["n_timesteps"])
+    return float(returns[late].mean()) if late.any() else None
 
 
 def _cell(values: list[float]) -> dict[str, Any]:
@@ -554,11 +580,21 @@ def _tables_section(results: SuiteResults) -> Section:
     sections = [("final", "Final evaluation return")]
     sections += [(str(c), f"Evaluation return at {_budget_text(c)} steps") for c in CHECKPOINTS if c <= budget]
     sections.append(("train_last_100k", "Mean training episode return over the last 100k steps"))
+    if any(_late_eval(run) is not None for run in results.summaries):
+        late = f"{round(100 * (1 - LATE_FRACTION))}%"
+        sections.append(("late_eval", f"Mean periodic evaluation return over the last {late} of the budget"))
     lines: list[str] = []
     numbers = {}
     for metric, title in sections:
         table, numbers[metric] = _metric_table(results, metric)
         lines += [f"## {title}", "", *table, ""]
+    if "late_eval" in numbers:
+        lines += [
+            f"The mean periodic evaluation averages every deterministic evaluation from {LATE_FRACTION:.0%} of the "
+            "budget to the end (each run's `evaluations.npz`): less noisy than the final evaluation alone, where a "
+            "single fall of a walker costs a large part of the return.",
+            "",
+        ]
     if results.reference is not None and results.others:
         lines += [
             f"The last column is the ratio of {results.reference}'s mean to the best mean of the others "
