@@ -335,7 +335,7 @@ variants:
     # The std, not the trust region, is what binds the chosen set (larger steps collapse it): an entropy term
     # alone (ent01) and with twice the step size (lr2_ent01). mr_lr25: the momentum reset with 2.5x the step size,
     # since with Baselines' convention a reset shrinks a steady direction's move over 10 steps to ~41%, so _mr
-    # alone also took smaller steps.
+    # alone also took smaller steps (run last, at commit af9b2b1, whose training code for this set is main's).
     geppo_logstd_rs_vt_kl3_sistd_ent01:
       base: paper
       ent_coef: 0.01
@@ -552,7 +552,7 @@ suites:
     # Only what was run (or is queued): planned variants that never ran are not listed. Dropped unrun when GePPO's
     # clipping won at 1M: trunc, trunc_logstd, trunc_logstd_rs, trunc_logstd_rs_vt_mr, trunc_logstd_rs_kl3_sistd
     # and the truncated-weights set with mr, rs1, lin, minstd05, beh, lr3_kl10, rs5, 2envs, lr2, vf30,
-    # geppo_logstd_rs_vt; n500_rs1 once n500 lost (0.65). Inert at 300k steps (the same computation as the chosen
+    # geppo_logstd_rs_vt; n500_rs1 once n500 lost (0.65); lr2_ent01 once ent01 lost Walker2d-v5 (0.45). Inert at 300k steps (the same computation as the chosen
     # set's runs, see docs/trpo_replay.md): the chosen set with minstd05, left out (its std never falls below 0.46
     # there), and with beh, kept with its one run (Hopper-v5 seed 101 logs the same values at every iteration).
     algos:
@@ -577,7 +577,6 @@ suites:
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_n500
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_akl2
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_ent01
-      - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_lr2_ent01
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_mr_lr25
       - trpo_replay-geppo_logstd_rs_vt_kl3_sistd_std05_vf30
