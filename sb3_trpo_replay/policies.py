@@ -178,13 +178,13 @@ class TRPOReplayPolicy(ActorCriticPolicy):
         std_parametrization: str = "sigmoid",
         normalize_observations: bool = True,
         clip_obs: float = 10.0,
-        critic_sees_behaviour: bool = False,
         features_extractor_class: type[BaseFeaturesExtractor] = FlattenExtractor,
         features_extractor_kwargs: dict[str, Any] | None = None,
         share_features_extractor: bool = False,
         normalize_images: bool = True,
         optimizer_class: type[th.optim.Optimizer] = th.optim.Adam,
         optimizer_kwargs: dict[str, Any] | None = None,
+        critic_sees_behaviour: bool = False,
     ):
         if use_sde:
             raise ValueError("TRPOReplayPolicy does not support gSDE (use_sde=True): its std is an output of the actor")
