@@ -42,10 +42,11 @@ def random_segment(rng: np.random.Generator, n_steps: int, n_envs: int, p_done: 
     )
 
 
-def fill(buffer: MultiPolicyRolloutBuffer, seg: dict) -> None:
+def fill(buffer: MultiPolicyRolloutBuffer, seg: dict, bootstrap_params: bool = False) -> None:
+    """Write one segment; with ``bootstrap_params``, also its ``terminal_params`` and ``last_params``."""
     buffer.start_segment()
     for t in range(buffer.buffer_size):
-        terminal = {e: seg["terminal_obs"][t, e] for e in range(buffer.n_envs) if seg["truncated"][t, e]}
+        truncated = [e for e in range(buffer.n_envs) if seg["truncated"][t, e]]
         buffer.add(
             seg["obs"][t],
             seg["actions"][t],
@@ -54,9 +55,10 @@ def fill(buffer: MultiPolicyRolloutBuffer, seg: dict) -> None:
             seg["dones"][t],
             th.as_tensor(seg["log_probs"][t]),
             th.as_tensor(seg["params"][t]),
-            terminal,
+            {e: seg["terminal_obs"][t, e] for e in truncated},
+            {e: th.as_tensor(seg["terminal_params"][t, e]) for e in truncated} if bootstrap_params else None,
         )
-    buffer.end_segment(seg["last_obs"])
+    buffer.end_segment(seg["last_obs"], th.as_tensor(seg["last_params"]) if bootstrap_params else None)
 
 
 def reference_gae(seg: dict, gamma: float = GAMMA, lam: float = LAMBDA) -> tuple[np.ndarray, np.ndarray]:

@@ -4,7 +4,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch as th
-from test_buffers import ACTION_SPACE, GAMMA, LAMBDA, OBS_SPACE, random_segment
+from test_buffers import ACTION_SPACE, GAMMA, LAMBDA, OBS_SPACE, fill, random_segment
 
 from sb3_trpo_replay import MultiPolicyRolloutBuffer, TRPOReplay
 from sb3_trpo_replay.policies import TRPOReplayPolicy
@@ -27,24 +27,6 @@ def with_bootstrap_params(rng: np.random.Generator, seg: dict) -> dict:
     seg["terminal_params"] = rng.normal(size=(n_steps, n_envs, 4)).astype(np.float32)
     seg["last_params"] = rng.normal(size=(n_envs, 4)).astype(np.float32)
     return seg
-
-
-def fill(buffer: MultiPolicyRolloutBuffer, seg: dict, bootstrap_params: bool = True) -> None:
-    buffer.start_segment()
-    for t in range(buffer.buffer_size):
-        truncated = [e for e in range(buffer.n_envs) if seg["truncated"][t, e]]
-        buffer.add(
-            seg["obs"][t],
-            seg["actions"][t],
-            seg["rewards"][t],
-            seg["episode_starts"][t],
-            seg["dones"][t],
-            th.as_tensor(seg["log_probs"][t]),
-            th.as_tensor(seg["params"][t]),
-            {e: seg["terminal_obs"][t, e] for e in truncated},
-            {e: th.as_tensor(seg["terminal_params"][t, e]) for e in truncated} if bootstrap_params else None,
-        )
-    buffer.end_segment(seg["last_obs"], th.as_tensor(seg["last_params"]) if bootstrap_params else None)
 
 
 def reference_gae_with_behaviour(seg: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -83,7 +65,7 @@ def test_buffer_gives_each_value_its_behaviour_params(seed):
     segments = [with_bootstrap_params(rng, random_segment(rng, n_steps, n_envs, p_done=0.3, p_trunc=0.6)) for _ in range(4)]
     assert any(seg["truncated"].any() for seg in segments[-capacity:])
     for seg in segments:
-        fill(buffer, seg)
+        fill(buffer, seg, bootstrap_params=True)
     buffer.compute_returns_and_advantage(behaviour_value_fn, chunk_size=5, behaviour_input=True)
     for slot, seg in zip(buffer.segment_slots, segments[-capacity:], strict=True):
         values, advantages, returns = reference_gae_with_behaviour(seg)
@@ -98,7 +80,7 @@ def test_buffer_refuses_unrecorded_bootstrap_params():
     rng = np.random.default_rng(3)
     buffer = MultiPolicyRolloutBuffer(4, OBS_SPACE, ACTION_SPACE, device="cpu", n_envs=2, replay_segments=2)
     seg = with_bootstrap_params(rng, random_segment(rng, 4, 2, p_done=0.0, p_trunc=0.0))
-    fill(buffer, seg, bootstrap_params=False)
+    fill(buffer, seg)  # the bootstrap observations' parameters not recorded
     with pytest.raises(ValueError, match="behaviour parameters of every segment-end"):
         buffer.compute_returns_and_advantage(behaviour_value_fn, behaviour_input=True)
     buffer.compute_returns_and_advantage(lambda obs: behaviour_value_fn(obs, th.zeros(len(obs), 4)))  # still usable
@@ -109,7 +91,7 @@ def test_buffer_pickled_before_the_bootstrap_params_loads():
 
     rng = np.random.default_rng(4)
     buffer = MultiPolicyRolloutBuffer(4, OBS_SPACE, ACTION_SPACE, device="cpu", n_envs=2, replay_segments=2)
-    fill(buffer, with_bootstrap_params(rng, random_segment(rng, 4, 2, p_done=0.2, p_trunc=0.5)))
+    fill(buffer, with_bootstrap_params(rng, random_segment(rng, 4, 2, p_done=0.2, p_trunc=0.5)), bootstrap_params=True)
     state = buffer.__getstate__()
     del state["terminal_behaviour_params"], state["last_behaviour_params"]
     old = MultiPolicyRolloutBuffer.__new__(MultiPolicyRolloutBuffer)
