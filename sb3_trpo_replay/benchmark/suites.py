@@ -65,11 +65,12 @@ DEFAULT_SETTINGS: dict[str, Any] = {
     "verbose": 0,
     # Save the trained agent (model.zip, plus vecnormalize.pkl for VecNormalize baselines)
     "save_model": True,
-    # VecEnv class of the training envs, as RL-Zoo's `--vec-env`: "dummy" (one process) or "subproc"
+    # VecEnv class of the training envs, as `train --vec-env`: "dummy" (one process), "subproc" (SB3's
+    # SubprocVecEnv) or "shm" (this package's SharedMemoryVecEnv)
     "vec_env": "dummy",
 }
 #: Values of the ``vec_env`` setting
-VEC_ENVS = ("dummy", "subproc")
+VEC_ENVS = ("dummy", "subproc", "shm")
 #: Integer settings, with their minimum
 INT_SETTINGS = {"eval_freq": 1, "n_eval_episodes": 1, "n_final_eval_episodes": 1, "eval_seed_offset": 1, "verbose": 0}
 #: Keys of a suite besides the settings
