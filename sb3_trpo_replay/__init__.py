@@ -21,6 +21,7 @@ _EXPORTS = {
     "CORRECTIONS": "sb3_trpo_replay.trpo_replay",
     "PAPER_KWARGS": "sb3_trpo_replay.trpo_replay",
     "TRPOReplay": "sb3_trpo_replay.trpo_replay",
+    "SharedMemoryVecEnv": "sb3_trpo_replay.vec_env",
 }
 
 if TYPE_CHECKING:
@@ -28,6 +29,7 @@ if TYPE_CHECKING:
     from sb3_trpo_replay.kfac import KFACOptimizer
     from sb3_trpo_replay.policies import CnnPolicy, MlpPolicy, MultiInputPolicy
     from sb3_trpo_replay.trpo_replay import CORRECTIONS, PAPER_KWARGS, TRPOReplay
+    from sb3_trpo_replay.vec_env import SharedMemoryVecEnv
 
 
 def __getattr__(name: str) -> Any:
@@ -51,6 +53,7 @@ __all__ = [
     "MlpPolicy",
     "MultiInputPolicy",
     "MultiPolicyRolloutBuffer",
+    "SharedMemoryVecEnv",
     "TRPOReplay",
     "__version__",
 ]

@@ -428,24 +428,24 @@ class SharedMemoryVecEnv(VecEnv):
         self._n_in_process = n_in_process
         self._endpoints: list[_Endpoint] = []
         self.processes: list[Any] = []
-        if start_method is None:
-            start_method = "forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn"
-        ctx = mp.get_context(start_method)
-        for index, env_fn in enumerate(env_fns[n_in_process:], start=n_in_process):
-            to_worker, to_main = _Slot(ctx, buffer_bytes), _Slot(ctx, buffer_bytes)
-            endpoint = _Endpoint(to_worker, to_main, self.spin_seconds)
-            # daemon=True: if the main process crashes, the subprocesses do not outlive it
-            process = ctx.Process(  # type: ignore[attr-defined]
-                target=_worker,
-                args=(_Endpoint(to_main, to_worker, self.spin_seconds), CloudpickleWrapper(env_fn)),
-                daemon=True,
-            )
-            process.start()
-            endpoint.peer_alive = process.is_alive
-            endpoint.peer_name = f"the subprocess of env {index} (pid {process.pid})"
-            self._endpoints.append(endpoint)
-            self.processes.append(process)
         try:
+            if start_method is None:
+                start_method = "forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn"
+            ctx = mp.get_context(start_method)
+            for index, env_fn in enumerate(env_fns[n_in_process:], start=n_in_process):
+                to_worker, to_main = _Slot(ctx, buffer_bytes), _Slot(ctx, buffer_bytes)
+                endpoint = _Endpoint(to_worker, to_main, self.spin_seconds)
+                # daemon=True: if the main process crashes, the subprocesses do not outlive it
+                process = ctx.Process(  # type: ignore[attr-defined]
+                    target=_worker,
+                    args=(_Endpoint(to_main, to_worker, self.spin_seconds), CloudpickleWrapper(env_fn)),
+                    daemon=True,
+                )
+                process.start()
+                endpoint.peer_alive = process.is_alive
+                endpoint.peer_name = f"the subprocess of env {index} (pid {process.pid})"
+                self._endpoints.append(endpoint)
+                self.processes.append(process)
             # every env must have the same spaces: the observations travel in the first env's layout
             for endpoint in self._endpoints:
                 endpoint.send(("get_spaces", None))

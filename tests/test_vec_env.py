@@ -17,6 +17,7 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
+import sb3_trpo_replay
 from sb3_trpo_replay import TRPOReplay
 from sb3_trpo_replay import vec_env as vec_env_module
 from sb3_trpo_replay.vec_env import DEFAULT_SPIN_S, VEC_ENV_CLASSES, SharedMemoryVecEnv, dumps
@@ -300,6 +301,7 @@ def test_default_start_method_close_and_arguments(monkeypatch: pytest.MonkeyPatc
         assert env.spin_seconds == spin
         env.close()
     assert VEC_ENV_CLASSES["shm"] is SharedMemoryVecEnv and VEC_ENV_CLASSES["subproc"] is SubprocVecEnv
+    assert sb3_trpo_replay.SharedMemoryVecEnv is SharedMemoryVecEnv  # a public name of the package
 
 
 def test_fast_pickling_keeps_types_and_values() -> None:
@@ -364,3 +366,17 @@ def test_train_with_vec_env_shm(tmp_path: Any) -> None:
     run_dir = tmp_path / "logs" / "trpo_replay" / "CartPole-v1_1"
     assert (run_dir / "CartPole-v1.zip").is_file()
     assert sorted(path.name for path in run_dir.glob("*.monitor.csv")) == ["0.monitor.csv", "1.monitor.csv"]
+
+
+def test_checkpoint_is_saved_without_the_env_and_resumes_on_a_new_one(tmp_path: Any) -> None:
+    from sb3_trpo_replay.checkpoint import load_checkpoint, save_checkpoint
+
+    env = make_vec_env("CartPole-v1", n_envs=2, seed=1, vec_env_cls=SharedMemoryVecEnv, vec_env_kwargs={"start_method": FORK})
+    model = TRPOReplay("MlpPolicy", env, n_steps=32, n_vf_updates=1, seed=1, device="cpu")
+    model.learn(64)
+    with pytest.warns(UserWarning, match="VecEnv was not saved"):
+        save_checkpoint(model, tmp_path / "checkpoint")
+    resumed = load_checkpoint(tmp_path / "checkpoint", env=env)
+    resumed.learn(64, reset_num_timesteps=False)
+    assert resumed.num_timesteps == 128
+    env.close()
