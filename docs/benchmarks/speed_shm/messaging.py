@@ -10,6 +10,7 @@ with ``SharedMemoryVecEnv``'s. Medians of 5 rounds; run it on an otherwise idle 
 from __future__ import annotations
 
 import multiprocessing as mp
+import os
 import pickle
 import statistics
 import time
@@ -112,7 +113,11 @@ def main() -> None:
         "pickle.loads of NumPy's pickle of the step answer": lambda: _per_call_us(lambda: pickle.loads(numpy_pickle)),
         "pickle.loads of vec_env.dumps' pickle of it": lambda: _per_call_us(lambda: pickle.loads(fast_pickle)),
     }
-    print(f"Microseconds per message (median of {ROUNDS} rounds of {N_MESSAGES}); Walker2d-v5 step messages")
+    from sb3_trpo_replay.benchmark.runner import collect_versions
+
+    versions = collect_versions()
+    print(f"Microseconds per message (median of {ROUNDS} rounds of {N_MESSAGES}); Walker2d-v5 step messages;")
+    print(f"sb3-trpo-replay git {versions.get('git_commit')}, {os.cpu_count()} cores, load {os.getloadavg()[0]:.1f}")
     print()
     print("| what | us |")
     print("|---|---|")
