@@ -80,7 +80,7 @@ def test_speed_command_end_to_end(tmp_path):
     """Each kind of case once (zoo-built TRPOReplay and a baseline, SB3 defaults, subprocess envs, raw env bare and
     behind SubprocVecEnv)."""
     cases = ["trpo_replay", "trpo_replay-2envs-subproc", "ppo-sb3-defaults", RAW_ENV, f"{RAW_ENV}-2envs-subproc"]
-    cases += [f"{RAW_ENV}-2envs-shm"]
+    cases += ["trpo_replay-2envs-shm", f"{RAW_ENV}-2envs-shm"]
     command = [sys.executable, "-m", "sb3_trpo_replay", "benchmark", "speed", "--env", "CartPole-v1", "-n", "300"]
     command += ["--repeats", "1", "--out", str(tmp_path), "--cases", *cases]
     done = subprocess.run(command, cwd=REPO_ROOT, env=subprocess_env(), capture_output=True, text=True, timeout=600)
@@ -96,7 +96,8 @@ def test_speed_command_end_to_end(tmp_path):
     raw_subproc = by_label[f"{RAW_ENV}-2envs-subproc"]
     assert raw_subproc["n_envs"] == 2 and raw_subproc["num_timesteps"] == 300
     assert len(raw_subproc["cpus"]) == min(2, len(os.sched_getaffinity(0)))
-    raw_shm = by_label[f"{RAW_ENV}-2envs-shm"]  # the same behind SharedMemoryVecEnv
+    assert by_label["trpo_replay-2envs-shm"]["n_envs"] == 2  # the zoo-built agent on a SharedMemoryVecEnv
+    raw_shm = by_label[f"{RAW_ENV}-2envs-shm"]  # the raw env behind SharedMemoryVecEnv
     assert raw_shm["n_envs"] == 2 and raw_shm["num_timesteps"] == 300
     assert all(m["steps_per_s"] > 0 for m in data["measurements"])
     assert "## CartPole-v1" in (tmp_path / "speed.md").read_text()

@@ -59,8 +59,8 @@ class SpeedCase:
 #: The cases of a default run: TRPOReplay as configured (1 env), with the paper's 100 critic steps instead of the
 #: defaults' 30, with 2 envs of half the steps (the same 1000 steps per segment) in one process and in two, the
 #: zoo's tuned PPO and TRPO, SB3's defaults, the raw env, and the raw env behind ``SubprocVecEnv`` with 1 and 2
-#: envs (what subprocess envs cost and give with no agent at all: the ceiling of the ``-subproc`` case); the same
-#: two with ``SharedMemoryVecEnv`` (``-shm``)
+#: envs (what subprocess envs cost and give with no agent at all: the ceiling of the ``-subproc`` case), and
+#: TRPOReplay and the raw env with 2 envs behind ``SharedMemoryVecEnv`` (``-shm``)
 DEFAULT_CASES: dict[str, SpeedCase] = {
     case.label: case
     for case in (

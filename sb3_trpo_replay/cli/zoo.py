@@ -198,7 +198,7 @@ def _pop_save_figures(argv: list[str]) -> tuple[list[str], Path | None]:
     return out, folder
 
 
-#: ``--vec-env`` values that this package adds to the zoo's (dummy, subproc), with their VecEnv classes' names
+#: ``--vec-env`` values that this package adds to the zoo's (dummy, subproc): keys of ``vec_env.VEC_ENV_CLASSES``
 EXTRA_VEC_ENVS = ("shm",)
 
 
