@@ -497,7 +497,7 @@ class SharedMemoryVecEnv(VecEnv):
 
         try:
             results = self._gather(
-                step_in_process,
+                step_in_process if self._in_process_env is not None else None,
                 [
                     partial(endpoint.recv_step_result, self._layout, obs_arrays, index)
                     for index, endpoint in self._indexed_endpoints()
@@ -522,7 +522,7 @@ class SharedMemoryVecEnv(VecEnv):
         """
         answers: list[Any] = []
         error: BaseException | None = None
-        for receive in ([in_process] if in_process is not None and self._in_process_env is not None else []) + list(receives):
+        for receive in ([in_process] if in_process is not None else []) + list(receives):
             try:
                 answers.append(receive())
             except Exception as exc:  # the rest must still be received
@@ -536,8 +536,9 @@ class SharedMemoryVecEnv(VecEnv):
         commands = [("reset", (self._seeds[index], self._options[index])) for index in range(self.num_envs)]
         for index, endpoint in self._indexed_endpoints():
             endpoint.send(commands[index])
+        in_process_env = self._in_process_env
         answers = self._gather(
-            lambda: _run_command(self._in_process_env, *commands[0]),  # type: ignore[arg-type]
+            (lambda: _run_command(in_process_env, *commands[0])) if in_process_env is not None else None,
             [endpoint.recv for endpoint in self._endpoints],
         )
         obs_arrays = self._layout.empty(self.num_envs)

@@ -27,14 +27,26 @@ def _echo_pipe(conn: Any) -> None:
         conn.send(message)
 
 
+def _wait(semaphore: Any, spin: bool) -> None:
+    if spin:
+        while not semaphore.acquire(False):
+            pass
+    else:
+        semaphore.acquire()
+
+
 def _echo_semaphores(request: Any, answer: Any, spin: bool) -> None:
     while True:
-        if spin:
-            while not request.acquire(False):
-                pass
-        else:
-            request.acquire()
+        _wait(request, spin)
         answer.release()
+
+
+def _per_call_us(function: Any) -> float:
+    function()  # the first call apart (the other process's first answer)
+    start = time.perf_counter()
+    for _ in range(N_MESSAGES):
+        function()
+    return 1e6 * (time.perf_counter() - start) / N_MESSAGES
 
 
 def _pipe_round_trip_us(ctx: Any) -> float:
@@ -42,47 +54,20 @@ def _pipe_round_trip_us(ctx: Any) -> float:
     process = ctx.Process(target=_echo_pipe, args=(there,), daemon=True)
     process.start()
     message = np.zeros(17)
-    here.send(message)
-    here.recv()
-    start = time.perf_counter()
-    for _ in range(N_MESSAGES):
-        here.send(message)
-        here.recv()
-    elapsed = time.perf_counter() - start
+    elapsed = _per_call_us(lambda: (here.send(message), here.recv()))
     here.send(None)
     process.join()
-    return 1e6 * elapsed / N_MESSAGES
+    return elapsed
 
 
 def _semaphore_round_trip_us(ctx: Any, spin: bool) -> float:
     request, answer = ctx.Semaphore(0), ctx.Semaphore(0)
     process = ctx.Process(target=_echo_semaphores, args=(request, answer, spin), daemon=True)
     process.start()
-
-    def wait() -> None:
-        if spin:
-            while not answer.acquire(False):
-                pass
-        else:
-            answer.acquire()
-
-    request.release()
-    wait()
-    start = time.perf_counter()
-    for _ in range(N_MESSAGES):
-        request.release()
-        wait()
-    elapsed = time.perf_counter() - start
+    elapsed = _per_call_us(lambda: (request.release(), _wait(answer, spin)))
     process.terminate()
     process.join()
-    return 1e6 * elapsed / N_MESSAGES
-
-
-def _per_call_us(function: Any) -> float:
-    start = time.perf_counter()
-    for _ in range(N_MESSAGES):
-        function()
-    return 1e6 * (time.perf_counter() - start) / N_MESSAGES
+    return elapsed
 
 
 def main() -> None:
