@@ -22,31 +22,23 @@ N_MESSAGES = 5000
 ROUNDS = 5
 
 
+# The timed loops are written out in each function, not shared through a helper: a function call per message
+# would be part of what is timed (it is about as long as a busy-waited round trip).
+
+
 def _echo_pipe(conn: Any) -> None:
     while (message := conn.recv()) is not None:
         conn.send(message)
 
 
-def _wait(semaphore: Any, spin: bool) -> None:
-    if spin:
-        while not semaphore.acquire(False):
-            pass
-    else:
-        semaphore.acquire()
-
-
 def _echo_semaphores(request: Any, answer: Any, spin: bool) -> None:
     while True:
-        _wait(request, spin)
+        if spin:
+            while not request.acquire(False):
+                pass
+        else:
+            request.acquire()
         answer.release()
-
-
-def _per_call_us(function: Any) -> float:
-    function()  # the first call apart (the other process's first answer)
-    start = time.perf_counter()
-    for _ in range(N_MESSAGES):
-        function()
-    return 1e6 * (time.perf_counter() - start) / N_MESSAGES
 
 
 def _pipe_round_trip_us(ctx: Any) -> float:
@@ -54,20 +46,47 @@ def _pipe_round_trip_us(ctx: Any) -> float:
     process = ctx.Process(target=_echo_pipe, args=(there,), daemon=True)
     process.start()
     message = np.zeros(17)
-    elapsed = _per_call_us(lambda: (here.send(message), here.recv()))
+    here.send(message)
+    here.recv()
+    start = time.perf_counter()
+    for _ in range(N_MESSAGES):
+        here.send(message)
+        here.recv()
+    elapsed = time.perf_counter() - start
     here.send(None)
     process.join()
-    return elapsed
+    return 1e6 * elapsed / N_MESSAGES
 
 
 def _semaphore_round_trip_us(ctx: Any, spin: bool) -> float:
     request, answer = ctx.Semaphore(0), ctx.Semaphore(0)
     process = ctx.Process(target=_echo_semaphores, args=(request, answer, spin), daemon=True)
     process.start()
-    elapsed = _per_call_us(lambda: (request.release(), _wait(answer, spin)))
+
+    def wait() -> None:
+        if spin:
+            while not answer.acquire(False):
+                pass
+        else:
+            answer.acquire()
+
+    request.release()
+    wait()
+    start = time.perf_counter()
+    for _ in range(N_MESSAGES):
+        request.release()
+        wait()
+    elapsed = time.perf_counter() - start
     process.terminate()
     process.join()
-    return elapsed
+    return 1e6 * elapsed / N_MESSAGES
+
+
+def _per_call_us(function: Any) -> float:
+    start = time.perf_counter()
+    for _ in range(N_MESSAGES):
+        function()
+    return 1e6 * (time.perf_counter() - start) / N_MESSAGES
 
 
 def main() -> None:
