@@ -562,8 +562,8 @@ class TRPOReplay(OnPolicyAlgorithm):
         if self._discounted_returns.shape != rewards.shape:
             self._discounted_returns = np.zeros(rewards.shape, dtype=np.float64)
         self._discounted_returns = self._discounted_returns * self.gamma + rewards
-        if len(rewards) == 1:
-            _fold_one(self.return_rms, float(self._discounted_returns[0]))
+        if len(rewards) <= _MAX_FOLD_BATCH:
+            _fold_batch(self.return_rms, self._discounted_returns.tolist())
         else:
             self.return_rms.update(self._discounted_returns)
         self._discounted_returns[dones.astype(bool)] = 0.0
@@ -962,18 +962,35 @@ def _check_model_file(path: str | pathlib.Path) -> set[str] | None:
     return set(attributes) if isinstance(attributes, dict) else None
 
 
-def _fold_one(rms: RunningMeanStd, value: float) -> None:
+#: The largest batch that :func:`_fold_batch` folds (NumPy sums fewer than 8 float64 values one after the other)
+_MAX_FOLD_BATCH = 7
+
+
+def _fold_batch(rms: RunningMeanStd, values: list[float]) -> None:
     """
-    ``rms.update(np.array([value]))`` bit for bit (a batch of one: its mean is the value, its variance 0), in
-    Python floats: numpy's per-call overhead is most of a collection step's reward scaling with one env.
+    ``rms.update(np.array(values))`` bit for bit for a batch of at most ``_MAX_FOLD_BATCH`` values, in Python floats:
+    NumPy's per-call overhead (``np.mean``, ``np.var``, the moments' arithmetic) is most of a collection step's
+    reward scaling. The same IEEE operations in the same order: NumPy's ``add.reduce`` of fewer than 8 float64
+    values adds them one after the other, starting from 0.0; ``np.var`` sums the squared deviations from the mean
+    the same way; ``update_from_moments`` as written in SB3 (a test checks it against ``update`` bit for bit).
     """
+    n = len(values)
+    total = 0.0
+    for value in values:
+        total += value
+    batch_mean = total / n
+    squares = 0.0
+    for value in values:
+        deviation = value - batch_mean
+        squares += deviation * deviation
+    batch_var = squares / n
     mean, var, count = float(rms.mean), float(rms.var), rms.count
-    delta = value - mean
-    total = count + 1
+    delta = batch_mean - mean
+    tot_count = count + n
     # numpy float64 scalars, as update() leaves them
-    rms.mean = np.float64(mean + delta / total)  # type: ignore[assignment]
-    rms.var = np.float64((var * count + delta * delta * count / total) / total)  # type: ignore[assignment]
-    rms.count = total
+    rms.mean = np.float64(mean + delta * n / tot_count)  # type: ignore[assignment]
+    rms.var = np.float64((var * count + batch_var * n + delta * delta * count * n / tot_count) / tot_count)  # type: ignore[assignment]
+    rms.count = n + count
 
 
 def _note_env_error(error: Exception, step: int, num_timesteps: int) -> None:

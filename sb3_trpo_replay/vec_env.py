@@ -191,8 +191,71 @@ def _run_command(env: gym.Env, command: str, data: Any) -> Any:
 
 # --- the channel between the main process and one subprocess ---
 
-_HEADER = struct.Struct("<qq")  # (kind, length of the pickled part)
-_PICKLE, _STEP_RESULT, _ERROR = 0, 1, 2
+_HEADER = struct.Struct("<qq")  # (kind, length of the pickled or packed part)
+# a pickled message; a step answer with the rest pickled (and the same rest's layout to be packed from now on, or
+# not); an error; a step answer with the rest packed; an action as raw bytes
+_PICKLE, _STEP_RESULT, _STEP_RESULT_NEW_LAYOUT, _ERROR, _STEP_PACKED, _ACTION = range(6)
+_STEP_KINDS = (_STEP_RESULT, _STEP_RESULT_NEW_LAYOUT, _STEP_PACKED)
+
+#: The scalar types that a step answer's reward and info values may have to travel packed: their struct code, and
+#: what rebuilds them from what ``struct`` unpacks (None: nothing to do). float32 and int32 survive float64 and int64.
+_PACKED_SCALARS: dict[type, tuple[str, Callable[[Any], Any] | None]] = {
+    float: ("d", None),
+    np.float64: ("d", np.float64),
+    np.float32: ("d", np.float32),
+    int: ("q", None),
+    np.int64: ("q", np.int64),
+    np.int32: ("q", np.int32),
+    bool: ("?", None),
+    np.bool_: ("?", np.bool_),
+}
+
+
+class _PackedLayout:
+    """
+    A step answer's reward, done flag and info packed with ``struct`` instead of pickled: the layout is the reward's
+    type and the info's keys and value types, which stay the same from step to step in most envs. Each side derives
+    it from the same answer (a pickled one, whose types pickling keeps), so only the values travel afterwards.
+    """
+
+    def __init__(self, reward: Any, info: dict[Any, Any], max_bytes: int) -> None:
+        self.reward_type = type(reward)
+        self.keys = tuple(info)
+        self.types = tuple(map(type, info.values()))
+        kinds = [_PACKED_SCALARS.get(kind) for kind in (self.reward_type, *self.types)]
+        self.struct: struct.Struct | None = None
+        self.reward_rebuild: Callable[[Any], Any] | None = None
+        self.rebuilds: tuple[Callable[[Any], Any] | None, ...] = ()
+        known = [kind for kind in kinds if kind is not None]
+        if len(known) == len(kinds):
+            codes = [code for code, _ in known]
+            packed = struct.Struct("<" + codes[0] + "?" + "".join(codes[1:]))
+            if packed.size <= max_bytes:
+                self.struct = packed
+                self.reward_rebuild = known[0][1]
+                self.rebuilds = tuple(rebuild for _, rebuild in known[1:])
+
+    def fits(self, reward: Any, info: dict[Any, Any]) -> bool:
+        """Whether this answer can travel packed in this layout."""
+        return (
+            self.struct is not None
+            and type(reward) is self.reward_type
+            and tuple(info) == self.keys
+            and tuple(map(type, info.values())) == self.types
+        )
+
+    def unpack(self, buffer: Any, offset: int) -> tuple[Any, bool, dict[Any, Any]]:
+        values = self.struct.unpack_from(buffer, offset)  # type: ignore[union-attr]
+        reward = values[0] if self.reward_rebuild is None else self.reward_rebuild(values[0])
+        info = {
+            key: value if rebuild is None else rebuild(value)
+            for key, rebuild, value in zip(self.keys, self.rebuilds, values[2:], strict=True)
+        }
+        return reward, values[1], info
+
+
+#: A layout that no answer fits
+_NO_LAYOUT = _PackedLayout(None, {}, 0)
 
 
 class _Slot:
@@ -226,6 +289,13 @@ class _Endpoint:
         self._obs_out: dict[Any, np.ndarray] = {}
         self._obs_in: dict[Any, np.ndarray] = {}
         self._obs_nbytes = 0
+        # actions as raw bytes: the action space's dtype and shape (an action of another goes pickled)
+        self._action_dtype: np.dtype | None = None
+        self._action_shape: tuple[int, ...] = ()
+        self._action_out: np.ndarray | None = None
+        self._action_in: np.ndarray | None = None
+        # the packed layout of the last step answer sent (or received) whole
+        self._packed = _NO_LAYOUT
 
     def __getstate__(self) -> dict[str, Any]:  # to the subprocess, while it is being started
         return {"outgoing": self.outgoing, "incoming": self.incoming, "spin_seconds": self.spin_seconds}
@@ -233,11 +303,21 @@ class _Endpoint:
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__init__(state["outgoing"], state["incoming"], state["spin_seconds"])  # type: ignore[misc]
 
-    def set_layout(self, layout: _ObsLayout) -> None:
-        """Observations of step answers go as raw bytes right after the header."""
+    def set_layout(self, layout: _ObsLayout, action_space: spaces.Space) -> None:
+        """Observations of step answers and the actions of steps go as raw bytes right after the header."""
         self._obs_out = layout.views(self.outgoing.buffer, _HEADER.size)
         self._obs_in = layout.views(self.incoming.buffer, _HEADER.size)
         self._obs_nbytes = layout.nbytes
+        dtype, shape = action_space.dtype, action_space.shape
+        if isinstance(dtype, np.dtype) and dtype.kind in "biuf" and shape is not None:
+            size = int(np.prod(shape, dtype=np.int64))
+            if size * dtype.itemsize <= min(self.outgoing.capacity, self.incoming.capacity):
+                self._action_dtype, self._action_shape = dtype, tuple(shape)
+                views = [
+                    np.frombuffer(slot.buffer, dtype, size, _HEADER.size).reshape(shape)
+                    for slot in (self.outgoing, self.incoming)
+                ]
+                self._action_out, self._action_in = views
 
     def _acquire(self, semaphore: Any) -> None:
         if semaphore.acquire(False):
@@ -275,13 +355,56 @@ class _Endpoint:
         except Exception:  # an exception that does not pickle
             self.send((RuntimeError(f"{type(error).__name__}: {error}"), text), kind=_ERROR)
 
-    def send_step_result(self, layout: _ObsLayout, obs: Any, rest: tuple[Any, ...]) -> None:
-        """The observation as raw bytes in the layout, then ``rest`` pickled (all pickled if it does not fit)."""
-        data = dumps(rest)
+    def send_action(self, action: Any) -> None:
+        """A step's action: as raw bytes if it is an array of the action space's dtype and shape, else pickled."""
+        target = self._action_out
+        if (
+            target is None
+            or type(action) is not np.ndarray
+            or action.dtype != self._action_dtype
+            or action.shape != self._action_shape
+        ):
+            self.send(("step", action))
+            return
+        slot = self.outgoing
+        self._acquire(slot.empty)
+        target[...] = action
+        _HEADER.pack_into(self._out, 0, _ACTION, 0)
+        slot.full.release()
+
+    def send_step_result(
+        self, layout: _ObsLayout, obs: Any, rest: tuple[Any, bool, dict[str, Any], dict[str, Any] | None]
+    ) -> None:
+        """
+        The observation as raw bytes in the layout, then the reward, done flag and info packed if they fit the
+        packed layout of the last answer sent whole, else ``rest`` pickled (all of it pickled if it does not fit).
+        """
+        reward, done, info, reset_info = rest
         start = _HEADER.size + self._obs_nbytes
+        packed = self._packed
+        if reset_info is None and packed.fits(reward, info):
+            slot, out = self.outgoing, self._out
+            self._acquire(slot.empty)
+            try:
+                layout.write(self._obs_out, None, obs)
+                packed.struct.pack_into(out, start, reward, done, *info.values())  # type: ignore[union-attr]
+            except struct.error:  # an int beyond 64 bits: this answer goes pickled
+                slot.empty.release()
+            except BaseException:
+                slot.empty.release()
+                raise
+            else:
+                _HEADER.pack_into(out, 0, _STEP_PACKED, packed.struct.size)  # type: ignore[union-attr]
+                slot.full.release()
+                return
+        data = dumps(rest)
         if self._obs_nbytes + len(data) > self.outgoing.capacity:
             self.send((obs, *rest))
             return
+        kind = _STEP_RESULT
+        if reset_info is None and isinstance(info, dict):  # this answer's layout, for the next answers
+            self._packed = _PackedLayout(reward, info, self.outgoing.capacity - self._obs_nbytes)
+            kind = _STEP_RESULT_NEW_LAYOUT
         slot, out = self.outgoing, self._out
         self._acquire(slot.empty)
         try:
@@ -289,7 +412,7 @@ class _Endpoint:
         except BaseException:
             slot.empty.release()
             raise
-        _HEADER.pack_into(out, 0, _STEP_RESULT, len(data))
+        _HEADER.pack_into(out, 0, kind, len(data))
         out[start : start + len(data)] = data
         slot.full.release()
 
@@ -299,10 +422,20 @@ class _Endpoint:
         """The next pickled message (an error message is raised)."""
         self._acquire(self.incoming.full)
         kind, total = _HEADER.unpack_from(self._in, 0)
-        if kind == _STEP_RESULT:
+        if kind in _STEP_KINDS or kind == _ACTION:
             self.incoming.empty.release()
-            raise RuntimeError("protocol error: a step answer where another answer was expected")
+            raise RuntimeError("protocol error: a step message where another message was expected")
         return self._read_pickled(kind, total)
+
+    def recv_command(self) -> tuple[str, Any]:
+        """The next command, ``(name, data)``: a raw action is ``("step", action)``."""
+        self._acquire(self.incoming.full)
+        kind, total = _HEADER.unpack_from(self._in, 0)
+        if kind == _ACTION:
+            action = self._action_in.copy()  # type: ignore[union-attr]
+            self.incoming.empty.release()
+            return "step", action
+        return self._read_pickled(kind, total)  # type: ignore[no-any-return]
 
     def _read_pickled(self, kind: int, total: int) -> Any:
         """The rest of a pickled message whose first piece is in the incoming buffer."""
@@ -334,7 +467,7 @@ class _Endpoint:
         slot, incoming = self.incoming, self._in
         self._acquire(slot.full)
         kind, total = _HEADER.unpack_from(incoming, 0)
-        if kind != _STEP_RESULT:  # pickled whole (too large for the raw layout), or an error
+        if kind not in _STEP_KINDS:  # pickled whole (too large for the raw layout), or an error
             obs, *rest = self._read_pickled(kind, total)
             layout.write(obs_arrays, index, obs)
             return tuple(rest)
@@ -342,7 +475,13 @@ class _Endpoint:
             for key, view in self._obs_in.items():
                 obs_arrays[key][index] = view
             start = _HEADER.size + self._obs_nbytes
-            return pickle.loads(incoming[start : start + total])
+            if kind == _STEP_PACKED:
+                reward, done, info = self._packed.unpack(incoming, start)
+                return reward, done, info, None
+            rest = pickle.loads(incoming[start : start + total])
+            if kind == _STEP_RESULT_NEW_LAYOUT:  # as the subprocess did with the same answer
+                self._packed = _PackedLayout(rest[0], rest[2], slot.capacity - self._obs_nbytes)
+            return rest  # type: ignore[no-any-return]
         finally:
             slot.empty.release()
 
@@ -359,10 +498,10 @@ def _worker(endpoint: _Endpoint, env_fn_wrapper: CloudpickleWrapper) -> None:
         endpoint.send_error(error)
         return
     layout = _ObsLayout(env.observation_space)
-    endpoint.set_layout(layout)
+    endpoint.set_layout(layout, env.action_space)
     while True:
         try:
-            command, data = endpoint.recv()
+            command, data = endpoint.recv_command()
         except (EOFError, KeyboardInterrupt):
             break
         try:
@@ -461,7 +600,7 @@ class SharedMemoryVecEnv(VecEnv):
                     )
             self._layout = _ObsLayout(observation_space)
             for endpoint in self._endpoints:
-                endpoint.set_layout(self._layout)
+                endpoint.set_layout(self._layout, action_space)
             self._actions: np.ndarray | None = None
             super().__init__(len(env_fns), observation_space, action_space)
         except BaseException:
@@ -482,7 +621,7 @@ class SharedMemoryVecEnv(VecEnv):
     def step_async(self, actions: np.ndarray) -> None:
         # the subprocesses first: they step while the main process steps its env in step_wait
         for endpoint, action in zip(self._endpoints, actions[self._n_in_process :], strict=True):
-            endpoint.send(("step", action))
+            endpoint.send_action(action)
         self._actions = actions
         self.waiting = True
 

@@ -16,7 +16,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 from sb3_trpo_replay import CORRECTIONS, PAPER_KWARGS, TRPOReplay
 from sb3_trpo_replay.distributions import BoundedStdGaussianDistribution
 from sb3_trpo_replay.kfac import KFAC_DEFAULTS, KFACOptimizer
-from sb3_trpo_replay.trpo_replay import _fold_one
+from sb3_trpo_replay.trpo_replay import _MAX_FOLD_BATCH, _fold_batch
 
 SMALL = dict(n_steps=64, n_vf_updates=5, vf_batch_size=32, n_policy_updates=3)
 
@@ -39,13 +39,18 @@ def gaussian_kl(mean_p, std_p, mean_q, std_q) -> float:
     )
 
 
-def test_one_env_reward_scaling_folds_returns_as_running_mean_std_does():
-    # the fast path of one env: the same statistics as SB3's RunningMeanStd.update, bit for bit
+@pytest.mark.parametrize("n_envs", range(1, _MAX_FOLD_BATCH + 1))
+def test_reward_scaling_folds_returns_as_running_mean_std_does(n_envs):
+    # the fast path of up to 7 envs: the same statistics as SB3's RunningMeanStd.update, bit for bit, on returns of
+    # very different sizes (where the order of the additions shows in the last bits)
+    rng = np.random.default_rng(n_envs)
     reference, fast = RunningMeanStd(shape=()), RunningMeanStd(shape=())
-    for value in np.random.default_rng(0).normal(3.0, 50.0, 5000):
-        reference.update(np.array([value]))
-        _fold_one(fast, float(value))
+    for _ in range(3000):
+        values = rng.normal(3.0, 50.0, n_envs) * 10.0 ** rng.integers(-6, 12, n_envs)
+        reference.update(values)
+        _fold_batch(fast, values.tolist())
         assert (fast.mean, fast.var, fast.count) == (reference.mean, reference.var, reference.count)
+    assert type(fast.mean) is type(reference.mean) and type(fast.var) is type(reference.var)
 
 
 @pytest.mark.parametrize("weighting", ["none", "ratio", "truncated", "clip"])

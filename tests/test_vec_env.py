@@ -75,6 +75,43 @@ class FailingEnv(gym.Env):
         raise RuntimeError("no screen")
 
 
+class InfoEnv(gym.Env):
+    """
+    Rewards and info values of every scalar type that travels packed, with the layout (the reward's type, the info's
+    keys and types) changing now and then: an int too large for 64 bits, a string, the dtype of the action received.
+    """
+
+    observation_space = spaces.Box(-1.0, 1.0, (3,), np.float32)
+    action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[Any, dict[str, Any]]:
+        super().reset(seed=seed)
+        self.t = 0
+        return self.np_random.uniform(-1, 1, 3).astype(np.float32), {"seeded": seed}
+
+    def step(self, action: np.ndarray) -> tuple[Any, Any, bool, bool, dict[str, Any]]:
+        self.t += 1
+        t, x = self.t, float(self.np_random.normal())
+        rewards = [x, np.float32(x), np.float64(-x), t]
+        info: dict[str, Any] = {
+            "f": x / 7,
+            "f32": np.float32(x / 3),
+            "f64": np.float64(np.pi * x) if t % 13 else np.float64("nan"),
+            "i": -(2**62) if t % 5 == 0 else t,
+            "i64": np.int64(-t),
+            "i32": np.int32(t),
+            "b": t % 2 == 0,
+            "nb": np.bool_(t % 3 == 0),
+            "big": 2**70 if t % 9 == 0 else t,  # beyond 64 bits: this answer goes pickled
+            "action_itemsize": action.dtype.itemsize,
+            "action_sum": float(action.sum()),
+        }
+        if t % 11 == 0:
+            info["note"] = "a string"  # a layout that does not pack
+        obs = self.np_random.uniform(-1, 1, 3).astype(np.float32)
+        return obs, rewards[(t // 4) % 4], False, t >= 30, info
+
+
 class BigArrayEnv(FailingEnv):
     def big(self, n: int) -> np.ndarray:
         return np.arange(n, dtype=np.float64)
@@ -192,6 +229,70 @@ def test_messages_larger_than_the_buffer_travel_in_pieces() -> None:
         assert_same(obs, np.full((2, 2), 0.1, np.float32))
     finally:
         env.close()
+
+
+@pytest.mark.parametrize("first_env_in_process", [True, False])
+def test_packed_answers_and_raw_actions_keep_types_and_values(
+    first_env_in_process: bool, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """
+    Step answers whose reward and info travel packed, and actions as raw bytes (those of the action space's dtype;
+    float64 ones go pickled), give what SubprocVecEnv gives: types, values, NaNs, and the layout changing.
+    """
+    unpacked, pickled_actions = [], []
+    unpack, send = vec_env_module._PackedLayout.unpack, vec_env_module._Endpoint.send
+
+    def counting_unpack(self: Any, *args: Any) -> Any:
+        unpacked.append(1)
+        return unpack(self, *args)
+
+    def counting_send(self: Any, obj: Any, *args: Any, **kwargs: Any) -> None:
+        if isinstance(obj, tuple) and isinstance(obj[0], str) and obj[0] == "step":
+            pickled_actions.append(obj[1].dtype)
+        send(self, obj, *args, **kwargs)
+
+    # (the main process unpacks the answers and sends the actions; the subprocesses pack and receive them)
+    monkeypatch.setattr(vec_env_module._PackedLayout, "unpack", counting_unpack)
+    monkeypatch.setattr(vec_env_module._Endpoint, "send", counting_send)
+    ours = SharedMemoryVecEnv([InfoEnv] * 3, start_method=FORK, first_env_in_process=first_env_in_process)
+    reference = SubprocVecEnv([InfoEnv] * 3, start_method=FORK)
+    n_steps, n_float64 = 100, 0
+    try:
+        ours.seed(5)
+        reference.seed(5)
+        assert_same(ours.reset(), reference.reset(), "reset")
+        rng = np.random.default_rng(0)
+        for step in range(n_steps):
+            actions = rng.uniform(-1, 1, (3, 2)).astype(np.float32)
+            if step % 3 == 0:
+                actions = actions.astype(np.float64)  # not the space's dtype
+                n_float64 += 1
+            obs, rewards, dones, infos = reference.step(actions)
+            assert_same(ours.step(actions), (obs, rewards, dones, list(infos)), f"step {step}")
+            assert_same(ours.reset_infos, list(reference.reset_infos), f"reset_infos at {step}")
+    finally:
+        ours.close()
+        reference.close()
+    n_subprocesses = 3 - int(first_env_in_process)
+    assert pickled_actions == [np.dtype(np.float64)] * (n_float64 * n_subprocesses)
+    assert len(unpacked) > n_steps  # most answers travelled packed
+
+
+def test_packed_layout_round_trip() -> None:
+    """Every packable scalar type comes back with its type and value; other types make a layout that packs nothing."""
+    info = {"f": 0.1, "f64": np.float64(-2.5), "f32": np.float32(1 / 3), "i": -7, "i64": np.int64(2**62)}
+    info.update({"i32": np.int32(-3), "b": True, "nb": np.bool_(False), "nan": float("nan")})
+    layout = vec_env_module._PackedLayout(np.float32(0.25), info, 1024)
+    assert layout.fits(np.float32(0.5), dict(info)) and not layout.fits(0.5, info)
+    assert not layout.fits(np.float32(0.5), {**info, "extra": 1})
+    assert not layout.fits(np.float32(0.5), {**info, "i": np.int64(1)})
+    buffer = bytearray(1024)
+    assert layout.struct is not None
+    layout.struct.pack_into(buffer, 8, np.float32(0.5), True, *info.values())
+    assert_same(layout.unpack(buffer, 8), (np.float32(0.5), True, info))
+    for unpackable in ({"s": "text"}, {"a": np.zeros(2)}, {"h": np.float16(1.0)}):
+        assert not vec_env_module._PackedLayout(1.0, unpackable, 1024).fits(1.0, unpackable)
+    assert not vec_env_module._PackedLayout(1.0, info, 8).fits(1.0, info)  # larger than the buffer
 
 
 def test_attributes_and_methods_by_index() -> None:
