@@ -10,9 +10,11 @@ the main process. This vectorised env lays the same work out differently:
 - the first env steps in the main process while the others step in subprocesses, so that the main process works
   instead of waiting (``first_env_in_process=False`` puts every env in a subprocess);
 - each subprocess answers through a shared buffer and two semaphores per direction instead of a pipe, with a short
-  busy wait before sleeping when every process that steps an env has a core of its own; the observations travel
-  as raw bytes in the observation space's dtype, the rest of a step's answer pickled (NumPy scalars and plain
-  arrays with fast reducers), the reset info only when the env was reset.
+  busy wait before sleeping when every process that steps an env has a core of its own;
+- a step's action (of the action space's dtype and shape) and its answer's observation travel as raw bytes; the
+  reward, done flag and info are packed with ``struct`` once both sides know their layout (the reward's type and
+  the info's keys and value types, taken from the last answer that went whole), else pickled (NumPy scalars and
+  plain arrays with fast reducers); the reset info only travels when the env was reset.
 
 The semantics are ``SubprocVecEnv``'s: each step returns ``(obs, rewards, dones, infos)`` with
 ``infos[i]["TimeLimit.truncated"]`` and, at the end of an episode, ``infos[i]["terminal_observation"]`` and the

@@ -93,7 +93,7 @@ def main() -> None:
     import gymnasium as gym
     from stable_baselines3.common.monitor import Monitor
 
-    from sb3_trpo_replay.vec_env import dumps
+    from sb3_trpo_replay.vec_env import _PackedLayout, dumps
 
     ctx = mp.get_context("forkserver")
     env = Monitor(gym.make("Walker2d-v5"))
@@ -104,6 +104,16 @@ def main() -> None:
     step_command = ("step", env.action_space.sample())
     numpy_pickle = pickle.dumps(step_answer, protocol=pickle.HIGHEST_PROTOCOL)
     fast_pickle = dumps(step_answer)
+    # SharedMemoryVecEnv's step answer after the first: the observation as raw bytes, reward, done and info packed
+    packed = _PackedLayout(reward, info, 1 << 18)
+    assert packed.struct is not None
+    packed_struct = packed.struct
+    packed_buffer = bytearray(packed_struct.size)
+
+    def pack() -> None:  # what the subprocess does to a step answer that fits the layout
+        if packed.fits(reward, info):
+            packed_struct.pack_into(packed_buffer, 0, reward, False, *info.values())
+
     rows = {
         "pipe round trip (SubprocVecEnv's channel), small array": lambda: _pipe_round_trip_us(ctx),
         "semaphore round trip, sleeping": lambda: _semaphore_round_trip_us(ctx, spin=False),
@@ -116,6 +126,8 @@ def main() -> None:
         "vec_env.dumps of the same": lambda: _per_call_us(lambda: dumps(step_answer)),
         "pickle.loads of NumPy's pickle of the step answer": lambda: _per_call_us(lambda: pickle.loads(numpy_pickle)),
         "pickle.loads of vec_env.dumps' pickle of it": lambda: _per_call_us(lambda: pickle.loads(fast_pickle)),
+        "packing reward, done and info (SharedMemoryVecEnv's later step answers)": lambda: _per_call_us(pack),
+        "unpacking them": lambda: _per_call_us(lambda: packed.unpack(packed_buffer, 0)),
     }
     from sb3_trpo_replay.benchmark.runner import collect_versions
 
