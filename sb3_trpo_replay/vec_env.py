@@ -291,9 +291,7 @@ class _Endpoint:
         self._obs_out: dict[Any, np.ndarray] = {}
         self._obs_in: dict[Any, np.ndarray] = {}
         self._obs_nbytes = 0
-        # actions as raw bytes: the action space's dtype and shape (an action of another goes pickled)
-        self._action_dtype: np.dtype | None = None
-        self._action_shape: tuple[int, ...] = ()
+        # actions as raw bytes, in views of the action space's dtype and shape (an action of another goes pickled)
         self._action_out: np.ndarray | None = None
         self._action_in: np.ndarray | None = None
         # the packed layout of the last step answer sent (or received) whole
@@ -314,7 +312,6 @@ class _Endpoint:
         if isinstance(dtype, np.dtype) and dtype.kind in "biuf" and shape is not None:
             size = int(np.prod(shape, dtype=np.int64))
             if size * dtype.itemsize <= min(self.outgoing.capacity, self.incoming.capacity):
-                self._action_dtype, self._action_shape = dtype, tuple(shape)
                 views = [
                     np.frombuffer(slot.buffer, dtype, size, _HEADER.size).reshape(shape)
                     for slot in (self.outgoing, self.incoming)
@@ -360,12 +357,7 @@ class _Endpoint:
     def send_action(self, action: Any) -> None:
         """A step's action: as raw bytes if it is an array of the action space's dtype and shape, else pickled."""
         target = self._action_out
-        if (
-            target is None
-            or type(action) is not np.ndarray
-            or action.dtype != self._action_dtype
-            or action.shape != self._action_shape
-        ):
+        if target is None or type(action) is not np.ndarray or action.dtype != target.dtype or action.shape != target.shape:
             self.send(("step", action))
             return
         slot = self.outgoing
@@ -404,7 +396,7 @@ class _Endpoint:
             self.send((obs, *rest))
             return
         kind = _STEP_RESULT
-        if reset_info is None and isinstance(info, dict):  # this answer's layout, for the next answers
+        if reset_info is None:  # this answer's layout, for the next answers
             self._packed = _PackedLayout(reward, info, self.outgoing.capacity - self._obs_nbytes)
             kind = _STEP_RESULT_NEW_LAYOUT
         slot, out = self.outgoing, self._out

@@ -144,7 +144,8 @@ def assert_same(ours: Any, reference: Any, where: str = "") -> None:
         assert ours == reference or (ours != ours and reference != reference), f"{where}: {ours!r} != {reference!r}"
 
 
-def run_side_by_side(make_ours: Any, make_reference: Any, n_steps: int, seed: int = 3) -> None:
+def run_side_by_side(make_ours: Any, make_reference: Any, n_steps: int, seed: int = 3, actions_at: Any = None) -> None:
+    """Step both ``n_steps`` times with the same actions (``actions_at(step)``, else sampled), resets with options."""
     ours, reference = make_ours(), make_reference()
     try:
         rng = np.random.default_rng(seed)
@@ -155,7 +156,10 @@ def run_side_by_side(make_ours: Any, make_reference: Any, n_steps: int, seed: in
         # (SubprocVecEnv's infos and reset_infos are tuples, VecEnv's declared type and ours lists)
         assert_same(ours.reset_infos, list(reference.reset_infos), "reset_infos")
         for step in range(n_steps):
-            actions = np.stack([reference.action_space.sample() for _ in range(reference.num_envs)])
+            if actions_at is None:
+                actions = np.stack([reference.action_space.sample() for _ in range(reference.num_envs)])
+            else:
+                actions = actions_at(step)
             if rng.random() < 0.05:  # a reset in the middle, with options
                 options = {"offset": float(step)}
                 ours.set_options(options)
@@ -254,27 +258,24 @@ def test_packed_answers_and_raw_actions_keep_types_and_values(
     # (the main process unpacks the answers and sends the actions; the subprocesses pack and receive them)
     monkeypatch.setattr(vec_env_module._PackedLayout, "unpack", counting_unpack)
     monkeypatch.setattr(vec_env_module._Endpoint, "send", counting_send)
-    ours = SharedMemoryVecEnv([InfoEnv] * 3, start_method=FORK, first_env_in_process=first_env_in_process)
-    reference = SubprocVecEnv([InfoEnv] * 3, start_method=FORK)
-    n_steps, n_float64 = 100, 0
-    try:
-        ours.seed(5)
-        reference.seed(5)
-        assert_same(ours.reset(), reference.reset(), "reset")
-        rng = np.random.default_rng(0)
-        for step in range(n_steps):
-            actions = rng.uniform(-1, 1, (3, 2)).astype(np.float32)
-            if step % 3 == 0:
-                actions = actions.astype(np.float64)  # not the space's dtype
-                n_float64 += 1
-            obs, rewards, dones, infos = reference.step(actions)
-            assert_same(ours.step(actions), (obs, rewards, dones, list(infos)), f"step {step}")
-            assert_same(ours.reset_infos, list(reference.reset_infos), f"reset_infos at {step}")
-    finally:
-        ours.close()
-        reference.close()
+    n_steps, rng, float64_steps = 100, np.random.default_rng(0), []
+
+    def actions_at(step: int) -> np.ndarray:
+        actions = rng.uniform(-1, 1, (3, 2)).astype(np.float32)
+        if step % 3 == 0:
+            float64_steps.append(step)
+            return actions.astype(np.float64)  # not the space's dtype
+        return actions
+
+    run_side_by_side(
+        lambda: SharedMemoryVecEnv([InfoEnv] * 3, start_method=FORK, first_env_in_process=first_env_in_process),
+        lambda: SubprocVecEnv([InfoEnv] * 3, start_method=FORK),
+        n_steps=n_steps,
+        seed=5,
+        actions_at=actions_at,
+    )
     n_subprocesses = 3 - int(first_env_in_process)
-    assert pickled_actions == [np.dtype(np.float64)] * (n_float64 * n_subprocesses)
+    assert pickled_actions == [np.dtype(np.float64)] * (len(float64_steps) * n_subprocesses)
     assert len(unpacked) > n_steps  # most answers travelled packed
 
 
