@@ -485,6 +485,19 @@ variants:
       barrier_kl_states: behaviour
       kfac_kwargs: {kl_clip: 0.03}
       policy_kwargs: {std_parametrization: log_clamp}
+    # The pre-registered evaluation (issue 28; docs/benchmarks/paper8_plan.md): the defaults (no `base`: these
+    # override hyperparams/trpo_replay.yml's entry) minus one component at a time
+    seg1: {replay_segments: 1}                      # no replay: the newest segment only
+    seg5: {replay_segments: 5}                      # 5 segments instead of 3
+    adamopt: {preconditioner: adam, kfac_kwargs: null}   # Adam instead of K-FAC (the defaults' step size, untuned)
+    sdstd: {policy_kwargs: {state_dependent_std: true}}  # the std an output of the actor (the paper's), log_clamp, 0.5
+    nobarrier: {barrier_coef: 0.0}                  # no KL barrier (with the defaults the same computation: the plan)
+    # The trust region where it binds (the `barrier` suite, tuning seeds): a radius the steps reach, and a step size
+    # large enough that the barrier, not K-FAC's clip, limits the step
+    kr01: {kl_radius: 0.01}
+    kr003: {kl_radius: 0.003}
+    lr5_klc1: {learning_rate: 0.05, kfac_kwargs: {kl_clip: 1.0}}
+    lr5_klc1_nobarrier: {learning_rate: 0.05, barrier_coef: 0.0, kfac_kwargs: {kl_clip: 1.0}}
 
 suites:
   core:
@@ -669,6 +682,45 @@ suites:
     envs: [MinAtar/Breakout-v1, MinAtar/SpaceInvaders-v1]
     algos: [trpo_replay, ppo, a2c, trpo]
     eval_freq: 25000
+
+  # The pre-registered evaluation of issue 28 (docs/benchmarks/paper8_plan.md, frozen at the tag eval-1): seeds
+  # 10-14 were never used; nothing is chosen on them
+  paper8:
+    description: >-
+      the frozen defaults on the paper's eight MuJoCo tasks (Gymnasium -v5) against RL-Zoo PPO and TRPO, and the
+      defaults without replay (1 segment), on fresh seeds (pre-registered, docs/benchmarks/paper8_plan.md)
+    n_timesteps: !!float 1e6
+    seeds: [10, 11, 12]
+    seeds_by_env:
+      Hopper-v5: [10, 11, 12, 13, 14]
+      Walker2d-v5: [10, 11, 12, 13, 14]
+      HalfCheetah-v5: [10, 11, 12, 13, 14]
+    envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5, Ant-v5, Humanoid-v5, HumanoidStandup-v5, Reacher-v5, Pusher-v5]
+    # a task RL-Zoo has no entry for (PPO: Pusher; TRPO: HumanoidStandup, Reacher, Pusher) gets the zoo's MuJoCo
+    # defaults, its `&mujoco-defaults` anchor, which is the Ant-v4 entry of ppo.yml and of trpo.yml
+    zoo_fallback_entry: Ant-v4
+    algos: [trpo_replay, trpo_replay-seg1, ppo, trpo]
+    reference: trpo_replay
+
+  components:
+    description: >-
+      the frozen defaults minus one component at a time on the three core tasks, fresh seeds (pre-registered,
+      docs/benchmarks/paper8_plan.md; the defaults' runs are paper8's)
+    n_timesteps: !!float 1e6
+    seeds: [10, 11, 12]
+    envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5]
+    algos: [trpo_replay, trpo_replay-adamopt, trpo_replay-seg5, trpo_replay-sdstd]
+    reference: trpo_replay
+
+  barrier:
+    description: >-
+      the KL barrier where it binds (a smaller radius; a larger step with K-FAC's clip out of the way, with and
+      without the barrier), 300k steps on tuning seeds (pre-registered, docs/benchmarks/paper8_plan.md)
+    n_timesteps: !!float 3e5
+    seeds: [101, 102]
+    envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5]
+    algos: [trpo_replay, trpo_replay-kr01, trpo_replay-kr003, trpo_replay-lr5_klc1, trpo_replay-lr5_klc1_nobarrier]
+    reference: trpo_replay
 
   smoke:
     description: a quick check of the whole pipeline (a few thousand steps; the numbers mean nothing)

@@ -12,6 +12,7 @@ import io
 import json
 import os
 import re
+import subprocess
 from pathlib import Path
 from typing import Any
 
@@ -194,6 +195,76 @@ def test_suite_errors(tmp_path):
     assert run.eval_freq == TINY_EVAL["eval_freq"]
 
 
+def test_the_pre_registered_suites_are_the_plans():
+    # docs/benchmarks/paper8_plan.md: eight tasks, fresh seeds (10-14 on the core tasks, 10-12 elsewhere), 1M steps
+    paper8 = load_suite("paper8")
+    assert paper8.labels == ["trpo_replay", "trpo_replay-seg1", "ppo", "trpo"] and paper8.n_timesteps == 1_000_000
+    core_tasks = {"Hopper-v5", "Walker2d-v5", "HalfCheetah-v5"}
+    seeds = {env_id: sorted({run.seed for run in paper8.runs if run.env_id == env_id}) for env_id in paper8_tasks()}
+    assert seeds == {env_id: [10, 11, 12, 13, 14] if env_id in core_tasks else [10, 11, 12] for env_id in paper8_tasks()}
+    assert len(paper8.runs) == 4 * (3 * 5 + 5 * 3)
+    # seed by seed, task by task: the four algorithms of a (task, seed) one after the other
+    first = [(run.label, run.env_id, run.seed) for run in paper8.runs[:5]]
+    assert first == [(label, "Hopper-v5", 10) for label in paper8.labels] + [("trpo_replay", "Walker2d-v5", 10)]
+    assert [run.seed for run in paper8.runs] == sorted(run.seed for run in paper8.runs)
+    assert {run.zoo_fallback_entry for run in paper8.runs} == {"Ant-v4"}
+    assert {run.label: run.overrides for run in paper8.runs}["trpo_replay-seg1"] == {"replay_segments": 1}
+
+    components = load_suite("components")
+    overrides = {run.label: run.overrides for run in components.runs}
+    assert overrides == {
+        "trpo_replay": {},
+        "trpo_replay-adamopt": {"preconditioner": "adam", "kfac_kwargs": None},
+        "trpo_replay-seg5": {"replay_segments": 5},
+        "trpo_replay-sdstd": {"policy_kwargs": {"state_dependent_std": True}},
+    }
+    assert len(components.runs) == 4 * 3 * 3 and {run.seed for run in components.runs} == {10, 11, 12}
+    # its defaults' runs are paper8's (the fallback entry only concerns the baselines)
+    twins = {run.training_key() for run in paper8.runs} & {run.training_key() for run in components.runs}
+    assert len(twins) == 9
+
+    barrier = load_suite("barrier")
+    assert barrier.n_timesteps == 300_000 and {run.seed for run in barrier.runs} == {101, 102} and len(barrier.runs) == 30
+    for run in barrier.runs:
+        assert run.algo == "trpo_replay" and run.hyperparams is not None
+    # nothing of the evaluation runs on the published evaluation seeds
+    assert not {run.seed for suite in (paper8, components, barrier) for run in suite.runs} & {0, 1, 2, 3, 4}
+
+
+def paper8_tasks() -> list[str]:
+    return [
+        "Hopper-v5",
+        "Walker2d-v5",
+        "HalfCheetah-v5",
+        "Ant-v5",
+        "Humanoid-v5",
+        "HumanoidStandup-v5",
+        "Reacher-v5",
+        "Pusher-v5",
+    ]
+
+
+def test_seeds_by_env_errors(tmp_path):
+    common = {"n_timesteps": 100, "seeds": [0], "envs": ["CartPole-v1"], "algos": ["ppo"]}
+    path = write_suites_file(
+        tmp_path / "suites.yml",
+        {
+            "other_task": {**common, "seeds_by_env": {"Pendulum-v1": [1]}},
+            "not_a_list": {**common, "seeds_by_env": {"CartPole-v1": 3}},
+            "fine": {**common, "envs": ["CartPole-v1", "Pendulum-v1"], "seeds_by_env": {"Pendulum-v1": [2, 1]}},
+            "bad_fallback": {**common, "zoo_fallback_entry": 3},
+        },
+    )
+    with pytest.raises(ConfigError, match="not in `envs`: Pendulum-v1"):
+        load_suite("other_task", path)
+    with pytest.raises(ConfigError, match="seeds_by_env CartPole-v1: seeds must be"):
+        load_suite("not_a_list", path)
+    with pytest.raises(ConfigError, match="zoo_fallback_entry must be"):
+        load_suite("bad_fallback", path)
+    runs = [(run.env_id, run.seed) for run in load_suite("fine", path).runs]
+    assert runs == [("CartPole-v1", 0), ("Pendulum-v1", 1), ("Pendulum-v1", 2)]  # seed by seed
+
+
 def test_merge_overrides_merges_dict_kwargs():
     base = {"policy_kwargs": "dict(net_arch=dict(pi=[32], vf=[32]))", "n_steps": 100}
     merged = merge_overrides(base, {"policy_kwargs": {"state_dependent_std": False}, "n_steps": 50})
@@ -208,6 +279,12 @@ def test_zoo_entry_lookup():
     assert find_zoo_entry(ppo, "CartPole-v1") == ("CartPole-v1", None)
     entry, note = find_zoo_entry(ppo, "NoSuchTask-v0")
     assert entry == "default" and "untuned" in note
+    # a suite's zoo_fallback_entry (the zoo's MuJoCo defaults) serves a task without an entry, and only such a task
+    entry, note = find_zoo_entry(ppo, "Pusher-v5", "Ant-v4")
+    assert entry == "Ant-v4" and "zoo_fallback_entry" in note
+    assert find_zoo_entry(ppo, "Reacher-v5", "Ant-v4")[0] == "Reacher-v2"
+    with pytest.raises(KeyError, match="NoSuch-v1"):
+        find_zoo_entry(ppo, "Pusher-v5", "NoSuch-v1")
     with pytest.raises(KeyError):
         find_zoo_entry({}, "Hopper-v5")
 
@@ -256,6 +333,11 @@ def test_execute_run_trpo_replay_variant(tmp_path, monkeypatch):
     assert timing["collect_share"] + timing["train_share"] + timing["other_share"] == pytest.approx(1.0, abs=1e-6)
     assert summary["peak_memory_mb"] > 0
     assert {"sb3-trpo-replay", "stable-baselines3", "torch", "gymnasium", "mujoco"} <= set(summary["versions"])
+    # the commit and the tags on it (a run of the pre-registered evaluation must carry eval-1)
+    repo = Path(__file__).resolve().parents[1]
+    head = subprocess.run(["git", "-C", str(repo), "rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip()
+    tags = subprocess.run(["git", "-C", str(repo), "tag", "--points-at", "HEAD"], capture_output=True, text=True).stdout
+    assert summary["versions"]["git_commit"] == head and summary["versions"]["git_tags"] == sorted(tags.split())
     assert summary["fingerprint"] == spec.fingerprint()
     evaluations = np.load(run_dir / "evaluations.npz")
     # Periodic evaluations at 200 and 400 steps, the final one at 600

@@ -78,13 +78,16 @@ def collect_versions() -> dict[str, Any]:
     for name in VERSION_PACKAGES:
         with contextlib.suppress(PackageNotFoundError):
             versions[name] = version(name)
-    versions.update(python=platform.python_version(), platform=platform.platform(), git_commit=None, git_dirty=None)
+    versions.update(
+        python=platform.python_version(), platform=platform.platform(), git_commit=None, git_dirty=None, git_tags=None
+    )
     repo = Path(__file__).resolve().parents[2]
     if (repo / ".git").exists():
         with contextlib.suppress(OSError, subprocess.SubprocessError):
             commit = _git(repo, "rev-parse", "HEAD")
             dirty = bool(_git(repo, "status", "--porcelain", "--untracked-files=no"))
-            versions.update(git_commit=commit or None, git_dirty=dirty)
+            tags = _git(repo, "tag", "--points-at", "HEAD").split()
+            versions.update(git_commit=commit or None, git_dirty=dirty, git_tags=sorted(tags))
     return versions
 
 
@@ -191,10 +194,11 @@ class BuiltRun:
     n_envs: int = 1
 
 
-def find_zoo_entry(entries: dict[str, Any], env_id: str) -> tuple[str, str | None]:
+def find_zoo_entry(entries: dict[str, Any], env_id: str, fallback: str | None = None) -> tuple[str, str | None]:
     """
     The key of the entry of an RL-Zoo hyper-parameter file that serves a task, and a note for the report (``None``
-    for its own entry): its own, else the newest older version's (-v4 for -v5), else the untuned ``default``.
+    for its own entry): its own, else the newest older version's (-v4 for -v5), else ``fallback`` (the suite's
+    ``zoo_fallback_entry``, e.g. ``Ant-v4``, the zoo's MuJoCo defaults), else the untuned ``default``.
     """
     if env_id in entries:
         return env_id, None
@@ -204,6 +208,10 @@ def find_zoo_entry(entries: dict[str, Any], env_id: str) -> tuple[str, str | Non
         if older := [int(m.group(1)) for m in map(pattern.fullmatch, map(str, entries)) if m and int(m.group(1)) < version]:
             entry = f"{base}-v{max(older)}"
             return entry, f"RL-Zoo has no {env_id} entry: its tuned {entry} entry is used"
+    if fallback is not None:
+        if fallback not in entries:
+            raise KeyError(f"no RL-Zoo hyper-parameters for {env_id}, and no {fallback!r} entry (zoo_fallback_entry)")
+        return fallback, f"RL-Zoo has no entry for {env_id}: its {fallback} entry (zoo_fallback_entry) is used"
     if "default" in entries:
         return "default", f"RL-Zoo has no entry for {env_id}: its untuned `default` entry is used"
     raise KeyError(f"no RL-Zoo hyper-parameters for {env_id}")
@@ -269,7 +277,7 @@ def _zoo_entry(spec: RunSpec, run_dir: Path) -> tuple[Path, str, str | None, dic
         entry, minatar_note = minatar_zoo_entry(entries, spec.n_timesteps)
         config_path = _write_zoo_file(spec, run_dir, entry)
         entries = {spec.env_id: entry}
-    entry_id, entry_note = find_zoo_entry(entries, spec.env_id)
+    entry_id, entry_note = find_zoo_entry(entries, spec.env_id, spec.zoo_fallback_entry if spec.algo != ALGO_NAME else None)
     custom = None
     if spec.overrides:
         merged = merge_overrides(dict(entries[entry_id]), spec.overrides)

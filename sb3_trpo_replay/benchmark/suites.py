@@ -68,13 +68,17 @@ DEFAULT_SETTINGS: dict[str, Any] = {
     # VecEnv class of the training envs, as `train --vec-env`: "dummy" (one process), "subproc" (SB3's
     # SubprocVecEnv) or "shm" (this package's SharedMemoryVecEnv)
     "vec_env": "dummy",
+    # A baseline's RL-Zoo entry for a task that the zoo has no entry for (none of its own, nor of an older version):
+    # this entry of the same file (`Ant-v4`: the zoo's MuJoCo defaults, its `&mujoco-defaults` anchor) instead of
+    # the untuned `default` one (None: `default`)
+    "zoo_fallback_entry": None,
 }
 #: Values of the ``vec_env`` setting
 VEC_ENVS = ("dummy", "subproc", "shm")
 #: Integer settings, with their minimum
 INT_SETTINGS = {"eval_freq": 1, "n_eval_episodes": 1, "n_final_eval_episodes": 1, "eval_seed_offset": 1, "verbose": 0}
 #: Keys of a suite besides the settings
-SUITE_KEYS = ("description", "n_timesteps", "seeds", "envs", "algos", "reference")
+SUITE_KEYS = ("description", "n_timesteps", "seeds", "seeds_by_env", "envs", "algos", "reference")
 #: Keys of a mapping entry of ``algos``
 ALGO_ENTRY_KEYS = ("algo", "variant", "hyperparams", "envs")
 #: An entry of ``algos``, parsed: the algorithm, the variant (``None``: none), its hyper-parameters and the tasks
@@ -124,6 +128,7 @@ class RunSpec:
     verbose: int = DEFAULT_SETTINGS["verbose"]
     save_model: bool = DEFAULT_SETTINGS["save_model"]
     vec_env: str = DEFAULT_SETTINGS["vec_env"]
+    zoo_fallback_entry: str | None = DEFAULT_SETTINGS["zoo_fallback_entry"]
 
     @property
     def label(self) -> str:
@@ -166,6 +171,8 @@ class RunSpec:
         data = {key: value for key, value in self.to_dict().items() if key not in without}
         if data["vec_env"] == "dummy":
             del data["vec_env"]
+        if data["zoo_fallback_entry"] is None or data["algo"] == ALGO_NAME:  # TRPOReplay's entry is never the zoo's
+            del data["zoo_fallback_entry"]
         return data
 
     def training_key(self) -> str:
@@ -258,6 +265,8 @@ def _settings(raw: dict[str, Any], where: str) -> dict[str, Any]:
             raise ConfigError(f"{where}: vec_env must be one of {', '.join(VEC_ENVS)}, got {value!r}")
         elif key == "device":
             value = str(value)
+        elif key == "zoo_fallback_entry" and value is not None and not (isinstance(value, str) and value):
+            raise ConfigError(f"{where}: zoo_fallback_entry must be an RL-Zoo entry name such as Ant-v4, got {value!r}")
         settings[key] = value
     return settings
 
@@ -308,9 +317,19 @@ def _check_trpo_replay_keys(hyperparams: dict[str, Any], label: str) -> None:
 
 
 def make_runs(
-    suite_name: str, entries: list[Entry], seeds: list[int], n_timesteps: int, settings: dict[str, Any]
+    suite_name: str,
+    entries: list[Entry],
+    seeds: list[int],
+    n_timesteps: int,
+    settings: dict[str, Any],
+    seeds_by_env: dict[str, list[int]] | None = None,
 ) -> list[RunSpec]:
-    """Expand the grid: one run per ``(algo, variant, overrides, envs)`` entry of ``algos``, task and seed."""
+    """
+    Expand the grid: one run per ``(algo, variant, overrides, envs)`` entry of ``algos``, task and seed (a task's
+    seeds are ``seeds_by_env[task]`` where it names the task, else ``seeds``), ordered seed by seed, then task by
+    task, then in the order of ``algos``: every algorithm of a (task, seed) runs before the next one starts, so that
+    a partial sweep compares like with like.
+    """
     if settings["n_final_eval_episodes"] < settings["n_eval_episodes"]:
         raise ConfigError(f"suite {suite_name!r}: n_final_eval_episodes must be at least n_eval_episodes")
     if not re.fullmatch(r"[A-Za-z0-9_.-]+", suite_name):
@@ -328,7 +347,7 @@ def make_runs(
                 trpo_replay_entries = trpo_replay_entries or load_hyperparams_file(path)
                 hyperparams, hyperparams_file = get_env_hyperparams(trpo_replay_entries, env_id, path), str(path)
                 _check_trpo_replay_keys(merge_overrides(hyperparams, overrides), f"{algo}-{variant}" if variant else algo)
-            for seed in seeds:
+            for seed in (seeds_by_env or {}).get(env_id, seeds):
                 run = RunSpec(
                     suite_name, algo, variant, env_id, seed, n_timesteps, overrides, hyperparams, hyperparams_file, **settings
                 )
@@ -336,6 +355,9 @@ def make_runs(
                     raise ConfigError(f"suite {suite_name!r} names the run {run.run_id} twice")
                 seen.add(run.run_id)
                 runs.append(run)
+    seed_order = {seed: i for i, seed in enumerate(dict.fromkeys([*seeds, *sorted({r.seed for r in runs})]))}
+    env_order = {env_id: i for i, env_id in enumerate(dict.fromkeys(env for _, _, _, envs in entries for env in envs))}
+    runs.sort(key=lambda run: (seed_order[run.seed], env_order[run.env_id]))  # stable: `algos` order within
     return runs
 
 
@@ -348,6 +370,19 @@ def _check_seeds(seeds: Any, eval_seed_offset: int, where: str) -> list[int]:
     if clash := sorted({seed + eval_seed_offset for seed in seeds} & set(seeds)):
         raise ConfigError(f"{where}: evaluation seeds (seed + {eval_seed_offset}) must not be training seeds: {clash}")
     return seeds
+
+
+def _check_seeds_by_env(raw: Any, env_ids: list[str], eval_seed_offset: int, where: str) -> dict[str, list[int]]:
+    """``seeds_by_env``: a mapping of some of the suite's tasks to their own seeds (instead of ``seeds``)."""
+    if raw is None:
+        return {}
+    if not isinstance(raw, dict):
+        raise ConfigError(f"{where}: seeds_by_env must map task ids to lists of seeds, got {raw!r}")
+    if unknown := sorted(set(map(str, raw)) - set(env_ids)):
+        raise ConfigError(f"{where}: seeds_by_env names task(s) not in `envs`: {', '.join(unknown)}")
+    return {
+        str(env_id): _check_seeds(seeds, eval_seed_offset, f"{where}: seeds_by_env {env_id}") for env_id, seeds in raw.items()
+    }
 
 
 def _parse_algo_entry(item: Any, variants: dict[str, Any], env_ids: list[str], where: str) -> Entry:
@@ -401,10 +436,11 @@ def load_suite(name: str, path: str | os.PathLike[str] | None = None) -> Suite:
     n_timesteps = as_int(f"{where}: n_timesteps", raw["n_timesteps"])
     seeds = _check_seeds(raw["seeds"], settings["eval_seed_offset"], where)
     env_ids = _check_env_ids(raw["envs"], where)
+    seeds_by_env = _check_seeds_by_env(raw.get("seeds_by_env"), env_ids, settings["eval_seed_offset"], where)
     if not isinstance(raw["algos"], list) or not raw["algos"]:
         raise ConfigError(f"{where}: algos must be a non-empty list")
     entries = [_parse_algo_entry(item, content["variants"], env_ids, where) for item in raw["algos"]]
-    runs = make_runs(name, entries, seeds, n_timesteps, settings)
+    runs = make_runs(name, entries, seeds, n_timesteps, settings, seeds_by_env)
     reference = raw.get("reference")
     suite = Suite(name, runs, description=str(raw.get("description", "")), reference=reference, n_timesteps=n_timesteps)
     if reference is not None and reference not in suite.labels:

@@ -1,0 +1,14 @@
+#!/usr/bin/env bash
+# The pre-registered evaluation's sweeps (docs/benchmarks/paper8_plan.md), in the plan's order: paper8, then
+# components, then barrier. Run it from a worktree at the tag eval-1 after `make install`:
+#   nohup docs/benchmarks/paper8/run_sweeps.sh > sweep.log 2>&1 &
+# Resumable: finished runs are skipped, a run that was cut off starts again from scratch. JOBS=1 for one core.
+set -euo pipefail
+cd "$(dirname "${BASH_SOURCE[0]}")/../../.."
+if ! git tag --points-at HEAD | grep -qx eval-1; then
+    echo "run_sweeps.sh: HEAD is not the tag eval-1 (git worktree add ../eval-1 eval-1)" >&2
+    exit 1
+fi
+for suite in paper8 components barrier; do
+    .venv/bin/python -m sb3_trpo_replay benchmark run --suite "$suite" --jobs "${JOBS:-2}" --results docs/benchmarks/results
+done
