@@ -30,7 +30,7 @@ RESULTS ?= docs/benchmarks/results
 # Extra pytest arguments, e.g. `make test PYTEST_ARGS="-k cli -x"`
 PYTEST_ARGS ?=
 
-.PHONY: install test lint format type pytest train benchmark benchmark-report constraints clean distclean
+.PHONY: wheel-check install test lint format type pytest train benchmark benchmark-report constraints clean distclean
 
 install: $(STAMP)
 
@@ -90,3 +90,7 @@ clean:
 # Also removes the venv.
 distclean: clean
 	rm -rf $(VENV)
+
+# The built wheel in a fresh venv, used from outside the clone (what CI runs after `make test`; see .ci/wheel_check)
+wheel-check:
+	bash .ci/wheel_check

@@ -8,7 +8,7 @@ light modules of the package do not import torch.
 import importlib
 from typing import TYPE_CHECKING, Any
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 #: public name -> module that defines it
 _EXPORTS = {
@@ -21,7 +21,6 @@ _EXPORTS = {
     "CORRECTIONS": "sb3_trpo_replay.trpo_replay",
     "PAPER_KWARGS": "sb3_trpo_replay.trpo_replay",
     "TRPOReplay": "sb3_trpo_replay.trpo_replay",
-    "SharedMemoryVecEnv": "sb3_trpo_replay.vec_env",
 }
 
 if TYPE_CHECKING:
@@ -29,7 +28,6 @@ if TYPE_CHECKING:
     from sb3_trpo_replay.kfac import KFACOptimizer
     from sb3_trpo_replay.policies import CnnPolicy, MlpPolicy, MultiInputPolicy
     from sb3_trpo_replay.trpo_replay import CORRECTIONS, PAPER_KWARGS, TRPOReplay
-    from sb3_trpo_replay.vec_env import SharedMemoryVecEnv
 
 
 def __getattr__(name: str) -> Any:
@@ -53,7 +51,6 @@ __all__ = [
     "MlpPolicy",
     "MultiInputPolicy",
     "MultiPolicyRolloutBuffer",
-    "SharedMemoryVecEnv",
     "TRPOReplay",
     "__version__",
 ]

@@ -8,8 +8,8 @@ A checkpoint is a folder, written under a temporary name and renamed when comple
         model.zip            TRPOReplay.save()
         replay_buffer.pkl    TRPOReplay.save_replay_buffer()
         rng.pkl              torch, numpy and random generator states
-        env.pkl              the VecEnv (cloudpickle), when it pickles (a DummyVecEnv does; a SubprocVecEnv or a
-                             SharedMemoryVecEnv does not)
+        env.pkl              the VecEnv (cloudpickle), when it pickles (a DummyVecEnv does; a SubprocVecEnv does
+                             not)
         env_state.pkl        the simulator state of MuJoCo envs, which do not pickle it themselves, and the
                              Monitor files (path and length at the checkpoint) to append to on resume
         meta.json            num_timesteps, whether env.pkl is there, versions

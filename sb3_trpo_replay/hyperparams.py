@@ -9,6 +9,7 @@ are :class:`ConfigError`, which the command line reports without a traceback.
 from __future__ import annotations
 
 import copy
+import importlib.resources
 import math
 import os
 from pathlib import Path
@@ -20,13 +21,16 @@ __all__ = [
     "ALGO_NAME",
     "DICT_KWARGS",
     "HYPERPARAMS_FILE_NAME",
+    "RETIRED_TAG",
     "ConfigError",
     "as_int",
+    "data_file",
     "default_hyperparams_file",
     "eval_expression",
     "get_env_hyperparams",
     "load_hyperparams_file",
     "merge_overrides",
+    "retired_message",
 ]
 
 #: The algorithm's name in the zoo: ``--algo``, ``logs/<name>/``, ``hyperparams/<name>.yml``
@@ -67,12 +71,33 @@ def as_int(name: str, value: Any, minimum: int = 1) -> int:
     return as_integer
 
 
+#: The git tag of the last commit that has the options and classes retired since (``git checkout levers-1``)
+RETIRED_TAG = "levers-1"
+
+
+def retired_message(what: str) -> str:
+    """The error for a retired option or class: where its code and its results are."""
+    return (
+        f"{what} was retired in 0.2.0 (its measured results stay in the committed reports); "
+        f"`git checkout {RETIRED_TAG}` has it"
+    )
+
+
+def data_file(name: str) -> Path:
+    """
+    A file of the ``hyperparams/`` folder: a clone's own (``hyperparams/`` next to the package folder, the place to
+    edit them), else the copy an installed wheel ships as package data (``sb3_trpo_replay/data/``).
+    """
+    clone = Path(__file__).resolve().parent.parent / "hyperparams" / name
+    if clone.is_file():
+        return clone
+    packaged = Path(str(importlib.resources.files("sb3_trpo_replay") / "data" / name))
+    return packaged if packaged.is_file() else clone
+
+
 def default_hyperparams_file() -> Path:
-    """``hyperparams/trpo_replay.yml`` next to the package folder if it exists, else under the current directory."""
-    candidates = [
-        folder / "hyperparams" / HYPERPARAMS_FILE_NAME for folder in (Path(__file__).resolve().parent.parent, Path.cwd())
-    ]
-    return next((candidate for candidate in candidates if candidate.is_file()), candidates[0])
+    """TRPOReplay's RL-Zoo hyper-parameter file, ``hyperparams/trpo_replay.yml`` (see :func:`data_file`)."""
+    return data_file(HYPERPARAMS_FILE_NAME)
 
 
 def load_hyperparams_file(path: str | os.PathLike[str]) -> dict[str, dict[str, Any]]:

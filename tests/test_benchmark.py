@@ -471,6 +471,26 @@ def test_local_sweep_resume_failure_and_report(tmp_path, capsys):
     assert [(run["label"], run["seed"]) for run in per_run] == [("trpo_replay-tiny", 0)]
     assert "| Pendulum-v1 | trpo_replay-tiny | 0 | " in text
 
+    # Compressed logs: the same report, byte for byte (the failed run's folder is left as it is)
+    curve = load_monitor(done[0] / "monitor.csv")
+    logs = [
+        path for run_dir in done for name in ("progress.csv", "monitor.csv", "monitor/*.csv") for path in run_dir.glob(name)
+    ]
+    assert main(["benchmark", "compress", "--results", str(results)]) == 0
+    assert f"compressed {len(logs)} log file(s) of 2 finished run(s)" in capsys.readouterr().out
+    for run_dir in done:
+        assert not (run_dir / "progress.csv").exists() and (run_dir / "progress.csv.gz").is_file()
+        assert not list(run_dir.glob("monitor/*.monitor.csv")) and list(run_dir.glob("monitor/*.monitor.csv.gz"))
+    assert not list(failed_dir.glob("*.gz"))
+    np.testing.assert_array_equal(load_monitor(done[0] / "monitor.csv")[0], curve[0])
+    np.testing.assert_array_equal(load_monitor(done[0] / "monitor.csv")[1], curve[1])
+    again = tmp_path / "report_again"
+    assert (
+        main(["benchmark", "report", "--results", str(results), "--out", str(again), "--suites-file", str(suites_file)]) == 0
+    )
+    for name in ("tiny.md", "tiny.json"):
+        assert (again / name).read_bytes() == (out / name).read_bytes().replace(str(out).encode(), str(again).encode())
+
 
 def test_a_variant_may_change_another_one(tmp_path):
     variants = {

@@ -187,6 +187,31 @@ def test_unknown_gymnasium_env(tmp_path: Path, capsys: pytest.CaptureFixture[str
     assert "unknown Gymnasium environment 'NotRegistered-v3'" in err
 
 
+@pytest.mark.parametrize("option", [["--vec-env", "shm"], ["--vec-env=shm"]])
+def test_retired_shared_memory_vec_env(tmp_path: Path, capsys: pytest.CaptureFixture[str], option: list[str]) -> None:
+    status = main(["train", "--env", "CartPole-v1", "-f", str(tmp_path / "logs"), *option])
+    assert status != 0
+    err = capsys.readouterr().err
+    assert "SharedMemoryVecEnv was retired" in err and "`git checkout levers-1` has it" in err
+    assert "Traceback" not in err and not (tmp_path / "logs").exists()
+
+
+def test_packaged_data_files_are_found_without_the_clone(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    # An installed wheel has no hyperparams/ beside the package: its copy in sb3_trpo_replay/data is used
+    from sb3_trpo_replay import hyperparams as module
+
+    package = tmp_path / "site-packages" / "sb3_trpo_replay"
+    (package / "data").mkdir(parents=True)
+    (package / "data" / "trpo_replay.yml").write_text("CartPole-v1:\n  n_timesteps: 10\n")
+    monkeypatch.setattr(module, "__file__", str(package / "hyperparams.py"))
+    monkeypatch.setattr(module.importlib.resources, "files", lambda name: package)
+    assert module.default_hyperparams_file() == package / "data" / "trpo_replay.yml"
+    # a clone's own file wins
+    (tmp_path / "site-packages" / "hyperparams").mkdir()
+    (tmp_path / "site-packages" / "hyperparams" / "trpo_replay.yml").write_text("{}\n")
+    assert module.default_hyperparams_file() == tmp_path / "site-packages" / "hyperparams" / "trpo_replay.yml"
+
+
 def test_missing_hyperparams_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     status = main(["train", "--env", "CartPole-v1", "--conf-file", str(tmp_path / "nope.yml")])
     assert status != 0

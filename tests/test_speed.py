@@ -80,7 +80,6 @@ def test_speed_command_end_to_end(tmp_path):
     """Each kind of case once (zoo-built TRPOReplay and a baseline, SB3 defaults, subprocess envs, raw env bare and
     behind SubprocVecEnv)."""
     cases = ["trpo_replay", "trpo_replay-2envs-subproc", "ppo-sb3-defaults", RAW_ENV, f"{RAW_ENV}-2envs-subproc"]
-    cases += ["trpo_replay-2envs-shm", f"{RAW_ENV}-2envs-shm"]
     command = [sys.executable, "-m", "sb3_trpo_replay", "benchmark", "speed", "--env", "CartPole-v1", "-n", "300"]
     command += ["--repeats", "1", "--out", str(tmp_path), "--cases", *cases]
     done = subprocess.run(command, cwd=REPO_ROOT, env=subprocess_env(), capture_output=True, text=True, timeout=600)
@@ -96,9 +95,6 @@ def test_speed_command_end_to_end(tmp_path):
     raw_subproc = by_label[f"{RAW_ENV}-2envs-subproc"]
     assert raw_subproc["n_envs"] == 2 and raw_subproc["num_timesteps"] == 300
     assert len(raw_subproc["cpus"]) == min(2, len(os.sched_getaffinity(0)))
-    assert by_label["trpo_replay-2envs-shm"]["n_envs"] == 2  # the zoo-built agent on a SharedMemoryVecEnv
-    raw_shm = by_label[f"{RAW_ENV}-2envs-shm"]  # the raw env behind SharedMemoryVecEnv
-    assert raw_shm["n_envs"] == 2 and raw_shm["num_timesteps"] == 300
     assert all(m["steps_per_s"] > 0 for m in data["measurements"])
     assert "## CartPole-v1" in (tmp_path / "speed.md").read_text()
 
@@ -115,6 +111,7 @@ def test_vec_env_setting(tmp_path):
     suites = {
         "sub": {"n_timesteps": 100, "seeds": [0], "envs": ["CartPole-v1"], "algos": ["ppo"], "vec_env": "subproc"},
         "bad": {"n_timesteps": 100, "seeds": [0], "envs": ["CartPole-v1"], "algos": ["ppo"], "vec_env": "ray"},
+        "shm": {"n_timesteps": 100, "seeds": [0], "envs": ["CartPole-v1"], "algos": ["ppo"], "vec_env": "shm"},
     }
     path = tmp_path / "s.yml"
     path.write_text(yaml.safe_dump({"suites": suites}))
@@ -124,13 +121,19 @@ def test_vec_env_setting(tmp_path):
     assert run.fingerprint() != dummy.fingerprint() and run.training_key() != dummy.training_key()
     with pytest.raises(ConfigError, match="vec_env"):
         load_suite("bad", path)
+    # SharedMemoryVecEnv was retired: the error says where it is
+    with pytest.raises(ConfigError, match="vec_env: shm .* `git checkout levers-1` has it"):
+        load_suite("shm", path)
 
 
 def test_fingerprints_of_committed_runs_are_unchanged():
-    """Runs made before ``vec_env`` existed are not stale: the default is left out of the fingerprint."""
-    summaries = sorted(Path(REPO_ROOT, "docs", "benchmarks", "results").glob("*/*/*/seed_*/summary.json"))[:20]
-    if not summaries:
-        pytest.skip("no committed results")
+    """
+    Every committed run is still its own configuration (not stale): settings added after it was made
+    (``vec_env``, ``zoo_fallback_entry``) are left out of the fingerprint at their defaults.
+    """
+    summaries = sorted(Path(REPO_ROOT, "docs", "benchmarks", "results").glob("*/*/*/seed_*/summary.json"))
+    suites = {path.relative_to(REPO_ROOT / "docs" / "benchmarks" / "results").parts[0] for path in summaries}
+    assert {"core", "replay", "tuning", "tuning1m", "pixels", "ddpg"} <= suites, suites
     for path in summaries:
         summary = json.loads(path.read_text())
         assert RunSpec.from_dict(summary["spec"]).fingerprint() == summary["fingerprint"], path

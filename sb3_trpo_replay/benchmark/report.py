@@ -19,6 +19,7 @@ import numpy as np
 from huggingface_sb3 import EnvironmentName
 
 from sb3_trpo_replay.benchmark import stats
+from sb3_trpo_replay.benchmark.logs import find_log, read_progress
 from sb3_trpo_replay.benchmark.runner import (
     CHECKPOINTS,
     EVALUATIONS_FILE,
@@ -271,7 +272,7 @@ def plot_learning_curves(results: SuiteResults, env_id: str, out_png: Path) -> d
     """
     budget = max(int(s["n_timesteps"]) for s in results.summaries if s["env_id"] == env_id)
     monitors = {label: [Path(run["_dir"]) / MONITOR_FILE for run in results.runs(label, env_id)] for label in results.labels}
-    curves = {label: [load_monitor(path) for path in paths if path.is_file()] for label, paths in monitors.items()}
+    curves = {label: [load_monitor(path) for path in paths if find_log(path)] for label, paths in monitors.items()}
     window = budget / 20.0
     grid = np.linspace(budget / 100.0, budget, 100)
     with _figure(8, 5, out_png) as figure:
@@ -381,8 +382,6 @@ def plot_diagnostics(results: SuiteResults, env_id: str, out_png: Path) -> dict[
     Plot TRPOReplay's training diagnostics (:data:`DIAGNOSTIC_KEYS`) from the ``progress.csv`` of its runs on a
     task, a line per seed; return how many runs had one and their :func:`diagnostics_summary`, ``None`` if none had.
     """
-    import pandas as pd
-
     from sb3_trpo_replay.benchmark.runner import PROGRESS_FILE
 
     logs: dict[str, list[Any]] = defaultdict(list)
@@ -392,9 +391,8 @@ def plot_diagnostics(results: SuiteResults, env_id: str, out_png: Path) -> dict[
     for label in filter(results.is_trpo_replay, results.labels):
         for run in results.runs(label, env_id):
             n_runs += 1
-            path = Path(run["_dir"]) / PROGRESS_FILE
-            if path.is_file():
-                frame = pd.read_csv(path)
+            frame = read_progress(Path(run["_dir"]) / PROGRESS_FILE)
+            if frame is not None:
                 logs[label].append(frame)
                 algo_kwargs = run.get("config", {}).get("algo_kwargs", {})
                 radius = algo_kwargs.get("kl_radius", _default(TRPOReplay, "kl_radius"))

@@ -290,12 +290,7 @@ def _zoo_manager(spec: RunSpec, run_dir: Path, config_path: Path, entry_id: str,
     from huggingface_sb3 import EnvironmentName
     from rl_zoo3.exp_manager import ExperimentManager
 
-    from sb3_trpo_replay.vec_env import SharedMemoryVecEnv
-
     class Manager(ExperimentManager):
-        # RL-Zoo's hook for a VecEnv class of its own (``--vec-env`` knows only dummy and subproc)
-        default_vec_env_cls = SharedMemoryVecEnv if spec.vec_env == "shm" else None
-
         def read_hyperparameters(self) -> tuple[dict[str, Any], dict[str, Any]]:
             # Look the chosen entry up instead of the task's id (the rest of RL-Zoo's method is unchanged)
             real_name = self.env_name
@@ -332,7 +327,7 @@ def _zoo_manager(spec: RunSpec, run_dir: Path, config_path: Path, entry_id: str,
         seed=spec.seed,
         log_interval=-1,
         verbose=spec.verbose,
-        vec_env_type="dummy" if spec.vec_env == "shm" else spec.vec_env,
+        vec_env_type=spec.vec_env,
         n_eval_envs=1,
         device=spec.device,
         config=str(config_path),
@@ -406,10 +401,10 @@ def merge_monitor_files(monitor_dir: Path, out: Path, env_id: str, n_envs: int) 
 
 
 def load_monitor(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray]:
-    """The environment steps at the end of each training episode of a run's ``monitor.csv``, and its return."""
-    from stable_baselines3.common.monitor import load_results
+    """The environment steps at the end of each training episode of a run's ``monitor.csv`` (or .gz), and its return."""
+    from sb3_trpo_replay.benchmark import logs
 
-    return _by_step(load_results(str(Path(path).parent)))  # the only *monitor.csv file of the run's folder
+    return logs.load_monitor(path)
 
 
 def _by_step(episodes: Any) -> tuple[np.ndarray, np.ndarray]:

@@ -59,8 +59,7 @@ class SpeedCase:
 #: The cases of a default run: TRPOReplay as configured (1 env), with the paper's 100 critic steps instead of the
 #: defaults' 30, with 2 envs of half the steps (the same 1000 steps per segment) in one process and in two, the
 #: zoo's tuned PPO and TRPO, SB3's defaults, the raw env, and the raw env behind ``SubprocVecEnv`` with 1 and 2
-#: envs (what subprocess envs cost and give with no agent at all: the ceiling of the ``-subproc`` case), and
-#: TRPOReplay and the raw env with 2 envs behind ``SharedMemoryVecEnv`` (``-shm``)
+#: envs (what subprocess envs cost and give with no agent at all: the ceiling of the ``-subproc`` case)
 DEFAULT_CASES: dict[str, SpeedCase] = {
     case.label: case
     for case in (
@@ -68,7 +67,6 @@ DEFAULT_CASES: dict[str, SpeedCase] = {
         SpeedCase(f"{ALGO_NAME}-vf100", ALGO_NAME, {"n_vf_updates": 100}),
         SpeedCase(f"{ALGO_NAME}-2envs", ALGO_NAME, {"n_envs": 2, "n_steps": 500}),
         SpeedCase(f"{ALGO_NAME}-2envs-subproc", ALGO_NAME, {"n_envs": 2, "n_steps": 500}, vec_env="subproc", n_cpus=2),
-        SpeedCase(f"{ALGO_NAME}-2envs-shm", ALGO_NAME, {"n_envs": 2, "n_steps": 500}, vec_env="shm", n_cpus=2),
         SpeedCase("trpo", "trpo"),
         SpeedCase("ppo", "ppo"),
         SpeedCase("trpo-sb3-defaults", "trpo", sb3_defaults=True),
@@ -76,7 +74,6 @@ DEFAULT_CASES: dict[str, SpeedCase] = {
         SpeedCase(RAW_ENV, RAW_ENV),
         SpeedCase(f"{RAW_ENV}-subproc", RAW_ENV, {"n_envs": 1}, vec_env="subproc", n_cpus=2),
         SpeedCase(f"{RAW_ENV}-2envs-subproc", RAW_ENV, {"n_envs": 2}, vec_env="subproc", n_cpus=2),
-        SpeedCase(f"{RAW_ENV}-2envs-shm", RAW_ENV, {"n_envs": 2}, vec_env="shm", n_cpus=2),
     )
 }
 
@@ -112,10 +109,9 @@ def _raw_vec_env_rate(env_id: str, n_envs: int, vec_env: str, n_timesteps: int, 
     """The rate of ``make_vec_env``'s env (as the training cases build it) stepped with random actions."""
     import numpy as np
     from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
-    from sb3_trpo_replay.vec_env import VEC_ENV_CLASSES
-
-    env = make_vec_env(env_id, n_envs=n_envs, seed=seed, vec_env_cls=VEC_ENV_CLASSES[vec_env])  # type: ignore[arg-type]
+    env = make_vec_env(env_id, n_envs=n_envs, seed=seed, vec_env_cls=SubprocVecEnv if vec_env == "subproc" else DummyVecEnv)
     env.action_space.seed(seed)
     env.reset()
     for _ in range(10):  # the workers' first steps (their imports are done, their caches not warm)
@@ -340,14 +336,11 @@ def write_speed_report(data: dict[str, Any], path: Path) -> None:
         "",
         "Cases: `trpo_replay` is `hyperparams/trpo_replay.yml`'s entry (1 env); `-vf100` the same with the "
         "paper's `n_vf_updates: 100` (the defaults: 30); `-2envs` the same with `n_envs: 2, "
-        "n_steps: 500` (1000 steps per segment, as with 1 env), `-subproc` with `SubprocVecEnv`, `-shm` with this "
-        "package's `SharedMemoryVecEnv` (the first env in the main process, the second in a subprocess that answers "
-        "through shared memory); `trpo` and `ppo` "
+        "n_steps: 500` (1000 steps per segment, as with 1 env), `-subproc` with `SubprocVecEnv`; `trpo` and `ppo` "
         "are RL-Zoo's tuned entries (TRPO: 2 envs and VecNormalize); `-sb3-defaults` are `ALGO('MlpPolicy', env)`; "
         f"`{RAW_ENV}` is the task alone (`gym.make`, random actions), the ceiling; `{RAW_ENV}-subproc` and "
-        f"`{RAW_ENV}-2envs-subproc` the same behind `make_vec_env`'s `SubprocVecEnv` with 1 and 2 envs, "
-        f"`{RAW_ENV}-2envs-shm` behind `SharedMemoryVecEnv` with 2 envs (no agent: what the vectorised envs alone "
-        "cost and give).",
+        f"`{RAW_ENV}-2envs-subproc` the same behind `make_vec_env`'s `SubprocVecEnv` with 1 and 2 envs "
+        "(no agent: what the vectorised envs alone cost and give).",
         "",
     ]
     for env_id, rows in summary.items():

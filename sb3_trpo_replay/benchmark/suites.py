@@ -21,11 +21,13 @@ from sb3_trpo_replay.hyperparams import (
     ZOO_ENTRY_KEYS,
     ConfigError,
     as_int,
+    data_file,
     default_hyperparams_file,
     eval_expression,
     get_env_hyperparams,
     load_hyperparams_file,
     merge_overrides,
+    retired_message,
 )
 
 __all__ = [
@@ -65,8 +67,8 @@ DEFAULT_SETTINGS: dict[str, Any] = {
     "verbose": 0,
     # Save the trained agent (model.zip, plus vecnormalize.pkl for VecNormalize baselines)
     "save_model": True,
-    # VecEnv class of the training envs, as `train --vec-env`: "dummy" (one process), "subproc" (SB3's
-    # SubprocVecEnv) or "shm" (this package's SharedMemoryVecEnv)
+    # VecEnv class of the training envs, as `train --vec-env`: "dummy" (one process) or "subproc" (SB3's
+    # SubprocVecEnv)
     "vec_env": "dummy",
     # A baseline's RL-Zoo entry for a task that the zoo has no entry for (none of its own, nor of an older version):
     # this entry of the same file (`Ant-v4`: the zoo's MuJoCo defaults, its `&mujoco-defaults` anchor) instead of
@@ -74,7 +76,7 @@ DEFAULT_SETTINGS: dict[str, Any] = {
     "zoo_fallback_entry": None,
 }
 #: Values of the ``vec_env`` setting
-VEC_ENVS = ("dummy", "subproc", "shm")
+VEC_ENVS = ("dummy", "subproc")
 #: Integer settings, with their minimum
 INT_SETTINGS = {"eval_freq": 1, "n_eval_episodes": 1, "n_final_eval_episodes": 1, "eval_seed_offset": 1, "verbose": 0}
 #: Keys of a suite besides the settings
@@ -86,8 +88,8 @@ Entry = tuple[str, str | None, dict[str, Any], list[str]]
 
 
 def default_suites_file() -> Path:
-    """``hyperparams/benchmark_suites.yml`` of the repository (next to ``trpo_replay.yml``)."""
-    return default_hyperparams_file().parent / SUITES_FILE_NAME
+    """``hyperparams/benchmark_suites.yml``: a clone's own, else the installed package's copy."""
+    return data_file(SUITES_FILE_NAME)
 
 
 def parse_algo_label(label: str) -> tuple[str, str | None]:
@@ -261,6 +263,8 @@ def _settings(raw: dict[str, Any], where: str) -> dict[str, Any]:
             value = as_int(f"{where}: {key}", value, minimum=INT_SETTINGS[key])
         elif key == "save_model" and not isinstance(value, bool):
             raise ConfigError(f"{where}: save_model must be true or false, got {value!r}")
+        elif key == "vec_env" and value == "shm":
+            raise ConfigError(f"{where}: " + retired_message("vec_env: shm (SharedMemoryVecEnv)"))
         elif key == "vec_env" and value not in VEC_ENVS:
             raise ConfigError(f"{where}: vec_env must be one of {', '.join(VEC_ENVS)}, got {value!r}")
         elif key == "device":

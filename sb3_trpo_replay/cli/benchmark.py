@@ -90,6 +90,15 @@ def add_benchmark_arguments(parser: argparse.ArgumentParser) -> None:
     _add_common(listing)
     listing.set_defaults(_benchmark=_list)
 
+    compress = actions.add_parser(
+        "compress",
+        help="store the logs of finished runs as .gz (progress.csv, monitor.csv, the Monitor files)",
+        description="Compress the logs of every finished run (with summary.json) under a folder; the reports read "
+        "the .gz files as they read the plain ones. Runs still going, failed or half-written are left alone.",
+    )
+    compress.add_argument("--results", type=Path, required=True, help="a results folder, or one suite's or run's folder")
+    compress.set_defaults(_benchmark=_compress)
+
     speed = actions.add_parser(
         "speed",
         help="training steps/s of trpo_replay, trpo and ppo, measured side by side on one core",
@@ -197,6 +206,23 @@ def _list(args: argparse.Namespace) -> int:
         )
         print(f"{name}: {len(states)} runs of {suite.n_timesteps} steps ({counts or 'none started'}) - {suite.description}")
         print(f"    algorithms: {', '.join(suite.labels)}; tasks: {', '.join(dict.fromkeys(r.env_id for r in suite.runs))}")
+    return 0
+
+
+def _compress(args: argparse.Namespace) -> int:
+    from sb3_trpo_replay.benchmark.logs import compress_run
+    from sb3_trpo_replay.benchmark.runner import SUMMARY_FILE
+    from sb3_trpo_replay.benchmark.sweep import RUNNING_FILE
+
+    if not args.results.is_dir():
+        raise ConfigError(f"results folder not found: {args.results}")
+    summaries = sorted({*args.results.glob(SUMMARY_FILE), *args.results.rglob(SUMMARY_FILE)})
+    n_files = 0
+    for summary in summaries:
+        if (summary.parent / RUNNING_FILE).exists():
+            continue
+        n_files += len(compress_run(summary.parent))
+    print(f"compressed {n_files} log file(s) of {len(summaries)} finished run(s) under {args.results}")
     return 0
 
 

@@ -10,12 +10,12 @@ plot scripts; ``train`` is ``zoo train`` with ``--algo trpo_replay --seed 0 --de
 from __future__ import annotations
 
 import argparse
-import contextlib
 import importlib
+import itertools
 import os
 import re
 import sys
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -26,6 +26,7 @@ from sb3_trpo_replay.hyperparams import (
     default_hyperparams_file,
     get_env_hyperparams,
     load_hyperparams_file,
+    retired_message,
 )
 
 __all__ = [
@@ -198,46 +199,12 @@ def _pop_save_figures(argv: list[str]) -> tuple[list[str], Path | None]:
     return out, folder
 
 
-#: ``--vec-env`` values that this package adds to the zoo's (dummy, subproc): keys of ``vec_env.VEC_ENV_CLASSES``
-EXTRA_VEC_ENVS = ("shm",)
-
-
-def _pop_extra_vec_env(argv: list[str]) -> tuple[list[str], str | None]:
-    """``argv`` without ``--vec-env shm`` / ``--vec-env=shm`` (which the zoo's parser refuses), and the value."""
-    out: list[str] = []
-    value: str | None = None
-    items = iter(argv)
-    for arg in items:
-        if arg == "--vec-env" and (following := next(items, None)) is not None:
-            if following in EXTRA_VEC_ENVS:
-                value = following
-            else:
-                out += [arg, following]
-        elif arg.startswith("--vec-env=") and arg.split("=", 1)[1] in EXTRA_VEC_ENVS:
-            value = arg.split("=", 1)[1]
-        else:
-            out.append(arg)
-    return out, value
-
-
-@contextlib.contextmanager
-def _zoo_vec_env(name: str | None) -> Iterator[None]:
-    """The zoo's VecEnv class set to :data:`EXTRA_VEC_ENVS`' ``name`` while the script runs (None: the zoo's own)."""
-    if name is None:
-        yield
-        return
-    from rl_zoo3.exp_manager import ExperimentManager
-
-    from sb3_trpo_replay.vec_env import VEC_ENV_CLASSES
-
-    saved = ExperimentManager.default_vec_env_cls
-    # the zoo's own hook for a VecEnv class of its own (its args.yml records the default, vec_env: dummy)
-    ExperimentManager.default_vec_env_cls = VEC_ENV_CLASSES[name]
-    print(f"--vec-env {name}: the training envs are a {VEC_ENV_CLASSES[name].__name__}")
-    try:
-        yield
-    finally:
-        ExperimentManager.default_vec_env_cls = saved
+def _check_vec_env(argv: list[str]) -> None:
+    """``--vec-env shm`` (SharedMemoryVecEnv, retired) fails with where to find it, not with the zoo's usage line."""
+    values = [b for a, b in itertools.pairwise(argv) if a == "--vec-env"]
+    values += [arg.split("=", 1)[1] for arg in argv if arg.startswith("--vec-env=")]
+    if "shm" in values:
+        raise ConfigError("--vec-env shm: " + retired_message("SharedMemoryVecEnv"))
 
 
 def _save_open_figures(folder: Path) -> list[Path]:
@@ -279,17 +246,15 @@ def run_zoo_script(script: str, argv: Sequence[str], prog: str | None = None) ->
 
             # No window: figures are saved below
             matplotlib.use("Agg")
-    extra_vec_env = None
     if script == "train":
-        argv, extra_vec_env = _pop_extra_vec_env(argv)
+        _check_vec_env(argv)
         _check_train(argv)
 
     entry_point = _entry_point(script)
     saved_argv = sys.argv
     sys.argv = [prog or f"{prog_name()} zoo {script}", *argv]
     try:
-        with _zoo_vec_env(extra_vec_env):
-            entry_point()
+        entry_point()
     except SystemExit as exit_:
         code = exit_.code
         return code if isinstance(code, int) else (0 if code is None else 1)
@@ -377,8 +342,6 @@ Common options (all of rl_zoo3 train's are accepted):
   --hyperparams K:V ...   override entries of the hyper-parameter file
   -conf FILE              another hyper-parameter file (default hyperparams/trpo_replay.yml)
   --vec-env subproc       training envs in subprocesses (with n_envs > 1): SB3's SubprocVecEnv
-  --vec-env shm           the same with SharedMemoryVecEnv: the first env in this process, the others in
-                          subprocesses that answer through shared memory (faster with few cores)
   --save-freq N           checkpoints every N steps (resume them with `resume`)
 
 `{prog} zoo train --help` lists every option (RL-Zoo's own list). See docs/zoo.md."""

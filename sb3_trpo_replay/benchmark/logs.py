@@ -1,0 +1,73 @@
+"""
+A finished run's logs stored compressed: ``progress.csv``, ``monitor.csv`` and the per-env Monitor files as
+``.gz`` (``benchmark compress``), read back by the reports as they read the plain files.
+"""
+
+from __future__ import annotations
+
+import gzip
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["COMPRESSED_LOGS", "compress_run", "find_log", "load_monitor", "read_progress"]
+
+#: The logs of a run folder that ``compress_run`` stores as ``.gz`` (glob patterns relative to the folder)
+COMPRESSED_LOGS = ("progress.csv", "monitor.csv", "monitor/*.monitor.csv")
+
+
+def find_log(path: str | os.PathLike[str]) -> Path | None:
+    """``path`` if it exists, else its compressed copy ``path.gz`` if that exists, else ``None``."""
+    path = Path(path)
+    compressed = path.with_name(path.name + ".gz")
+    return path if path.is_file() else compressed if compressed.is_file() else None
+
+
+def read_progress(path: str | os.PathLike[str]):  # type: ignore[no-untyped-def]
+    """SB3's ``progress.csv`` (or its ``.gz``) as a data frame; ``None`` if the run has neither."""
+    import pandas as pd
+
+    found = find_log(path)
+    return None if found is None else pd.read_csv(found)
+
+
+def load_monitor(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray]:
+    """
+    The environment steps at the end of each training episode of a run's ``monitor.csv`` (or its ``.gz``), and its
+    return, read by SB3's own ``load_results`` (a compressed file is unpacked into a temporary folder first).
+    """
+    from stable_baselines3.common.monitor import load_results
+
+    from sb3_trpo_replay.benchmark.runner import _by_step
+
+    found = find_log(path)
+    if found is None:
+        raise FileNotFoundError(f"no {Path(path).name} (nor .gz) in {Path(path).parent}")
+    if found.suffix != ".gz":
+        return _by_step(load_results(str(found.parent)))  # the only *monitor.csv file of the run's folder
+    with tempfile.TemporaryDirectory() as folder:
+        with gzip.open(found, "rb") as source, open(Path(folder) / found.stem, "wb") as target:
+            shutil.copyfileobj(source, target)
+        return _by_step(load_results(folder))
+
+
+def compress_run(run_dir: str | os.PathLike[str]) -> list[Path]:
+    """
+    Replace a run folder's :data:`COMPRESSED_LOGS` by ``.gz`` files (reproducible bytes: no name, time 0); return
+    the files compressed. Each ``.gz`` is written whole before its plain file is removed.
+    """
+    done = []
+    for pattern in COMPRESSED_LOGS:
+        for path in sorted(Path(run_dir).glob(pattern)):
+            target = path.with_name(path.name + ".gz")
+            partial = target.with_name(target.name + ".partial")
+            with open(path, "rb") as source, open(partial, "wb") as raw:
+                with gzip.GzipFile(filename="", mode="wb", fileobj=raw, mtime=0, compresslevel=9) as packed:
+                    shutil.copyfileobj(source, packed)
+            os.replace(partial, target)
+            path.unlink()
+            done.append(target)
+    return done
