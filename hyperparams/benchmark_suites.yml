@@ -566,7 +566,7 @@ suites:
     # clipping won at 1M: trunc, trunc_logstd, trunc_logstd_rs, trunc_logstd_rs_vt_mr, trunc_logstd_rs_kl3_sistd
     # and the truncated-weights set with mr, rs1, lin, minstd05, beh, lr3_kl10, rs5, 2envs, lr2, vf30,
     # geppo_logstd_rs_vt; n500_rs1 once n500 lost (0.65); lr2_ent01 once ent01 lost Walker2d-v5 (0.45). Inert at 300k steps (the same computation as the chosen
-    # set's runs, see docs/trpo_replay.md): the chosen set with minstd05, left out (its std never falls below 0.46
+    # set's runs, see docs/research.md): the chosen set with minstd05, left out (its std never falls below 0.46
     # there), and with beh, kept with its one run (Hopper-v5 seed 101 logs the same values at every iteration).
     algos:
       - trpo_replay-trunc_logstd_rs_vt

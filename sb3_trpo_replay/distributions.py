@@ -4,9 +4,34 @@ import math
 
 import numpy as np
 import torch as th
+import torch.nn.functional as F
 from gymnasium import spaces
-from stable_baselines3.common.distributions import DiagGaussianDistribution, Distribution, kl_divergence
+from stable_baselines3.common.distributions import (
+    BernoulliDistribution,
+    CategoricalDistribution,
+    DiagGaussianDistribution,
+    Distribution,
+    MultiCategoricalDistribution,
+    kl_divergence,
+)
 from stable_baselines3.common.preprocessing import get_action_dim
+
+
+def _categorical_kl(p: th.distributions.Categorical, q: th.distributions.Categorical) -> th.Tensor:
+    """
+    KL(p || q) of categorical distributions from their normalised logits, ``sum p (log p - log q)``: torch's own
+    terms, without its mask that makes a term inf wherever a probability of ``q`` underflows to 0 while its log is
+    finite (float32: a logit gap beyond about 104).
+    """
+    terms = p.probs * (p.logits - q.logits)
+    return th.where(p.probs == 0, th.zeros_like(terms), terms).sum(-1)
+
+
+def _bernoulli_kl(p: th.distributions.Bernoulli, q: th.distributions.Bernoulli) -> th.Tensor:
+    """KL(p || q) of Bernoulli distributions from their logits (torch's terms, without its inf masks)."""
+    ones = p.probs * (F.softplus(-q.logits) - F.softplus(-p.logits))
+    zeros = (1 - p.probs) * (F.softplus(q.logits) - F.softplus(p.logits))
+    return th.where(p.probs == 0, th.zeros_like(ones), ones) + th.where(p.probs == 1, th.zeros_like(zeros), zeros)
 
 
 def kl_divergence_per_state(dist_true: Distribution, dist_pred: Distribution) -> th.Tensor:
@@ -14,8 +39,18 @@ def kl_divergence_per_state(dist_true: Distribution, dist_pred: Distribution) ->
     KL(dist_true || dist_pred) of the whole action distribution in each state, shape ``(batch,)``.
 
     SB3's ``kl_divergence`` returns one value per action dimension for Gaussian and Bernoulli distributions;
-    the trust region is on the joint (factorised) distribution, so those are summed.
+    the trust region is on the joint (factorised) distribution, so those are summed. Discrete distributions
+    (categorical, multi-categorical, Bernoulli) are computed in log space from their logits: torch's KL is inf
+    wherever a probability of ``dist_pred`` underflows to zero in float32, though the true KL is finite (and tiny
+    when ``dist_true`` gives that action a tiny probability too). Elsewhere the values are torch's, bit for bit.
     """
+    if isinstance(dist_true, CategoricalDistribution) and isinstance(dist_pred, CategoricalDistribution):
+        return _categorical_kl(dist_true.distribution, dist_pred.distribution)
+    if isinstance(dist_true, MultiCategoricalDistribution) and isinstance(dist_pred, MultiCategoricalDistribution):
+        pairs = zip(dist_true.distribution, dist_pred.distribution, strict=True)
+        return th.stack([_categorical_kl(p, q) for p, q in pairs], dim=1).sum(dim=1)
+    if isinstance(dist_true, BernoulliDistribution) and isinstance(dist_pred, BernoulliDistribution):
+        return _bernoulli_kl(dist_true.distribution, dist_pred.distribution).sum(dim=1)
     kl = kl_divergence(dist_true, dist_pred)
     return kl.sum(dim=1) if kl.dim() > 1 else kl
 

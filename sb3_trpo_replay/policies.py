@@ -2,8 +2,10 @@
 
 Differences from SB3's :class:`~stable_baselines3.common.policies.ActorCriticPolicy`:
 
-- the Gaussian std is an output of the actor (state dependent), bounded *smoothly* to
-  ``[min_std, max_std]`` (the paper's MIN_COV_EL / MAX_COV_EL) so that the std head always receives gradient;
+- the Gaussian std is bounded to ``[min_std, max_std]`` (the paper's MIN_COV_EL / MAX_COV_EL) with a non-zero
+  gradient: by default a learned, state-independent log-std clamped with a straight-through gradient
+  (``std_parametrization="log_clamp"``, ``state_dependent_std=False``, ``std_init=0.5``); the paper's recipe
+  makes it an output of the actor (state dependent), bounded by a sigmoid (``"sigmoid"``, ``True``, 1.0);
 - observations are normalised inside the policy by running statistics that are saved with the model;
 - ``policy.optimizer`` trains the critic only: the actor is trained by the algorithm's preconditioner.
 """
@@ -489,7 +491,8 @@ class TRPOReplayPolicy(ActorCriticPolicy):
 class CnnTRPOReplayPolicy(TRPOReplayPolicy):
     """
     :class:`TRPOReplayPolicy` for image observations: SB3's ``NatureCNN`` features by default (separate for the
-    actor and the critic unless ``share_features_extractor=True``); K-FAC preconditions its convolutions.
+    actor and the critic unless ``share_features_extractor=True``). K-FAC preconditions the actor's linear layers;
+    its convolutions get the plain gradient unless ``kfac_kwargs=dict(precondition_conv=True)``.
     Images are not normalised by the running statistics (only divided by 255, ``normalize_images``).
     """
 

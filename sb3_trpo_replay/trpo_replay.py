@@ -92,13 +92,16 @@ class TRPOReplay(OnPolicyAlgorithm):
     (Kangin & Pugeault, ICLR 2019 submission; Algorithm 1).
 
     Each iteration collects ``n_steps`` per env with the current policy, keeps the last ``replay_segments``
-    segments, fits the critic on TD(lambda) targets of all of them, recomputes GAE for all of them with the
-    fitted critic (one generalised value function for the mixture of policies), and takes ``n_policy_updates``
-    K-FAC steps on ``-mean(A * log pi(a|s)) + barrier_coef * max(0, KL(pi_old || pi) - kl_radius)``.
+    segments, fits the critic on targets of all of them (the paper: TD(lambda); by default V-trace), recomputes
+    the advantages of all of them with the fitted critic (GAE in the paper, V-trace by default: one value function
+    for the mixture of policies), and takes ``n_policy_updates`` K-FAC steps on the policy term plus
+    ``barrier_coef * max(0, KL(pi_old || pi) - kl_radius)`` (the paper's term ``-mean(A * log pi(a|s))``; by
+    default GePPO's clipped surrogate).
 
     The defaults are the paper's recipe (:data:`PAPER_KWARGS`, one keyword argument away:
-    ``TRPOReplay("MlpPolicy", env, **PAPER_KWARGS)``) with the corrections of :data:`CORRECTIONS`, which the
-    benchmarks measured to pay: the replayed segments weighed against their behaviour policies (GePPO's clipped
+    ``TRPOReplay("MlpPolicy", env, **PAPER_KWARGS)``) with the corrections of :data:`CORRECTIONS`, the set the
+    tuning suites chose (docs/research.md has what each one gave, including those that changed no run): the
+    replayed segments weighed against their behaviour policies (GePPO's clipped
     surrogate, V-trace targets and advantages), reward scaling, K-FAC ``kl_clip`` 0.03, 30 critic steps
     (``n_vf_updates``; the paper's 100) and a clamped, state-independent log-std that starts at 0.5
     (``policy_kwargs`` ``std_parametrization="log_clamp"``, ``state_dependent_std=False``, ``std_init=0.5``,

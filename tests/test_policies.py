@@ -4,6 +4,11 @@ import numpy as np
 import pytest
 import torch as th
 from gymnasium import spaces
+from stable_baselines3.common.distributions import (
+    BernoulliDistribution,
+    CategoricalDistribution,
+    MultiCategoricalDistribution,
+)
 
 from sb3_trpo_replay.distributions import kl_divergence_per_state
 from sb3_trpo_replay.policies import RunningObsNormalizer, TRPOReplayPolicy
@@ -124,3 +129,48 @@ def test_kl_is_summed_over_action_dimensions():
     # closed form for diagonal Gaussians: sum_i log(s2/s1) + (s1^2 + (m1-m2)^2) / (2 s2^2) - 1/2
     expected = (np.log(2.0) + (std**2 + 0.25) / (2 * (2 * std) ** 2) - 0.5).sum(dim=1)
     th.testing.assert_close(kl_divergence_per_state(old, new), expected)
+
+
+# ---------------------------------------------------------------------------------------------
+# A finite KL for discrete policies (float32 underflow of a probability is not an infinite KL)
+# ---------------------------------------------------------------------------------------------
+
+
+def _categorical(logits: list[list[float]], dtype: th.dtype = th.float32) -> CategoricalDistribution:
+    return CategoricalDistribution(len(logits[0])).proba_distribution(th.tensor(logits, dtype=dtype))
+
+
+def test_categorical_kl_is_finite_where_a_probability_underflows():
+    old, new = [[0.0, -100.0, -1.0]], [[0.0, -110.0, -1.0]]
+    # torch's own KL masks the term of the action whose new probability is 0 in float32 as inf
+    assert th.isinf(th.distributions.kl_divergence(_categorical(old).distribution, _categorical(new).distribution)).all()
+    kl = kl_divergence_per_state(_categorical(old), _categorical(new))
+    reference = kl_divergence_per_state(_categorical(old, th.float64), _categorical(new, th.float64))
+    assert th.isfinite(kl).all() and kl.item() >= 0.0
+    assert kl.item() == pytest.approx(reference.item(), rel=0.1)  # about 2.7e-43, a float32 subnormal
+
+
+def test_bernoulli_kl_is_finite_where_a_probability_underflows():
+    def bernoulli(logits: list[float], dtype: th.dtype = th.float32) -> BernoulliDistribution:
+        return BernoulliDistribution(len(logits)).proba_distribution(th.tensor([logits], dtype=dtype))
+
+    old, new = [-80.0, 3.0], [-110.0, 3.0]  # sigmoid(-110) is 0 in float32, sigmoid(-80) is not
+    assert th.isinf(th.distributions.kl_divergence(bernoulli(old).distribution, bernoulli(new).distribution)).any()
+    kl = kl_divergence_per_state(bernoulli(old), bernoulli(new))
+    reference = kl_divergence_per_state(bernoulli(old, th.float64), bernoulli(new, th.float64))
+    assert th.isfinite(kl).all() and kl.item() == pytest.approx(reference.item(), rel=1e-3)  # about 5e-34
+
+
+def test_discrete_kl_is_torchs_bit_for_bit_elsewhere():
+    generator = th.Generator().manual_seed(0)
+    logits = [th.randn(64, 7, generator=generator) * 3 for _ in range(2)]
+    categorical = [CategoricalDistribution(7).proba_distribution(x) for x in logits]
+    expected = th.distributions.kl_divergence(categorical[0].distribution, categorical[1].distribution)
+    assert th.equal(kl_divergence_per_state(*categorical), expected)
+    multi = [MultiCategoricalDistribution([3, 4]).proba_distribution(x) for x in logits]
+    pairs = zip(multi[0].distribution, multi[1].distribution, strict=True)
+    expected = th.stack([th.distributions.kl_divergence(p, q) for p, q in pairs], dim=1).sum(dim=1)
+    assert th.equal(kl_divergence_per_state(*multi), expected)
+    bernoulli = [BernoulliDistribution(7).proba_distribution(x) for x in logits]
+    expected = th.distributions.kl_divergence(bernoulli[0].distribution, bernoulli[1].distribution).sum(dim=1)
+    assert th.equal(kl_divergence_per_state(*bernoulli), expected)

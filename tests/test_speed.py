@@ -122,7 +122,7 @@ def test_vec_env_setting(tmp_path):
     with pytest.raises(ConfigError, match="vec_env"):
         load_suite("bad", path)
     # SharedMemoryVecEnv was retired: the error says where it is
-    with pytest.raises(ConfigError, match="vec_env: shm .* `git checkout levers-1` has it"):
+    with pytest.raises(ConfigError, match=r"vec_env: shm .* `git checkout levers-1` has it"):
         load_suite("shm", path)
 
 
