@@ -11,6 +11,9 @@ from stable_baselines3.common.type_aliases import PyTorchObs
 
 from sb3_trpo_replay.distributions import distribution_param_dim
 
+#: State of buffers saved at levers-1 and before that this class no longer has (the retired critic_sees_behaviour)
+_RETIRED_BUFFER_STATE = ("terminal_behaviour_params", "last_behaviour_params")
+
 Obs = np.ndarray | dict[str, np.ndarray]
 
 
@@ -135,10 +138,6 @@ class MultiPolicyRolloutBuffer(BaseBuffer):
         self.truncated = np.zeros(shape, dtype=bool)
         self.log_probs = np.zeros(shape, dtype=np.float32)
         self.behaviour_params = np.zeros((*shape, self.n_params), dtype=np.float32)
-        # the behaviour parameters at the bootstrap observations, for a critic that sees the behaviour policy
-        # (NaN where the collection did not record them)
-        self.terminal_behaviour_params = np.full((*shape, self.n_params), np.nan, dtype=np.float32)
-        self.last_behaviour_params = np.full((self.n_slots, n_envs, self.n_params), np.nan, dtype=np.float32)
         self.values = np.zeros(shape, dtype=np.float32)
         self.returns = np.zeros(shape, dtype=np.float32)
         self.advantages = np.zeros(shape, dtype=np.float32)
@@ -153,13 +152,10 @@ class MultiPolicyRolloutBuffer(BaseBuffer):
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
+        # buffers saved at levers-1 and before hold the bootstrap parameters of the retired critic_sees_behaviour
+        # option (all NaN unless it was on, which a model with the option refuses to load)
+        state = {key: value for key, value in state.items() if key not in _RETIRED_BUFFER_STATE}
         self.__dict__.update(state)
-        # buffers saved before the bootstrap behaviour parameters were stored: not recorded (NaN)
-        shape = self.rewards.shape
-        if "terminal_behaviour_params" not in state:
-            self.terminal_behaviour_params = np.full((*shape, self.n_params), np.nan, dtype=np.float32)
-        if "last_behaviour_params" not in state:
-            self.last_behaviour_params = np.full((shape[0], shape[2], self.n_params), np.nan, dtype=np.float32)
 
     # --- size ---
 
@@ -197,7 +193,6 @@ class MultiPolicyRolloutBuffer(BaseBuffer):
         """Start writing a new segment into the slot that no finished segment uses."""
         self.write_slot = (self.segment_slots[-1] + 1) % self.n_slots if self.segment_slots else 0
         assert self.write_slot not in self.segment_slots
-        self.terminal_behaviour_params[self.write_slot] = np.nan  # nothing recorded yet in this slot
         self.pos = 0
         self.full = False
         self._flat = None
@@ -212,7 +207,6 @@ class MultiPolicyRolloutBuffer(BaseBuffer):
         log_prob: th.Tensor,
         behaviour_params: th.Tensor,
         terminal_observations: dict[int, Any] | None = None,
-        terminal_behaviour_params: dict[int, th.Tensor] | None = None,
     ) -> None:
         """
         Store one step of every env.
@@ -226,8 +220,6 @@ class MultiPolicyRolloutBuffer(BaseBuffer):
         :param behaviour_params: Behaviour distribution parameters (see ``distribution_param_dim``)
         :param terminal_observations: ``{env index: terminal observation}`` of the envs whose episode was
             truncated (time-out) at this step; their bootstrap value is recomputed at every reuse
-        :param terminal_behaviour_params: ``{env index: behaviour parameters at its terminal observation}``
-            (for a critic that sees the behaviour policy; NaN where not given)
         """
         if self.write_slot < 0 or self.full:
             raise RuntimeError("call start_segment() before add(); a segment holds buffer_size steps")
@@ -244,8 +236,6 @@ class MultiPolicyRolloutBuffer(BaseBuffer):
         self.log_probs[index] = log_prob.detach().cpu().numpy().reshape(self.n_envs)
         self.behaviour_params[index] = behaviour_params.detach().cpu().numpy().reshape(self.n_envs, self.n_params)
         self.truncated[index] = False
-        for env_idx, params in (terminal_behaviour_params or {}).items():
-            self.terminal_behaviour_params[(*index, env_idx)] = params.detach().cpu().numpy().reshape(self.n_params)
         for env_idx, terminal_obs in (terminal_observations or {}).items():
             self.truncated[(*index, env_idx)] = True
 
@@ -257,21 +247,14 @@ class MultiPolicyRolloutBuffer(BaseBuffer):
         if self.pos == self.buffer_size:
             self.full = True
 
-    def end_segment(self, last_obs: Obs, last_behaviour_params: th.Tensor | None = None) -> None:
+    def end_segment(self, last_obs: Obs) -> None:
         """
         Finish the segment being written.
 
         :param last_obs: The observation after its last step
-        :param last_behaviour_params: The behaviour parameters at ``last_obs`` (for a critic that sees the
-            behaviour policy; NaN if not given)
         """
         if not self.full:
             raise RuntimeError(f"a segment needs {self.buffer_size} steps, got {self.pos}")
-        self.last_behaviour_params[self.write_slot] = (
-            np.nan
-            if last_behaviour_params is None
-            else last_behaviour_params.detach().cpu().numpy().reshape(self.n_envs, self.n_params)
-        )
 
         def put(store: np.ndarray, value: Any) -> None:
             store[self.write_slot] = np.asarray(value).reshape(store[self.write_slot].shape)
@@ -302,7 +285,6 @@ class MultiPolicyRolloutBuffer(BaseBuffer):
         rho_bar: float = 1.0,
         c_bar: float = 1.0,
         log_prob: np.ndarray | None = None,
-        behaviour_input: bool = False,
     ) -> None:
         """
         Values, returns (the critic's targets) and advantages for every stored segment, from one batched pass
@@ -323,8 +305,7 @@ class MultiPolicyRolloutBuffer(BaseBuffer):
         The step after a time-out is bootstrapped with the value of its terminal observation; a termination
         bootstraps zero; each segment's last step bootstraps with the value of the observation after it.
 
-        :param predict_values: The critic: observations (normalised by the caller if needed) -> values (with
-            ``behaviour_input``: observations, behaviour parameters -> values)
+        :param predict_values: The critic: observations (normalised by the caller if needed) -> values
         :param chunk_size: Maximum rows per critic call (bounds peak memory, not the result)
         :param reward_scale: Factor applied to the stored (raw) rewards, e.g. the inverse running std of the
             discounted return
@@ -333,9 +314,6 @@ class MultiPolicyRolloutBuffer(BaseBuffer):
         :param c_bar: V-trace truncation of the traces
         :param log_prob: For V-trace, ``log pi(a|s)`` of the stored actions as an earlier call with the same
             policy left it in :attr:`current_log_probs`, instead of calling ``predict_log_prob`` again
-        :param behaviour_input: Call ``predict_values(observations, behaviour_params)`` with each observation's
-            behaviour parameters (a critic that sees the behaviour policy); the bootstrap observations' must have
-            been recorded (``add(terminal_behaviour_params=...)``, ``end_segment(last_behaviour_params=...)``)
         """
         if self.n_segments == 0:
             raise RuntimeError("the buffer holds no finished segment")
@@ -346,21 +324,7 @@ class MultiPolicyRolloutBuffer(BaseBuffer):
         last = _map(lambda x: x[slots].reshape(n_seg * n_envs, *x.shape[2:]), self.last_observations)
         terminal = _map(lambda x: x[slots][truncated], self.terminal_observations)
         batch = _concat([obs, last, terminal])
-        params = None
-        if behaviour_input:
-            params = np.concatenate(
-                [
-                    self.behaviour_params[slots].reshape(-1, self.n_params),
-                    self.last_behaviour_params[slots].reshape(-1, self.n_params),
-                    self.terminal_behaviour_params[slots][truncated],
-                ]
-            )
-            if not np.isfinite(params).all():
-                raise ValueError(
-                    "behaviour_input=True needs the behaviour parameters of every segment-end and time-out "
-                    "observation; some were not recorded (or are not finite)"
-                )
-        values_all = self._predict(predict_values, batch, chunk_size, params)
+        values_all = self._predict(predict_values, batch, chunk_size)
         n_obs, n_last = n_seg * n * n_envs, n_seg * n_envs
         values = values_all[:n_obs].reshape(n_seg, n, n_envs)
         last_values = values_all[n_obs : n_obs + n_last].reshape(n_seg, n_envs)
@@ -415,22 +379,13 @@ class MultiPolicyRolloutBuffer(BaseBuffer):
         self._flat = {key: _map(self.to_torch, value) for key, value in flat.items()}
         self._flat["actions"] = self._flat["actions"].float()
 
-    def _predict(
-        self,
-        predict_values: Callable[..., th.Tensor],
-        batch: Any,
-        chunk_size: int,
-        params: np.ndarray | None = None,
-    ) -> np.ndarray:
+    def _predict(self, predict_values: Callable[..., th.Tensor], batch: Any, chunk_size: int) -> np.ndarray:
         n_rows = len(next(iter(batch.values())) if isinstance(batch, dict) else batch)
         out = []
         with th.no_grad():
             for start in range(0, n_rows, chunk_size):
                 chunk = _map(lambda x, start=start: self.to_torch(x[start : start + chunk_size]), batch)
-                if params is None:
-                    values = predict_values(chunk)
-                else:
-                    values = predict_values(chunk, self.to_torch(params[start : start + chunk_size]))
+                values = predict_values(chunk)
                 out.append(values.reshape(-1).cpu().numpy())
         return np.concatenate(out).astype(np.float32) if out else np.zeros(0, dtype=np.float32)
 

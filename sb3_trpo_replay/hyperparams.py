@@ -21,7 +21,6 @@ __all__ = [
     "ALGO_NAME",
     "DICT_KWARGS",
     "HYPERPARAMS_FILE_NAME",
-    "RETIRED_TAG",
     "ConfigError",
     "as_int",
     "data_file",
@@ -30,7 +29,6 @@ __all__ = [
     "get_env_hyperparams",
     "load_hyperparams_file",
     "merge_overrides",
-    "retired_message",
 ]
 
 #: The algorithm's name in the zoo: ``--algo``, ``logs/<name>/``, ``hyperparams/<name>.yml``
@@ -69,18 +67,6 @@ def as_int(name: str, value: Any, minimum: int = 1) -> int:
     if not ok:
         raise ConfigError(f"{name} must be an integer >= {minimum}, got {value!r}")
     return as_integer
-
-
-#: The git tag of the last commit that has the options and classes retired since (``git checkout levers-1``)
-RETIRED_TAG = "levers-1"
-
-
-def retired_message(what: str) -> str:
-    """The error for a retired option or class: where its code and its results are."""
-    return (
-        f"{what} was retired in 0.2.0 (its measured results stay in the committed reports); "
-        f"`git checkout {RETIRED_TAG}` has it"
-    )
 
 
 def data_file(name: str) -> Path:

@@ -268,11 +268,6 @@ class KFACOptimizer(th.optim.Optimizer):
                     return False
         return True
 
-    def reset_momentum(self) -> None:
-        """Forget the momentum buffers: the next step starts from its own direction only."""
-        for param in self.param_groups[0]["params"]:
-            self.state[param].pop("momentum_buffer", None)
-
     # --- step ---
 
     def preconditioned_gradients(self) -> tuple[dict[nn.Parameter, th.Tensor], bool]:

@@ -31,7 +31,6 @@ from stable_baselines3.common.torch_layers import (
     BaseFeaturesExtractor,
     CombinedExtractor,
     FlattenExtractor,
-    MlpExtractor,
     NatureCNN,
 )
 from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
@@ -156,12 +155,6 @@ class TRPOReplayPolicy(ActorCriticPolicy):
     :param normalize_observations: Normalise observations inside the policy with running statistics
         (updated while collecting, frozen while training, saved with the model)
     :param clip_obs: Normalised observations are clipped to ``[-clip_obs, clip_obs]``
-    :param critic_sees_behaviour: Whether the critic also sees the parameters of the policy whose value it
-        estimates, ``V(s, mu)`` (the authors' code fed their critic the behaviour mean and std): the buffer
-        gives each stored step its behaviour policy's parameters, so that one critic can fit each replayed
-        segment's own values; without them (SB3's ``forward``, ``evaluate_actions``, ``predict_values(obs)``)
-        the current policy's. The Gaussian's input is its mean and log-std, a discrete distribution's its
-        normalised logits.
     """
 
     def __init__(
@@ -186,7 +179,6 @@ class TRPOReplayPolicy(ActorCriticPolicy):
         normalize_images: bool = True,
         optimizer_class: type[th.optim.Optimizer] = th.optim.Adam,
         optimizer_kwargs: dict[str, Any] | None = None,
-        critic_sees_behaviour: bool = False,
     ):
         if use_sde:
             raise ValueError("TRPOReplayPolicy does not support gSDE (use_sde=True): its std is an output of the actor")
@@ -205,7 +197,6 @@ class TRPOReplayPolicy(ActorCriticPolicy):
         self.max_std = max_std
         self.normalize_observations = normalize_observations
         self.clip_obs = clip_obs
-        self.critic_sees_behaviour = critic_sees_behaviour
         self._rollout_plan: tuple[Any, ...] | None = None
         super().__init__(
             observation_space,
@@ -236,24 +227,10 @@ class TRPOReplayPolicy(ActorCriticPolicy):
                 std_parametrization=self.std_parametrization,
                 normalize_observations=self.normalize_observations,
                 clip_obs=self.clip_obs,
-                critic_sees_behaviour=self.critic_sees_behaviour,
                 share_features_extractor=self.share_features_extractor,
             )
         )
         return data
-
-    def _build_mlp_extractor(self) -> None:
-        super()._build_mlp_extractor()
-        if self.critic_sees_behaviour:
-            # the critic's layers take the features and the behaviour parameters (the actor's are unchanged)
-            critic = MlpExtractor(
-                self.features_dim + self.n_distribution_params,
-                net_arch=self.net_arch,
-                activation_fn=self.activation_fn,
-                device=self.device,
-            )
-            self.mlp_extractor.value_net = critic.value_net
-            self.mlp_extractor.latent_dim_vf = critic.latent_dim_vf
 
     def _build(self, lr_schedule: Schedule) -> None:
         self._build_mlp_extractor()
@@ -416,34 +393,15 @@ class TRPOReplayPolicy(ActorCriticPolicy):
             fixed_std,
         )
 
-    def predict_values(self, obs: PyTorchObs, behaviour_params: th.Tensor | None = None) -> th.Tensor:
-        """
-        The critic's values of raw observations.
+    def predict_values(self, obs: PyTorchObs) -> th.Tensor:
+        """The critic's values of raw observations."""
+        return self.predict_values_normalized(self.normalize_obs(obs))
 
-        :param obs: Observations
-        :param behaviour_params: With ``critic_sees_behaviour``, the ``distribution_params()`` of the policy
-            whose values are asked, one row per observation (default: the current policy's); ignored otherwise
-        """
-        return self.predict_values_normalized(self.normalize_obs(obs), behaviour_params)
-
-    def predict_values_normalized(self, obs: PyTorchObs, behaviour_params: th.Tensor | None = None) -> th.Tensor:
+    def predict_values_normalized(self, obs: PyTorchObs) -> th.Tensor:
         """:meth:`predict_values` of observations already passed through :meth:`normalize_obs`."""
         features = self._normalized_features(obs, self.vf_features_extractor)
-        if self.critic_sees_behaviour:
-            if behaviour_params is None:
-                with th.no_grad():
-                    latent_pi = self.mlp_extractor.forward_actor(self._normalized_features(obs, self.pi_features_extractor))
-                    behaviour_params = self.distribution_params(self._get_action_dist_from_latent(latent_pi))
-            features = th.cat([features, self.critic_behaviour_input(behaviour_params)], dim=1)
         latent_vf = self.mlp_extractor.forward_critic(features)
         return self.value_net(latent_vf)
-
-    def critic_behaviour_input(self, params: th.Tensor) -> th.Tensor:
-        """What the critic sees of a policy's ``distribution_params()``: a Gaussian's mean and log-std, logits as they are."""
-        if isinstance(self.action_dist, BoundedStdGaussianDistribution):
-            mean, std = th.chunk(params, 2, dim=1)
-            return th.cat([mean, std.log()], dim=1)
-        return params
 
     def forward(self, obs: th.Tensor, deterministic: bool = False) -> tuple[th.Tensor, th.Tensor, th.Tensor]:
         distribution = self.get_distribution(obs)

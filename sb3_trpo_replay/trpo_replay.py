@@ -19,7 +19,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.running_mean_std import RunningMeanStd
-from stable_baselines3.common.save_util import load_from_pkl, save_to_pkl
+from stable_baselines3.common.save_util import json_to_data, load_from_pkl, save_to_pkl
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
 from stable_baselines3.common.utils import FloatSchedule, explained_variance, obs_as_tensor, update_learning_rate
 from stable_baselines3.common.vec_env import VecEnv
@@ -30,14 +30,14 @@ from sb3_trpo_replay.buffers import DictMultiPolicyRolloutBuffer, MultiPolicyRol
 from sb3_trpo_replay.distributions import kl_divergence_per_state
 from sb3_trpo_replay.kfac import KFAC_DEFAULTS, KFACOptimizer
 from sb3_trpo_replay.policies import CnnTRPOReplayPolicy, MultiInputTRPOReplayPolicy, TRPOReplayPolicy
+from sb3_trpo_replay.retired import RETIRED_OPTIONS, RETIRED_VALUES, drop_retired
 
 SelfTRPOReplay = TypeVar("SelfTRPOReplay", bound="TRPOReplay")
 
 SUPPORTED_ACTION_SPACES = (spaces.Box, spaces.Discrete, spaces.MultiDiscrete, spaces.MultiBinary)
 SUPPORTED_OBSERVATION_SPACES = (spaces.Box, spaces.Discrete, spaces.MultiDiscrete, spaces.MultiBinary)
 PRECONDITIONERS = ("kfac", "adam")
-BARRIER_KL_STATES = ("buffer", "newest", "behaviour")
-IMPORTANCE_WEIGHTINGS = ("none", "ratio", "truncated", "clip")
+IMPORTANCE_WEIGHTINGS = ("none", "clip")
 ADVANTAGE_ESTIMATORS = ("gae", "vtrace")
 
 #: The paper's exact recipe (Kangin & Pugeault, Algorithm 1 and its table), as keyword arguments of
@@ -55,12 +55,9 @@ PAPER_KWARGS: dict[str, Any] = dict(
     n_policy_updates=10,
     kl_radius=0.1,
     barrier_coef=100.0,
-    barrier_kl_states="buffer",
     importance_weighting="none",
     advantage_estimator="gae",
-    reset_momentum=False,
     scale_rewards=False,
-    min_segment_ess=0.0,
     kfac_kwargs=dict(kl_clip=0.01, momentum=0.9),
     policy_kwargs=dict(min_std=0.2, max_std=5.0, std_init=1.0, std_parametrization="sigmoid", state_dependent_std=True),
 )
@@ -111,11 +108,6 @@ class TRPOReplay(OnPolicyAlgorithm):
     :param env: The environment to learn from (if registered in Gym, can be str)
     :param learning_rate: Step size of the policy preconditioner (paper: PL_STEP_SIZE); a float or a schedule
         of the remaining progress (from 1 to 0)
-    :param lr_target_kl: ``None`` (the paper's: the step size is ``learning_rate``) or the KL per iteration to
-        aim for: after each iteration the step size's factor ``lr_factor`` is divided by 1.5 if
-        ``KL(pi_old || pi)`` after the update (``train/kl``) was above ``2 * lr_target_kl`` and multiplied by 1.5
-        if it was below ``lr_target_kl / 2`` (the adaptive step size of Rudin et al. 2021's PPO), within
-        ``[0.01, 100]``; the step size is ``learning_rate`` times the factor
     :param n_steps: Steps per env in one rollout segment (paper: TIMESTEPS_PER_BATCH)
     :param replay_segments: Number of segments, one per policy, kept in the buffer (paper: RBP_CAPACITY)
     :param gamma: Discount factor
@@ -127,18 +119,11 @@ class TRPOReplay(OnPolicyAlgorithm):
     :param kl_radius: Trust-region radius of the barrier (paper: DELTA); a float or a schedule of the remaining
         progress
     :param barrier_coef: Slope of the linear KL barrier (paper: alpha)
-    :param barrier_kl_states: Where the barrier's KL is measured: ``"buffer"`` (all stored states, against a
-        frozen copy of the pre-update policy), ``"newest"`` (the newest segment's states, against the stored
-        behaviour distribution, as the authors' code did) or ``"behaviour"`` (a trust region around every
-        stored policy: per segment of age k, 0 the newest, ``KL(mu_k || pi)`` on its states with the radius
-        ``kl_radius * (k + 1)``; the barrier is the mean over the segments of each one's excess)
     :param importance_weighting: How the policy term weighs a sample against its behaviour policy ``mu`` (the
-        policy that collected its segment): ``"none"`` (the paper's: ``-A * log pi``, no ratio), ``"ratio"``
-        (the importance-sampled surrogate ``-A * pi / mu``), ``"truncated"`` (``-A * min(rho_max, pi / mu) * log
-        pi``, the truncated weight held constant: V-trace / ACER's policy term) or ``"clip"`` (GePPO's
-        generalised clipping: ``-min(r A, clip(r, c - eps, c + eps) A)`` with ``r = pi / mu``,
-        ``c = pi_old / mu`` and ``eps = clip_range * 2 / (n_segments + 1)``; the default)
-    :param rho_max: Truncation of the importance weight for ``importance_weighting="truncated"``
+        policy that collected its segment): ``"none"`` (the paper's: ``-A * log pi``, no ratio) or ``"clip"``
+        (GePPO's generalised clipping: ``-min(r A, clip(r, c - eps, c + eps) A)`` with ``r = pi / mu``,
+        ``c = pi_old / mu`` and ``eps = clip_range * 2 / (n_segments + 1)``; the default). The barrier's KL is
+        measured on all stored states against a frozen copy of the pre-update policy
     :param clip_range: PPO's clip range that ``importance_weighting="clip"`` scales to the number of segments;
         a float or a schedule of the remaining progress, as in PPO
     :param advantage_estimator: ``"gae"`` (the paper's: TD(lambda) targets and GAE, no correction for the older
@@ -146,18 +131,10 @@ class TRPOReplay(OnPolicyAlgorithm):
         policy; see :meth:`MultiPolicyRolloutBuffer.compute_returns_and_advantage`)
     :param vtrace_rho_bar: V-trace's truncation of the TD errors' weights
     :param vtrace_c_bar: V-trace's truncation of the traces
-    :param min_segment_ess: A replayed segment whose effective sample size (``(sum w)^2 / (n sum w^2)`` of its
-        ratios ``pi / mu`` before the update) is below this value is left out of the policy term (the critic
-        still fits it); 0 keeps every segment
-    :param reset_momentum: Forget K-FAC's momentum at the start of each iteration, so that no step of an earlier
-        iteration's data carries into this one (the paper's and ACKTR's carry it over)
     :param scale_rewards: Divide the rewards by the running std of the discounted return (VecNormalize's
         ``norm_reward`` rule, without clipping); the raw rewards stay in the buffer and the current scale is
         applied at every reuse (the paper's: ``False``)
-    :param normalize_advantage: Whether to normalise the advantages over the whole buffer (``True``, as PPO);
-        ``"segment"``: centre each segment's advantages on that segment's mean (a per-segment baseline: the
-        shared critic's error differs between the policies that collected the segments), then divide by the std
-        of the centred advantages over the whole buffer; with one segment the same as ``True``
+    :param normalize_advantage: Whether to normalise the advantages over the whole buffer (as PPO)
     :param ent_coef: Entropy coefficient of the policy loss, as in PPO: the loss gains ``-ent_coef * H``, ``H``
         the current policy's mean entropy over the stored states (the paper's: 0, no entropy term)
     :param preconditioner: ``"kfac"`` (the paper's) or ``"adam"`` (ablation)
@@ -192,7 +169,6 @@ class TRPOReplay(OnPolicyAlgorithm):
         policy: str | type[TRPOReplayPolicy],
         env: GymEnv | str,
         learning_rate: float | Schedule = 1e-2,
-        lr_target_kl: float | None = None,
         n_steps: int = 1000,
         replay_segments: int = 3,
         gamma: float = 0.99,
@@ -203,17 +179,13 @@ class TRPOReplay(OnPolicyAlgorithm):
         n_policy_updates: int = 10,
         kl_radius: float | Schedule = 0.1,
         barrier_coef: float = 100.0,
-        barrier_kl_states: str = "buffer",
         importance_weighting: str = "clip",
-        rho_max: float = 1.0,
         clip_range: float | Schedule = 0.2,
         advantage_estimator: str = "vtrace",
         vtrace_rho_bar: float = 1.0,
         vtrace_c_bar: float = 1.0,
-        min_segment_ess: float = 0.0,
-        reset_momentum: bool = False,
         scale_rewards: bool = True,
-        normalize_advantage: bool | str = True,
+        normalize_advantage: bool = True,
         ent_coef: float = 0.0,
         preconditioner: str = "kfac",
         kfac_kwargs: dict[str, Any] | None = None,
@@ -229,7 +201,6 @@ class TRPOReplay(OnPolicyAlgorithm):
     ):
         _check_hyperparameters(
             learning_rate=learning_rate,
-            lr_target_kl=lr_target_kl,
             vf_learning_rate=vf_learning_rate,
             n_steps=n_steps,
             replay_segments=replay_segments,
@@ -240,15 +211,11 @@ class TRPOReplay(OnPolicyAlgorithm):
             n_policy_updates=n_policy_updates,
             kl_radius=kl_radius,
             barrier_coef=barrier_coef,
-            barrier_kl_states=barrier_kl_states,
             importance_weighting=importance_weighting,
-            rho_max=rho_max,
             clip_range=clip_range,
             advantage_estimator=advantage_estimator,
             vtrace_rho_bar=vtrace_rho_bar,
             vtrace_c_bar=vtrace_c_bar,
-            min_segment_ess=min_segment_ess,
-            reset_momentum=reset_momentum,
             normalize_advantage=normalize_advantage,
             ent_coef=ent_coef,
             preconditioner=preconditioner,
@@ -278,24 +245,17 @@ class TRPOReplay(OnPolicyAlgorithm):
             _init_setup_model=False,
         )
         self.replay_segments = replay_segments
-        self.lr_target_kl = lr_target_kl
-        #: The adaptive factor of the step size (1 unless ``lr_target_kl`` is set), saved with the model
-        self.lr_factor = 1.0
         self.vf_learning_rate = vf_learning_rate
         self.n_vf_updates = n_vf_updates
         self.vf_batch_size = vf_batch_size
         self.n_policy_updates = n_policy_updates
         self.kl_radius = kl_radius
         self.barrier_coef = barrier_coef
-        self.barrier_kl_states = barrier_kl_states
         self.importance_weighting = importance_weighting
-        self.rho_max = rho_max
         self.clip_range = clip_range
         self.advantage_estimator = advantage_estimator
         self.vtrace_rho_bar = vtrace_rho_bar
         self.vtrace_c_bar = vtrace_c_bar
-        self.min_segment_ess = min_segment_ess
-        self.reset_momentum = reset_momentum
         self.scale_rewards = scale_rewards
         self.normalize_advantage = normalize_advantage
         self.preconditioner = preconditioner
@@ -419,18 +379,29 @@ class TRPOReplay(OnPolicyAlgorithm):
         """
         SB3's ``load()``, with a clear error for a truncated, corrupt or foreign file. A file saved before an option
         whose default is no longer the paper's existed loads with the paper's value of it (what it was trained with).
+        A file saved with an option retired in 0.2.0 (:mod:`sb3_trpo_replay.retired`) loads if the option was at its
+        neutral value, and fails with a message naming the git tag that has it otherwise.
         """
-        if not isinstance(path, io.BufferedIOBase):
-            saved = _check_model_file(path)
+        if isinstance(path, io.BufferedIOBase):
+            path = io.BytesIO(path.read())  # read once, checked and loaded from memory
+        saved = _read_model_data(path)
+        if saved is not None:
             for key in _CHANGED_ATTRIBUTES:
-                if saved is not None and key not in saved:
+                if key not in saved:
                     kwargs.setdefault(key, copy.deepcopy(PAPER_KWARGS[key]))
+            retired = {key: saved[key] for key in (*RETIRED_OPTIONS, *RETIRED_VALUES, "policy_kwargs") if key in saved}
+            kept = drop_retired(retired, f"Cannot load {path!s}")
+            if kept.get("policy_kwargs") != retired.get("policy_kwargs"):
+                custom_objects = {"policy_kwargs": kept["policy_kwargs"], **(custom_objects or {})}
         try:
-            return super().load(path, env, device, custom_objects, print_system_info, force_reset, **kwargs)
+            model = super().load(path, env, device, custom_objects, print_system_info, force_reset, **kwargs)
         except TypeError as error:
             if "TRPOReplayPolicy" in str(error):
                 raise ValueError(f"Cannot load {path!s} as TRPOReplay: it was saved by another algorithm ({error})") from error
             raise
+        for key in RETIRED_OPTIONS:
+            model.__dict__.pop(key, None)
+        return model
 
     def save_replay_buffer(self, path: str | pathlib.Path) -> None:
         """
@@ -521,14 +492,11 @@ class TRPOReplay(OnPolicyAlgorithm):
 
             # Time-outs keep their terminal observation; the buffer bootstraps them at every reuse (GH #633).
             terminal_observations = {}
-            terminal_behaviour_params = {}
             for idx, done in enumerate(dones):
                 terminal_obs = infos[idx].get("terminal_observation")
                 if done and terminal_obs is not None and infos[idx].get("TimeLimit.truncated", False):
                     self._check_finite("terminal observation", _batch_of_one(terminal_obs), n_steps, env_index=idx)
                     terminal_observations[idx] = terminal_obs
-                    if self.policy.critic_sees_behaviour:
-                        terminal_behaviour_params[idx] = self._behaviour_params(_batch_of_one(terminal_obs))
 
             rollout_buffer.add(
                 self._last_obs,  # type: ignore[arg-type]
@@ -539,26 +507,17 @@ class TRPOReplay(OnPolicyAlgorithm):
                 log_probs,
                 behaviour_params,
                 terminal_observations,
-                terminal_behaviour_params,
             )
             self._last_obs = new_obs  # type: ignore[assignment]
             self._last_episode_starts = dones
 
-        # a critic that sees the behaviour policy bootstraps the segment's end with this policy's parameters
-        last_behaviour_params = self._behaviour_params(new_obs) if self.policy.critic_sees_behaviour else None
-        rollout_buffer.end_segment(new_obs, last_behaviour_params)  # type: ignore[arg-type]
+        rollout_buffer.end_segment(new_obs)  # type: ignore[arg-type]
         if self.policy.normalize_observations:
             self.policy.obs_normalizer.update(rollout_buffer.newest_observations())
 
         callback.update_locals(locals())
         callback.on_rollout_end()
         return True
-
-    def _behaviour_params(self, obs: Any) -> th.Tensor:
-        """The collecting policy's ``distribution_params()`` at raw observations (a batch)."""
-        with th.inference_mode():
-            obs_tensor = obs_as_tensor(obs, self.device)  # type: ignore[arg-type]
-            return self.policy.distribution_params(self.policy.get_distribution(obs_tensor))
 
     def _update_return_rms(self, rewards: np.ndarray, dones: np.ndarray) -> None:
         """Fold the discounted return of every env into ``return_rms`` (as VecNormalize does)."""
@@ -604,7 +563,7 @@ class TRPOReplay(OnPolicyAlgorithm):
         self.policy.set_training_mode(True)
         buffer = self.rollout_buffer
         progress = self._current_progress_remaining
-        learning_rate = self.lr_schedule(progress) * self.lr_factor
+        learning_rate = self.lr_schedule(progress)
         vf_learning_rate = self.vf_lr_schedule(progress)
         update_learning_rate(self.actor_optimizer, learning_rate)
         update_learning_rate(self.policy.optimizer, vf_learning_rate)
@@ -622,11 +581,7 @@ class TRPOReplay(OnPolicyAlgorithm):
         explained_var_fitted = explained_variance(data.old_values.cpu().numpy(), data.returns.cpu().numpy())
 
         # Stage 5: policy steps on the barrier objective (eq. 22-23).
-        if self.reset_momentum and isinstance(self.actor_optimizer, KFACOptimizer):
-            self.actor_optimizer.reset_momentum()
         policy_stats = self._update_policy(data)
-        if self.lr_target_kl is not None:
-            self._adapt_lr_factor(policy_stats["kl"])
 
         self._n_updates += 1
         self.logger.record("train/value_loss", float(np.mean(value_losses)) if value_losses else float("nan"))
@@ -638,17 +593,7 @@ class TRPOReplay(OnPolicyAlgorithm):
         self.logger.record("train/learning_rate", learning_rate)
         self.logger.record("train/vf_learning_rate", vf_learning_rate)
         self.logger.record("train/kl_radius", self.kl_radius_schedule(progress))
-        if self.lr_target_kl is not None:
-            self.logger.record("train/lr_factor", self.lr_factor)
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
-
-    def _adapt_lr_factor(self, kl: float) -> None:
-        """The step size's factor for the next iteration from this iteration's KL (see ``lr_target_kl``)."""
-        assert self.lr_target_kl is not None
-        if kl > 2.0 * self.lr_target_kl:
-            self.lr_factor = max(self.lr_factor / 1.5, 0.01)
-        elif kl < self.lr_target_kl / 2.0:
-            self.lr_factor = min(self.lr_factor * 1.5, 100.0)
 
     def _compute_targets(self, reuse_log_prob: bool = False) -> None:
         """
@@ -665,7 +610,6 @@ class TRPOReplay(OnPolicyAlgorithm):
             rho_bar=self.vtrace_rho_bar,
             c_bar=self.vtrace_c_bar,
             log_prob=self.rollout_buffer.current_log_probs if vtrace and reuse_log_prob else None,
-            behaviour_input=self.policy.critic_sees_behaviour,
         )
 
     def _critic_fit_keeps_the_actor(self) -> bool:
@@ -691,8 +635,6 @@ class TRPOReplay(OnPolicyAlgorithm):
         with th.no_grad():
             observations = self.policy.normalize_obs(data.observations)
         returns = data.returns
-        # a critic that sees the behaviour policy fits each step's value under the policy that collected it
-        behaviour_params = data.behaviour_params if self.policy.critic_sees_behaviour else None
         value_losses = []
         minibatches = self._cycle_minibatch_indices(self.vf_batch_size)
         for _ in range(self.n_vf_updates):
@@ -702,8 +644,7 @@ class TRPOReplay(OnPolicyAlgorithm):
                 if isinstance(observations, dict)
                 else observations[index]
             )
-            batch_params = None if behaviour_params is None else behaviour_params[index]
-            values = self.policy.predict_values_normalized(batch_observations, batch_params).flatten()
+            values = self.policy.predict_values_normalized(batch_observations).flatten()
             value_loss = F.mse_loss(values, returns[index])
             loss = value_loss.item()
             if not math.isfinite(loss):
@@ -721,30 +662,23 @@ class TRPOReplay(OnPolicyAlgorithm):
         while True:
             yield from self.rollout_buffer.minibatch_indices(batch_size)
 
-    def _normalized_advantages(self, advantages: th.Tensor, segment_ages: th.Tensor) -> th.Tensor:
-        """The advantages of the policy term, normalised as ``normalize_advantage`` says."""
+    def _normalized_advantages(self, advantages: th.Tensor) -> th.Tensor:
+        """The advantages of the policy term, normalised over the whole buffer if ``normalize_advantage``."""
         if not self.normalize_advantage or len(advantages) < 2:
             return advantages
-        ages = th.unique(segment_ages)
-        if self.normalize_advantage != "segment" or len(ages) == 1:
-            return (advantages - advantages.mean()) / (advantages.std() + 1e-8)
-        centred = advantages.clone()
-        for age in ages:
-            in_segment = segment_ages == age
-            centred[in_segment] = advantages[in_segment] - advantages[in_segment].mean()
-        return centred / (centred.std() + 1e-8)
+        return (advantages - advantages.mean()) / (advantages.std() + 1e-8)
 
     def _update_policy(self, data: MultiPolicyRolloutBufferSamples) -> dict[str, float]:
         observations, actions = data.observations, data.actions
         if isinstance(self.action_space, spaces.Discrete):
             actions = actions.long().flatten()
-        advantages = self._normalized_advantages(data.advantages, data.segment_ages)
+        advantages = self._normalized_advantages(data.advantages)
 
         # pi_old: the policy before this update, frozen for the n_policy_updates steps.
         with th.no_grad():
             old_distribution_now = self.policy.get_distribution(observations)
             old_log_prob = old_distribution_now.log_prob(actions)
-            replay_stats, sample_weights = self._replay_diagnostics(data, old_distribution_now, old_log_prob)
+            replay_stats = self._replay_diagnostics(data, old_distribution_now, old_log_prob)
             # per segment age, the mean of the advantages normalised over the whole buffer (0 on average over
             # the buffer; a segment's offset is the shared critic's error for its policy)
             if len(data.advantages) > 1:
@@ -752,14 +686,7 @@ class TRPOReplay(OnPolicyAlgorithm):
                 for age in range(int(data.segment_ages.max().item()) + 1):
                     in_segment = data.segment_ages == age
                     replay_stats[f"replay/advantage_mean_age{age}"] = scaled[in_segment].mean().item()
-        if self.barrier_kl_states == "newest":
-            kl_mask = data.segment_ages == 0
-            old_params = data.behaviour_params[kl_mask]
-        else:
-            kl_mask = None
-            old_params = self.policy.distribution_params(old_distribution_now)
-        old_distribution = self.policy.distribution_from_params(old_params)
-        behaviour = self.policy.distribution_from_params(data.behaviour_params)
+        old_distribution = self.policy.distribution_from_params(self.policy.distribution_params(old_distribution_now))
         n_segments = int(data.segment_ages.max().item()) + 1
         clip_range = self.clip_range_schedule(self._current_progress_remaining)
         clip_eps = clip_range * 2.0 / (n_segments + 1)
@@ -783,12 +710,9 @@ class TRPOReplay(OnPolicyAlgorithm):
                 distribution = self.policy.get_distribution(observations)
             log_prob = distribution.log_prob(actions)
             per_sample = self._policy_objective(log_prob, data.old_log_prob, advantages, clip_centre, clip_eps)
-            if sample_weights is None:
-                policy_loss = -per_sample.mean()
-            else:
-                policy_loss = -(per_sample * sample_weights).sum() / sample_weights.sum()
-            params = self.policy.distribution_params(distribution)
-            kl, excess = self._trust_region_excess(params, old_distribution, kl_mask, behaviour, data.segment_ages)
+            policy_loss = -per_sample.mean()
+            kl = self._kl(old_distribution, self.policy.distribution_params(distribution))
+            excess = F.relu(kl - self.kl_radius_schedule(self._current_progress_remaining))
             loss = policy_loss + self.barrier_coef * excess
             # (with ent_coef 0, for the log only, as PPO's train/entropy_loss)
             with th.set_grad_enabled(self.ent_coef != 0):
@@ -813,7 +737,7 @@ class TRPOReplay(OnPolicyAlgorithm):
 
         with th.no_grad():
             distribution = self.policy.get_distribution(observations)
-            final_kl = self._kl(old_distribution, self.policy.distribution_params(distribution), kl_mask).item()
+            final_kl = self._kl(old_distribution, self.policy.distribution_params(distribution)).item()
             std = self.policy.std_stats(distribution)
             if self.importance_weighting == "clip":
                 ratio = th.exp(distribution.log_prob(actions) - data.old_log_prob)
@@ -846,69 +770,31 @@ class TRPOReplay(OnPolicyAlgorithm):
             # No importance ratio: the score-function gradient at the newest parameters (Theorem 1, eq. 22).
             return advantages * log_prob
         ratio = th.exp(log_prob - behaviour_log_prob)
-        if self.importance_weighting == "ratio":
-            return advantages * ratio
-        if self.importance_weighting == "truncated":
-            return advantages * ratio.clamp(max=self.rho_max).detach() * log_prob
         # GePPO: the ratio clipped around pi_old / mu
         clipped = th.clamp(ratio, clip_centre - clip_eps, clip_centre + clip_eps)
         return th.min(ratio * advantages, clipped * advantages)
 
     def _replay_diagnostics(
         self, data: MultiPolicyRolloutBufferSamples, current: Any, log_prob: th.Tensor
-    ) -> tuple[dict[str, float], th.Tensor | None]:
+    ) -> dict[str, float]:
         """
-        Before the update, per segment age k (0 = newest): KL(mu_k || pi), the effective sample size of the
-        ratios pi / mu_k, their mean and the share above ``rho_max`` (whatever ``importance_weighting``); and
-        the per-sample weights of the policy term (0 for a segment whose effective sample size is below
-        ``min_segment_ess``; ``None`` when every sample counts).
+        Before the update, per segment age k (0 = newest): KL(mu_k || pi), the effective sample size
+        ``(sum w)^2 / (n sum w^2)`` of the ratios ``w = pi / mu_k`` and their mean.
         """
         behaviour = self.policy.distribution_from_params(data.behaviour_params)
         kl = kl_divergence_per_state(behaviour, current)
         ratios = th.exp(log_prob - data.old_log_prob)
-        weights = th.ones_like(ratios)
         stats: dict[str, float] = {}
         for age in range(int(data.segment_ages.max().item()) + 1):
             mask = data.segment_ages == age
             ratio = ratios[mask]
-            ess = (ratio.sum() ** 2 / (len(ratio) * (ratio**2).sum())).item()
             stats[f"replay/kl_age{age}"] = kl[mask].mean().item()
-            stats[f"replay/ess_age{age}"] = ess
+            stats[f"replay/ess_age{age}"] = (ratio.sum() ** 2 / (len(ratio) * (ratio**2).sum())).item()
             stats[f"replay/ratio_mean_age{age}"] = ratio.mean().item()
-            # (a relative tolerance keeps float rounding of ratios that are 1 in exact arithmetic out of the count)
-            stats[f"replay/truncated_age{age}"] = (ratio > self.rho_max * (1 + 1e-4)).float().mean().item()
-            if age > 0 and ess < self.min_segment_ess:
-                weights[mask] = 0.0
-        stats["replay/segments_used"] = float(len(th.unique(data.segment_ages[weights > 0])))
-        return stats, (None if bool((weights > 0).all()) else weights)
+        return stats
 
-    def _trust_region_excess(
-        self,
-        params: th.Tensor,
-        old_distribution: Any,
-        kl_mask: th.Tensor | None,
-        behaviour: Any,
-        segment_ages: th.Tensor,
-    ) -> tuple[th.Tensor, th.Tensor]:
-        """
-        The KL the barrier measures (``barrier_kl_states``; with ``"behaviour"``, the largest of the segments')
-        and its excess over the radius (0 inside the trust region).
-        """
-        kl_radius = self.kl_radius_schedule(self._current_progress_remaining)
-        if self.barrier_kl_states != "behaviour":
-            kl = self._kl(old_distribution, params, kl_mask)
-            return kl, F.relu(kl - kl_radius)
-        per_state = kl_divergence_per_state(behaviour, self.policy.distribution_from_params(params))
-        n_segments = int(segment_ages.max().item()) + 1
-        counts = th.bincount(segment_ages, minlength=n_segments).to(per_state.dtype)
-        per_segment = th.zeros(n_segments, dtype=per_state.dtype).index_add_(0, segment_ages, per_state) / counts
-        radii = kl_radius * th.arange(1, n_segments + 1, dtype=per_state.dtype)
-        return per_segment.max(), F.relu(per_segment - radii).mean()
-
-    def _kl(self, old_distribution: Any, new_params: th.Tensor, kl_mask: th.Tensor | None) -> th.Tensor:
-        """Mean KL(pi_old || pi) over the barrier's states."""
-        if kl_mask is not None:
-            new_params = new_params[kl_mask]
+    def _kl(self, old_distribution: Any, new_params: th.Tensor) -> th.Tensor:
+        """Mean KL(pi_old || pi) over every stored state: what the barrier bounds."""
         return kl_divergence_per_state(old_distribution, self.policy.distribution_from_params(new_params)).mean()
 
     def learn(
@@ -930,39 +816,48 @@ class TRPOReplay(OnPolicyAlgorithm):
         )
 
 
-def _check_model_file(path: str | pathlib.Path) -> set[str] | None:
+def _read_model_data(source: str | pathlib.Path | io.BytesIO) -> dict[str, Any] | None:
     """
     Fail clearly, before SB3 does obscurely, on a missing, truncated, corrupt or foreign model file; return the
-    names of the attributes its ``data`` member holds (``None`` where that is not a JSON object).
+    attributes its ``data`` member holds, deserialised as SB3 does (``None`` where that is not a JSON object).
     """
-    file = pathlib.Path(path)
-    if not file.exists() and file.suffix == "":
-        file = file.with_suffix(".zip")  # as SB3's load_from_zip_file does
-    if not file.is_file():
-        raise FileNotFoundError(f"No model file at {path!s}")
+    if isinstance(source, io.BytesIO):
+        archive_source: Any = source
+    else:
+        file = pathlib.Path(source)
+        if not file.exists() and file.suffix == "":
+            file = file.with_suffix(".zip")  # as SB3's load_from_zip_file does
+        if not file.is_file():
+            raise FileNotFoundError(f"No model file at {source!s}")
+        archive_source = file
     try:
-        with zipfile.ZipFile(file) as archive:
+        with zipfile.ZipFile(archive_source) as archive:
             corrupt_member = archive.testzip()
             names = archive.namelist()
             data = archive.read("data") if "data" in names and corrupt_member is None else b""
     except (zipfile.BadZipFile, EOFError, OSError) as error:
         raise ValueError(
-            f"Cannot load {path!s}: not a complete model zip file (truncated, corrupt or foreign?): {error}"
+            f"Cannot load {source!s}: not a complete model zip file (truncated, corrupt or foreign?): {error}"
         ) from error
+    finally:
+        if isinstance(source, io.BytesIO):
+            source.seek(0)
     if corrupt_member is not None:
         raise ValueError(
-            f"Cannot load {path!s}: its member {corrupt_member!r} is corrupt (truncated, corrupt or foreign file?)"
+            f"Cannot load {source!s}: its member {corrupt_member!r} is corrupt (truncated, corrupt or foreign file?)"
         )
     if "data" not in names:
         raise ValueError(
-            f"Cannot load {path!s}: not a complete model saved by Stable-Baselines3 (truncated, corrupt or foreign file?): "
-            f"it has no 'data' entry, only {names[:5]}"
+            f"Cannot load {source!s}: not a complete model saved by Stable-Baselines3 (truncated, corrupt or foreign "
+            f"file?): it has no 'data' entry, only {names[:5]}"
         )
     try:
         attributes = json.loads(data)
     except ValueError:
         return None
-    return set(attributes) if isinstance(attributes, dict) else None
+    if not isinstance(attributes, dict):
+        return None
+    return json_to_data(data.decode())
 
 
 #: The largest batch that :func:`_fold_batch` folds (NumPy sums fewer than 8 float64 values one after the other)
@@ -1054,7 +949,6 @@ def _check_positive_rate(name: str, value: float | Schedule) -> None:
 def _check_hyperparameters(
     *,
     learning_rate: float | Schedule,
-    lr_target_kl: float | None,
     vf_learning_rate: float | Schedule,
     n_steps: int,
     replay_segments: int,
@@ -1065,16 +959,12 @@ def _check_hyperparameters(
     n_policy_updates: int,
     kl_radius: float | Schedule,
     barrier_coef: float,
-    barrier_kl_states: str,
     importance_weighting: str,
-    rho_max: float,
     clip_range: float | Schedule,
     advantage_estimator: str,
     vtrace_rho_bar: float,
     vtrace_c_bar: float,
-    min_segment_ess: float,
-    reset_momentum: bool,
-    normalize_advantage: bool | str,
+    normalize_advantage: bool,
     ent_coef: float,
     preconditioner: str,
     kfac_kwargs: dict[str, Any] | None,
@@ -1083,8 +973,6 @@ def _check_hyperparameters(
     """Clear errors for bad hyper-parameters, before anything is built."""
     _check_positive_rate("learning_rate", learning_rate)
     _check_positive_rate("vf_learning_rate", vf_learning_rate)
-    if lr_target_kl is not None and not (_is_number(lr_target_kl) and lr_target_kl > 0):
-        raise ValueError(f"lr_target_kl must be None or > 0, got {lr_target_kl!r}")
     integers: tuple[tuple[str, int, int], ...] = (
         ("n_steps", n_steps, 1),
         ("replay_segments", replay_segments, 1),
@@ -1106,18 +994,12 @@ def _check_hyperparameters(
         raise ValueError(f"ent_coef must be a finite number, got {ent_coef!r}")
     if preconditioner not in PRECONDITIONERS:
         raise ValueError(f"Unknown preconditioner {preconditioner!r}; choose one of {PRECONDITIONERS}")
-    if barrier_kl_states not in BARRIER_KL_STATES:
-        raise ValueError(f"Unknown barrier_kl_states {barrier_kl_states!r}; choose one of {BARRIER_KL_STATES}")
     _check_replay_correction(
         importance_weighting=importance_weighting,
-        rho_max=rho_max,
         clip_range=clip_range,
         advantage_estimator=advantage_estimator,
         vtrace_rho_bar=vtrace_rho_bar,
         vtrace_c_bar=vtrace_c_bar,
-        min_segment_ess=min_segment_ess,
-        reset_momentum=reset_momentum,
-        preconditioner=preconditioner,
         normalize_advantage=normalize_advantage,
     )
     unknown = set(kfac_kwargs or {}) - set(KFAC_DEFAULTS) - {"eigen_eps", "precondition_conv"}
@@ -1143,29 +1025,21 @@ def _check_hyperparameters(
 def _check_replay_correction(
     *,
     importance_weighting: str,
-    rho_max: float,
     clip_range: float | Schedule,
     advantage_estimator: str,
     vtrace_rho_bar: float,
     vtrace_c_bar: float,
-    min_segment_ess: float,
-    reset_momentum: bool,
-    preconditioner: str,
-    normalize_advantage: bool | str,
+    normalize_advantage: bool,
 ) -> None:
     """Clear errors for bad settings of the off-policy corrections of the replayed segments."""
-    if normalize_advantage not in (True, False, "segment"):
-        raise ValueError(f"normalize_advantage must be True, False or 'segment', got {normalize_advantage!r}")
+    if normalize_advantage not in (True, False):
+        raise ValueError(f"normalize_advantage must be True or False, got {normalize_advantage!r}")
     if importance_weighting not in IMPORTANCE_WEIGHTINGS:
         raise ValueError(f"Unknown importance_weighting {importance_weighting!r}; choose one of {IMPORTANCE_WEIGHTINGS}")
     if advantage_estimator not in ADVANTAGE_ESTIMATORS:
         raise ValueError(f"Unknown advantage_estimator {advantage_estimator!r}; choose one of {ADVANTAGE_ESTIMATORS}")
     _check_positive_rate("clip_range", clip_range)
-    bounds = dict(rho_max=rho_max, vtrace_rho_bar=vtrace_rho_bar, vtrace_c_bar=vtrace_c_bar)
+    bounds = dict(vtrace_rho_bar=vtrace_rho_bar, vtrace_c_bar=vtrace_c_bar)
     for name, bound in bounds.items():
         if not bound > 0:
             raise ValueError(f"{name} must be > 0, got {bound}")
-    if not 0.0 <= min_segment_ess <= 1.0:
-        raise ValueError(f"min_segment_ess must be in [0, 1], got {min_segment_ess}")
-    if reset_momentum and preconditioner != "kfac":
-        raise ValueError(f"reset_momentum=True resets K-FAC's momentum, but preconditioner={preconditioner!r}")

@@ -90,11 +90,12 @@ def test_no_import_cycle():
 
 
 def test_the_algorithm_modules_import_only_the_algorithm_and_atomic_writes():
-    algorithm = {f"{PACKAGE}.{name}" for name in ("distributions", "policies", "buffers", "kfac", "trpo_replay")}
+    # (retired: what loading a file saved with a retired option needs; it imports nothing)
+    algorithm = {f"{PACKAGE}.{name}" for name in ("distributions", "policies", "buffers", "kfac", "trpo_replay", "retired")}
     for name in algorithm:
         assert GRAPH[name] <= algorithm | {f"{PACKAGE}.atomic"}, (name, GRAPH[name])
     assert GRAPH[f"{PACKAGE}.atomic"] == set()
-    assert GRAPH[f"{PACKAGE}.hyperparams"] == set()
+    assert GRAPH[f"{PACKAGE}.hyperparams"] == set() and GRAPH[f"{PACKAGE}.retired"] == set()
 
 
 def _definitions() -> list[tuple[str, str]]:

@@ -232,16 +232,8 @@ def test_the_pre_registered_suites_are_the_plans():
 
 
 def paper8_tasks() -> list[str]:
-    return [
-        "Hopper-v5",
-        "Walker2d-v5",
-        "HalfCheetah-v5",
-        "Ant-v5",
-        "Humanoid-v5",
-        "HumanoidStandup-v5",
-        "Reacher-v5",
-        "Pusher-v5",
-    ]
+    """The paper's eight MuJoCo tasks that Gymnasium ships as -v5 (issue 28)."""
+    return [f"{name}-v5" for name in "Hopper Walker2d HalfCheetah Ant Humanoid HumanoidStandup Reacher Pusher".split()]
 
 
 def test_seeds_by_env_errors(tmp_path):
@@ -532,7 +524,8 @@ def test_the_paper_variant_and_the_defaults_have_their_own_training_keys():
     paper = by_label["trpo_replay-paper", "Hopper-v5", 0]
     changed = dataclasses.replace(paper, overrides={**paper.overrides, "kfac_kwargs": {"kl_clip": 0.03}})
     assert changed.training_key() != paper.training_key()
-    # ... and a key at the paper's value, spelled or omitted, the same one
+    # ... and a key at the paper's value, spelled or omitted, the same one (here options retired in 0.2.0, which
+    # the paper variant spells at their neutral values)
     omitted = ("min_segment_ess", "reset_momentum")
     assert not set(omitted) & set(paper.hyperparams)
     reduced = dataclasses.replace(paper, overrides={k: v for k, v in paper.overrides.items() if k not in omitted})

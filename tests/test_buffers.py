@@ -42,8 +42,8 @@ def random_segment(rng: np.random.Generator, n_steps: int, n_envs: int, p_done: 
     )
 
 
-def fill(buffer: MultiPolicyRolloutBuffer, seg: dict, bootstrap_params: bool = False) -> None:
-    """Write one segment; with ``bootstrap_params``, also its ``terminal_params`` and ``last_params``."""
+def fill(buffer: MultiPolicyRolloutBuffer, seg: dict) -> None:
+    """Write one segment."""
     buffer.start_segment()
     for t in range(buffer.buffer_size):
         truncated = [e for e in range(buffer.n_envs) if seg["truncated"][t, e]]
@@ -56,9 +56,8 @@ def fill(buffer: MultiPolicyRolloutBuffer, seg: dict, bootstrap_params: bool = F
             th.as_tensor(seg["log_probs"][t]),
             th.as_tensor(seg["params"][t]),
             {e: seg["terminal_obs"][t, e] for e in truncated},
-            {e: th.as_tensor(seg["terminal_params"][t, e]) for e in truncated} if bootstrap_params else None,
         )
-    buffer.end_segment(seg["last_obs"], th.as_tensor(seg["last_params"]) if bootstrap_params else None)
+    buffer.end_segment(seg["last_obs"])
 
 
 def reference_gae(seg: dict, gamma: float = GAMMA, lam: float = LAMBDA) -> tuple[np.ndarray, np.ndarray]:

@@ -1,6 +1,6 @@
 """The off-policy corrections of the replayed segments against slow, obvious references: the policy term of each
-importance weighting, the per-age diagnostics, the segment ESS threshold, the trust region around every stored
-policy, the std parametrisations, K-FAC's momentum reset and the reward scaling."""
+importance weighting, the per-age diagnostics, the barrier's radius, the std parametrisations, the advantage
+normalisation and the reward scaling."""
 
 import json
 import math
@@ -15,7 +15,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 
 from sb3_trpo_replay import CORRECTIONS, PAPER_KWARGS, TRPOReplay
 from sb3_trpo_replay.distributions import BoundedStdGaussianDistribution
-from sb3_trpo_replay.kfac import KFAC_DEFAULTS, KFACOptimizer
+from sb3_trpo_replay.kfac import KFAC_DEFAULTS
 from sb3_trpo_replay.trpo_replay import _MAX_FOLD_BATCH, _fold_batch
 
 SMALL = dict(n_steps=64, n_vf_updates=5, vf_batch_size=32, n_policy_updates=3)
@@ -53,9 +53,9 @@ def test_reward_scaling_folds_returns_as_running_mean_std_does(n_envs):
     assert type(fast.mean) is type(reference.mean) and type(fast.var) is type(reference.var)
 
 
-@pytest.mark.parametrize("weighting", ["none", "ratio", "truncated", "clip"])
+@pytest.mark.parametrize("weighting", ["none", "clip"])
 def test_policy_objective_gradient_equals_reference(weighting):
-    model = TRPOReplay("MlpPolicy", "Pendulum-v1", importance_weighting=weighting, rho_max=1.3, **SMALL)
+    model = TRPOReplay("MlpPolicy", "Pendulum-v1", importance_weighting=weighting, **SMALL)
     gen = th.Generator().manual_seed(0)
     n = 200
     log_prob = th.randn(n, generator=gen, dtype=th.float64).requires_grad_(True)
@@ -71,17 +71,11 @@ def test_policy_objective_gradient_equals_reference(weighting):
         a, ratio = float(advantages[i]), math.exp(float(log_prob[i].detach() - behaviour[i]))
         if weighting == "none":
             expected[i] = a  # d(A log pi) / d log pi
-        elif weighting == "ratio":
-            expected[i] = a * ratio  # d(A pi/mu) / d log pi
-        elif weighting == "truncated":
-            expected[i] = a * min(1.3, ratio)
         else:  # the unclipped term is the minimum, unless the ratio left [c - eps, c + eps] on the improving side
             c = float(centre[i])
             improving_side_out = (a > 0 and ratio > c + eps) or (a < 0 and ratio < c - eps)
             expected[i] = 0.0 if improving_side_out else a * ratio
     np.testing.assert_allclose(log_prob.grad.numpy(), expected, rtol=1e-10, atol=1e-12)
-    if weighting == "truncated":
-        assert (th.exp(log_prob - behaviour) > 1.3).any()
     if weighting == "clip":
         assert (expected == 0).any() and (expected != 0).any()
 
@@ -89,12 +83,11 @@ def test_policy_objective_gradient_equals_reference(weighting):
 def test_replay_diagnostics_equal_reference():
     # the paper's initial std (1.0): the policy moves by more per update than from the defaults' 0.5, so that the
     # ages' KLs are ordered (the last check), not level within float noise after 4 short iterations
-    model, data = trained(rho_max=1.1, min_segment_ess=0.0, policy_kwargs=dict(std_init=1.0))
+    model, data = trained(policy_kwargs=dict(std_init=1.0))
     with th.no_grad():
         current = model.policy.get_distribution(data.observations)
         log_prob = current.log_prob(data.actions)
-        stats, weights = model._replay_diagnostics(data, current, log_prob)
-    assert weights is None
+        stats = model._replay_diagnostics(data, current, log_prob)
     params = model.policy.distribution_params(current).numpy()
     behaviour = data.behaviour_params.numpy()
     ages = data.segment_ages.numpy()
@@ -108,70 +101,24 @@ def test_replay_diagnostics_equal_reference():
         assert stats[f"replay/kl_age{age}"] == pytest.approx(np.mean(kls), rel=1e-4, abs=1e-7)
         assert stats[f"replay/ess_age{age}"] == pytest.approx(r.sum() ** 2 / (len(r) * (r**2).sum()), rel=1e-5)
         assert stats[f"replay/ratio_mean_age{age}"] == pytest.approx(r.mean(), rel=1e-5)
-        assert stats[f"replay/truncated_age{age}"] == pytest.approx(np.mean(r > 1.1 * (1 + 1e-4)), abs=1e-6)
     # the newest segment's behaviour policy is one update from the current one, the oldest's three
     assert stats["replay/kl_age0"] < stats["replay/kl_age2"]
-    assert stats["replay/segments_used"] == 3
+    assert set(stats) == {f"replay/{name}_age{age}" for name in ("kl", "ess", "ratio_mean") for age in (0, 1, 2)}
 
 
-def test_segments_below_the_ess_threshold_leave_the_policy_term():
-    model, data = trained()
-    with th.no_grad():
-        current = model.policy.get_distribution(data.observations)
-        stats, _ = model._replay_diagnostics(data, current, current.log_prob(data.actions))
-    threshold = (stats["replay/ess_age1"] + stats["replay/ess_age2"]) / 2
-    assert stats["replay/ess_age2"] < threshold < stats["replay/ess_age1"]  # the oldest is the least on-policy
-    model.min_segment_ess = threshold
-    with th.no_grad():
-        stats, weights = model._replay_diagnostics(data, current, current.log_prob(data.actions))
-    assert weights is not None
-    ages = data.segment_ages
-    assert (weights[ages == 2] == 0).all() and (weights[ages < 2] == 1).all()
-    assert stats["replay/segments_used"] == 2
-    # the newest segment always counts, whatever its ESS
-    model.min_segment_ess = 1.0
-    with th.no_grad():
-        _, weights = model._replay_diagnostics(data, current, current.log_prob(data.actions))
-    assert (weights[ages == 0] == 1).all() and (weights[ages > 0] == 0).all()
-
-
-def test_trust_region_around_every_stored_policy_equals_reference():
-    model, data = trained(barrier_kl_states="behaviour", kl_radius=0.002)
-    with th.no_grad():
-        model.policy.action_net.bias.add_(0.3)  # move the policy out of some radii
-        params = model.policy.distribution_params(model.policy.get_distribution(data.observations))
-        old = model.policy.distribution_from_params(params.clone())
-        behaviour = model.policy.distribution_from_params(data.behaviour_params)
-        _, excess = model._trust_region_excess(params, old, None, behaviour, data.segment_ages)
-    p, b, ages = params.numpy(), data.behaviour_params.numpy(), data.segment_ages.numpy()
-    dim = p.shape[1] // 2
-    excesses = []
-    for age in (0, 1, 2):
-        rows = np.flatnonzero(ages == age)
-        kl = np.mean([gaussian_kl(b[i, :dim], b[i, dim:], p[i, :dim], p[i, dim:]) for i in rows])
-        excesses.append(max(0.0, kl - 0.002 * (age + 1)))
-    assert excess.item() == pytest.approx(np.mean(excesses), rel=1e-4)
-    assert excess.item() > 0
-
-
-@pytest.mark.parametrize("barrier_kl_states", ["buffer", "behaviour"])
-def test_kl_radius_schedule_sets_the_radius_of_each_iteration(barrier_kl_states):
-    # the same excess as a constant radius of the schedule's value at the current progress
-    scheduled, data = trained(barrier_kl_states=barrier_kl_states, kl_radius=lambda progress: 0.004 * progress)
-    constant = TRPOReplay("MlpPolicy", "Pendulum-v1", barrier_kl_states=barrier_kl_states, kl_radius=0.001, **SMALL)
-    scheduled._current_progress_remaining = 0.25
-    with th.no_grad():
-        scheduled.policy.action_net.bias.add_(0.3)
-        params = scheduled.policy.distribution_params(scheduled.policy.get_distribution(data.observations))
-        old = scheduled.policy.distribution_from_params(params.clone() + 0.05)
-        behaviour = scheduled.policy.distribution_from_params(data.behaviour_params)
-        args = (params, old, None, behaviour, data.segment_ages)
-        kl, excess = scheduled._trust_region_excess(*args)
-        expected_kl, expected = TRPOReplay._trust_region_excess(constant, *args)
-    assert excess.item() > 0 and (kl.item(), excess.item()) == (expected_kl.item(), expected.item())
-    scheduled._current_progress_remaining = 1.0
-    scheduled.train()
-    assert scheduled.logger.name_to_value["train/kl_radius"] == pytest.approx(0.004)
+def test_kl_radius_schedule_sets_the_radius_of_each_iteration():
+    # the barrier measures KL(pi_old || pi) over every stored state against the radius at the current progress:
+    # a radius of 0 is exceeded by every step but the first of an iteration (where pi is still pi_old), and a
+    # huge one by none
+    for radius, active in ((lambda progress: 0.0 * progress, 2 / 3), (lambda progress: 1e9 * progress, 0.0)):
+        model, _ = trained(kl_radius=radius)
+        model._current_progress_remaining = 1.0
+        model.train()
+        assert model.logger.name_to_value["train/barrier_active"] == pytest.approx(active)
+    model, _ = trained(kl_radius=lambda progress: 0.004 * progress)
+    model._current_progress_remaining = 1.0
+    model.train()
+    assert model.logger.name_to_value["train/kl_radius"] == pytest.approx(0.004)
 
 
 @pytest.mark.parametrize("parametrization", ["sigmoid", "log_clamp"])
@@ -202,40 +149,6 @@ def test_log_clamp_policy_starts_at_std_init_and_saves(tmp_path):
     assert loaded.policy.action_dist.std_parametrization == "log_clamp"
 
 
-def test_kfac_momentum_reset():
-    layer = th.nn.Linear(3, 2)
-    opt = KFACOptimizer([layer], lr=0.1, momentum=0.9, kl_clip=1e6, stat_decay=0.0)
-    x = th.randn(16, 3)
-
-    def step() -> None:
-        opt.zero_grad()
-        with opt.record_statistics():
-            layer(x).sum().backward()
-        opt.zero_grad()
-        layer(x).square().sum().backward()
-        opt.step()
-
-    step()
-    step()
-    assert "momentum_buffer" in opt.state[layer.weight]
-    opt.reset_momentum()
-    assert all("momentum_buffer" not in opt.state[p] for p in layer.parameters())
-    before = layer.weight.detach().clone()
-    step()  # a fresh buffer: the move is lr * (1 - momentum) * this step's own direction
-    buf = opt.state[layer.weight]["momentum_buffer"]
-    np.testing.assert_allclose((before - layer.weight.detach()).numpy(), (0.1 * 0.1 * buf).numpy(), rtol=1e-5, atol=1e-7)
-
-
-def test_reset_momentum_resets_once_per_iteration(monkeypatch):
-    calls = []
-    monkeypatch.setattr(KFACOptimizer, "reset_momentum", lambda self: calls.append(1))
-    TRPOReplay("MlpPolicy", "Pendulum-v1", seed=0, reset_momentum=True, **SMALL).learn(64 * 3)
-    assert len(calls) == 3
-    calls.clear()
-    TRPOReplay("MlpPolicy", "Pendulum-v1", seed=0, **SMALL).learn(64 * 3)
-    assert calls == []
-
-
 def test_scale_rewards_uses_the_running_std_of_the_discounted_return(tmp_path):
     model = TRPOReplay("MlpPolicy", "Pendulum-v1", seed=0, scale_rewards=True, gamma=0.9, **SMALL)
     model.learn(64 * 3)
@@ -261,7 +174,7 @@ def test_scale_rewards_uses_the_running_std_of_the_discounted_return(tmp_path):
     assert TRPOReplay("MlpPolicy", "Pendulum-v1", scale_rewards=False).reward_scale == 1.0
 
 
-@pytest.mark.parametrize("weighting", ["none", "ratio", "truncated", "clip"])
+@pytest.mark.parametrize("weighting", ["none", "clip"])
 @pytest.mark.parametrize("estimator", ["gae", "vtrace"])
 @pytest.mark.parametrize("env", ["Pendulum-v1", "identity"])
 def test_every_correction_trains(weighting, estimator, env):
@@ -272,9 +185,6 @@ def test_every_correction_trains(weighting, estimator, env):
         seed=0,
         importance_weighting=weighting,
         advantage_estimator=estimator,
-        barrier_kl_states="behaviour",
-        min_segment_ess=0.5,
-        reset_momentum=True,
         scale_rewards=True,
         **SMALL,
     )
@@ -312,33 +222,6 @@ def test_vtrace_log_probs_are_computed_once_per_iteration_unless_the_critic_fit_
     calls.clear()
     model.train()
     assert len(calls) == 2
-
-
-def test_lr_target_kl_adapts_the_step_size_between_iterations(tmp_path):
-    model = TRPOReplay("MlpPolicy", "Pendulum-v1", seed=0, lr_target_kl=0.01, **SMALL)
-    for kl, factor in [(0.05, 1 / 1.5), (0.019, 1 / 1.5), (0.001, 1.0), (0.0049, 1.5), (0.01, 1.5)]:
-        model._adapt_lr_factor(kl)
-        assert model.lr_factor == pytest.approx(factor)
-    for _ in range(20):
-        model._adapt_lr_factor(1.0)
-    assert model.lr_factor == pytest.approx(0.01)
-    for _ in range(30):
-        model._adapt_lr_factor(0.0)
-    assert model.lr_factor == pytest.approx(100.0)
-
-    # in training: the KL per iteration stays far below a target of 1 nat, so the factor grows by 1.5 per
-    # iteration and the step size of each iteration is learning_rate times the factor it starts with
-    model = TRPOReplay("MlpPolicy", "Pendulum-v1", seed=0, learning_rate=1e-3, lr_target_kl=1.0, **SMALL)
-    model.learn(64 * 3)
-    assert model.lr_factor == pytest.approx(1.5**3)
-    assert model.logger.name_to_value["train/lr_factor"] == pytest.approx(1.5**3)
-    assert model.logger.name_to_value["train/learning_rate"] == pytest.approx(1e-3 * 1.5**2)
-    assert model.actor_optimizer.param_groups[0]["lr"] == pytest.approx(1e-3 * 1.5**2)
-    model.save(tmp_path / "model.zip")
-    assert TRPOReplay.load(tmp_path / "model.zip").lr_factor == pytest.approx(1.5**3)
-    # off (the paper's): the factor stays 1 and is not logged
-    model = TRPOReplay("MlpPolicy", "Pendulum-v1", seed=0, **SMALL).learn(64 * 3)
-    assert model.lr_factor == 1.0 and "train/lr_factor" not in model.logger.name_to_value
 
 
 def test_ent_coef_adds_minus_ent_coef_times_the_entropy_to_the_policy_loss(monkeypatch, tmp_path):
@@ -413,22 +296,14 @@ def test_the_defaults_are_the_paper_with_the_corrections(tmp_path):
     assert (loaded.importance_weighting, loaded.advantage_estimator, loaded.scale_rewards) == ("clip", "vtrace", True)
 
 
-def test_segment_advantage_normalisation_equals_reference(monkeypatch):
-    model, data = trained(normalize_advantage="segment")
+def test_advantage_normalisation_over_the_whole_buffer(monkeypatch):
+    model, data = trained()
     advantages, ages = data.advantages.numpy().astype(np.float64), data.segment_ages.numpy()
     assert set(ages) == {0, 1, 2}
-    # Reference: one loop per segment, then one division by the std of the centred buffer
-    centred = np.empty_like(advantages)
-    for age in set(ages):
-        members = [i for i in range(len(ages)) if ages[i] == age]
-        mean = sum(advantages[i] for i in members) / len(members)
-        for i in members:
-            centred[i] = advantages[i] - mean
-    expected = centred / (np.std(centred, ddof=1) + 1e-8)
-    normalised = model._normalized_advantages(data.advantages, data.segment_ages)
-    np.testing.assert_allclose(normalised.numpy(), expected, rtol=1e-4, atol=1e-5)
-    for age in (0, 1, 2):
-        assert abs(float(normalised[data.segment_ages == age].mean())) < 1e-5
+    # Reference: PPO's normalisation over every stored sample (unbiased std)
+    whole = (advantages - advantages.mean()) / (advantages.std(ddof=1) + 1e-8)
+    normalised = model._normalized_advantages(data.advantages)
+    np.testing.assert_allclose(normalised.numpy(), whole, atol=1e-5)
     # the policy term gets them
     seen = []
     objective = model._policy_objective
@@ -440,18 +315,11 @@ def test_segment_advantage_normalisation_equals_reference(monkeypatch):
     monkeypatch.setattr(model, "_policy_objective", recording)
     stats = model._update_policy(data)
     np.testing.assert_allclose(seen[0].numpy(), normalised.numpy())
-    # the diagnostic: each segment's mean of the advantages normalised over the whole buffer
-    whole = (advantages - advantages.mean()) / (advantages.std(ddof=1) + 1e-8)
+    # the diagnostic: each segment's mean of the normalised advantages (a segment's offset is the critic's error)
     for age in (0, 1, 2):
         assert stats[f"replay/advantage_mean_age{age}"] == pytest.approx(whole[ages == age].mean(), abs=1e-5)
-    # True: over the whole buffer, as PPO; with one segment "segment" is the same computation
-    model.normalize_advantage = True
-    np.testing.assert_allclose(model._normalized_advantages(data.advantages, data.segment_ages).numpy(), whole, atol=1e-5)
-    newest = data.segment_ages == 0
-    one = model._normalized_advantages(data.advantages[newest], data.segment_ages[newest])
-    model.normalize_advantage = "segment"
-    assert th.equal(model._normalized_advantages(data.advantages[newest], data.segment_ages[newest]), one)
     model.normalize_advantage = False
-    assert th.equal(model._normalized_advantages(data.advantages, data.segment_ages), data.advantages)
-    with pytest.raises(ValueError, match="normalize_advantage must be True, False or 'segment'"):
-        TRPOReplay("MlpPolicy", "Pendulum-v1", normalize_advantage="segments")
+    assert th.equal(model._normalized_advantages(data.advantages), data.advantages)
+    # the per-segment normalisation was retired (levers-1 has it)
+    with pytest.raises(ValueError, match="normalize_advantage must be True or False"):
+        TRPOReplay("MlpPolicy", "Pendulum-v1", normalize_advantage="segment")

@@ -123,10 +123,9 @@ def test_logger_keys():
         "train/vf_learning_rate",
         "train/kl_radius",
         "train/n_updates",
-        "replay/segments_used",
         "replay/clip_fraction",
         "train/clip_range",  # the default importance_weighting="clip"
-        *(f"replay/{name}_age{age}" for name in ("kl", "ess", "ratio_mean", "truncated") for age in (0, 1, 2)),
+        *(f"replay/{name}_age{age}" for name in ("kl", "ess", "ratio_mean", "advantage_mean") for age in (0, 1, 2)),
     }
     assert expected <= set(values)
     # (equal for the default state-independent std, up to the float rounding of the mean)
@@ -152,7 +151,7 @@ def _barrier_setup(kl_radius: float):
 def test_barrier_gradient_only_outside_the_trust_region(kl_radius, active):
     model, data, old = _barrier_setup(kl_radius)
     params = model.policy.distribution_params(model.policy.get_distribution(data.observations))
-    kl = model._kl(old, params, None)
+    kl = model._kl(old, params)
     assert kl.item() > 0
     barrier = model.barrier_coef * th.nn.functional.relu(kl - model.kl_radius)
     model.policy.zero_grad()
@@ -300,7 +299,6 @@ def test_non_finite_env_output_stops_training_with_step_and_env_index(what):
         (dict(vf_learning_rate=-1e-3), ValueError, "vf_learning_rate"),
         (dict(gamma=1.5), ValueError, "gamma"),
         (dict(preconditioner="sgd"), ValueError, "preconditioner"),
-        (dict(barrier_kl_states="old"), ValueError, "barrier_kl_states"),
         (dict(kfac_kwargs=dict(dampening=0.1)), TypeError, "kfac_kwargs"),
         (dict(kfac_kwargs=dict(damping=-1.0)), ValueError, "damping"),
         (dict(policy_kwargs=dict(min_std=0.0)), ValueError, "min_std"),
@@ -308,19 +306,17 @@ def test_non_finite_env_output_stops_training_with_step_and_env_index(what):
         (dict(rollout_buffer_class=object), TypeError, "MultiPolicyRolloutBuffer"),
         (dict(importance_weighting="vtrace"), ValueError, "importance_weighting"),
         (dict(advantage_estimator="retrace"), ValueError, "advantage_estimator"),
-        (dict(rho_max=0.0), ValueError, "rho_max"),
         (dict(clip_range=-0.2), ValueError, "clip_range"),
         (dict(clip_range="lin_0.2"), TypeError, "clip_range must be a number or a schedule"),
         (dict(vf_learning_rate="1e-3"), TypeError, "vf_learning_rate must be a number or a schedule"),
         (dict(kl_radius="lin_0.1"), TypeError, "kl_radius must be a number or a schedule"),
-        (dict(lr_target_kl=0.0), ValueError, "lr_target_kl must be None or > 0"),
-        (dict(lr_target_kl="0.01"), ValueError, "lr_target_kl must be None or > 0"),
         (dict(ent_coef=float("nan")), ValueError, "ent_coef must be a finite number"),
         (dict(ent_coef="0.01"), ValueError, "ent_coef must be a finite number"),
         (dict(kl_radius=lambda _: -0.1), ValueError, "kl_radius must be >= 0"),
         (dict(vtrace_c_bar=0.0), ValueError, "vtrace_c_bar"),
-        (dict(min_segment_ess=1.5), ValueError, "min_segment_ess"),
-        (dict(reset_momentum=True, preconditioner="adam"), ValueError, "reset_momentum"),
+        # retired in 0.2.0 (levers-1 has them)
+        (dict(reset_momentum=True), TypeError, "reset_momentum"),
+        (dict(importance_weighting="truncated"), ValueError, "importance_weighting"),
         (dict(policy_kwargs=dict(std_parametrization="exp")), ValueError, "std_parametrization"),
     ],
 )

@@ -10,10 +10,13 @@ import os
 import shutil
 import tempfile
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-__all__ = ["COMPRESSED_LOGS", "compress_run", "find_log", "load_monitor", "read_progress"]
+from sb3_trpo_replay.atomic import atomic_path
+
+__all__ = ["COMPRESSED_LOGS", "by_step", "compress_run", "find_log", "load_monitor", "read_progress"]
 
 #: The logs of a run folder that ``compress_run`` stores as ``.gz`` (glob patterns relative to the folder)
 COMPRESSED_LOGS = ("progress.csv", "monitor.csv", "monitor/*.monitor.csv")
@@ -41,17 +44,23 @@ def load_monitor(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray]:
     """
     from stable_baselines3.common.monitor import load_results
 
-    from sb3_trpo_replay.benchmark.runner import _by_step
-
     found = find_log(path)
     if found is None:
         raise FileNotFoundError(f"no {Path(path).name} (nor .gz) in {Path(path).parent}")
     if found.suffix != ".gz":
-        return _by_step(load_results(str(found.parent)))  # the only *monitor.csv file of the run's folder
+        return by_step(load_results(str(found.parent)))  # the only *monitor.csv file of the run's folder
     with tempfile.TemporaryDirectory() as folder:
         with gzip.open(found, "rb") as source, open(Path(folder) / found.stem, "wb") as target:
             shutil.copyfileobj(source, target)
-        return _by_step(load_results(folder))
+        return by_step(load_results(folder))
+
+
+def by_step(episodes: Any) -> tuple[np.ndarray, np.ndarray]:
+    """The steps at the end of each episode of a Monitor data frame and its return, in order of steps."""
+    returns = episodes["r"].to_numpy(dtype=np.float64)
+    steps = episodes["steps"].to_numpy(dtype=np.float64) if "steps" in episodes else np.zeros(0)
+    order = np.argsort(steps, kind="stable")
+    return steps[order], returns[order]
 
 
 def compress_run(run_dir: str | os.PathLike[str]) -> list[Path]:
@@ -63,11 +72,9 @@ def compress_run(run_dir: str | os.PathLike[str]) -> list[Path]:
     for pattern in COMPRESSED_LOGS:
         for path in sorted(Path(run_dir).glob(pattern)):
             target = path.with_name(path.name + ".gz")
-            partial = target.with_name(target.name + ".partial")
-            with open(path, "rb") as source, open(partial, "wb") as raw:
+            with atomic_path(target) as partial, open(path, "rb") as source, open(partial, "wb") as raw:
                 with gzip.GzipFile(filename="", mode="wb", fileobj=raw, mtime=0, compresslevel=9) as packed:
                     shutil.copyfileobj(source, packed)
-            os.replace(partial, target)
             path.unlink()
             done.append(target)
     return done

@@ -30,7 +30,8 @@ from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.vec_env import sync_envs_normalization
 
 from sb3_trpo_replay.atomic import json_safe, write_json_atomic
-from sb3_trpo_replay.benchmark.suites import RunSpec
+from sb3_trpo_replay.benchmark.logs import by_step, load_monitor
+from sb3_trpo_replay.benchmark.suites import RunSpec, check_retired
 from sb3_trpo_replay.hyperparams import ALGO_NAME, merge_overrides
 from sb3_trpo_replay.plotting import monitor_episodes
 
@@ -279,9 +280,10 @@ def _zoo_entry(spec: RunSpec, run_dir: Path) -> tuple[Path, str, str | None, dic
         entries = {spec.env_id: entry}
     entry_id, entry_note = find_zoo_entry(entries, spec.env_id, spec.zoo_fallback_entry if spec.algo != ALGO_NAME else None)
     custom = None
-    if spec.overrides:
-        merged = merge_overrides(dict(entries[entry_id]), spec.overrides)
-        custom = {key: merged[key] for key in spec.overrides}
+    overrides = check_retired(spec)  # (the paper variant spells retired options at their neutral values)
+    if overrides:
+        merged = merge_overrides(dict(entries[entry_id]), overrides)
+        custom = {key: merged[key] for key in overrides}
     return config_path, entry_id, minatar_note or entry_note, custom
 
 
@@ -398,21 +400,6 @@ def merge_monitor_files(monitor_dir: Path, out: Path, env_id: str, n_envs: int) 
         file.write("#" + json.dumps({"t_start": merged.attrs["t_start"], "env_id": env_id, "n_envs": n_envs}) + "\n")
         merged.to_csv(file, index=False)
     return merged
-
-
-def load_monitor(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray]:
-    """The environment steps at the end of each training episode of a run's ``monitor.csv`` (or .gz), and its return."""
-    from sb3_trpo_replay.benchmark import logs
-
-    return logs.load_monitor(path)
-
-
-def _by_step(episodes: Any) -> tuple[np.ndarray, np.ndarray]:
-    """The steps at the end of each episode of a Monitor data frame and its return, in order of steps."""
-    returns = episodes["r"].to_numpy(dtype=np.float64)
-    steps = episodes["steps"].to_numpy(dtype=np.float64) if "steps" in episodes else np.zeros(0)
-    order = np.argsort(steps, kind="stable")
-    return steps[order], returns[order]
 
 
 def _mean_or_none(values: np.ndarray) -> float | None:
@@ -573,7 +560,7 @@ def execute_run(spec: RunSpec, run_dir: str | os.PathLike[str], sweep: dict[str,
     if spec.save_model:
         _save_model(built.model, run_dir)
     _write_evaluations(run_dir / EVALUATIONS_FILE, callback, spec.n_eval_episodes)
-    steps, returns = _by_step(merge_monitor_files(run_dir / "monitor", run_dir / MONITOR_FILE, spec.env_id, built.n_envs))
+    steps, returns = by_step(merge_monitor_files(run_dir / "monitor", run_dir / MONITOR_FILE, spec.env_id, built.n_envs))
     cpu_end, peak_memory_mb = _rusage()
 
     summary: dict[str, Any] = {

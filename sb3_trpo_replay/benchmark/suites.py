@@ -27,8 +27,8 @@ from sb3_trpo_replay.hyperparams import (
     get_env_hyperparams,
     load_hyperparams_file,
     merge_overrides,
-    retired_message,
 )
+from sb3_trpo_replay.retired import retired_message
 
 __all__ = [
     "ALGORITHMS",
@@ -37,6 +37,7 @@ __all__ = [
     "ZOO_ALGORITHMS",
     "RunSpec",
     "Suite",
+    "check_retired",
     "default_suites_file",
     "load_suite",
     "load_suites_file",
@@ -192,16 +193,37 @@ class RunSpec:
         return hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
+def check_retired(run: RunSpec) -> dict[str, Any]:
+    """
+    A ``trpo_replay`` run's overrides without the options retired in 0.2.0 at their neutral values (the ``paper``
+    variant spells some); a retired option at another value raises :class:`ConfigError` naming the git tag.
+    """
+    from sb3_trpo_replay.retired import drop_retired
+
+    if run.algo != ALGO_NAME or not run.overrides:
+        return dict(run.overrides)
+    try:
+        return drop_retired(run.overrides, f"{run.label} ({run.run_id})")
+    except ValueError as error:
+        raise ConfigError(str(error)) from error
+
+
 def _with_paper_values(hyperparams: dict[str, Any]) -> dict[str, Any]:
     """
     TRPOReplay hyper-parameters with the paper's value (``PAPER_KWARGS``) filled in for each key they omit, so
     that a key spelled at the paper's value and an omitted one give one training key. Right as long as every run
     omitting a key ran with the paper's value: ``hyperparams/trpo_replay.yml``'s entries spell out every
-    constructor default that differs from it (a test checks this).
+    constructor default that differs from it (a test checks this). Retired options at their neutral values count
+    as omitted (they computed what omitting them computes).
     """
+    from sb3_trpo_replay.retired import drop_retired
     from sb3_trpo_replay.trpo_replay import PAPER_KWARGS  # imports torch: not at the top
 
-    filled = dict(hyperparams)
+    try:
+        filled = drop_retired(hyperparams, "training key")
+    except ValueError:  # a retired lever's run: its own key, with the option as it was spelt
+        filled = dict(hyperparams)
+
     for key, value in PAPER_KWARGS.items():
         if key in DICT_KWARGS:
             current = filled.get(key) or {}
@@ -311,9 +333,11 @@ def _check_trpo_replay_keys(hyperparams: dict[str, Any], label: str) -> None:
     """A misspelt hyper-parameter fails when the suite is read, not as a ``TypeError`` inside its runs."""
     import inspect
 
+    from sb3_trpo_replay.retired import RETIRED_OPTIONS
     from sb3_trpo_replay.trpo_replay import TRPOReplay
 
-    known = set(inspect.signature(TRPOReplay.__init__).parameters) | set(ZOO_ENTRY_KEYS)
+    # (a retired option is known: published suites keep their variants; running one fails, see check_retired)
+    known = set(inspect.signature(TRPOReplay.__init__).parameters) | set(ZOO_ENTRY_KEYS) | set(RETIRED_OPTIONS)
     if unknown := sorted(set(hyperparams) - known - {"self", "env", "_init_setup_model"}):
         raise ConfigError(
             f"{label}: unknown hyper-parameter(s) {', '.join(unknown)} (neither TRPOReplay arguments nor RL-Zoo keys)"

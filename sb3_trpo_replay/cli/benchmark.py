@@ -8,9 +8,11 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import Any
 
 from sb3_trpo_replay.cli.base import Subcommand
 from sb3_trpo_replay.hyperparams import ConfigError, as_int
+from sb3_trpo_replay.retired import RETIRED_TAG
 
 __all__ = ["BENCHMARK", "DEFAULT_RESULTS_DIR", "add_benchmark_arguments", "run_benchmark"]
 
@@ -148,19 +150,22 @@ def _run(args: argparse.Namespace) -> int:
 
     suite = _load_suite(args)
     where = args.results if suite.combined else args.results / suite.name
+    statuses = plan_runs(suite, args.results, not args.no_reuse, args.shard)
     if args.dry_run:
-        statuses = plan_runs(suite, args.results, not args.no_reuse, args.shard)
         for status in statuses:  # only runs not done are reusable or twins
             flag = " (stale: other configuration)" if status.stale else ""
             if status.reusable is not None:
                 flag = f" (reusable: the same computation as {status.reusable})"
             elif status.twin_of is not None:
                 flag = f" (the same computation as {status.twin_of}: copied after it)"
+            if status.state != "done" and _retired_error(status.spec):
+                flag += f" (uses a retired option: needs `git checkout {RETIRED_TAG}`)"
             print(f"{status.state:10s} {status.spec.run_id} ({status.spec.n_timesteps} steps){flag}")
         todo = sum(status.state != "done" for status in statuses)
         copies = sum(status.reusable is not None or status.twin_of is not None for status in statuses)
         print(f"{len(statuses)} runs, {len(statuses) - todo} done, {copies} to copy, {todo - copies} to run, in {where}")
         return 0
+    _refuse_retired([status.spec for status in statuses if status.state != "done"])
     progress = run_sweep(
         suite,
         args.results,
@@ -180,6 +185,29 @@ def _run(args: argparse.Namespace) -> int:
         print("Failed runs (FAILED.json has the traceback, log.txt the output):", file=sys.stderr)
         print("\n".join(f"  {args.results / run_id}" for run_id in progress.failures), file=sys.stderr)
     return 1 if progress.failures else 0
+
+
+def _retired_error(run: Any) -> str | None:
+    """The error of a run that uses an option retired in 0.2.0 (not at its neutral value), else ``None``."""
+    from sb3_trpo_replay.benchmark.suites import check_retired
+
+    try:
+        check_retired(run)
+    except ConfigError as error:
+        return str(error)
+    return None
+
+
+def _refuse_retired(runs: list[Any]) -> None:
+    """Fail before any run starts if a run to make uses an option retired in 0.2.0."""
+    errors: dict[str, str] = {}
+    for run in runs:
+        if (error := _retired_error(run)) is not None:
+            errors.setdefault(run.label, error)
+    if errors:
+        raise ConfigError(
+            f"{len(errors)} algorithm(s) of the runs to make use retired options:\n  " + "\n  ".join(errors.values())
+        )
 
 
 def _report(args: argparse.Namespace) -> int:

@@ -26,8 +26,8 @@ from sb3_trpo_replay.hyperparams import (
     default_hyperparams_file,
     get_env_hyperparams,
     load_hyperparams_file,
-    retired_message,
 )
+from sb3_trpo_replay.retired import retired_message
 
 __all__ = [
     "SCRIPTS",

@@ -1,0 +1,87 @@
+"""
+Options retired in 0.2.0 (sb3_trpo_replay.retired): files saved at the tag levers-1 with them at their neutral
+values load and act as they did; other values, and benchmark variants that use them, fail with the tag's name.
+The model files of tests/fixtures/levers1 were saved at levers-1 by its make_fixtures.py.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import yaml
+from conftest import REPO_ROOT
+
+from sb3_trpo_replay import TRPOReplay
+from sb3_trpo_replay.benchmark.suites import check_retired, load_suite
+from sb3_trpo_replay.cli.main import main
+from sb3_trpo_replay.hyperparams import ConfigError
+from sb3_trpo_replay.retired import RETIRED_OPTIONS, drop_retired
+
+FIXTURES = REPO_ROOT / "tests" / "fixtures" / "levers1"
+EXPECTED = json.loads((FIXTURES / "expected_actions.json").read_text())
+
+
+@pytest.mark.parametrize("name", ["neutral", "neutral_policy_kwargs"])
+def test_a_model_saved_with_retired_options_at_their_neutral_values_loads_and_acts_as_saved(name: str) -> None:
+    model = TRPOReplay.load(FIXTURES / f"{name}.zip")
+    action, _ = model.predict(np.array(EXPECTED["obs"], dtype=np.float32), deterministic=True)
+    assert action.tolist() == EXPECTED["actions"][name]
+    assert not set(RETIRED_OPTIONS) & set(vars(model))  # the retired attributes are dropped
+    assert "critic_sees_behaviour" not in model.policy_kwargs
+    # ... from a file object too, and it trains on (with its saved replay buffer)
+    with open(FIXTURES / f"{name}.zip", "rb") as file:
+        model = TRPOReplay.load(io.BufferedReader(file), env=gym.make("Pendulum-v1"))  # type: ignore[arg-type]
+    model.load_replay_buffer(FIXTURES / "neutral_buffer.pkl")
+    assert not hasattr(model.rollout_buffer, "terminal_behaviour_params")
+    model.learn(64, reset_num_timesteps=False)
+
+
+@pytest.mark.parametrize(
+    "name, what",
+    [
+        ("reset_momentum", "reset_momentum=True"),
+        ("critic_sees_behaviour", "policy_kwargs critic_sees_behaviour=True"),
+        ("normalize_advantage_segment", "normalize_advantage='segment'"),
+        ("truncated", "importance_weighting='truncated'"),
+    ],
+)
+def test_a_model_saved_with_a_retired_option_in_use_fails_clearly(name: str, what: str) -> None:
+    with pytest.raises(ValueError, match=rf"{name}\.zip: {what} was retired in 0\.2\.0 .* `git checkout levers-1` has it"):
+        TRPOReplay.load(FIXTURES / f"{name}.zip")
+
+
+def test_drop_retired() -> None:
+    neutral = {"lr_target_kl": None, "rho_max": 2.0, "min_segment_ess": 0, "reset_momentum": False, "n_steps": 8}
+    assert drop_retired(neutral, "here") == {"n_steps": 8}
+    assert drop_retired({"policy_kwargs": {"critic_sees_behaviour": False, "std_init": 1.0}}, "here") == {
+        "policy_kwargs": {"std_init": 1.0}
+    }
+    assert drop_retired({"policy_kwargs": "dict(net_arch=[8])"}, "here") == {"policy_kwargs": "dict(net_arch=[8])"}
+    for bad in ({"lr_target_kl": 0.01}, {"barrier_kl_states": "behaviour"}, {"importance_weighting": "ratio"}):
+        with pytest.raises(ValueError, match=r"here: .* `git checkout levers-1` has it"):
+            drop_retired(bad, "here")
+
+
+def test_published_suites_keep_their_retired_variants_but_cannot_run_them(tmp_path: Path) -> None:
+    tuning = load_suite("tuning")  # the published suites still load (their reports keep the rows)
+    labels = {run.label: run for run in tuning.runs}
+    with pytest.raises(ConfigError, match=r"reset_momentum=True was retired .* `git checkout levers-1` has it"):
+        check_retired(labels["trpo_replay-geppo_logstd_rs_vt_kl3_sistd_mr"])
+    # the paper variant spells retired options at their neutral values: it still runs, without them
+    paper = next(run for run in load_suite("core").runs if run.label == "trpo_replay-paper")
+    assert {"reset_momentum", "min_segment_ess"} <= set(paper.overrides)
+    assert not {"reset_momentum", "min_segment_ess"} & set(check_retired(paper))
+
+    suites = {
+        "s": {"n_timesteps": 64, "seeds": [0], "envs": ["Pendulum-v1"], "algos": ["ppo", "trpo_replay-mr"]},
+    }
+    path = tmp_path / "suites.yml"
+    path.write_text(yaml.safe_dump({"variants": {"trpo_replay": {"mr": {"reset_momentum": True}}}, "suites": suites}))
+    argv = ["benchmark", "run", "--suite", "s", "--suites-file", str(path), "--results", str(tmp_path / "results")]
+    assert main(argv) != 0  # at once: nothing was run, not even the baseline
+    assert not (tmp_path / "results").exists()
