@@ -10,6 +10,7 @@ from stable_baselines3.common.buffers import BaseBuffer
 from stable_baselines3.common.type_aliases import PyTorchObs
 
 from sb3_trpo_replay.distributions import distribution_param_dim
+from sb3_trpo_replay.returns import gae, td_errors, vtrace
 
 #: State of buffers saved at levers-1 and before that this class no longer has (the retired critic_sees_behaviour)
 _RETIRED_BUFFER_STATE = ("terminal_behaviour_params", "last_behaviour_params")
@@ -41,41 +42,6 @@ def _map2(fn: Callable[[np.ndarray, Any], None], store: Any, obs: Any) -> None:
             fn(value, obs[key])
     else:
         fn(store, obs)
-
-
-def _time_major(x: np.ndarray) -> np.ndarray:
-    """``(segments, steps, envs)`` -> contiguous ``(steps, segments * envs)``."""
-    return np.ascontiguousarray(np.swapaxes(x, 0, 1)).reshape(x.shape[1], -1)
-
-
-def _segment_major(rows: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
-    """The inverse of :func:`_time_major` for an array of ``shape`` ``(segments, steps, envs)``."""
-    return np.ascontiguousarray(np.swapaxes(rows.reshape(shape[1], shape[0], shape[2]), 0, 1))
-
-
-def _backward_recursion(terms: np.ndarray, decay: np.ndarray) -> np.ndarray:
-    """``x_t = terms_t + decay_t * x_{t+1}`` backwards over the steps of ``(segments, steps, envs)`` arrays,
-    ``x`` zero after each segment's last step (float32, the same operations as step by step)."""
-    term_rows, decay_rows = _time_major(terms), _time_major(decay)
-    out = np.empty_like(term_rows)
-    carry, scratch = np.zeros_like(term_rows[0]), np.empty_like(term_rows[0])
-    for step in range(len(term_rows) - 1, -1, -1):
-        np.multiply(decay_rows[step], carry, out=scratch)
-        carry = np.add(term_rows[step], scratch, out=out[step])
-    return _segment_major(out, terms.shape)
-
-
-def _vtrace_recursion(rho_deltas: np.ndarray, traces: np.ndarray, discounts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """V-trace's ``c_t = rho_deltas_t + traces_t * f_t`` with ``f_t = discounts_t * c_{t+1}``, backwards over the
-    steps of ``(segments, steps, envs)`` arrays; returns ``(c, f)``."""
-    rho_delta_rows, trace_rows, discount_rows = _time_major(rho_deltas), _time_major(traces), _time_major(discounts)
-    corrections, futures = np.empty_like(rho_delta_rows), np.empty_like(rho_delta_rows)
-    correction, scratch = np.zeros_like(rho_delta_rows[0]), np.empty_like(rho_delta_rows[0])
-    for step in range(len(rho_delta_rows) - 1, -1, -1):
-        future = np.multiply(discount_rows[step], correction, out=futures[step])
-        np.multiply(trace_rows[step], future, out=scratch)
-        correction = np.add(rho_delta_rows[step], scratch, out=corrections[step])
-    return _segment_major(corrections, rho_deltas.shape), _segment_major(futures, rho_deltas.shape)
 
 
 class MultiPolicyRolloutBuffer(BaseBuffer):
@@ -336,16 +302,10 @@ class MultiPolicyRolloutBuffer(BaseBuffer):
         next_values[:, -1] = last_values
         next_values *= 1.0 - dones
         next_values[truncated] = terminal_values
-        deltas = self.rewards[slots] * np.float32(reward_scale) + self.gamma * next_values - values
+        deltas = td_errors(self.rewards[slots] * np.float32(reward_scale), values, next_values, self.gamma)
         not_done = 1.0 - dones
-        # The backward recursions run over time-major rows (one contiguous row of every segment and env per
-        # step) with in-place float32 ufuncs; the element-wise products that do not depend on the recursion
-        # are taken over the whole buffer first, each in the same order of operations as step by step.
         if predict_log_prob is None and log_prob is None:
-            # A_t = delta_t + (gamma * lambda * not_done_t) * A_{t+1}
-            advantages = _backward_recursion(deltas, self.gamma * self.gae_lambda * not_done)
-            # TD(lambda) estimator, as SB3's RolloutBuffer
-            returns = advantages + values
+            corrections, advantages = gae(deltas, not_done, self.gamma, self.gae_lambda)
         else:
             if log_prob is None:
                 assert predict_log_prob is not None
@@ -354,13 +314,9 @@ class MultiPolicyRolloutBuffer(BaseBuffer):
             elif log_prob.shape != values.shape:
                 raise ValueError(f"log_prob has shape {log_prob.shape}, the stored segments {values.shape}")
             self.current_log_probs = log_prob
-            ratios = np.exp(np.minimum(log_prob - self.log_probs[slots], 50.0))
-            rhos = np.minimum(rho_bar, ratios)
-            traces = self.gae_lambda * np.minimum(c_bar, ratios)
-            # future_t = gamma * not_done_t * (v_{t+1} - V(s_{t+1})), the correction of step t + 1 carried back
-            corrections, futures = _vtrace_recursion(rhos * deltas, traces, self.gamma * not_done)  # v_t - V(s_t)
-            advantages = deltas + self.gae_lambda * futures
-            returns = corrections + values
+            log_ratios = log_prob - self.log_probs[slots]
+            corrections, advantages = vtrace(deltas, log_ratios, not_done, self.gamma, self.gae_lambda, rho_bar, c_bar)
+        returns = corrections + values  # the critic's targets: TD(lambda) returns, or V-trace's v_t
         self.values[slots] = values
         self.advantages[slots] = advantages
         self.returns[slots] = returns

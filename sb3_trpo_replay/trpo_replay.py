@@ -25,9 +25,9 @@ from stable_baselines3.common.utils import FloatSchedule, explained_variance, ob
 from stable_baselines3.common.vec_env import VecEnv
 from torch.nn import functional as F
 
+from sb3_trpo_replay import objectives
 from sb3_trpo_replay.atomic import atomic_path
 from sb3_trpo_replay.buffers import DictMultiPolicyRolloutBuffer, MultiPolicyRolloutBuffer, MultiPolicyRolloutBufferSamples
-from sb3_trpo_replay.distributions import kl_divergence_per_state
 from sb3_trpo_replay.kfac import KFAC_DEFAULTS, KFACOptimizer
 from sb3_trpo_replay.policies import CnnTRPOReplayPolicy, MultiInputTRPOReplayPolicy, TRPOReplayPolicy
 from sb3_trpo_replay.retired import RETIRED_OPTIONS, RETIRED_VALUES, drop_retired
@@ -37,7 +37,7 @@ SelfTRPOReplay = TypeVar("SelfTRPOReplay", bound="TRPOReplay")
 SUPPORTED_ACTION_SPACES = (spaces.Box, spaces.Discrete, spaces.MultiDiscrete, spaces.MultiBinary)
 SUPPORTED_OBSERVATION_SPACES = (spaces.Box, spaces.Discrete, spaces.MultiDiscrete, spaces.MultiBinary)
 PRECONDITIONERS = ("kfac", "adam")
-IMPORTANCE_WEIGHTINGS = ("none", "clip")
+IMPORTANCE_WEIGHTINGS = objectives.IMPORTANCE_WEIGHTINGS
 ADVANTAGE_ESTIMATORS = ("gae", "vtrace")
 
 #: The paper's exact recipe (Kangin & Pugeault, Algorithm 1 and its table), as keyword arguments of
@@ -662,34 +662,27 @@ class TRPOReplay(OnPolicyAlgorithm):
         while True:
             yield from self.rollout_buffer.minibatch_indices(batch_size)
 
-    def _normalized_advantages(self, advantages: th.Tensor) -> th.Tensor:
-        """The advantages of the policy term, normalised over the whole buffer if ``normalize_advantage``."""
-        if not self.normalize_advantage or len(advantages) < 2:
-            return advantages
-        return (advantages - advantages.mean()) / (advantages.std() + 1e-8)
-
     def _update_policy(self, data: MultiPolicyRolloutBufferSamples) -> dict[str, float]:
         observations, actions = data.observations, data.actions
         if isinstance(self.action_space, spaces.Discrete):
             actions = actions.long().flatten()
-        advantages = self._normalized_advantages(data.advantages)
+        normalized = objectives.normalized_advantages(data.advantages)
+        advantages = normalized if self.normalize_advantage else data.advantages
+        progress = self._current_progress_remaining
 
         # pi_old: the policy before this update, frozen for the n_policy_updates steps.
         with th.no_grad():
             old_distribution_now = self.policy.get_distribution(observations)
             old_log_prob = old_distribution_now.log_prob(actions)
-            replay_stats = self._replay_diagnostics(data, old_distribution_now, old_log_prob)
-            # per segment age, the mean of the advantages normalised over the whole buffer (0 on average over
-            # the buffer; a segment's offset is the shared critic's error for its policy)
+            behaviour = self.policy.distribution_from_params(data.behaviour_params)
+            replay_stats = objectives.replay_diagnostics(
+                behaviour, old_distribution_now, old_log_prob, data.old_log_prob, data.segment_ages
+            )
             if len(data.advantages) > 1:
-                scaled = (data.advantages - data.advantages.mean()) / (data.advantages.std() + 1e-8)
-                for age in range(int(data.segment_ages.max().item()) + 1):
-                    in_segment = data.segment_ages == age
-                    replay_stats[f"replay/advantage_mean_age{age}"] = scaled[in_segment].mean().item()
+                replay_stats.update(objectives.advantage_offsets(normalized, data.segment_ages))
         old_distribution = self.policy.distribution_from_params(self.policy.distribution_params(old_distribution_now))
-        n_segments = int(data.segment_ages.max().item()) + 1
-        clip_range = self.clip_range_schedule(self._current_progress_remaining)
-        clip_eps = clip_range * 2.0 / (n_segments + 1)
+        clip_range = self.clip_range_schedule(progress)
+        clip_eps = objectives.geppo_clip_eps(clip_range, int(data.segment_ages.max().item()) + 1)
         # c = pi_old / mu, the centre of GePPO's clipping interval
         clip_centre = th.exp(old_log_prob - data.old_log_prob)
 
@@ -711,8 +704,8 @@ class TRPOReplay(OnPolicyAlgorithm):
             log_prob = distribution.log_prob(actions)
             per_sample = self._policy_objective(log_prob, data.old_log_prob, advantages, clip_centre, clip_eps)
             policy_loss = -per_sample.mean()
-            kl = self._kl(old_distribution, self.policy.distribution_params(distribution))
-            excess = F.relu(kl - self.kl_radius_schedule(self._current_progress_remaining))
+            kl = objectives.mean_kl(old_distribution, self._as_distribution(distribution))
+            excess = objectives.barrier_excess(kl, self.kl_radius_schedule(progress))
             loss = policy_loss + self.barrier_coef * excess
             # (with ent_coef 0, for the log only, as PPO's train/entropy_loss)
             with th.set_grad_enabled(self.ent_coef != 0):
@@ -737,12 +730,13 @@ class TRPOReplay(OnPolicyAlgorithm):
 
         with th.no_grad():
             distribution = self.policy.get_distribution(observations)
-            final_kl = self._kl(old_distribution, self.policy.distribution_params(distribution)).item()
+            final_kl = objectives.mean_kl(old_distribution, self._as_distribution(distribution)).item()
             std = self.policy.std_stats(distribution)
             if self.importance_weighting == "clip":
-                ratio = th.exp(distribution.log_prob(actions) - data.old_log_prob)
-                outside = (ratio - clip_centre).abs() > clip_eps
-                replay_stats["replay/clip_fraction"] = outside.float().mean().item()
+                log_prob = distribution.log_prob(actions)
+                replay_stats["replay/clip_fraction"] = objectives.clip_fraction(
+                    log_prob, data.old_log_prob, clip_centre, clip_eps
+                )
                 replay_stats["train/clip_range"] = clip_range
         stats = {
             "policy_loss": float(np.mean(policy_losses)),
@@ -765,37 +759,13 @@ class TRPOReplay(OnPolicyAlgorithm):
         clip_centre: th.Tensor,
         clip_eps: float,
     ) -> th.Tensor:
-        """The per-sample policy objective (to maximise) of ``importance_weighting``."""
-        if self.importance_weighting == "none":
-            # No importance ratio: the score-function gradient at the newest parameters (Theorem 1, eq. 22).
-            return advantages * log_prob
-        ratio = th.exp(log_prob - behaviour_log_prob)
-        # GePPO: the ratio clipped around pi_old / mu
-        clipped = th.clamp(ratio, clip_centre - clip_eps, clip_centre + clip_eps)
-        return th.min(ratio * advantages, clipped * advantages)
+        """The per-sample policy objective (to maximise) of ``importance_weighting`` (:mod:`objectives`)."""
+        weighting = self.importance_weighting
+        return objectives.policy_objective(weighting, log_prob, behaviour_log_prob, advantages, clip_centre, clip_eps)
 
-    def _replay_diagnostics(
-        self, data: MultiPolicyRolloutBufferSamples, current: Any, log_prob: th.Tensor
-    ) -> dict[str, float]:
-        """
-        Before the update, per segment age k (0 = newest): KL(mu_k || pi), the effective sample size
-        ``(sum w)^2 / (n sum w^2)`` of the ratios ``w = pi / mu_k`` and their mean.
-        """
-        behaviour = self.policy.distribution_from_params(data.behaviour_params)
-        kl = kl_divergence_per_state(behaviour, current)
-        ratios = th.exp(log_prob - data.old_log_prob)
-        stats: dict[str, float] = {}
-        for age in range(int(data.segment_ages.max().item()) + 1):
-            mask = data.segment_ages == age
-            ratio = ratios[mask]
-            stats[f"replay/kl_age{age}"] = kl[mask].mean().item()
-            stats[f"replay/ess_age{age}"] = (ratio.sum() ** 2 / (len(ratio) * (ratio**2).sum())).item()
-            stats[f"replay/ratio_mean_age{age}"] = ratio.mean().item()
-        return stats
-
-    def _kl(self, old_distribution: Any, new_params: th.Tensor) -> th.Tensor:
-        """Mean KL(pi_old || pi) over every stored state: what the barrier bounds."""
-        return kl_divergence_per_state(old_distribution, self.policy.distribution_from_params(new_params)).mean()
+    def _as_distribution(self, distribution: Any) -> Any:
+        """The distribution rebuilt from its parameters, as the barrier's KL has always measured it."""
+        return self.policy.distribution_from_params(self.policy.distribution_params(distribution))
 
     def learn(
         self: SelfTRPOReplay,

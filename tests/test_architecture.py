@@ -91,7 +91,8 @@ def test_no_import_cycle():
 
 def test_the_algorithm_modules_import_only_the_algorithm_and_atomic_writes():
     # (retired: what loading a file saved with a retired option needs; it imports nothing)
-    algorithm = {f"{PACKAGE}.{name}" for name in ("distributions", "policies", "buffers", "kfac", "trpo_replay", "retired")}
+    names = ("distributions", "policies", "buffers", "kfac", "trpo_replay", "retired", "returns", "objectives")
+    algorithm = {f"{PACKAGE}.{name}" for name in names}
     for name in algorithm:
         assert GRAPH[name] <= algorithm | {f"{PACKAGE}.atomic"}, (name, GRAPH[name])
     assert GRAPH[f"{PACKAGE}.atomic"] == set()

@@ -13,7 +13,7 @@ from stable_baselines3.common.envs import IdentityEnv
 from stable_baselines3.common.running_mean_std import RunningMeanStd
 from stable_baselines3.common.vec_env import DummyVecEnv
 
-from sb3_trpo_replay import CORRECTIONS, PAPER_KWARGS, TRPOReplay
+from sb3_trpo_replay import CORRECTIONS, PAPER_KWARGS, TRPOReplay, objectives
 from sb3_trpo_replay.distributions import BoundedStdGaussianDistribution
 from sb3_trpo_replay.kfac import KFAC_DEFAULTS
 from sb3_trpo_replay.trpo_replay import _MAX_FOLD_BATCH, _fold_batch
@@ -55,7 +55,6 @@ def test_reward_scaling_folds_returns_as_running_mean_std_does(n_envs):
 
 @pytest.mark.parametrize("weighting", ["none", "clip"])
 def test_policy_objective_gradient_equals_reference(weighting):
-    model = TRPOReplay("MlpPolicy", "Pendulum-v1", importance_weighting=weighting, **SMALL)
     gen = th.Generator().manual_seed(0)
     n = 200
     log_prob = th.randn(n, generator=gen, dtype=th.float64).requires_grad_(True)
@@ -63,7 +62,7 @@ def test_policy_objective_gradient_equals_reference(weighting):
     advantages = th.randn(n, generator=gen, dtype=th.float64)
     centre = th.exp(0.3 * th.randn(n, generator=gen, dtype=th.float64))
     eps = 0.15
-    objective = model._policy_objective(log_prob, behaviour, advantages, centre, eps)
+    objective = objectives.policy_objective(weighting, log_prob, behaviour, advantages, centre, eps)
     objective.sum().backward()
 
     expected = np.zeros(n)
@@ -87,7 +86,8 @@ def test_replay_diagnostics_equal_reference():
     with th.no_grad():
         current = model.policy.get_distribution(data.observations)
         log_prob = current.log_prob(data.actions)
-        stats = model._replay_diagnostics(data, current, log_prob)
+        behaviour = model.policy.distribution_from_params(data.behaviour_params)
+        stats = objectives.replay_diagnostics(behaviour, current, log_prob, data.old_log_prob, data.segment_ages)
     params = model.policy.distribution_params(current).numpy()
     behaviour = data.behaviour_params.numpy()
     ages = data.segment_ages.numpy()
@@ -302,7 +302,7 @@ def test_advantage_normalisation_over_the_whole_buffer(monkeypatch):
     assert set(ages) == {0, 1, 2}
     # Reference: PPO's normalisation over every stored sample (unbiased std)
     whole = (advantages - advantages.mean()) / (advantages.std(ddof=1) + 1e-8)
-    normalised = model._normalized_advantages(data.advantages)
+    normalised = objectives.normalized_advantages(data.advantages)
     np.testing.assert_allclose(normalised.numpy(), whole, atol=1e-5)
     # the policy term gets them
     seen = []
@@ -318,8 +318,31 @@ def test_advantage_normalisation_over_the_whole_buffer(monkeypatch):
     # the diagnostic: each segment's mean of the normalised advantages (a segment's offset is the critic's error)
     for age in (0, 1, 2):
         assert stats[f"replay/advantage_mean_age{age}"] == pytest.approx(whole[ages == age].mean(), abs=1e-5)
+    # normalize_advantage=False: the policy term gets the advantages as they are (the offsets are still logged)
     model.normalize_advantage = False
-    assert th.equal(model._normalized_advantages(data.advantages), data.advantages)
+    seen.clear()
+    stats = model._update_policy(data)
+    assert th.equal(seen[0], data.advantages) and "replay/advantage_mean_age2" in stats
     # the per-segment normalisation was retired (levers-1 has it)
     with pytest.raises(ValueError, match="normalize_advantage must be True or False"):
         TRPOReplay("MlpPolicy", "Pendulum-v1", normalize_advantage="segment")
+
+
+def test_the_small_objective_functions_against_references():
+    gen = th.Generator().manual_seed(3)
+    n = 300
+    log_prob, behaviour = th.randn(n, generator=gen), th.randn(n, generator=gen)
+    centre = th.exp(0.2 * th.randn(n, generator=gen))
+    eps = objectives.geppo_clip_eps(0.2, 3)
+    assert eps == pytest.approx(0.1)  # PPO's 0.2, scaled by 2 / (K + 1) for K = 3 segments
+    ratios = np.exp((log_prob - behaviour).numpy().astype(np.float64))
+    outside = [abs(r - c) > eps for r, c in zip(ratios, centre.numpy(), strict=True)]
+    assert objectives.clip_fraction(log_prob, behaviour, centre, eps) == pytest.approx(np.mean(outside), abs=1e-6)
+    kl = th.tensor([0.05, 0.2])
+    assert objectives.barrier_excess(kl, 0.1).tolist() == pytest.approx([0.0, 0.1])
+    ages = th.tensor([2, 2, 1, 1, 0, 0, 0])
+    values = th.tensor([1.0, 3.0, -1.0, -2.0, 0.5, 0.5, 2.0])
+    assert objectives.advantage_offsets(values, ages) == pytest.approx(
+        {"replay/advantage_mean_age0": 1.0, "replay/advantage_mean_age1": -1.5, "replay/advantage_mean_age2": 2.0}
+    )
+    assert th.equal(objectives.normalized_advantages(values[:1]), values[:1])  # one sample: as it is

@@ -18,7 +18,7 @@ from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.logger import configure
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-from sb3_trpo_replay import MultiPolicyRolloutBuffer, TRPOReplay
+from sb3_trpo_replay import MultiPolicyRolloutBuffer, TRPOReplay, objectives
 from sb3_trpo_replay.kfac import KFACOptimizer
 from sb3_trpo_replay.policies import TRPOReplayPolicy
 
@@ -151,7 +151,7 @@ def _barrier_setup(kl_radius: float):
 def test_barrier_gradient_only_outside_the_trust_region(kl_radius, active):
     model, data, old = _barrier_setup(kl_radius)
     params = model.policy.distribution_params(model.policy.get_distribution(data.observations))
-    kl = model._kl(old, params)
+    kl = objectives.mean_kl(old, model.policy.distribution_from_params(params))
     assert kl.item() > 0
     barrier = model.barrier_coef * th.nn.functional.relu(kl - model.kl_radius)
     model.policy.zero_grad()

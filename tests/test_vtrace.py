@@ -120,7 +120,7 @@ def test_reward_scale_scales_the_stored_rewards_only():
 def test_recursions_are_the_step_by_step_float32_loops_bit_for_bit():
     """The time-major recursions do the same float32 operations, in the same order, as a loop over the steps
     of (segments, steps, envs) arrays (the loop the published runs were trained with), so they equal it exactly."""
-    from sb3_trpo_replay.buffers import _backward_recursion, _vtrace_recursion
+    from sb3_trpo_replay.returns import backward_recursion, vtrace_recursion
 
     rng = np.random.default_rng(6)
     shape = (3, 57, 2)
@@ -133,7 +133,7 @@ def test_recursions_are_the_step_by_step_float32_loops_bit_for_bit():
     for step in reversed(range(shape[1])):
         last = deltas[:, step] + gamma * lam * not_done[:, step] * last
         expected[:, step] = last
-    np.testing.assert_array_equal(_backward_recursion(deltas, gamma * lam * not_done), expected)
+    np.testing.assert_array_equal(backward_recursion(deltas, gamma * lam * not_done), expected)
 
     expected_corrections, expected_advantages = np.zeros_like(deltas), np.zeros_like(deltas)
     correction = np.zeros((shape[0], shape[2]), dtype=np.float32)
@@ -142,7 +142,7 @@ def test_recursions_are_the_step_by_step_float32_loops_bit_for_bit():
         expected_advantages[:, step] = deltas[:, step] + lam * future
         correction = rhos[:, step] * deltas[:, step] + traces[:, step] * future
         expected_corrections[:, step] = correction
-    corrections, futures = _vtrace_recursion(rhos * deltas, traces, gamma * not_done)
+    corrections, futures = vtrace_recursion(rhos * deltas, traces, gamma * not_done)
     assert corrections.dtype == futures.dtype == np.float32
     np.testing.assert_array_equal(corrections, expected_corrections)
     np.testing.assert_array_equal(deltas + lam * futures, expected_advantages)
@@ -167,3 +167,38 @@ def test_precomputed_log_probs_give_the_same_targets_and_are_checked():
     np.testing.assert_array_equal(buffer.advantages, advantages)
     with pytest.raises(ValueError, match="log_prob has shape"):
         buffer.compute_returns_and_advantage(value_fn, log_prob=log_probs[:1])
+
+
+def test_the_pure_gae_and_vtrace_functions_equal_the_definitions():
+    """returns.gae and returns.vtrace on plain arrays against IMPALA's sums and GAE's, one (segment, env) at a time."""
+    from sb3_trpo_replay.returns import gae, vtrace
+
+    rng = np.random.default_rng(11)
+    shape = (2, 40, 3)
+    deltas = rng.normal(size=shape).astype(np.float32)
+    log_ratios = rng.normal(scale=0.6, size=shape).astype(np.float32)
+    not_done = (rng.random(shape) > 0.15).astype(np.float32)
+    gamma, lam, rho_bar, c_bar = 0.99, 0.95, 1.2, 0.8
+    ratio = np.exp(log_ratios.astype(np.float64))
+    rho, c = np.minimum(rho_bar, ratio), lam * np.minimum(c_bar, ratio)
+    expected_gae, expected_corrections = np.zeros(shape), np.zeros(shape)
+    for k in range(shape[0]):
+        for e in range(shape[2]):
+            for s in range(shape[1]):
+                total, weight, correction, product = 0.0, 1.0, 0.0, 1.0
+                for t in range(s, shape[1]):
+                    total += weight * deltas[k, t, e]
+                    correction += gamma ** (t - s) * product * rho[k, t, e] * deltas[k, t, e]
+                    if not not_done[k, t, e]:
+                        break
+                    weight *= gamma * lam
+                    product *= c[k, t, e]
+                expected_gae[k, s, e], expected_corrections[k, s, e] = total, correction
+    expected_vtrace = deltas.astype(np.float64).copy()
+    expected_vtrace[:, :-1] += gamma * lam * not_done[:, :-1] * expected_corrections[:, 1:]
+    corrections, advantages = gae(deltas, not_done, gamma, lam)
+    np.testing.assert_allclose(advantages, expected_gae, rtol=1e-4, atol=1e-4)
+    assert corrections is advantages  # TD(lambda) targets: values + advantages
+    corrections, advantages = vtrace(deltas, log_ratios, not_done, gamma, lam, rho_bar, c_bar)
+    np.testing.assert_allclose(corrections, expected_corrections, rtol=1e-4, atol=1e-4)
+    np.testing.assert_allclose(advantages, expected_vtrace, rtol=1e-4, atol=1e-4)
