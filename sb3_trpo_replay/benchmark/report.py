@@ -771,4 +771,12 @@ def write_reports(
     for results in found.values():
         if results.summaries:
             written += write_suite_report(results, out_dir, reps=bootstrap_reps, suites_file=suites_file)
+    if "paper8" in found:
+        # the pre-registered evaluation's own statistics and rules (docs/benchmarks/paper8_plan.md)
+        from sb3_trpo_replay.benchmark.evaluation import write_evaluation_report
+
+        evaluated: dict[str, list[dict[str, Any]]] = {
+            name: found[name].summaries for name in ("paper8", "components", "barrier") if name in found
+        }
+        written += write_evaluation_report(evaluated, Path(out_dir), suites_file)
     return written

@@ -1,0 +1,485 @@
+"""
+The statistics and claim rules of the pre-registered evaluation (docs/benchmarks/paper8_plan.md, issue 28), as
+the plan defines them, on the finished runs of the suites ``paper8``, ``components`` and ``barrier``.
+``benchmark report`` writes them to ``paper8_evaluation.md`` / ``.json`` beside the suites' standard reports.
+Until every run of a rule is in, its verdict reads "pending" and the numbers are partial.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sb3_trpo_replay.benchmark import stats
+from sb3_trpo_replay.benchmark.runner import EVALUATIONS_FILE
+
+__all__ = [
+    "BASELINES",
+    "difference_interval",
+    "evaluate",
+    "late_return",
+    "mean_interval",
+    "performance_profile",
+    "steps_to_reach",
+    "write_evaluation_report",
+]
+
+#: The plan's settings
+PLAN = "docs/benchmarks/paper8_plan.md"
+REPS = 10_000
+CONFIDENCE = 0.95
+LATE_FRACTION = 0.6
+DEFAULTS, ONE_SEGMENT = "trpo_replay", "trpo_replay-seg1"
+BASELINES = ("ppo", "trpo")
+CORE_TASKS = ("Hopper-v5", "Walker2d-v5", "HalfCheetah-v5")
+TASKS = (*CORE_TASKS, "Ant-v5", "Humanoid-v5", "HumanoidStandup-v5", "Reacher-v5", "Pusher-v5")
+AGGREGATE_SEEDS = (10, 11, 12)
+#: components' ablations: (label, the component it removes)
+ABLATIONS = (
+    ("trpo_replay-adamopt", "K-FAC (against Adam)"),
+    ("trpo_replay-seg5", "3 segments (against 5)"),
+    ("trpo_replay-seg1", "3 segments (against 1)"),
+    ("trpo_replay-sdstd", "the state-independent std (against the state-dependent one)"),
+)
+PROFILE_TAUS = np.linspace(0.0, 2.0, 41)
+
+
+# --- per-run metrics ---
+
+
+def late_return(run: dict[str, Any]) -> float | None:
+    """The mean of the evaluations after ``LATE_FRACTION`` of the budget (650k to 1M: 8 rows of 5 episodes)."""
+    path = Path(run["_dir"]) / EVALUATIONS_FILE
+    if not path.is_file():
+        return None
+    with np.load(path) as data:
+        late = data["timesteps"] > LATE_FRACTION * float(run["n_timesteps"])
+        return float(data["results"][late].mean()) if late.any() else None
+
+
+def _curve(run: dict[str, Any]) -> tuple[np.ndarray, np.ndarray] | None:
+    path = Path(run["_dir"]) / EVALUATIONS_FILE
+    if not path.is_file():
+        return None
+    with np.load(path) as data:
+        return np.asarray(data["timesteps"]), np.asarray(data["results"]).mean(axis=1)
+
+
+# --- statistics ---
+
+
+def mean_interval(values: Sequence[float], rng: np.random.Generator, reps: int = REPS) -> tuple[float, float]:
+    """The 95% percentile bootstrap interval of the mean over seeds."""
+    array = np.asarray(values, dtype=np.float64)
+    means = array[rng.integers(0, len(array), size=(reps, len(array)))].mean(axis=1)
+    low, high = np.quantile(means, [(1 - CONFIDENCE) / 2, (1 + CONFIDENCE) / 2])
+    return float(low), float(high)
+
+
+def difference_interval(
+    x: Sequence[float], y: Sequence[float], rng: np.random.Generator, reps: int = REPS
+) -> tuple[float, float]:
+    """The 95% bootstrap interval of ``mean(x) - mean(y)``, each algorithm's seeds resampled independently."""
+    a, b = np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)
+    diffs = a[rng.integers(0, len(a), (reps, len(a)))].mean(axis=1) - b[rng.integers(0, len(b), (reps, len(b)))].mean(axis=1)
+    low, high = np.quantile(diffs, [(1 - CONFIDENCE) / 2, (1 + CONFIDENCE) / 2])
+    return float(low), float(high)
+
+
+def _outcome(interval: tuple[float, float]) -> str:
+    return "win" if interval[0] > 0 else "loss" if interval[1] < 0 else "tie"
+
+
+def performance_profile(scores: Sequence[np.ndarray], taus: np.ndarray = PROFILE_TAUS) -> np.ndarray:
+    """The fraction of all runs whose normalised score is above each tau."""
+    pooled = np.concatenate([np.asarray(s, dtype=np.float64).ravel() for s in scores])
+    return np.array([(pooled > tau).mean() for tau in taus])
+
+
+def steps_to_reach(curves: list[tuple[np.ndarray, np.ndarray]], target: float) -> int | None:
+    """The first evaluation step at which the mean (over seeds) evaluation curve reaches ``target``."""
+    if not curves:
+        return None
+    steps = curves[0][0]
+    common = [curve for s, curve in curves if len(s) == len(steps) and np.array_equal(s, steps)]
+    mean = np.mean(common, axis=0)
+    reached = np.flatnonzero(mean >= target)
+    return int(steps[reached[0]]) if reached.size else None
+
+
+# --- the evaluation ---
+
+
+def _runs(summaries: list[dict[str, Any]], label: str, env_id: str, seeds: Sequence[int] | None = None) -> list[dict]:
+    return sorted(
+        (s for s in summaries if s["label"] == label and s["env_id"] == env_id and (seeds is None or s["seed"] in seeds)),
+        key=lambda s: s["seed"],
+    )
+
+
+def _finals(runs: list[dict[str, Any]]) -> list[float]:
+    return [float(run["final_eval"]["mean"]) for run in runs]
+
+
+def _planned(suite_runs: dict[str, Any], suite: str, label: str, env_id: str) -> int:
+    return int(suite_runs.get(suite, {}).get((label, env_id), 0))
+
+
+def evaluate(
+    summaries: dict[str, list[dict[str, Any]]],
+    random_scores: dict[str, float],
+    planned: dict[str, dict[tuple[str, str], int]],
+    reps: int = REPS,
+) -> dict[str, Any]:
+    """
+    The plan's numbers and verdicts from the finished runs of each suite (``summaries[suite]``), the random scores
+    of the tasks and how many runs the suite file plans per (label, task) (``planned[suite]``).
+    """
+    rng = np.random.default_rng(0)
+    paper8 = summaries.get("paper8", [])
+    labels = (DEFAULTS, ONE_SEGMENT, *BASELINES)
+    per_task: dict[str, Any] = {}
+    complete = True
+    for env_id in TASKS:
+        row: dict[str, Any] = {"algorithms": {}}
+        for label in labels:
+            runs = _runs(paper8, label, env_id)
+            finals, lates = _finals(runs), [v for v in (late_return(r) for r in runs) if v is not None]
+            cell: dict[str, Any] = {
+                "n": len(runs),
+                "planned": _planned(planned, "paper8", label, env_id),
+                "seeds": [r["seed"] for r in runs],
+            }
+            complete &= cell["n"] == cell["planned"] and cell["n"] > 0
+            for name, values in (("final", finals), ("late", lates)):
+                if values:
+                    mean, se, _ = stats.mean_and_standard_error(values)
+                    cell[name] = {
+                        "mean": mean,
+                        "se": se,
+                        "interval": mean_interval(values, rng, reps) if len(values) > 1 else None,
+                        "values": values,
+                    }
+            if runs and label in BASELINES:
+                config = runs[0].get("config", {})
+                cell["zoo_entry"], cell["entry_note"] = config.get("hyperparams_entry"), config.get("hyperparams_entry_note")
+            row["algorithms"][label] = cell
+        means = {label: row["algorithms"][label].get("final", {}).get("mean") for label in labels}
+        present = [label for label in BASELINES if means[label] is not None]
+        if present and means[DEFAULTS] is not None:
+            best = max(present, key=lambda label: means[label])
+            row["best_baseline"] = best
+            row["ratio"] = means[DEFAULTS] / means[best] if means[best] > 0 and means[DEFAULTS] > 0 else None
+            row["outcomes"] = {}
+            for other in (*present, ONE_SEGMENT):
+                if means[other] is None:
+                    continue
+                interval = difference_interval(
+                    row["algorithms"][DEFAULTS]["final"]["values"], row["algorithms"][other]["final"]["values"], rng, reps
+                )
+                row["outcomes"][other] = {"interval": interval, "outcome": _outcome(interval)}
+        per_task[env_id] = row
+    result: dict[str, Any] = {"plan": PLAN, "complete": complete, "per_task": per_task}
+    result["aggregate"] = _aggregate(paper8, random_scores, per_task, reps)
+    result["sample_efficiency"] = _sample_efficiency(paper8)
+    result["components"] = _components(summaries, paper8, planned)
+    result["barrier"] = _barrier(summaries.get("barrier", []), planned)
+    result["claims"] = _claims(result)
+    return result
+
+
+def _aggregate(paper8: list[dict], random_scores: dict[str, float], per_task: dict[str, Any], reps: int) -> dict[str, Any]:
+    """Normalised final scores (random 0, best baseline's final mean 1), seeds 10-12 of every task with all four."""
+    tasks = [
+        env_id
+        for env_id in TASKS
+        if per_task[env_id].get("best_baseline")
+        and env_id in random_scores
+        and all(len(_runs(paper8, label, env_id, AGGREGATE_SEEDS)) for label in (DEFAULTS, ONE_SEGMENT, *BASELINES))
+    ]
+    if not tasks:
+        return {"tasks": []}
+    scores: dict[str, list[np.ndarray]] = {label: [] for label in (DEFAULTS, ONE_SEGMENT, *BASELINES)}
+    for env_id in tasks:
+        best = per_task[env_id]["algorithms"][per_task[env_id]["best_baseline"]]["final"]["mean"]
+        zero = random_scores[env_id]
+        for label in scores:
+            finals = np.asarray(_finals(_runs(paper8, label, env_id, AGGREGATE_SEEDS)))
+            scores[label].append((finals - zero) / (best - zero))
+    out: dict[str, Any] = {"tasks": tasks, "iqm": {}, "probability_of_improvement": {}, "profiles": {}}
+    for label, task_scores in scores.items():
+        out["iqm"][label] = stats.bootstrap_iqm(task_scores, reps=reps, confidence=CONFIDENCE, seed=0)
+        out["profiles"][label] = performance_profile(task_scores).tolist()
+    for other in (*BASELINES, ONE_SEGMENT):
+        out["probability_of_improvement"][other] = stats.bootstrap_probability_of_improvement(
+            scores[DEFAULTS], scores[other], reps=reps, confidence=CONFIDENCE, seed=0
+        )
+    out["taus"] = PROFILE_TAUS.tolist()
+    return out
+
+
+def _sample_efficiency(paper8: list[dict]) -> dict[str, dict[str, Any]]:
+    """Per task and algorithm: the step at which its mean evaluation curve reaches the best final mean of the others."""
+    out: dict[str, dict[str, Any]] = {}
+    labels = (DEFAULTS, *BASELINES)
+    for env_id in TASKS:
+        finals = {label: _finals(_runs(paper8, label, env_id)) for label in labels}
+        if not all(finals.values()):
+            continue
+        out[env_id] = {}
+        for label in labels:
+            target = max(float(np.mean(finals[other])) for other in labels if other != label)
+            curves = [c for c in (_curve(run) for run in _runs(paper8, label, env_id)) if c is not None]
+            out[env_id][label] = {"target": target, "steps": steps_to_reach(curves, target)}
+    return out
+
+
+def _two_part(defaults: dict[str, list[float]], other: dict[str, list[float]], scale: dict[str, float]) -> dict[str, Any]:
+    """The rule of claims 5 and 6: higher on at least 2 of 3 tasks, and in the mean of the scaled scores."""
+    tasks = [t for t in CORE_TASKS if defaults.get(t) and other.get(t)]
+    higher = sum(np.mean(defaults[t]) > np.mean(other[t]) for t in tasks)
+    lower = sum(np.mean(defaults[t]) < np.mean(other[t]) for t in tasks)
+    mean_defaults = float(np.mean([v / scale[t] for t in tasks for v in defaults[t]])) if tasks else None
+    mean_other = float(np.mean([v / scale[t] for t in tasks for v in other[t]])) if tasks else None
+    if mean_defaults is not None and mean_other is not None and higher >= 2 and mean_defaults > mean_other:
+        verdict = "first ahead"
+    elif mean_defaults is not None and mean_other is not None and lower >= 2 and mean_other > mean_defaults:
+        verdict = "second ahead"
+    else:
+        verdict = "undecided"
+    return {
+        "tasks": tasks,
+        "higher_on": int(higher),
+        "lower_on": int(lower),
+        "mean": [mean_defaults, mean_other],
+        "verdict": verdict,
+    }
+
+
+def _components(summaries: dict[str, list[dict]], paper8: list[dict], planned: dict[str, Any]) -> dict[str, Any]:
+    components = summaries.get("components", [])
+    defaults = {
+        t: _finals(_runs(components, DEFAULTS, t, AGGREGATE_SEEDS)) or _finals(_runs(paper8, DEFAULTS, t, AGGREGATE_SEEDS))
+        for t in CORE_TASKS
+    }
+    # normalised as the aggregate: by the best baseline's final mean on the task (random = 0)
+    out: dict[str, Any] = {}
+    for label, component in ABLATIONS:
+        source = paper8 if label == ONE_SEGMENT else components
+        suite = "paper8" if label == ONE_SEGMENT else "components"
+        ablation = {t: _finals(_runs(source, label, t, AGGREGATE_SEEDS)) for t in CORE_TASKS}
+        n = sum(len(v) for v in ablation.values())
+        expected = sum(min(_planned(planned, suite, label, t), len(AGGREGATE_SEEDS)) for t in CORE_TASKS)
+        scale = {t: 1.0 for t in CORE_TASKS}
+        best = {
+            t: max((np.mean(_finals(_runs(paper8, b, t))) for b in BASELINES if _runs(paper8, b, t)), default=None)
+            for t in CORE_TASKS
+        }
+        if all(value is not None and value > 0 for value in best.values()):
+            scale = {t: float(best[t]) for t in CORE_TASKS}  # type: ignore[arg-type]
+        rule = _two_part(defaults, ablation, scale)
+        verdict = {"first ahead": "earns its place", "second ahead": "does not", "undecided": "undecided"}[rule["verdict"]]
+        out[label] = {
+            "component": component,
+            "n": n,
+            "planned": expected,
+            **rule,
+            "claim": verdict if n == expected and n else "pending",
+        }
+    return out
+
+
+def _barrier(barrier: list[dict], planned: dict[str, Any]) -> dict[str, Any]:
+    def finals(label: str) -> dict[str, list[float]]:
+        return {t: _finals(_runs(barrier, label, t)) for t in CORE_TASKS}
+
+    defaults = finals(DEFAULTS)
+    scale = {t: float(np.mean(v)) if v and np.mean(v) > 0 else 1.0 for t, v in defaults.items()}
+    n_planned = sum(planned.get("barrier", {}).values())
+    out: dict[str, Any] = {"n": len(barrier), "planned": n_planned}
+    rule = _two_part(finals("trpo_replay-lr5_klc1"), finals("trpo_replay-lr5_klc1_nobarrier"), scale)
+    rule["claim"] = {"first ahead": "pays where it binds", "second ahead": "costs where it binds", "undecided": "undecided"}[
+        rule["verdict"]
+    ]
+    out["lr5_klc1"] = rule
+    for label in ("trpo_replay-kr01", "trpo_replay-kr003"):
+        out[label] = _two_part(defaults, finals(label), scale)
+    complete = len(barrier) == n_planned and n_planned > 0
+    for key in ("lr5_klc1", "trpo_replay-kr01", "trpo_replay-kr003"):
+        if not complete:
+            out[key]["claim"] = "pending"
+    return out
+
+
+def _claims(result: dict[str, Any]) -> list[dict[str, str]]:
+    per_task, aggregate = result["per_task"], result["aggregate"]
+    complete = result["complete"]
+    claims = []
+    for baseline in BASELINES:
+        wins = sum(row.get("outcomes", {}).get(baseline, {}).get("outcome") == "win" for row in per_task.values())
+        losses = sum(row.get("outcomes", {}).get(baseline, {}).get("outcome") == "loss" for row in per_task.values())
+        _, low, high = aggregate.get("probability_of_improvement", {}).get(baseline, (None, float("nan"), float("nan")))
+        verdict = "confirmed" if low > 0.5 and losses < wins else "refuted" if high < 0.5 or losses > wins else "undecided"
+        cell = f"P(TRPOReplay > {baseline}) interval [{low:.2f}, {high:.2f}]; wins {wins}, losses {losses}"
+        claims.append(
+            {
+                "claim": f"1. beats {baseline.upper()} with one hyper-parameter set",
+                "cell": cell,
+                "verdict": verdict if complete else "pending",
+            }
+        )
+    higher = sum(
+        row["algorithms"][DEFAULTS].get("final", {}).get("mean", -np.inf)
+        > row["algorithms"][ONE_SEGMENT].get("final", {}).get("mean", np.inf)
+        for row in per_task.values()
+    )
+    _, low, high = aggregate.get("probability_of_improvement", {}).get(ONE_SEGMENT, (None, float("nan"), float("nan")))
+    verdict = "confirmed" if higher >= 5 and low > 0.5 else "refuted" if higher <= 3 or high < 0.5 else "undecided"
+    claims.append(
+        {
+            "claim": "2. replay of 3 policies beats 1 on most tasks",
+            "cell": f"3 segments ahead on {higher} of 8 tasks; P(3 > 1) interval [{low:.2f}, {high:.2f}]",
+            "verdict": verdict if complete else "pending",
+        }
+    )
+    row = per_task["HumanoidStandup-v5"]
+    outcome = row.get("outcomes", {}).get(ONE_SEGMENT)
+    three, one = (row["algorithms"][label].get("final", {}).get("mean") for label in (DEFAULTS, ONE_SEGMENT))
+    if outcome and three is not None and one:
+        ratio = three / one
+        verdict = "confirmed" if outcome["interval"][0] > 0 and ratio >= 1.2 else "refuted" if ratio < 1.0 else "undecided"
+        cell = f"difference interval [{outcome['interval'][0]:.0f}, {outcome['interval'][1]:.0f}], ratio {ratio:.2f}"
+    else:
+        verdict, cell = "pending", "no runs yet"
+    claims.append(
+        {"claim": "3. ... with a large gain on HumanoidStandup", "cell": cell, "verdict": verdict if complete else "pending"}
+    )
+    claims.append(
+        {"claim": "4. a trainable std beats a fixed one", "cell": "no fixed-std option at the tag", "verdict": "not tested"}
+    )
+    for label, entry in result["components"].items():
+        means = ", ".join(_fmt(value, 2) for value in entry["mean"])
+        cell = f"ahead on {entry['higher_on']} of {len(entry['tasks'])} tasks; mean normalised (defaults, ablation) {means}"
+        claims.append({"claim": f"5. {entry['component']} earns its place ({label})", "cell": cell, "verdict": entry["claim"]})
+    claims.append(
+        {
+            "claim": "6. the KL barrier at the defaults",
+            "cell": "the same parameters with barrier_coef 0 (paper8/nobarrier_check.txt)",
+            "verdict": "inert at the defaults",
+        }
+    )
+    barrier = result["barrier"]["lr5_klc1"]
+    claims.append(
+        {
+            "claim": "6. the barrier where it binds (recommendation only)",
+            "cell": f"ahead on {barrier['higher_on']} of {len(barrier['tasks'])} tasks; mean {barrier['mean']}",
+            "verdict": barrier["claim"],
+        }
+    )
+    return claims
+
+
+# --- the report ---
+
+
+def _fmt(value: float | None, digits: int = 0) -> str:
+    return "n/a" if value is None or not np.isfinite(value) else f"{value:.{digits}f}"
+
+
+def _markdown(result: dict[str, Any]) -> list[str]:
+    lines = [
+        "# The pre-registered evaluation (issue 28)",
+        "",
+        f"The statistics and rules of [{Path(PLAN).name}]({Path(PLAN).name}), computed by `benchmark report`.",
+        "Seeds 10-14 / 10-12 were never used before; nothing was chosen on them.",
+        "" if result["complete"] else "**Partial: not every run is in yet; every verdict reads pending until it is.**",
+        "",
+        "## Per task (final: 10 episodes after 1M steps; late: the evaluations after 600k steps)",
+        "",
+        "| task | algorithm | runs | final mean ± s.e. [95% interval] | late mean ± s.e. | vs TRPOReplay |",
+        "|---|---|---|---|---|---|",
+    ]
+    for env_id, row in result["per_task"].items():
+        for label, cell in row["algorithms"].items():
+            final, late = cell.get("final"), cell.get("late")
+            interval = final.get("interval") if final else None
+            text = f"{_fmt(final['mean'])} ± {_fmt(final['se'])}" if final else "n/a"
+            text += f" [{_fmt(interval[0])}, {_fmt(interval[1])}]" if interval else ""
+            late_text = f"{_fmt(late['mean'])} ± {_fmt(late['se'])}" if late else "n/a"
+            outcome = row.get("outcomes", {}).get(label, {}).get("outcome", "")
+            note = " (zoo fallback entry)" if "zoo_fallback_entry" in str(cell.get("entry_note", "")) else ""
+            lines.append(f"| {env_id} | {label}{note} | {cell['n']}/{cell['planned']} | {text} | {late_text} | {outcome} |")
+    lines += [
+        "",
+        "TRPOReplay / best baseline (final): "
+        + ", ".join(
+            f"{env_id} {_fmt(row.get('ratio'), 2)} ({row.get('best_baseline', 'n/a')})"
+            for env_id, row in result["per_task"].items()
+        ),
+        "",
+    ]
+    aggregate = result["aggregate"]
+    lines += ["## Across the tasks (seeds 10-12; random 0, best baseline's final mean 1)", ""]
+    if aggregate["tasks"]:
+        lines += [
+            f"Tasks: {', '.join(aggregate['tasks'])}.",
+            "",
+            "| algorithm | IQM [95% stratified bootstrap] |",
+            "|---|---|",
+        ]
+        for label, (point, low, high) in aggregate["iqm"].items():
+            lines.append(f"| {label} | {point:.2f} [{low:.2f}, {high:.2f}] |")
+        lines += ["", "| P(TRPOReplay > X) | point [95%] |", "|---|---|"]
+        for label, (point, low, high) in aggregate["probability_of_improvement"].items():
+            lines.append(f"| {label} | {point:.2f} [{low:.2f}, {high:.2f}] |")
+    else:
+        lines.append("No task has all four algorithms on seeds 10-12 yet.")
+    lines += [
+        "",
+        "## Sample efficiency (first evaluation step at which the mean curve reaches the best final mean of the others)",
+        "",
+    ]
+    lines += ["| task | " + " | ".join((DEFAULTS, *BASELINES)) + " |", "|---|---|---|---|"]
+    for env_id, row in result["sample_efficiency"].items():
+        cells = [
+            f"{_fmt(row[label]['steps'])} (target {_fmt(row[label]['target'])})"
+            if row[label]["steps"]
+            else f"not reached ({_fmt(row[label]['target'])})"
+            for label in (DEFAULTS, *BASELINES)
+        ]
+        lines.append(f"| {env_id} | " + " | ".join(cells) + " |")
+    lines += ["", "## Claims", "", "| claim | deciding cell | verdict |", "|---|---|---|"]
+    lines += [f"| {claim['claim']} | {claim['cell']} | {claim['verdict']} |" for claim in result["claims"]]
+    return [*lines, ""]
+
+
+def _planned_runs(suites_file: Any) -> dict[str, dict[tuple[str, str], int]]:
+    from sb3_trpo_replay.benchmark.suites import load_suite
+
+    planned: dict[str, dict[tuple[str, str], int]] = {}
+    for name in ("paper8", "components", "barrier"):
+        counts: dict[tuple[str, str], int] = {}
+        for run in load_suite(name, suites_file).runs:
+            counts[(run.label, run.env_id)] = counts.get((run.label, run.env_id), 0) + 1
+        planned[name] = counts
+    return planned
+
+
+def write_evaluation_report(
+    summaries: dict[str, list[dict[str, Any]]], out_dir: Path, suites_file: Any = None, reps: int = REPS
+) -> list[Path]:
+    """``paper8_evaluation.md`` and ``.json`` in ``out_dir`` (random scores: ``out_dir/paper8/random_scores.json``)."""
+    scores_path = out_dir / "paper8" / "random_scores.json"
+    random_scores = (
+        {k: v["mean"] for k, v in json.loads(scores_path.read_text())["scores"].items()} if scores_path.is_file() else {}
+    )
+    planned = {name: {key: n for key, n in counts.items()} for name, counts in _planned_runs(suites_file).items()}
+    result = evaluate(summaries, random_scores, planned, reps)
+    md, js = out_dir / "paper8_evaluation.md", out_dir / "paper8_evaluation.json"
+    md.write_text("\n".join(_markdown(result)))
+    js.write_text(json.dumps(result, indent=1, default=float) + "\n")
+    return [md, js]

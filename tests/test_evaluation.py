@@ -1,0 +1,91 @@
+"""The pre-registered evaluation's statistics (sb3_trpo_replay.benchmark.evaluation) on synthetic runs."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from sb3_trpo_replay.benchmark import evaluation as ev
+
+
+def _run(tmp_path: Path, label: str, env_id: str, seed: int, final: float, curve: list[float]) -> dict[str, Any]:
+    folder = tmp_path / label / env_id / f"seed_{seed}"
+    folder.mkdir(parents=True)
+    steps = np.arange(1, len(curve) + 1) * 50_000
+    np.savez(folder / "evaluations.npz", timesteps=steps, results=np.repeat(np.asarray(curve)[:, None], 5, axis=1))
+    algo = "trpo_replay" if label.startswith("trpo_replay") else label
+    config = {"hyperparams_entry": "Ant-v4", "hyperparams_entry_note": "its Ant-v4 entry (zoo_fallback_entry)"}
+    return {
+        "label": label,
+        "algo": algo,
+        "env_id": env_id,
+        "seed": seed,
+        "n_timesteps": 1_000_000,
+        "final_eval": {"mean": final},
+        "config": config,
+        "_dir": str(folder),
+    }
+
+
+def test_late_return_and_steps_to_reach(tmp_path):
+    curve = [float(i) for i in range(1, 21)]  # 50k ... 1M
+    run = _run(tmp_path, "ppo", "Hopper-v5", 10, 20.0, curve)
+    assert ev.late_return(run) == pytest.approx(np.mean(curve[12:]))  # 650k to 1M: the last 8 of 20
+    steps, values = np.arange(1, 21) * 50_000, np.asarray(curve)
+    assert ev.steps_to_reach([(steps, values), (steps, values + 2)], 6.0) == 250_000  # mean curve i + 1 >= 6
+    assert ev.steps_to_reach([(steps, values)], 100.0) is None
+
+
+def test_intervals_and_outcomes():
+    rng = np.random.default_rng(0)
+    low, high = ev.difference_interval([10.0, 11.0, 12.0], [1.0, 2.0, 3.0], rng, reps=2000)
+    assert 7.0 <= low <= high <= 11.0 and ev._outcome((low, high)) == "win"
+    assert ev._outcome(ev.difference_interval([1.0, 5.0], [2.0, 4.0], rng, reps=2000)) == "tie"
+    low, high = ev.mean_interval([1.0, 2.0, 3.0], rng, reps=2000)
+    assert 1.0 <= low < 2.0 < high <= 3.0
+    profile = ev.performance_profile([np.array([0.5, 1.5]), np.array([2.5])], np.array([0.0, 1.0, 2.0, 3.0]))
+    assert profile.tolist() == pytest.approx([1.0, 2 / 3, 1 / 3, 0.0])
+
+
+def _suite(tmp_path: Path, seeds_by_task: dict[str, list[int]], scale: dict[str, float]) -> list[dict[str, Any]]:
+    runs = []
+    for env_id, seeds in seeds_by_task.items():
+        for seed in seeds:
+            for label, level in scale.items():
+                final = level * (100 + seed)
+                runs.append(_run(tmp_path, label, env_id, seed, final, list(np.linspace(0, final, 20))))
+    return runs
+
+
+def test_the_claims_follow_the_plans_rules(tmp_path):
+    seeds = {env_id: [10, 11, 12, 13, 14] if env_id in ev.CORE_TASKS else [10, 11, 12] for env_id in ev.TASKS}
+    # the defaults at 2x PPO and 1.5x TRPO on every task, 3 segments at 1.25x 1 segment
+    paper8 = _suite(tmp_path / "paper8", seeds, {"trpo_replay": 2.0, "trpo_replay-seg1": 1.6, "ppo": 1.0, "trpo": 4 / 3})
+    planned = {"paper8": {(r["label"], r["env_id"]): len(seeds[r["env_id"]]) for r in paper8}, "components": {}, "barrier": {}}
+    result = ev.evaluate({"paper8": paper8}, dict.fromkeys(ev.TASKS, 0.0), planned, reps=500)
+    assert result["complete"]
+    row = result["per_task"]["Hopper-v5"]
+    assert row["best_baseline"] == "trpo" and row["ratio"] == pytest.approx(1.5)
+    assert {key: value["outcome"] for key, value in row["outcomes"].items()} == {
+        "ppo": "win",
+        "trpo": "win",
+        "trpo_replay-seg1": "win",
+    }
+    # normalised by the best baseline's final mean: TRPO is 1 on every task, the defaults 1.5
+    point, _, _ = result["aggregate"]["iqm"]["trpo_replay"]
+    assert point == pytest.approx(1.5 * np.mean([110 / 112, 1.0, 112 / 112]), rel=0.05)
+    verdicts = {claim["claim"]: claim["verdict"] for claim in result["claims"]}
+    assert verdicts["1. beats PPO with one hyper-parameter set"] == "confirmed"
+    assert verdicts["2. replay of 3 policies beats 1 on most tasks"] == "confirmed"
+    assert verdicts["3. ... with a large gain on HumanoidStandup"] == "confirmed"  # ratio 1.25, interval above 0
+    assert verdicts["4. a trainable std beats a fixed one"] == "not tested"
+    # the defaults reach PPO's and TRPO's best final mean (4/3 of PPO's) by 2/3 of their curve
+    assert result["sample_efficiency"]["Hopper-v5"]["trpo_replay"]["steps"] <= 700_000
+
+    # one run missing: everything pending
+    partial = ev.evaluate({"paper8": paper8[1:]}, dict.fromkeys(ev.TASKS, 0.0), planned, reps=200)
+    assert not partial["complete"]
+    assert {claim["verdict"] for claim in partial["claims"][:3]} == {"pending"}
