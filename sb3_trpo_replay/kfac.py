@@ -25,7 +25,7 @@ paper took.
 """
 
 import warnings
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from typing import Any, TypeGuard
 
@@ -34,6 +34,9 @@ from torch import nn
 from torch.nn import functional as F
 
 KFAC_DEFAULTS: dict[str, float] = dict(damping=1e-2, stat_decay=0.99, kl_clip=0.01, momentum=0.9, update_freq=2)
+#: How the KL clip estimates a direction ``d``'s KL: ACKTR's ``g^T d`` (``F^-1`` the Kronecker-factored Fisher),
+#: or the exact quadratic form ``d^T F d`` of the mean KL's Fisher (a Fisher-vector product, as TRPO computes it)
+KL_CLIP_ESTIMATES = ("kfac", "exact")
 
 
 def kfac_direction(
@@ -95,6 +98,10 @@ class KFACOptimizer(th.optim.Optimizer):
     :param precondition_conv: Precondition ``nn.Conv2d`` layers too (off by default: on a small image task their
         Kronecker factors, which assume uncorrelated output positions, underestimated the Fisher so much that
         the KL-clipped steps still blew the policy up; the convolutions then get the plain gradient)
+    :param kl_clip_estimate: ``"kfac"`` (ACKTR's: the clip bounds ``lr0^2 g^T d``, which trusts the
+        Kronecker-factored Fisher) or ``"exact"``: it bounds ``lr0^2 d^T F d``, ``F`` the Fisher of the mean KL over
+        the states that :attr:`kl_closure` evaluates (one forward and two backward passes per step; the caller
+        sets :attr:`kl_closure` to a function returning ``mean KL(pi_theta_detached || pi_theta)``)
     """
 
     def __init__(
@@ -108,8 +115,11 @@ class KFACOptimizer(th.optim.Optimizer):
         update_freq: int = int(KFAC_DEFAULTS["update_freq"]),
         eigen_eps: float = 1e-6,
         precondition_conv: bool = False,
+        kl_clip_estimate: str = "kfac",
     ):
         modules = list(modules)
+        if kl_clip_estimate not in KL_CLIP_ESTIMATES:
+            raise ValueError(f"K-FAC kl_clip_estimate must be one of {KL_CLIP_ESTIMATES}, got {kl_clip_estimate!r}")
         for name, value in dict(lr=lr, damping=damping, kl_clip=kl_clip).items():
             if not value > 0:
                 raise ValueError(f"K-FAC {name} must be > 0, got {value}")
@@ -153,6 +163,10 @@ class KFACOptimizer(th.optim.Optimizer):
         self.last_fallback = False
         #: Whether the last step was skipped because its direction was not finite
         self.last_skipped = False
+        self.kl_clip_estimate = kl_clip_estimate
+        #: With ``kl_clip_estimate="exact"``: a function returning the mean KL of the policy (at the current
+        #: parameters) from a detached copy of itself, over the states of the update (its Hessian is the Fisher)
+        self.kl_closure: Callable[[], th.Tensor] | None = None
 
     # --- statistics ---
 
@@ -296,6 +310,22 @@ class KFACOptimizer(th.optim.Optimizer):
                 directions[layer.bias] = bias_dir
         return directions, False
 
+    def fisher_quadratic_form(self, directions: dict[nn.Parameter, th.Tensor]) -> float:
+        """``d^T F d`` of the mean KL that :attr:`kl_closure` returns, by a Fisher-vector product (double backward)."""
+        if self.kl_closure is None:
+            raise RuntimeError('kl_clip_estimate="exact" needs kl_closure, a function returning the mean KL')
+        params = list(directions)
+        with th.enable_grad():
+            kl = self.kl_closure()
+            grads = th.autograd.grad(kl, params, create_graph=True, allow_unused=True)
+            pairs = [(g, directions[p]) for g, p in zip(grads, params, strict=True) if g is not None]
+            if not pairs:
+                return 0.0
+            grad_dot = sum((g * d).sum() for g, d in pairs)
+            used = [p for g, p in zip(grads, params, strict=True) if g is not None]
+            fvp = th.autograd.grad(grad_dot, used, allow_unused=True)  # type: ignore[arg-type]
+        return float(sum(float((f * directions[p]).sum()) for f, p in zip(fvp, used, strict=True) if f is not None))
+
     @th.no_grad()
     def step(self, closure: Any = None) -> None:  # type: ignore[override]
         """One clipped natural-gradient step with momentum on the gradients in ``.grad``."""
@@ -309,7 +339,10 @@ class KFACOptimizer(th.optim.Optimizer):
             directions, fallback = self.preconditioned_gradients()
         group["kfac_steps"] += 1
         lr = group["lr"]
-        vg = sum(float((direction * param.grad).sum()) for param, direction in directions.items())  # type: ignore[operator]
+        if self.kl_clip_estimate == "exact":
+            vg = self.fisher_quadratic_form(directions)
+        else:
+            vg = sum(float((direction * param.grad).sum()) for param, direction in directions.items())  # type: ignore[operator]
         # The clip is set at the initial step size: a schedule of lr then scales every step, clipped or not
         # (state saved before this key existed: the current lr, as then).
         vg *= group.get("initial_lr", lr) ** 2

@@ -40,11 +40,11 @@ def test_late_return_and_steps_to_reach(tmp_path):
 
 
 def test_intervals_and_outcomes():
-    rng = np.random.default_rng(0)
-    low, high = ev.difference_interval([10.0, 11.0, 12.0], [1.0, 2.0, 3.0], rng, reps=2000)
+    low, high = ev.difference_interval([10.0, 11.0, 12.0], [1.0, 2.0, 3.0], reps=2000)
     assert 7.0 <= low <= high <= 11.0 and ev._outcome((low, high)) == "win"
-    assert ev._outcome(ev.difference_interval([1.0, 5.0], [2.0, 4.0], rng, reps=2000)) == "tie"
-    low, high = ev.mean_interval([1.0, 2.0, 3.0], rng, reps=2000)
+    tie = ev.difference_interval([1.0, 5.0], [2.0, 4.0], reps=2000)
+    assert ev._outcome(tie) == "tie" and tie == ev.difference_interval([1.0, 5.0], [2.0, 4.0], reps=2000)  # its own seed
+    low, high = ev.mean_interval([1.0, 2.0, 3.0], reps=2000)
     assert 1.0 <= low < 2.0 < high <= 3.0
     profile = ev.performance_profile([np.array([0.5, 1.5]), np.array([2.5])], np.array([0.0, 1.0, 2.0, 3.0]))
     assert profile.tolist() == pytest.approx([1.0, 2 / 3, 1 / 3, 0.0])
@@ -89,3 +89,39 @@ def test_the_claims_follow_the_plans_rules(tmp_path):
     partial = ev.evaluate({"paper8": paper8[1:]}, dict.fromkeys(ev.TASKS, 0.0), planned, reps=200)
     assert not partial["complete"]
     assert {claim["verdict"] for claim in partial["claims"][:3]} == {"pending"}
+
+
+def test_components_barrier_and_goals(tmp_path):
+    seeds = {env_id: [10, 11, 12, 13, 14] if env_id in ev.CORE_TASKS else [10, 11, 12] for env_id in ev.TASKS}
+    paper8 = _suite(tmp_path / "paper8", seeds, {"trpo_replay": 2.0, "trpo_replay-seg1": 1.6, "ppo": 1.0, "trpo": 4 / 3})
+    core = {env_id: [10, 11, 12] for env_id in ev.CORE_TASKS}
+    components = _suite(tmp_path / "components", core, {"trpo_replay": 2.0, "trpo_replay-adamopt": 1.0})
+    barrier = _suite(
+        tmp_path / "barrier",
+        {t: [101, 102] for t in ev.CORE_TASKS},
+        {
+            "trpo_replay": 2.0,
+            "trpo_replay-kr01": 2.5,
+            "trpo_replay-kr003": 2.0,
+            "trpo_replay-lr5_klc1": 1.5,
+            "trpo_replay-lr5_klc1_nobarrier": 1.0,
+        },
+    )
+    planned = {
+        "paper8": {(r["label"], r["env_id"]): len(seeds[r["env_id"]]) for r in paper8},
+        "components": {(r["label"], r["env_id"]): 3 for r in components},
+        "barrier": {(r["label"], r["env_id"]): 2 for r in barrier},
+    }
+    result = ev.evaluate(
+        {"paper8": paper8, "components": components, "barrier": barrier}, dict.fromkeys(ev.TASKS, 0.0), planned, reps=200
+    )
+    assert result["components"]["trpo_replay-adamopt"]["claim"] == "earns its place"
+    assert result["components"]["trpo_replay-seg1"]["claim"] == "earns its place"  # paper8's runs
+    assert result["components"]["trpo_replay-seg5"]["claim"] == "pending"  # no runs
+    assert result["barrier"]["lr5_klc1"]["claim"] == "pays where it binds"
+    assert result["barrier"]["trpo_replay-kr01"]["claim"] == "trpo_replay-kr01 ahead"
+    assert result["barrier"]["trpo_replay-kr003"]["claim"] == "undecided"  # level everywhere
+    goals = {goal["goal"]: goal["status"] for goal in result["goals"]}
+    assert goals["the 8-task IQM at least 1.2"] == "met" and goals["3 segments ahead of 1 on most tasks"] == "met"
+    text = "\n".join(ev._markdown(result))
+    assert "| 5. K-FAC (against Adam) earns its place (trpo_replay-adamopt) |" in text and "## Goals" in text

@@ -72,18 +72,18 @@ def _curve(run: dict[str, Any]) -> tuple[np.ndarray, np.ndarray] | None:
 # --- statistics ---
 
 
-def mean_interval(values: Sequence[float], rng: np.random.Generator, reps: int = REPS) -> tuple[float, float]:
-    """The 95% percentile bootstrap interval of the mean over seeds."""
+def mean_interval(values: Sequence[float], reps: int = REPS) -> tuple[float, float]:
+    """The 95% percentile bootstrap interval of the mean over seeds (its own generator, ``default_rng(0)``)."""
+    rng = np.random.default_rng(0)
     array = np.asarray(values, dtype=np.float64)
     means = array[rng.integers(0, len(array), size=(reps, len(array)))].mean(axis=1)
     low, high = np.quantile(means, [(1 - CONFIDENCE) / 2, (1 + CONFIDENCE) / 2])
     return float(low), float(high)
 
 
-def difference_interval(
-    x: Sequence[float], y: Sequence[float], rng: np.random.Generator, reps: int = REPS
-) -> tuple[float, float]:
+def difference_interval(x: Sequence[float], y: Sequence[float], reps: int = REPS) -> tuple[float, float]:
     """The 95% bootstrap interval of ``mean(x) - mean(y)``, each algorithm's seeds resampled independently."""
+    rng = np.random.default_rng(0)
     a, b = np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)
     diffs = a[rng.integers(0, len(a), (reps, len(a)))].mean(axis=1) - b[rng.integers(0, len(b), (reps, len(b)))].mean(axis=1)
     low, high = np.quantile(diffs, [(1 - CONFIDENCE) / 2, (1 + CONFIDENCE) / 2])
@@ -139,7 +139,6 @@ def evaluate(
     The plan's numbers and verdicts from the finished runs of each suite (``summaries[suite]``), the random scores
     of the tasks and how many runs the suite file plans per (label, task) (``planned[suite]``).
     """
-    rng = np.random.default_rng(0)
     paper8 = summaries.get("paper8", [])
     labels = (DEFAULTS, ONE_SEGMENT, *BASELINES)
     per_task: dict[str, Any] = {}
@@ -161,7 +160,7 @@ def evaluate(
                     cell[name] = {
                         "mean": mean,
                         "se": se,
-                        "interval": mean_interval(values, rng, reps) if len(values) > 1 else None,
+                        "interval": mean_interval(values, reps) if len(values) > 1 else None,
                         "values": values,
                     }
             if runs and label in BASELINES:
@@ -174,32 +173,66 @@ def evaluate(
             best = max(present, key=lambda label: means[label])
             row["best_baseline"] = best
             row["ratio"] = means[DEFAULTS] / means[best] if means[best] > 0 and means[DEFAULTS] > 0 else None
-            row["outcomes"] = {}
-            for other in (*present, ONE_SEGMENT):
-                if means[other] is None:
-                    continue
-                interval = difference_interval(
-                    row["algorithms"][DEFAULTS]["final"]["values"], row["algorithms"][other]["final"]["values"], rng, reps
-                )
-                row["outcomes"][other] = {"interval": interval, "outcome": _outcome(interval)}
+            zero = random_scores.get(env_id)
+            if zero is not None and means[best] > zero:  # TRPOReplay's normalised score (the ratio for negative returns)
+                row["normalized"] = (means[DEFAULTS] - zero) / (means[best] - zero)
+        row["outcomes"] = {}
+        for other in (*BASELINES, ONE_SEGMENT):
+            if means[other] is None or means[DEFAULTS] is None:
+                continue
+            ours, theirs = row["algorithms"][DEFAULTS]["final"]["values"], row["algorithms"][other]["final"]["values"]
+            interval = difference_interval(ours, theirs, reps=reps)
+            row["outcomes"][other] = {"interval": interval, "outcome": _outcome(interval)}
         per_task[env_id] = row
     result: dict[str, Any] = {"plan": PLAN, "complete": complete, "per_task": per_task}
     result["aggregate"] = _aggregate(paper8, random_scores, per_task, reps)
+    # the claims on the eight tasks need all of them in the aggregate (every run, a valid normaliser)
+    result["complete"] = complete and result["aggregate"]["tasks"] == list(TASKS)
     result["sample_efficiency"] = _sample_efficiency(paper8)
-    result["components"] = _components(summaries, paper8, planned)
+    result["components"] = _components(summaries, paper8, planned, random_scores)
     result["barrier"] = _barrier(summaries.get("barrier", []), planned)
     result["claims"] = _claims(result)
+    result["goals"] = _goals(result)
     return result
 
 
+def _mean(row: dict[str, Any], label: str) -> float:
+    """A task row's mean final return of ``label`` (``-inf`` without runs)."""
+    return float(row["algorithms"][label].get("final", {}).get("mean", -np.inf))
+
+
+def _goals(result: dict[str, Any]) -> list[dict[str, Any]]:
+    """The plan's goals (aimed at, not rules): met or not, with the numbers."""
+    per_task, aggregate, efficiency = result["per_task"], result["aggregate"], result["sample_efficiency"]
+    level = sum(
+        row.get("outcomes", {}).get(row.get("best_baseline"), {}).get("outcome") in ("win", "tie") for row in per_task.values()
+    )
+    iqm = aggregate.get("iqm", {}).get(DEFAULTS, (float("nan"),))[0]
+    ahead = sum(_mean(row, DEFAULTS) > _mean(row, ONE_SEGMENT) for row in per_task.values())
+    early = sum(1 for row in efficiency.values() if row[DEFAULTS]["steps"] is not None and row[DEFAULTS]["steps"] <= 500_000)
+    goals = [
+        ("at least the best baseline (win or tie) on 6 of 8 tasks", f"{level} of 8", level >= 6),
+        ("the 8-task IQM at least 1.2", _fmt(iqm, 2), bool(iqm >= 1.2)),
+        ("3 segments ahead of 1 on most tasks", f"{ahead} of 8", ahead >= 5),
+        ("the best baseline's 1M return reached by 500k steps on most tasks", f"{early} of 8", early >= 5),
+    ]
+    status = (lambda met: "met" if met else "not met") if result["complete"] else (lambda met: "pending")
+    return [{"goal": goal, "value": value, "status": status(met)} for goal, value, met in goals]
+
+
 def _aggregate(paper8: list[dict], random_scores: dict[str, float], per_task: dict[str, Any], reps: int) -> dict[str, Any]:
-    """Normalised final scores (random 0, best baseline's final mean 1), seeds 10-12 of every task with all four."""
+    """
+    Normalised final scores (random 0, the best baseline's final mean over all its seeds 1), seeds 10-12 of every
+    task that has them for all four algorithms and a normaliser above the random score.
+    """
     tasks = [
         env_id
         for env_id in TASKS
-        if per_task[env_id].get("best_baseline")
-        and env_id in random_scores
-        and all(len(_runs(paper8, label, env_id, AGGREGATE_SEEDS)) for label in (DEFAULTS, ONE_SEGMENT, *BASELINES))
+        if "normalized" in per_task[env_id]
+        and all(
+            len(_runs(paper8, label, env_id, AGGREGATE_SEEDS)) == len(AGGREGATE_SEEDS)
+            for label in (DEFAULTS, ONE_SEGMENT, *BASELINES)
+        )
     ]
     if not tasks:
         return {"tasks": []}
@@ -234,84 +267,98 @@ def _sample_efficiency(paper8: list[dict]) -> dict[str, dict[str, Any]]:
         for label in labels:
             target = max(float(np.mean(finals[other])) for other in labels if other != label)
             curves = [c for c in (_curve(run) for run in _runs(paper8, label, env_id)) if c is not None]
-            out[env_id][label] = {"target": target, "steps": steps_to_reach(curves, target)}
+            used = sum(len(s) == len(curves[0][0]) and np.array_equal(s, curves[0][0]) for s, _ in curves) if curves else 0
+            out[env_id][label] = {"target": target, "steps": steps_to_reach(curves, target), "seeds": used}
     return out
 
 
-def _two_part(defaults: dict[str, list[float]], other: dict[str, list[float]], scale: dict[str, float]) -> dict[str, Any]:
-    """The rule of claims 5 and 6: higher on at least 2 of 3 tasks, and in the mean of the scaled scores."""
-    tasks = [t for t in CORE_TASKS if defaults.get(t) and other.get(t)]
-    higher = sum(np.mean(defaults[t]) > np.mean(other[t]) for t in tasks)
-    lower = sum(np.mean(defaults[t]) < np.mean(other[t]) for t in tasks)
-    mean_defaults = float(np.mean([v / scale[t] for t in tasks for v in defaults[t]])) if tasks else None
-    mean_other = float(np.mean([v / scale[t] for t in tasks for v in other[t]])) if tasks else None
-    if mean_defaults is not None and mean_other is not None and higher >= 2 and mean_defaults > mean_other:
+def _two_part(
+    first: dict[str, list[float]], second: dict[str, list[float]], zero: dict[str, float], one: dict[str, float]
+) -> dict[str, Any]:
+    """
+    The rule of claims 5 and 6 on the three core tasks: ``first`` is ahead if its mean final return is higher on
+    at least 2 of 3 tasks **and** its mean normalised score ``(v - zero) / (one - zero)`` over all its runs is
+    higher; ``second`` is ahead by the same rule; undecided otherwise.
+    """
+    higher = sum(np.mean(first[t]) > np.mean(second[t]) for t in CORE_TASKS)
+    lower = sum(np.mean(first[t]) < np.mean(second[t]) for t in CORE_TASKS)
+    means = [
+        float(np.mean([(v - zero[t]) / (one[t] - zero[t]) for t in CORE_TASKS for v in side[t]])) for side in (first, second)
+    ]
+    if higher >= 2 and means[0] > means[1]:
         verdict = "first ahead"
-    elif mean_defaults is not None and mean_other is not None and lower >= 2 and mean_other > mean_defaults:
+    elif lower >= 2 and means[1] > means[0]:
         verdict = "second ahead"
     else:
         verdict = "undecided"
-    return {
-        "tasks": tasks,
-        "higher_on": int(higher),
-        "lower_on": int(lower),
-        "mean": [mean_defaults, mean_other],
-        "verdict": verdict,
-    }
+    return {"higher_on": int(higher), "lower_on": int(lower), "mean": means, "verdict": verdict}
 
 
-def _components(summaries: dict[str, list[dict]], paper8: list[dict], planned: dict[str, Any]) -> dict[str, Any]:
+def _pending(n: int, planned: int) -> dict[str, Any]:
+    return {"higher_on": None, "lower_on": None, "mean": [None, None], "verdict": "pending", "n": n, "planned": planned}
+
+
+def _components(
+    summaries: dict[str, list[dict]], paper8: list[dict], planned: dict[str, Any], random_scores: dict[str, float]
+) -> dict[str, Any]:
+    """Claim 5: the defaults against each ablation, seeds 10-12 of the core tasks, normalised as the aggregate."""
     components = summaries.get("components", [])
     defaults = {
         t: _finals(_runs(components, DEFAULTS, t, AGGREGATE_SEEDS)) or _finals(_runs(paper8, DEFAULTS, t, AGGREGATE_SEEDS))
         for t in CORE_TASKS
     }
-    # normalised as the aggregate: by the best baseline's final mean on the task (random = 0)
+    best = {
+        t: max((float(np.mean(_finals(_runs(paper8, b, t)))) for b in BASELINES if _runs(paper8, b, t)), default=None)
+        for t in CORE_TASKS
+    }
+    normaliser_ok = all(best[t] is not None and t in random_scores and best[t] > random_scores[t] for t in CORE_TASKS)  # type: ignore[operator]
     out: dict[str, Any] = {}
     for label, component in ABLATIONS:
         source = paper8 if label == ONE_SEGMENT else components
-        suite = "paper8" if label == ONE_SEGMENT else "components"
         ablation = {t: _finals(_runs(source, label, t, AGGREGATE_SEEDS)) for t in CORE_TASKS}
-        n = sum(len(v) for v in ablation.values())
-        expected = sum(min(_planned(planned, suite, label, t), len(AGGREGATE_SEEDS)) for t in CORE_TASKS)
-        scale = {t: 1.0 for t in CORE_TASKS}
-        best = {
-            t: max((np.mean(_finals(_runs(paper8, b, t))) for b in BASELINES if _runs(paper8, b, t)), default=None)
-            for t in CORE_TASKS
-        }
-        if all(value is not None and value > 0 for value in best.values()):
-            scale = {t: float(best[t]) for t in CORE_TASKS}  # type: ignore[arg-type]
-        rule = _two_part(defaults, ablation, scale)
-        verdict = {"first ahead": "earns its place", "second ahead": "does not", "undecided": "undecided"}[rule["verdict"]]
-        out[label] = {
-            "component": component,
-            "n": n,
-            "planned": expected,
-            **rule,
-            "claim": verdict if n == expected and n else "pending",
-        }
+        n = sum(len(v) for v in ablation.values()) + sum(len(v) for v in defaults.values())
+        expected = 2 * len(CORE_TASKS) * len(AGGREGATE_SEEDS)
+        if n < expected or not normaliser_ok:
+            out[label] = {"component": component, **_pending(n, expected), "claim": "pending"}
+            continue
+        rule = _two_part(defaults, ablation, random_scores, best)  # type: ignore[arg-type]
+        claim = {"first ahead": "earns its place", "second ahead": "does not", "undecided": "undecided"}[rule["verdict"]]
+        out[label] = {"component": component, "n": n, "planned": expected, **rule, "claim": claim}
     return out
 
 
-def _barrier(barrier: list[dict], planned: dict[str, Any]) -> dict[str, Any]:
-    def finals(label: str) -> dict[str, list[float]]:
-        return {t: _finals(_runs(barrier, label, t)) for t in CORE_TASKS}
+def _barrier_active(runs: list[dict[str, Any]]) -> float | None:
+    """The mean of ``train/barrier_active`` over every iteration of the runs' ``progress.csv`` (or .gz)."""
+    from sb3_trpo_replay.benchmark.logs import read_progress
+    from sb3_trpo_replay.benchmark.runner import PROGRESS_FILE
 
-    defaults = finals(DEFAULTS)
-    scale = {t: float(np.mean(v)) if v and np.mean(v) > 0 else 1.0 for t, v in defaults.items()}
+    values = []
+    for run in runs:
+        frame = read_progress(Path(run["_dir"]) / PROGRESS_FILE)
+        if frame is not None and "train/barrier_active" in frame:
+            values.extend(frame["train/barrier_active"].dropna().tolist())
+    return float(np.mean(values)) if values else None
+
+
+def _barrier(barrier: list[dict], planned: dict[str, Any]) -> dict[str, Any]:
+    """Claim 6's screen (tuning seeds): returns scaled by the defaults' mean return on each task."""
+    labels = ("trpo_replay", "trpo_replay-kr01", "trpo_replay-kr003", "trpo_replay-lr5_klc1", "trpo_replay-lr5_klc1_nobarrier")
+    finals = {label: {t: _finals(_runs(barrier, label, t)) for t in CORE_TASKS} for label in labels}
     n_planned = sum(planned.get("barrier", {}).values())
     out: dict[str, Any] = {"n": len(barrier), "planned": n_planned}
-    rule = _two_part(finals("trpo_replay-lr5_klc1"), finals("trpo_replay-lr5_klc1_nobarrier"), scale)
-    rule["claim"] = {"first ahead": "pays where it binds", "second ahead": "costs where it binds", "undecided": "undecided"}[
-        rule["verdict"]
-    ]
-    out["lr5_klc1"] = rule
+    out["barrier_active"] = {label: _barrier_active([r for r in barrier if r["label"] == label]) for label in labels}
+    scale = {t: float(np.mean(v)) if v else float("nan") for t, v in finals[DEFAULTS].items()}
+    if len(barrier) < n_planned or not n_planned or not all(value > 0 for value in scale.values()):
+        for key in ("lr5_klc1", "trpo_replay-kr01", "trpo_replay-kr003"):
+            out[key] = {**_pending(len(barrier), n_planned), "claim": "pending"}
+        return out
+    zero = dict.fromkeys(CORE_TASKS, 0.0)
+    rule = _two_part(finals["trpo_replay-lr5_klc1"], finals["trpo_replay-lr5_klc1_nobarrier"], zero, scale)
+    out["lr5_klc1"] = {**rule, "claim": "pays where it binds" if rule["verdict"] == "first ahead" else "not shown to pay"}
     for label in ("trpo_replay-kr01", "trpo_replay-kr003"):
-        out[label] = _two_part(defaults, finals(label), scale)
-    complete = len(barrier) == n_planned and n_planned > 0
-    for key in ("lr5_klc1", "trpo_replay-kr01", "trpo_replay-kr003"):
-        if not complete:
-            out[key]["claim"] = "pending"
+        rule = _two_part(finals[DEFAULTS], finals[label], zero, scale)
+        names = {"first ahead": "the defaults ahead", "second ahead": f"{label} ahead", "undecided": "undecided"}
+        out[label] = {**rule, "claim": names[rule["verdict"]]}
     return out
 
 
@@ -332,11 +379,7 @@ def _claims(result: dict[str, Any]) -> list[dict[str, str]]:
                 "verdict": verdict if complete else "pending",
             }
         )
-    higher = sum(
-        row["algorithms"][DEFAULTS].get("final", {}).get("mean", -np.inf)
-        > row["algorithms"][ONE_SEGMENT].get("final", {}).get("mean", np.inf)
-        for row in per_task.values()
-    )
+    higher = sum(_mean(row, DEFAULTS) > _mean(row, ONE_SEGMENT) > -np.inf for row in per_task.values())
     _, low, high = aggregate.get("probability_of_improvement", {}).get(ONE_SEGMENT, (None, float("nan"), float("nan")))
     verdict = "confirmed" if higher >= 5 and low > 0.5 else "refuted" if higher <= 3 or high < 0.5 else "undecided"
     claims.append(
@@ -363,7 +406,7 @@ def _claims(result: dict[str, Any]) -> list[dict[str, str]]:
     )
     for label, entry in result["components"].items():
         means = ", ".join(_fmt(value, 2) for value in entry["mean"])
-        cell = f"ahead on {entry['higher_on']} of {len(entry['tasks'])} tasks; mean normalised (defaults, ablation) {means}"
+        cell = f"the defaults ahead on {entry['higher_on']} of 3 tasks; mean normalised (defaults, ablation) {means}"
         claims.append({"claim": f"5. {entry['component']} earns its place ({label})", "cell": cell, "verdict": entry["claim"]})
     claims.append(
         {
@@ -373,10 +416,17 @@ def _claims(result: dict[str, Any]) -> list[dict[str, str]]:
         }
     )
     barrier = result["barrier"]["lr5_klc1"]
+    for label in ("trpo_replay-kr01", "trpo_replay-kr003"):
+        entry, active = result["barrier"][label], result["barrier"]["barrier_active"].get(label)
+        cell = f"barrier active in {_fmt(active, 3)} of the steps; the defaults ahead on {entry['higher_on']} of 3 tasks"
+        claims.append(
+            {"claim": f"6. the barrier at a radius the steps reach ({label})", "cell": cell, "verdict": entry["claim"]}
+        )
     claims.append(
         {
             "claim": "6. the barrier where it binds (recommendation only)",
-            "cell": f"ahead on {barrier['higher_on']} of {len(barrier['tasks'])} tasks; mean {barrier['mean']}",
+            "cell": f"with the barrier ahead on {barrier['higher_on']} of 3 tasks; mean scaled return (with, without) "
+            + ", ".join(_fmt(value, 2) for value in barrier["mean"]),
             "verdict": barrier["claim"],
         }
     )
@@ -410,10 +460,16 @@ def _markdown(result: dict[str, Any]) -> list[str]:
             text = f"{_fmt(final['mean'])} ± {_fmt(final['se'])}" if final else "n/a"
             text += f" [{_fmt(interval[0])}, {_fmt(interval[1])}]" if interval else ""
             late_text = f"{_fmt(late['mean'])} ± {_fmt(late['se'])}" if late else "n/a"
+            late_text += (
+                f" [{_fmt(late['interval'][0])}, {_fmt(late['interval'][1])}]" if late and late.get("interval") else ""
+            )
             outcome = row.get("outcomes", {}).get(label, {}).get("outcome", "")
             note = " (zoo fallback entry)" if "zoo_fallback_entry" in str(cell.get("entry_note", "")) else ""
             lines.append(f"| {env_id} | {label}{note} | {cell['n']}/{cell['planned']} | {text} | {late_text} | {outcome} |")
     lines += [
+        "",
+        "Normalised score of TRPOReplay's final mean (random 0, the best baseline's final mean over its seeds 1): "
+        + ", ".join(f"{env_id} {_fmt(row.get('normalized'), 2)}" for env_id, row in result["per_task"].items()),
         "",
         "TRPOReplay / best baseline (final): "
         + ", ".join(
@@ -436,6 +492,12 @@ def _markdown(result: dict[str, Any]) -> list[str]:
         lines += ["", "| P(TRPOReplay > X) | point [95%] |", "|---|---|"]
         for label, (point, low, high) in aggregate["probability_of_improvement"].items():
             lines.append(f"| {label} | {point:.2f} [{low:.2f}, {high:.2f}] |")
+        taus = aggregate["taus"]
+        shown = [i for i, tau in enumerate(taus) if abs(round(tau * 4) - tau * 4) < 1e-9]  # 0, 0.25, ..., 2
+        lines += ["", "Performance profile: the fraction of runs above a normalised score tau.", ""]
+        lines += ["| algorithm | " + " | ".join(f"{taus[i]:.2f}" for i in shown) + " |", "|---" * (len(shown) + 1) + "|"]
+        for label, profile in aggregate["profiles"].items():
+            lines.append(f"| {label} | " + " | ".join(f"{profile[i]:.2f}" for i in shown) + " |")
     else:
         lines.append("No task has all four algorithms on seeds 10-12 yet.")
     lines += [
@@ -452,8 +514,11 @@ def _markdown(result: dict[str, Any]) -> list[str]:
             for label in (DEFAULTS, *BASELINES)
         ]
         lines.append(f"| {env_id} | " + " | ".join(cells) + " |")
-    lines += ["", "## Claims", "", "| claim | deciding cell | verdict |", "|---|---|---|"]
+    lines += ["", "## Claims (the plan's rules)", "", "| claim | deciding cell | verdict |", "|---|---|---|"]
     lines += [f"| {claim['claim']} | {claim['cell']} | {claim['verdict']} |" for claim in result["claims"]]
+    lines += ["", "## Goals (aimed at, not rules)", "", "| goal | value | status |", "|---|---|---|"]
+    lines += [f"| {goal['goal']} | {goal['value']} | {goal['status']} |" for goal in result["goals"]]
+    lines += ["", "Learning curves and TRPOReplay's diagnostics per task: the suites' own reports (paper8.md, components.md)."]
     return [*lines, ""]
 
 
@@ -474,9 +539,9 @@ def write_evaluation_report(
 ) -> list[Path]:
     """``paper8_evaluation.md`` and ``.json`` in ``out_dir`` (random scores: ``out_dir/paper8/random_scores.json``)."""
     scores_path = out_dir / "paper8" / "random_scores.json"
-    random_scores = (
-        {k: v["mean"] for k, v in json.loads(scores_path.read_text())["scores"].items()} if scores_path.is_file() else {}
-    )
+    if not scores_path.is_file():
+        raise FileNotFoundError(f"{scores_path}: the normalisation's random scores (docs/benchmarks/paper8/random_scores.py)")
+    random_scores = {k: v["mean"] for k, v in json.loads(scores_path.read_text())["scores"].items()}
     planned = {name: {key: n for key, n in counts.items()} for name, counts in _planned_runs(suites_file).items()}
     result = evaluate(summaries, random_scores, planned, reps)
     md, js = out_dir / "paper8_evaluation.md", out_dir / "paper8_evaluation.json"
