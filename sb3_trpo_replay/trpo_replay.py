@@ -687,6 +687,14 @@ class TRPOReplay(OnPolicyAlgorithm):
         clip_centre = th.exp(old_log_prob - data.old_log_prob)
 
         kfac = self.actor_optimizer if isinstance(self.actor_optimizer, KFACOptimizer) else None
+        if kfac is not None and kfac.kl_clip_estimate == "exact":
+            # the clip's quadratic form from the Fisher of the mean KL over the stored states (kfac.py)
+            def kl_from_here() -> th.Tensor:
+                params = self.policy.distribution_params(self.policy.get_distribution(observations))
+                here = self.policy.distribution_from_params(params.detach())
+                return objectives.mean_kl(here, self.policy.distribution_from_params(params))
+
+            kfac.kl_closure = kl_from_here
         policy_losses, entropy_losses, barrier_active, step_scales, fallbacks = [], [], [], [], 0
         for _ in range(self.n_policy_updates):
             self.actor_optimizer.zero_grad()
@@ -972,10 +980,11 @@ def _check_hyperparameters(
         vtrace_c_bar=vtrace_c_bar,
         normalize_advantage=normalize_advantage,
     )
-    unknown = set(kfac_kwargs or {}) - set(KFAC_DEFAULTS) - {"eigen_eps", "precondition_conv"}
+    unknown = set(kfac_kwargs or {}) - set(KFAC_DEFAULTS) - {"eigen_eps", "precondition_conv", "kl_clip_estimate"}
     if unknown:
         raise TypeError(
-            f"Unknown kfac_kwargs {sorted(unknown)}; valid keys: {sorted(KFAC_DEFAULTS)}, 'eigen_eps' and 'precondition_conv'"
+            f"Unknown kfac_kwargs {sorted(unknown)}; valid keys: {sorted(KFAC_DEFAULTS)}, 'eigen_eps', "
+            "'precondition_conv' and 'kl_clip_estimate'"
         )
     if kfac_kwargs and preconditioner != "kfac":
         raise ValueError(f"kfac_kwargs were given but preconditioner={preconditioner!r}")

@@ -226,3 +226,72 @@ def test_a_lower_learning_rate_shrinks_a_clipped_step_in_proportion():
         assert opt.last_step_scale < 1  # the clip is active
         moves.append(layer.weight.detach() - before)
     th.testing.assert_close(moves[1], 0.5 * moves[0])
+
+
+# ---------------------------------------------------------------------------------------------
+# kl_clip_estimate="exact": the clip's quadratic form d^T F d from a Fisher-vector product
+# ---------------------------------------------------------------------------------------------
+
+
+def _categorical_policy(seed: int) -> tuple[nn.Sequential, th.Tensor]:
+    th.manual_seed(seed)
+    policy = nn.Sequential(nn.Linear(4, 8), nn.Tanh(), nn.Linear(8, 3)).double()
+    return policy, th.randn(64, 4, dtype=th.float64)
+
+
+def _mean_kl(policy: nn.Module, states: th.Tensor, reference: th.Tensor) -> th.Tensor:
+    """mean KL(softmax(reference) || softmax(policy(states)))."""
+    log_p, log_q = th.log_softmax(reference, dim=1), th.log_softmax(policy(states), dim=1)
+    return (log_p.exp() * (log_p - log_q)).sum(dim=1).mean()
+
+
+def test_fisher_quadratic_form_is_the_second_order_kl_of_the_direction():
+    policy, states = _categorical_policy(0)
+    opt = KFACOptimizer([policy], lr=0.1, kl_clip_estimate="exact")
+    opt.kl_closure = lambda: _mean_kl(policy, states, policy(states).detach())
+    generator = th.Generator().manual_seed(1)
+    directions = {p: th.randn(p.shape, generator=generator, dtype=th.float64) for p in policy.parameters()}
+    quadratic = opt.fisher_quadratic_form(directions)
+    # reference: KL(pi_theta || pi_{theta + eps d}) = eps^2 / 2 * d^T F d + O(eps^3), by finite differences
+    reference_logits = policy(states).detach()
+    eps = 1e-4
+    moved, _ = _categorical_policy(0)  # (a copy without the optimiser's hooks)
+    moved.load_state_dict(policy.state_dict())
+    with th.no_grad():
+        for (_, p), d in zip(moved.named_parameters(), directions.values(), strict=True):
+            p.add_(eps * d)
+    finite_difference = 2 * float(_mean_kl(moved, states, reference_logits)) / eps**2
+    assert quadratic > 0 and quadratic == pytest.approx(finite_difference, rel=1e-3)
+
+
+def test_the_exact_clip_holds_the_steps_kl_at_the_target():
+    # With momentum 0 a clipped step moves by lr * scale * d with lr^2 scale^2 d^T F d = kl_clip: its true KL is
+    # about kl_clip / 2 (the second-order term), whatever the Kronecker-factored estimate would have said
+    policy, states = _categorical_policy(2)
+    actions = th.randint(0, 3, (64,), generator=th.Generator().manual_seed(3))
+    opt = KFACOptimizer([policy], lr=0.5, kl_clip=1e-4, momentum=0.0, kl_clip_estimate="exact")
+    opt.kl_closure = lambda: _mean_kl(policy, states, policy(states).detach())
+    for _ in range(3):
+        before = policy(states).detach()
+        opt.zero_grad()
+        with opt.record_statistics():
+            logits = policy(states)
+            sampled = th.distributions.Categorical(logits=logits).sample()
+            (-th.distributions.Categorical(logits=logits).log_prob(sampled).mean()).backward()
+        opt.zero_grad()
+        advantages = th.linspace(-1.0, 1.0, 64, dtype=th.float64)
+        (-(advantages * th.distributions.Categorical(logits=policy(states)).log_prob(actions)).mean()).backward()
+        opt.step()
+        assert opt.last_step_scale < 1.0  # the clip binds
+        with th.no_grad():
+            realised = float(_mean_kl(policy, states, before))
+        assert realised == pytest.approx(1e-4 / 2, rel=0.2)
+
+
+def test_the_exact_clip_needs_its_closure_and_a_known_estimate():
+    policy, _ = _categorical_policy(0)
+    with pytest.raises(ValueError, match="kl_clip_estimate"):
+        KFACOptimizer([policy], kl_clip_estimate="trpo")
+    opt = KFACOptimizer([policy], kl_clip_estimate="exact")
+    with pytest.raises(RuntimeError, match="kl_closure"):
+        opt.fisher_quadratic_form({p: th.zeros_like(p) for p in policy.parameters()})

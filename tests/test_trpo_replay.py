@@ -384,3 +384,16 @@ def test_two_envs_in_subprocesses_make_segments_of_n_steps_per_env():
     assert subproc.rollout_buffer.n_samples == 300 and subproc.rollout_buffer.n_envs == 2
     subproc_state, dummy_state = subproc.policy.state_dict(), dummy.policy.state_dict()
     assert all(th.equal(subproc_state[key], dummy_state[key]) for key in dummy_state)
+
+
+@pytest.mark.parametrize("env_id", ["Pendulum-v1", "CartPole-v1"])
+def test_the_exact_kl_clip_trains_and_holds_the_steps(env_id):
+    # kfac_kwargs kl_clip_estimate="exact": the clip bounds lr0^2 d^T F d with the Fisher of the mean KL over the
+    # buffer's states; a tiny kl_clip makes it bind at every step, and the KL after the update stays small
+    kfac_kwargs = dict(kl_clip_estimate="exact", kl_clip=1e-7)  # (unclipped, lr0^2 d^T F d is about 5e-6 here)
+    model = TRPOReplay("MlpPolicy", env_id, seed=0, kfac_kwargs=kfac_kwargs, **SMALL)
+    model.learn(SMALL["n_steps"] * 3)
+    assert all(th.isfinite(p).all() for p in model.policy.parameters())
+    values = model.logger.name_to_value
+    assert values["train/kfac_step_scale"] < 1.0
+    assert values["train/kl"] < 1e-6
