@@ -382,9 +382,9 @@ class TRPOReplay(OnPolicyAlgorithm):
         A file saved with an option retired in 0.2.0 (:mod:`sb3_trpo_replay.retired`) loads if the option was at its
         neutral value, and fails with a message naming the git tag that has it otherwise.
         """
-        if isinstance(path, io.BufferedIOBase):
+        if isinstance(path, io.BufferedIOBase) and not path.seekable():
             path = io.BytesIO(path.read())  # read once, checked and loaded from memory
-        saved = _read_model_data(path)
+        saved = _read_model_data(path, custom_objects)
         if saved is not None:
             for key in _CHANGED_ATTRIBUTES:
                 if key not in saved:
@@ -794,12 +794,16 @@ class TRPOReplay(OnPolicyAlgorithm):
         )
 
 
-def _read_model_data(source: str | pathlib.Path | io.BytesIO) -> dict[str, Any] | None:
+def _read_model_data(
+    source: str | pathlib.Path | io.BufferedIOBase, custom_objects: dict[str, Any] | None = None
+) -> dict[str, Any] | None:
     """
     Fail clearly, before SB3 does obscurely, on a missing, truncated, corrupt or foreign model file; return the
-    attributes its ``data`` member holds, deserialised as SB3 does (``None`` where that is not a JSON object).
+    attributes its ``data`` member holds, deserialised as SB3 does, with ``custom_objects`` in place of the entries
+    they name (``None`` where that is not a JSON object). A stream is read from its start and left there.
     """
-    if isinstance(source, io.BytesIO):
+    if isinstance(source, io.BufferedIOBase):
+        source.seek(0)
         archive_source: Any = source
     else:
         file = pathlib.Path(source)
@@ -818,7 +822,7 @@ def _read_model_data(source: str | pathlib.Path | io.BytesIO) -> dict[str, Any] 
             f"Cannot load {source!s}: not a complete model zip file (truncated, corrupt or foreign?): {error}"
         ) from error
     finally:
-        if isinstance(source, io.BytesIO):
+        if isinstance(source, io.BufferedIOBase):
             source.seek(0)
     if corrupt_member is not None:
         raise ValueError(
@@ -835,7 +839,7 @@ def _read_model_data(source: str | pathlib.Path | io.BytesIO) -> dict[str, Any] 
         return None
     if not isinstance(attributes, dict):
         return None
-    return json_to_data(data.decode())
+    return json_to_data(data.decode(), custom_objects)
 
 
 #: The largest batch that :func:`_fold_batch` folds (NumPy sums fewer than 8 float64 values one after the other)

@@ -6,6 +6,7 @@ The model files of tests/fixtures/levers1 were saved at levers-1 by its make_fix
 
 from __future__ import annotations
 
+import dataclasses
 import io
 import json
 from pathlib import Path
@@ -85,3 +86,58 @@ def test_published_suites_keep_their_retired_variants_but_cannot_run_them(tmp_pa
     argv = ["benchmark", "run", "--suite", "s", "--suites-file", str(path), "--results", str(tmp_path / "results")]
     assert main(argv) != 0  # at once: nothing was run, not even the baseline
     assert not (tmp_path / "results").exists()
+
+
+def test_load_from_a_stream_at_any_position_and_with_custom_objects(tmp_path: Path) -> None:
+    import base64
+    import sys
+    import types
+    import zipfile
+
+    import cloudpickle
+
+    model = TRPOReplay("MlpPolicy", "Pendulum-v1", n_steps=32, vf_batch_size=32, policy_kwargs={"net_arch": [8]})
+    stream = io.BytesIO()
+    model.save(stream)  # left at its end, as SB3's own load accepts it
+    assert TRPOReplay.load(stream).n_steps == 32
+    # a file whose policy_kwargs refer to a module that is gone: custom_objects replaces the entry, as in SB3
+    ghost = types.ModuleType("ghost_module_of_the_test")
+    exec("class Extractor: pass", ghost.__dict__)
+    ghost.Extractor.__module__ = ghost.__name__
+    sys.modules[ghost.__name__] = ghost
+    pickled = cloudpickle.dumps({**model.policy_kwargs, "ghost": ghost.Extractor})
+    del sys.modules[ghost.__name__]
+    path = tmp_path / "model.zip"
+    model.save(path)
+    with zipfile.ZipFile(path) as archive:
+        members = {name: archive.read(name) for name in archive.namelist()}
+    data = json.loads(members["data"])
+    data["policy_kwargs"] = {":type:": "<class 'dict'>", ":serialized:": base64.b64encode(pickled).decode()}
+    members["data"] = json.dumps(data).encode()
+    with zipfile.ZipFile(path, "w") as archive:
+        for name, content in members.items():
+            archive.writestr(name, content)
+    with pytest.raises(ModuleNotFoundError):
+        TRPOReplay.load(path)
+    loaded = TRPOReplay.load(path, custom_objects={"policy_kwargs": model.policy_kwargs})
+    assert loaded.policy_kwargs == model.policy_kwargs
+
+
+def test_retired_options_in_a_zoo_string_or_in_the_task_entry_are_refused(tmp_path: Path) -> None:
+    common = {"n_timesteps": 64, "seeds": [0], "envs": ["Pendulum-v1"]}
+    variants = {
+        "cb_string": {"policy_kwargs": "dict(critic_sees_behaviour=True)"},
+        "cb_string_off": {"policy_kwargs": "dict(critic_sees_behaviour=False, net_arch=[8])"},
+    }
+    suites = {name: {**common, "algos": [f"trpo_replay-{name}"]} for name in variants}
+    path = tmp_path / "suites.yml"
+    path.write_text(yaml.safe_dump({"variants": {"trpo_replay": variants}, "suites": suites}))
+    (run,) = load_suite("cb_string", path).runs
+    with pytest.raises(ConfigError, match="critic_sees_behaviour=True was retired"):
+        check_retired(run)
+    (run,) = load_suite("cb_string_off", path).runs
+    assert check_retired(run) == {"policy_kwargs": {"net_arch": [8]}}
+    # a retired option in the task's entry (a hyper-parameter file of the user's) counts too
+    entry = dataclasses.replace(run, overrides={}, hyperparams={**(run.hyperparams or {}), "reset_momentum": True})
+    with pytest.raises(ConfigError, match="reset_momentum=True was retired"):
+        check_retired(entry)

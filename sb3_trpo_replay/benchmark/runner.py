@@ -31,7 +31,7 @@ from stable_baselines3.common.vec_env import sync_envs_normalization
 
 from sb3_trpo_replay.atomic import json_safe, write_json_atomic
 from sb3_trpo_replay.benchmark.logs import by_step, load_monitor
-from sb3_trpo_replay.benchmark.suites import RunSpec, check_retired
+from sb3_trpo_replay.benchmark.suites import RunSpec, check_retired, without_retired
 from sb3_trpo_replay.hyperparams import ALGO_NAME, merge_overrides
 from sb3_trpo_replay.plotting import monitor_episodes
 
@@ -269,7 +269,7 @@ def _zoo_entry(spec: RunSpec, run_dir: Path) -> tuple[Path, str, str | None, dic
     if spec.algo == ALGO_NAME:
         if spec.hyperparams is None:
             raise ValueError(f"{spec.run_id}: the {ALGO_NAME} entry was not resolved")
-        config_path = _write_zoo_file(spec, run_dir, spec.hyperparams)
+        config_path = _write_zoo_file(spec, run_dir, without_retired(spec.hyperparams, spec.run_id))
     else:
         config_path = zoo_config_file(spec.algo)
     entries = yaml.safe_load(config_path.read_text()) or {}

@@ -193,19 +193,35 @@ class RunSpec:
         return hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
+def without_retired(hyperparams: dict[str, Any], where: str) -> dict[str, Any]:
+    """
+    TRPOReplay hyper-parameters without the options retired in 0.2.0 at their neutral values (a ``policy_kwargs``
+    string of the zoo that names one is evaluated first); a retired option at another value raises
+    :class:`ConfigError` naming the git tag.
+    """
+    from sb3_trpo_replay.retired import RETIRED_POLICY_OPTIONS, drop_retired
+
+    hyperparams = dict(hyperparams)
+    policy_kwargs = hyperparams.get("policy_kwargs")
+    if isinstance(policy_kwargs, str) and any(key in policy_kwargs for key in RETIRED_POLICY_OPTIONS):
+        hyperparams["policy_kwargs"] = eval_expression("policy_kwargs", policy_kwargs)
+    try:
+        return drop_retired(hyperparams, where)
+    except ValueError as error:
+        raise ConfigError(str(error)) from error
+
+
 def check_retired(run: RunSpec) -> dict[str, Any]:
     """
     A ``trpo_replay`` run's overrides without the options retired in 0.2.0 at their neutral values (the ``paper``
-    variant spells some); a retired option at another value raises :class:`ConfigError` naming the git tag.
+    variant spells some); a retired option at another value, in the overrides or in the task's entry, raises
+    :class:`ConfigError` naming the git tag.
     """
-    from sb3_trpo_replay.retired import drop_retired
-
-    if run.algo != ALGO_NAME or not run.overrides:
+    if run.algo != ALGO_NAME:
         return dict(run.overrides)
-    try:
-        return drop_retired(run.overrides, f"{run.label} ({run.run_id})")
-    except ValueError as error:
-        raise ConfigError(str(error)) from error
+    where = f"{run.label} ({run.run_id})"
+    without_retired(merge_overrides(run.hyperparams or {}, run.overrides), where)
+    return without_retired(run.overrides, where)
 
 
 def _with_paper_values(hyperparams: dict[str, Any]) -> dict[str, Any]:
