@@ -1,7 +1,7 @@
 """K-FAC for convolution layers (Kronecker factors for convolutions, Grosse & Martens 2016) against slow
 references: the factors from an explicit loop over input patches and per-sample gradients, the exact dense
-Fisher where the approximation is exact (one sample, one output position), and the step against a dense
-solve."""
+Fisher where the approximation is exact (one sample, one output position; and many positions whose gradients
+are independent, up to sampling noise), and the step against a dense solve."""
 
 import pytest
 import torch as th
@@ -115,3 +115,31 @@ def test_unsupported_layers_get_the_plain_gradient():
     before = grouped.weight.detach().clone()
     opt.step()
     th.testing.assert_close(before - grouped.weight.detach(), 0.1 * plain)
+
+
+def test_conv_kfac_is_the_exact_fisher_with_many_positions_when_their_gradients_are_independent():
+    """
+    Several output positions per image, the model's own Fisher (targets sampled from the Gaussian output): the
+    gradients at different positions are independent, so the dense Fisher E[vec(dW) vec(dW)^T] is A kron G (Grosse &
+    Martens' KFC assumption holds) up to sampling noise. A G averaged over positions instead of summed would be
+    off by the number of positions (12 here).
+    """
+    th.manual_seed(3)
+    conv = nn.Conv2d(2, 2, kernel_size=2, stride=1).double()
+    n = 4000
+    x = th.randn(n, 2, 4, 5, dtype=th.float64)
+    with th.no_grad():
+        target = conv(x) + th.randn(n, 2, 3, 4, dtype=th.float64)  # 12 output positions
+    opt = record(conv, x, target)
+    state = opt.state[conv.weight]
+    kfc = th.kron(state["A"], state["G"])
+    # per-sample gradients of the per-sample loss: dW_n = sum_t g_t [a_t, 1]^T, g_t = out_t - target_t
+    with th.no_grad():
+        g = (conv(x) - target).flatten(start_dim=2)  # (n, out, positions)
+        patches = th.nn.functional.unfold(x, kernel_size=2)  # (n, in * kh * kw, positions)
+        patches = th.cat([patches, th.ones(n, 1, patches.shape[2], dtype=th.float64)], dim=1)
+        per_sample = g @ patches.transpose(1, 2)  # (n, out, in * kh * kw + 1)
+        vec = per_sample.transpose(1, 2).reshape(n, -1)  # columns stacked, the ordering of kron(A, G)
+        dense = vec.T @ vec / n
+    error = float(th.linalg.norm(kfc - dense) / th.linalg.norm(dense))
+    assert error < 0.1, error
