@@ -116,14 +116,14 @@ class TRPOReplay(OnPolicyAlgorithm):
     :param n_vf_updates: Critic minibatch steps per iteration (paper: N_ITER_VF_UPDATE, 100)
     :param vf_batch_size: Critic minibatch size, drawn across all stored segments
     :param n_policy_updates: Policy steps per iteration (paper: N_ITER_PL_UPDATE)
-    :param kl_radius: Trust-region radius of the barrier (paper: DELTA); a float or a schedule of the remaining
-        progress
+    :param kl_radius: Trust-region radius of the barrier (paper: DELTA), on the mean ``KL(pi_old || pi)`` over
+        every stored state (``pi_old`` the policy before the update, frozen); a float or a schedule of the
+        remaining progress
     :param barrier_coef: Slope of the linear KL barrier (paper: alpha)
     :param importance_weighting: How the policy term weighs a sample against its behaviour policy ``mu`` (the
         policy that collected its segment): ``"none"`` (the paper's: ``-A * log pi``, no ratio) or ``"clip"``
         (GePPO's generalised clipping: ``-min(r A, clip(r, c - eps, c + eps) A)`` with ``r = pi / mu``,
-        ``c = pi_old / mu`` and ``eps = clip_range * 2 / (n_segments + 1)``; the default). The barrier's KL is
-        measured on all stored states against a frozen copy of the pre-update policy
+        ``c = pi_old / mu`` and ``eps = clip_range * 2 / (n_segments + 1)``; the default)
     :param clip_range: PPO's clip range that ``importance_weighting="clip"`` scales to the number of segments;
         a float or a schedule of the remaining progress, as in PPO
     :param advantage_estimator: ``"gae"`` (the paper's: TD(lambda) targets and GAE, no correction for the older
@@ -139,7 +139,9 @@ class TRPOReplay(OnPolicyAlgorithm):
         the current policy's mean entropy over the stored states (the paper's: 0, no entropy term)
     :param preconditioner: ``"kfac"`` (the paper's) or ``"adam"`` (ablation)
     :param kfac_kwargs: K-FAC settings: ``damping`` (1e-2), ``stat_decay`` (0.99), ``kl_clip`` (0.03 here; the
-        paper's and ACKTR's 0.01), ``momentum`` (0.9), ``update_freq`` (2: eigen-decomposition every 2 steps)
+        paper's and ACKTR's 0.01), ``momentum`` (0.9), ``update_freq`` (2: eigen-decomposition every 2 steps),
+        ``precondition_conv`` (False), ``kl_clip_estimate`` (``"kfac"``; ``"exact"``: the clip from the exact
+        Fisher of the mean KL over the stored states, see :class:`~sb3_trpo_replay.kfac.KFACOptimizer`)
     :param rollout_buffer_class: A :class:`~sb3_trpo_replay.MultiPolicyRolloutBuffer` subclass, chosen
         automatically if ``None``
     :param rollout_buffer_kwargs: Keyword arguments of the rollout buffer
