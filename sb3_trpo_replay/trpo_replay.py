@@ -712,7 +712,9 @@ class TRPOReplay(OnPolicyAlgorithm):
             else:
                 distribution = self.policy.get_distribution(observations)
             log_prob = distribution.log_prob(actions)
-            per_sample = self._policy_objective(log_prob, data.old_log_prob, advantages, clip_centre, clip_eps)
+            per_sample = objectives.policy_objective(
+                self.importance_weighting, log_prob, data.old_log_prob, advantages, clip_centre, clip_eps
+            )
             policy_loss = -per_sample.mean()
             kl = objectives.mean_kl(old_distribution, self._as_distribution(distribution))
             excess = objectives.barrier_excess(kl, self.kl_radius_schedule(progress))
@@ -760,18 +762,6 @@ class TRPOReplay(OnPolicyAlgorithm):
             stats.update(kfac_step_scale=float(np.mean(step_scales)), kfac_fallbacks=float(fallbacks))
         stats.update(replay_stats)
         return stats
-
-    def _policy_objective(
-        self,
-        log_prob: th.Tensor,
-        behaviour_log_prob: th.Tensor,
-        advantages: th.Tensor,
-        clip_centre: th.Tensor,
-        clip_eps: float,
-    ) -> th.Tensor:
-        """The per-sample policy objective (to maximise) of ``importance_weighting`` (:mod:`objectives`)."""
-        weighting = self.importance_weighting
-        return objectives.policy_objective(weighting, log_prob, behaviour_log_prob, advantages, clip_centre, clip_eps)
 
     def _as_distribution(self, distribution: Any) -> Any:
         """The distribution rebuilt from its parameters, as the barrier's KL has always measured it."""

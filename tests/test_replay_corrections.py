@@ -196,13 +196,13 @@ def test_clip_range_schedule_sets_the_clipping_interval_of_each_iteration(monkey
     # a float or an SB3 schedule of the remaining progress, as PPO's clip_range; eps = clip_range * 2 / (K + 1)
     model = TRPOReplay("MlpPolicy", "Pendulum-v1", seed=0, clip_range=lambda progress: 0.4 * progress, **SMALL)
     seen = []
-    objective = model._policy_objective
+    objective = objectives.policy_objective
 
-    def recording(log_prob, behaviour_log_prob, advantages, clip_centre, clip_eps):
+    def recording(weighting, log_prob, behaviour_log_prob, advantages, clip_centre, clip_eps):
         seen.append((model._current_progress_remaining, model.rollout_buffer.n_segments, clip_eps))
-        return objective(log_prob, behaviour_log_prob, advantages, clip_centre, clip_eps)
+        return objective(weighting, log_prob, behaviour_log_prob, advantages, clip_centre, clip_eps)
 
-    monkeypatch.setattr(model, "_policy_objective", recording)
+    monkeypatch.setattr(objectives, "policy_objective", recording)
     model.learn(64 * 4)
     assert len(seen) == 4 * SMALL["n_policy_updates"]
     for progress, n_segments, eps in seen:
@@ -306,13 +306,13 @@ def test_advantage_normalisation_over_the_whole_buffer(monkeypatch):
     np.testing.assert_allclose(normalised.numpy(), whole, atol=1e-5)
     # the policy term gets them
     seen = []
-    objective = model._policy_objective
+    objective = objectives.policy_objective
 
-    def recording(log_prob, behaviour_log_prob, advantages, *args):
+    def recording(weighting, log_prob, behaviour_log_prob, advantages, *args):
         seen.append(advantages.clone())
-        return objective(log_prob, behaviour_log_prob, advantages, *args)
+        return objective(weighting, log_prob, behaviour_log_prob, advantages, *args)
 
-    monkeypatch.setattr(model, "_policy_objective", recording)
+    monkeypatch.setattr(objectives, "policy_objective", recording)
     stats = model._update_policy(data)
     np.testing.assert_allclose(seen[0].numpy(), normalised.numpy())
     # the diagnostic: each segment's mean of the normalised advantages (a segment's offset is the critic's error)
