@@ -498,6 +498,8 @@ variants:
     kr003: {kl_radius: 0.003}
     lr5_klc1: {learning_rate: 0.05, kfac_kwargs: {kl_clip: 1.0}}
     lr5_klc1_nobarrier: {learning_rate: 0.05, barrier_coef: 0.0, kfac_kwargs: {kl_clip: 1.0}}
+    # K-FAC's clip from the exact Fisher-vector product instead of ACKTR's g^T d (issue 31, item 2)
+    klexact: {kfac_kwargs: {kl_clip: 0.03, kl_clip_estimate: exact}}
 
 suites:
   core:
@@ -720,6 +722,16 @@ suites:
     seeds: [101, 102]
     envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5]
     algos: [trpo_replay, trpo_replay-kr01, trpo_replay-kr003, trpo_replay-lr5_klc1, trpo_replay-lr5_klc1_nobarrier]
+    reference: trpo_replay
+
+  kl_clip_exact:
+    description: >-
+      K-FAC's KL clip from the exact Fisher (kl_clip_estimate exact) against ACKTR's estimate, at the defaults,
+      300k steps on tuning seeds (issue 31; to run after the evaluation's sweeps, never beside them)
+    n_timesteps: !!float 3e5
+    seeds: [101, 102]
+    envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5]
+    algos: [trpo_replay, trpo_replay-klexact]
     reference: trpo_replay
 
   smoke:
