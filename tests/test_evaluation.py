@@ -26,6 +26,7 @@ def _run(tmp_path: Path, label: str, env_id: str, seed: int, final: float, curve
         "n_timesteps": 1_000_000,
         "final_eval": {"mean": final},
         "config": config,
+        "versions": {"git_commit": "ccbe307", "git_tags": ["eval-1"], "git_dirty": False},
         "_dir": str(folder),
     }
 
@@ -85,6 +86,9 @@ def test_the_claims_follow_the_plans_rules(tmp_path):
     # the defaults reach PPO's and TRPO's best final mean (4/3 of PPO's) by 2/3 of their curve
     assert result["sample_efficiency"]["Hopper-v5"]["trpo_replay"]["steps"] <= 700_000
 
+    # a run not from the tag: no verdict
+    stray = [dict(run, versions={"git_commit": "abc", "git_tags": []}) if i == 0 else run for i, run in enumerate(paper8)]
+    assert not ev.evaluate({"paper8": stray}, dict.fromkeys(ev.TASKS, 0.0), planned, reps=200)["complete"]
     # one run missing: everything pending
     partial = ev.evaluate({"paper8": paper8[1:]}, dict.fromkeys(ev.TASKS, 0.0), planned, reps=200)
     assert not partial["complete"]

@@ -30,6 +30,7 @@ __all__ = [
 
 #: The plan's settings
 PLAN = "docs/benchmarks/paper8_plan.md"
+EVAL_TAG = "eval-1"
 REPS = 10_000
 CONFIDENCE = 0.95
 LATE_FRACTION = 0.6
@@ -185,9 +186,12 @@ def evaluate(
             row["outcomes"][other] = {"interval": interval, "outcome": _outcome(interval)}
         per_task[env_id] = row
     result: dict[str, Any] = {"plan": PLAN, "complete": complete, "per_task": per_task}
+    result["provenance"] = _provenance(summaries)
+    # a run not made from the tag does not count for a verdict
+    result["complete"] = complete and all(entry["from_the_tag"] == entry["runs"] for entry in result["provenance"].values())
     result["aggregate"] = _aggregate(paper8, random_scores, per_task, reps)
     # the claims on the eight tasks need all of them in the aggregate (every run, a valid normaliser)
-    result["complete"] = complete and result["aggregate"]["tasks"] == list(TASKS)
+    result["complete"] = result["complete"] and result["aggregate"]["tasks"] == list(TASKS)
     result["sample_efficiency"] = _sample_efficiency(paper8)
     result["components"] = _components(summaries, paper8, planned, random_scores)
     result["barrier"] = _barrier(summaries.get("barrier", []), planned)
@@ -218,6 +222,24 @@ def _goals(result: dict[str, Any]) -> list[dict[str, Any]]:
     ]
     status = (lambda met: "met" if met else "not met") if result["complete"] else (lambda met: "pending")
     return [{"goal": goal, "value": value, "status": status(met)} for goal, value, met in goals]
+
+
+def _provenance(summaries: dict[str, list[dict[str, Any]]]) -> dict[str, Any]:
+    """Per suite, how many runs came from each (commit, tags, dirty) and from each host: all must be the tag's."""
+    out: dict[str, Any] = {}
+    for suite, runs in summaries.items():
+        commits: dict[str, int] = {}
+        hosts: dict[str, int] = {}
+        for run in runs:
+            versions = run.get("versions", {})
+            key = f"{str(versions.get('git_commit'))[:7]} tags {versions.get('git_tags')} dirty {versions.get('git_dirty')}"
+            commits[key] = commits.get(key, 0) + 1
+            host = run.get("host", {})
+            machine = f"{host.get('processor')}, {host.get('cpu_count')} cores"
+            hosts[machine] = hosts.get(machine, 0) + 1
+        from_tag = sum(1 for run in runs if EVAL_TAG in (run.get("versions", {}).get("git_tags") or []))
+        out[suite] = {"commits": commits, "hosts": hosts, "runs": len(runs), "from_the_tag": from_tag}
+    return out
 
 
 def _aggregate(paper8: list[dict], random_scores: dict[str, float], per_task: dict[str, Any], reps: int) -> dict[str, Any]:
@@ -447,6 +469,16 @@ def _markdown(result: dict[str, Any]) -> list[str]:
         f"The statistics and rules of [{Path(PLAN).name}]({Path(PLAN).name}), computed by `benchmark report`.",
         "Seeds 10-14 / 10-12 were never used before; nothing was chosen on them.",
         "" if result["complete"] else "**Partial: not every run is in yet; every verdict reads pending until it is.**",
+        "",
+        "## Provenance",
+        "",
+        *(
+            f"- `{suite}`: {entry['from_the_tag']} of {entry['runs']} runs from the tag {EVAL_TAG}; commits "
+            + "; ".join(f"{key}: {n}" for key, n in entry["commits"].items())
+            + "; machines "
+            + "; ".join(f"{key}: {n}" for key, n in entry["hosts"].items())
+            for suite, entry in result["provenance"].items()
+        ),
         "",
         "## Per task (final: 10 episodes after 1M steps; late: the evaluations after 600k steps)",
         "",
