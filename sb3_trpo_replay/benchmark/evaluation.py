@@ -73,22 +73,21 @@ def _curve(run: dict[str, Any]) -> tuple[np.ndarray, np.ndarray] | None:
 # --- statistics ---
 
 
+def _percentile_interval(samples: np.ndarray) -> tuple[float, float]:
+    low, high = np.quantile(samples, [(1 - CONFIDENCE) / 2, (1 + CONFIDENCE) / 2])
+    return float(low), float(high)
+
+
 def mean_interval(values: Sequence[float], reps: int = REPS) -> tuple[float, float]:
     """The 95% percentile bootstrap interval of the mean over seeds (its own generator, ``default_rng(0)``)."""
-    rng = np.random.default_rng(0)
-    array = np.asarray(values, dtype=np.float64)
-    means = array[rng.integers(0, len(array), size=(reps, len(array)))].mean(axis=1)
-    low, high = np.quantile(means, [(1 - CONFIDENCE) / 2, (1 + CONFIDENCE) / 2])
-    return float(low), float(high)
+    return _percentile_interval(stats._resample(np.asarray(values), reps, np.random.default_rng(0)).mean(axis=1))
 
 
 def difference_interval(x: Sequence[float], y: Sequence[float], reps: int = REPS) -> tuple[float, float]:
     """The 95% bootstrap interval of ``mean(x) - mean(y)``, each algorithm's seeds resampled independently."""
     rng = np.random.default_rng(0)
-    a, b = np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)
-    diffs = a[rng.integers(0, len(a), (reps, len(a)))].mean(axis=1) - b[rng.integers(0, len(b), (reps, len(b)))].mean(axis=1)
-    low, high = np.quantile(diffs, [(1 - CONFIDENCE) / 2, (1 + CONFIDENCE) / 2])
-    return float(low), float(high)
+    a, b = stats._resample(np.asarray(x), reps, rng), stats._resample(np.asarray(y), reps, rng)
+    return _percentile_interval(a.mean(axis=1) - b.mean(axis=1))
 
 
 def _outcome(interval: tuple[float, float]) -> str:
@@ -101,12 +100,17 @@ def performance_profile(scores: Sequence[np.ndarray], taus: np.ndarray = PROFILE
     return np.array([(pooled > tau).mean() for tau in taus])
 
 
+def _common_curves(curves: list[tuple[np.ndarray, np.ndarray]]) -> list[np.ndarray]:
+    """The evaluation curves evaluated at the first one's steps (a seed evaluated elsewhere is left out)."""
+    return [curve for steps, curve in curves if np.array_equal(steps, curves[0][0])] if curves else []
+
+
 def steps_to_reach(curves: list[tuple[np.ndarray, np.ndarray]], target: float) -> int | None:
     """The first evaluation step at which the mean (over seeds) evaluation curve reaches ``target``."""
-    if not curves:
+    common = _common_curves(curves)
+    if not common:
         return None
     steps = curves[0][0]
-    common = [curve for s, curve in curves if len(s) == len(steps) and np.array_equal(s, steps)]
     mean = np.mean(common, axis=0)
     reached = np.flatnonzero(mean >= target)
     return int(steps[reached[0]]) if reached.size else None
@@ -289,7 +293,7 @@ def _sample_efficiency(paper8: list[dict]) -> dict[str, dict[str, Any]]:
         for label in labels:
             target = max(float(np.mean(finals[other])) for other in labels if other != label)
             curves = [c for c in (_curve(run) for run in _runs(paper8, label, env_id)) if c is not None]
-            used = sum(len(s) == len(curves[0][0]) and np.array_equal(s, curves[0][0]) for s, _ in curves) if curves else 0
+            used = len(_common_curves(curves))
             out[env_id][label] = {"target": target, "steps": steps_to_reach(curves, target), "seeds": used}
     return out
 
@@ -574,8 +578,7 @@ def write_evaluation_report(
     if not scores_path.is_file():
         raise FileNotFoundError(f"{scores_path}: the normalisation's random scores (docs/benchmarks/paper8/random_scores.py)")
     random_scores = {k: v["mean"] for k, v in json.loads(scores_path.read_text())["scores"].items()}
-    planned = {name: {key: n for key, n in counts.items()} for name, counts in _planned_runs(suites_file).items()}
-    result = evaluate(summaries, random_scores, planned, reps)
+    result = evaluate(summaries, random_scores, _planned_runs(suites_file), reps)
     md, js = out_dir / "paper8_evaluation.md", out_dir / "paper8_evaluation.json"
     md.write_text("\n".join(_markdown(result)))
     js.write_text(json.dumps(result, indent=1, default=float) + "\n")
