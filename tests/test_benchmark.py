@@ -59,6 +59,7 @@ from sb3_trpo_replay.benchmark.sweep import (
     run_sweep,
     select_shard,
 )
+from sb3_trpo_replay.benchmark.tables import markdown_table
 from sb3_trpo_replay.cli.main import main
 from sb3_trpo_replay.hyperparams import (
     ZOO_ENTRY_KEYS,
@@ -70,6 +71,7 @@ from sb3_trpo_replay.hyperparams import (
 )
 from sb3_trpo_replay.kfac import KFAC_DEFAULTS
 from sb3_trpo_replay.policies import TRPOReplayPolicy
+from sb3_trpo_replay.saved_models import POLICY_DEFAULTS_MOVED
 from sb3_trpo_replay.trpo_replay import PAPER_KWARGS, TRPOReplay
 
 th.set_num_threads(1)
@@ -141,6 +143,16 @@ def test_suite_file_defines_the_suites_of_the_issue():
             assert (run.hyperparams is not None) == (run.algo == "trpo_replay")
             assert RunSpec.from_dict(run.to_dict()) == run
     assert core.runs[0].run_id == "core/trpo_replay/Hopper-v5/seed_0"
+
+
+def test_markdown_table():
+    assert markdown_table(["task", "a", "b"], [["Hopper-v5", 1.5, "**2**"], ["Walker2d-v5", "n/a", None]]) == [
+        "| task | a | b |",
+        "|---|---|---|",
+        "| Hopper-v5 | 1.5 | **2** |",
+        "| Walker2d-v5 | n/a | None |",
+    ]
+    assert markdown_table(["claim"], []) == ["| claim |", "|---|"]
 
 
 def test_suite_errors(tmp_path):
@@ -555,6 +567,8 @@ def test_hyperparams_entries_spell_out_every_default_that_is_not_the_papers():
                 trained = {**KFAC_DEFAULTS, **model.kfac_kwargs}
             elif key == "policy_kwargs":
                 trained = {k: model.policy_kwargs.get(k, policy_defaults[k].default) for k in paper_value}
+                if not isinstance(env.action_space, gym.spaces.Box):  # the std settings act on Box actions only
+                    paper_value = {k: v for k, v in paper_value.items() if k not in POLICY_DEFAULTS_MOVED}
             else:
                 assert getattr(model, key) == filled[key], (env_id, key)
                 continue

@@ -16,6 +16,7 @@ import numpy as np
 
 from sb3_trpo_replay.benchmark import stats
 from sb3_trpo_replay.benchmark.runner import EVALUATIONS_FILE
+from sb3_trpo_replay.benchmark.tables import markdown_table
 
 __all__ = [
     "BASELINES",
@@ -486,9 +487,8 @@ def _markdown(result: dict[str, Any]) -> list[str]:
         "",
         "## Per task (final: 10 episodes after 1M steps; late: the evaluations after 600k steps)",
         "",
-        "| task | algorithm | runs | final mean ± s.e. [95% interval] | late mean ± s.e. | vs TRPOReplay |",
-        "|---|---|---|---|---|---|",
     ]
+    rows = []
     for env_id, row in result["per_task"].items():
         for label, cell in row["algorithms"].items():
             final, late = cell.get("final"), cell.get("late")
@@ -501,7 +501,9 @@ def _markdown(result: dict[str, Any]) -> list[str]:
             )
             outcome = row.get("outcomes", {}).get(label, {}).get("outcome", "")
             note = " (zoo fallback entry)" if "zoo_fallback_entry" in str(cell.get("entry_note", "")) else ""
-            lines.append(f"| {env_id} | {label}{note} | {cell['n']}/{cell['planned']} | {text} | {late_text} | {outcome} |")
+            rows.append([env_id, label + note, f"{cell['n']}/{cell['planned']}", text, late_text, outcome])
+    header = ["task", "algorithm", "runs", "final mean ± s.e. [95% interval]", "late mean ± s.e.", "vs TRPOReplay"]
+    lines += markdown_table(header, rows)
     lines += [
         "",
         "Normalised score of TRPOReplay's final mean (random 0, the best baseline's final mean over its seeds 1): "
@@ -517,23 +519,17 @@ def _markdown(result: dict[str, Any]) -> list[str]:
     aggregate = result["aggregate"]
     lines += ["## Across the tasks (seeds 10-12; random 0, best baseline's final mean 1)", ""]
     if aggregate["tasks"]:
-        lines += [
-            f"Tasks: {', '.join(aggregate['tasks'])}.",
-            "",
-            "| algorithm | IQM [95% stratified bootstrap] |",
-            "|---|---|",
-        ]
-        for label, (point, low, high) in aggregate["iqm"].items():
-            lines.append(f"| {label} | {point:.2f} [{low:.2f}, {high:.2f}] |")
-        lines += ["", "| P(TRPOReplay > X) | point [95%] |", "|---|---|"]
-        for label, (point, low, high) in aggregate["probability_of_improvement"].items():
-            lines.append(f"| {label} | {point:.2f} [{low:.2f}, {high:.2f}] |")
+        lines += [f"Tasks: {', '.join(aggregate['tasks'])}.", ""]
+        iqm = [[label, f"{point:.2f} [{low:.2f}, {high:.2f}]"] for label, (point, low, high) in aggregate["iqm"].items()]
+        lines += markdown_table(["algorithm", "IQM [95% stratified bootstrap]"], iqm)
+        improvement = aggregate["probability_of_improvement"].items()
+        rows = [[label, f"{point:.2f} [{low:.2f}, {high:.2f}]"] for label, (point, low, high) in improvement]
+        lines += ["", *markdown_table(["P(TRPOReplay > X)", "point [95%]"], rows)]
         taus = aggregate["taus"]
         shown = [i for i, tau in enumerate(taus) if abs(round(tau * 4) - tau * 4) < 1e-9]  # 0, 0.25, ..., 2
         lines += ["", "Performance profile: the fraction of runs above a normalised score tau.", ""]
-        lines += ["| algorithm | " + " | ".join(f"{taus[i]:.2f}" for i in shown) + " |", "|---" * (len(shown) + 1) + "|"]
-        for label, profile in aggregate["profiles"].items():
-            lines.append(f"| {label} | " + " | ".join(f"{profile[i]:.2f}" for i in shown) + " |")
+        profiles = [[label, *(f"{profile[i]:.2f}" for i in shown)] for label, profile in aggregate["profiles"].items()]
+        lines += markdown_table(["algorithm", *(f"{taus[i]:.2f}" for i in shown)], profiles)
     else:
         lines.append("No task has all four algorithms on seeds 10-12 yet.")
     lines += [
@@ -541,19 +537,21 @@ def _markdown(result: dict[str, Any]) -> list[str]:
         "## Sample efficiency (first evaluation step at which the mean curve reaches the best final mean of the others)",
         "",
     ]
-    lines += ["| task | " + " | ".join((DEFAULTS, *BASELINES)) + " |", "|---|---|---|---|"]
-    for env_id, row in result["sample_efficiency"].items():
-        cells = [
+    rows = [
+        [env_id]
+        + [
             f"{_fmt(row[label]['steps'])} (target {_fmt(row[label]['target'])})"
             if row[label]["steps"]
             else f"not reached ({_fmt(row[label]['target'])})"
             for label in (DEFAULTS, *BASELINES)
         ]
-        lines.append(f"| {env_id} | " + " | ".join(cells) + " |")
-    lines += ["", "## Claims (the plan's rules)", "", "| claim | deciding cell | verdict |", "|---|---|---|"]
-    lines += [f"| {claim['claim']} | {claim['cell']} | {claim['verdict']} |" for claim in result["claims"]]
-    lines += ["", "## Goals (aimed at, not rules)", "", "| goal | value | status |", "|---|---|---|"]
-    lines += [f"| {goal['goal']} | {goal['value']} | {goal['status']} |" for goal in result["goals"]]
+        for env_id, row in result["sample_efficiency"].items()
+    ]
+    lines += markdown_table(["task", DEFAULTS, *BASELINES], rows)
+    claims = [[claim["claim"], claim["cell"], claim["verdict"]] for claim in result["claims"]]
+    lines += ["", "## Claims (the plan's rules)", "", *markdown_table(["claim", "deciding cell", "verdict"], claims)]
+    goals = [[goal["goal"], goal["value"], goal["status"]] for goal in result["goals"]]
+    lines += ["", "## Goals (aimed at, not rules)", "", *markdown_table(["goal", "value", "status"], goals)]
     lines += ["", "Learning curves and TRPOReplay's diagnostics per task: the suites' own reports (paper8.md, components.md)."]
     return [*lines, ""]
 

@@ -28,6 +28,7 @@ from sb3_trpo_replay.benchmark.runner import (
     SUMMARY_FILE,
     load_monitor,
 )
+from sb3_trpo_replay.benchmark.tables import markdown_table
 from sb3_trpo_replay.hyperparams import ALGO_NAME, ConfigError
 from sb3_trpo_replay.policies import TRPOReplayPolicy
 from sb3_trpo_replay.trpo_replay import TRPOReplay
@@ -174,7 +175,7 @@ def _metric_table(results: SuiteResults, metric: str) -> tuple[list[str], dict[s
         kind = "best baseline" if any(not results.is_trpo_replay(label) for label in others) else "best other variant"
         ratio_title = f"{results.reference} / {kind}"
     header = ["task", *results.labels] + ([ratio_title] if ratio_title else [])
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    rows = []
     numbers: dict[str, Any] = {}
     for env_id in results.env_ids:
         row = {label: _cell(_metric_values(results.runs(label, env_id), metric)) for label in results.labels}
@@ -189,9 +190,9 @@ def _metric_table(results: SuiteResults, metric: str) -> tuple[list[str], dict[s
             other_means = [means[label] for label in others if label in means]
             ratio = _ratio(means.get(results.reference or ""), max(other_means, default=None))
             texts.append(f"{ratio:.2f}" if ratio is not None else "n/a")
-        lines.append("| " + " | ".join(texts) + " |")
+        rows.append(texts)
         numbers[env_id] = {"cells": row, "ratio_reference_to_best_other": ratio}
-    return lines, numbers
+    return markdown_table(header, rows), numbers
 
 
 #: The throughput table's numbers from each run's ``timing``
@@ -200,8 +201,7 @@ TIMING_KEYS = ("env_steps_per_second", "collect_share", "train_share")
 
 def _throughput_section(results: SuiteResults) -> Section:
     """Environment steps per second (and the ratio to PPO), time shares and peak memory."""
-    header = ["| task | " + " | ".join(results.labels) + " |", "|" + "---|" * (len(results.labels) + 1)]
-    speed_lines, share_lines = list(header), list(header)
+    speed_rows, share_rows = [], []
     numbers: dict[str, Any] = {}
     for env_id in results.env_ids:
         row: dict[str, Any] = {}
@@ -226,9 +226,11 @@ def _throughput_section(results: SuiteResults) -> Section:
             share_texts.append(
                 f"{100 * cell['collect_share']:.0f}% / {100 * cell['train_share']:.0f}% / {cell['peak_memory_mb']:.0f} MB"
             )
-        speed_lines.append("| " + " | ".join(speed_texts) + " |")
-        share_lines.append("| " + " | ".join(share_texts) + " |")
+        speed_rows.append(speed_texts)
+        share_rows.append(share_texts)
         numbers[env_id] = row
+    speed_lines = markdown_table(["task", *results.labels], speed_rows)
+    share_lines = markdown_table(["task", *results.labels], share_rows)
     intro = "Environment steps per second of training (evaluations excluded)" + (
         ", and its ratio to PPO's on the same task, in the same sweep" if "ppo" in results.labels else ""
     )
@@ -654,19 +656,20 @@ def _diagnostics_section(results: SuiteResults, image_dir: Path, written: list[P
         "The last two columns are the medians of KL(behaviour || pi) and of the ratios' effective sample size of "
         "the oldest segment in the buffer, measured before each update (runs made before these were logged: n/a).",
         "",
-        "| task | algorithm | seed | iterations | KL > kl_radius | max KL | barrier active | median explained "
-        "variance | std min near floor | std mean near floor | oldest segment KL | oldest segment ESS |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for env_id, run in [(env_id, run) for env_id, counts in diagnostics.items() for run in counts["per_run"]]:
-        lines.append(
-            f"| {env_id} | {run['label']} | {run['seed']} | {run['iterations']} | {_text(run['kl_above_radius'], '.1%')} "
-            f"| {_text(run['kl_max'], '.3g')} | {_text(run['barrier_active'], '.1%')} "
-            f"| {_text(run['explained_variance_median'], '.3g')} "
-            f"| {_text(run['std_min_near_floor'], 'step')} | {_text(run['std_mean_near_floor'], 'step')} "
-            f"| {_text(run.get('replay_kl_oldest'), '.3g')} | {_text(run.get('replay_ess_oldest'), '.3g')} |"
-        )
-    return [*lines, ""], diagnostics
+    header = ["task", "algorithm", "seed", "iterations", "KL > kl_radius", "max KL", "barrier active"]
+    header += ["median explained variance", "std min near floor", "std mean near floor", "oldest segment KL"]
+    header += ["oldest segment ESS"]
+    columns: tuple[tuple[str, str], ...] = (("kl_above_radius", ".1%"), ("kl_max", ".3g"), ("barrier_active", ".1%"))
+    columns += (("explained_variance_median", ".3g"),)
+    columns += (("std_min_near_floor", "step"), ("std_mean_near_floor", "step"))
+    columns += (("replay_kl_oldest", ".3g"), ("replay_ess_oldest", ".3g"))
+    rows = [
+        [env_id, run["label"], run["seed"], run["iterations"], *(_text(run.get(key), spec) for key, spec in columns)]
+        for env_id, counts in diagnostics.items()
+        for run in counts["per_run"]
+    ]
+    return [*lines, *markdown_table(header, rows), ""], diagnostics
 
 
 def _aggregate_table(results: SuiteResults, numbers: dict[str, Any]) -> list[str]:

@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from sb3_trpo_replay.atomic import atomic_path, json_safe, write_json_atomic
+from sb3_trpo_replay.benchmark.tables import markdown_table
 from sb3_trpo_replay.hyperparams import ALGO_NAME, ConfigError
 
 __all__ = ["DEFAULT_CASES", "RAW_ENV", "SpeedCase", "measure", "run_speed_benchmark", "speed_summary", "write_speed_report"]
@@ -343,22 +344,23 @@ def write_speed_report(data: dict[str, Any], path: Path) -> None:
         "(no agent: what the vectorised envs alone cost and give).",
         "",
     ]
+    header = ["case", "steps/s vs trpo", "share of raw env rate", "steps/s (median, min-max)", "collection steps/s"]
+    header += ["collection vs trpo_replay", "train s per 1k steps", "n"]
     for env_id, rows in summary.items():
-        lines += [
-            f"## {env_id}",
-            "",
-            "| case | steps/s vs trpo | share of raw env rate | steps/s (median, min-max) | collection steps/s "
-            "| collection vs trpo_replay | train s per 1k steps | n |",
-            "|---|---|---|---|---|---|---|---|",
+        table = [
+            [
+                label,
+                _cell(row["ratio_to_trpo"], ".2f", "x"),
+                _cell(row["share_of_raw_env"], ".2f"),
+                f"{row['steps_per_s']:.0f} ({row['steps_per_s_min']:.0f}-{row['steps_per_s_max']:.0f})",
+                _cell(row["collect_steps_per_s"], ".0f"),
+                _cell(row["collect_ratio_to_1env"], ".2f", "x"),
+                _cell(row["train_s_per_1k_steps"], ".3f"),
+                row["n"],
+            ]
+            for label, row in rows.items()
         ]
-        for label, row in rows.items():
-            lines.append(
-                f"| {label} | {_cell(row['ratio_to_trpo'], '.2f', 'x')} | {_cell(row['share_of_raw_env'], '.2f')} "
-                f"| {row['steps_per_s']:.0f} ({row['steps_per_s_min']:.0f}-{row['steps_per_s_max']:.0f}) "
-                f"| {_cell(row['collect_steps_per_s'], '.0f')} | {_cell(row['collect_ratio_to_1env'], '.2f', 'x')} "
-                f"| {_cell(row['train_s_per_1k_steps'], '.3f')} | {row['n']} |"
-            )
-        lines.append("")
+        lines += [f"## {env_id}", "", *markdown_table(header, table), ""]
     with atomic_path(path) as tmp:
         tmp.write_text("\n".join(lines))
 
