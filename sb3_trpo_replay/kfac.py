@@ -33,7 +33,7 @@ import torch as th
 from torch import nn
 from torch.nn import functional as F
 
-KFAC_DEFAULTS: dict[str, float] = dict(damping=1e-2, stat_decay=0.99, kl_clip=0.01, momentum=0.9, update_freq=2)
+KFAC_DEFAULTS: dict[str, float] = dict(damping=1e-2, stat_decay=0.99, kl_clip=0.03, momentum=0.9, update_freq=2)
 #: How the KL clip estimates a direction ``d``'s KL: ACKTR's ``g^T d`` (``F^-1`` the Kronecker-factored Fisher),
 #: or the exact quadratic form ``d^T F d`` of the mean KL's Fisher (a Fisher-vector product, as TRPO computes it)
 KL_CLIP_ESTIMATES = ("kfac", "exact")
@@ -91,7 +91,8 @@ class KFACOptimizer(th.optim.Optimizer):
     :param lr: Step size (paper: PL_STEP_SIZE)
     :param damping: Tikhonov damping (epsilon)
     :param stat_decay: Decay of the running Kronecker factors
-    :param kl_clip: Bound on ``lr0^2 * g^T F^-1 g``, ``lr0`` = ``lr`` at construction
+    :param kl_clip: Bound on ``lr0^2 * g^T F^-1 g``, ``lr0`` = ``lr`` at construction (0.03, the value the
+        tuning chose for TRPOReplay; the paper's and ACKTR's 0.01)
     :param momentum: Momentum of the (clipped) natural-gradient step (Baselines' convention, see the module)
     :param update_freq: Recompute the eigen-decompositions every ``update_freq`` steps
     :param eigen_eps: Eigenvalues below it are set to zero (then only the damping remains)

@@ -145,12 +145,12 @@ class TRPOReplayPolicy(ActorCriticPolicy):
         ``dict(pi=[64, 64], vf=[64, 64])``
     :param activation_fn: Activation function (default ``nn.Tanh``, the paper's)
     :param state_dependent_std: Whether the Gaussian std is an output of the actor network (the paper's
-        trainable covariance) or a learned state-independent vector
-    :param std_init: Initial std of every action dimension
+        trainable covariance, ``True``) or a learned state-independent vector (the default)
+    :param std_init: Initial std of every action dimension (0.5; the paper's 1.0)
     :param min_std: Lower bound of each std element (paper: MIN_COV_EL)
     :param max_std: Upper bound of each std element (paper: MAX_COV_EL)
     :param std_parametrization: How the std head's output is bounded: ``"sigmoid"`` (the paper's bound, smooth;
-        absorbing at the floor) or ``"log_clamp"`` (a clamped log-std with a straight-through gradient); see
+        absorbing at the floor) or ``"log_clamp"`` (the default: a clamped log-std with a straight-through gradient); see
         :class:`~sb3_trpo_replay.distributions.BoundedStdGaussianDistribution`
     :param normalize_observations: Normalise observations inside the policy with running statistics
         (updated while collecting, frozen while training, saved with the model)
@@ -166,11 +166,11 @@ class TRPOReplayPolicy(ActorCriticPolicy):
         activation_fn: type[nn.Module] = nn.Tanh,
         ortho_init: bool = True,
         use_sde: bool = False,
-        state_dependent_std: bool = True,
-        std_init: float = 1.0,
+        state_dependent_std: bool = False,
+        std_init: float = 0.5,
         min_std: float = 0.2,
         max_std: float = 5.0,
-        std_parametrization: str = "sigmoid",
+        std_parametrization: str = "log_clamp",
         normalize_observations: bool = True,
         clip_obs: float = 10.0,
         features_extractor_class: type[BaseFeaturesExtractor] = FlattenExtractor,

@@ -1,13 +1,11 @@
 """TRPO with replay buffers (Kangin & Pugeault, "On-Policy Trust Region Policy Optimisation with Replay Buffers")."""
 
-import copy
+import inspect
 import io
-import json
 import math
 import numbers
 import pathlib
 import warnings
-import zipfile
 from collections.abc import Iterable, Iterator
 from typing import Any, ClassVar, TypeVar
 
@@ -19,7 +17,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.running_mean_std import RunningMeanStd
-from stable_baselines3.common.save_util import json_to_data, load_from_pkl, save_to_pkl
+from stable_baselines3.common.save_util import load_from_pkl, save_to_pkl
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
 from stable_baselines3.common.utils import FloatSchedule, explained_variance, obs_as_tensor, update_learning_rate
 from stable_baselines3.common.vec_env import VecEnv
@@ -28,9 +26,11 @@ from torch.nn import functional as F
 from sb3_trpo_replay import objectives
 from sb3_trpo_replay.atomic import atomic_path
 from sb3_trpo_replay.buffers import DictMultiPolicyRolloutBuffer, MultiPolicyRolloutBuffer, MultiPolicyRolloutBufferSamples
+from sb3_trpo_replay.collection import batch_of_one, check_finite, note_env_error, update_return_rms
 from sb3_trpo_replay.kfac import KFAC_DEFAULTS, KFACOptimizer
 from sb3_trpo_replay.policies import CnnTRPOReplayPolicy, MultiInputTRPOReplayPolicy, TRPOReplayPolicy
-from sb3_trpo_replay.retired import RETIRED_OPTIONS, RETIRED_VALUES, drop_retired
+from sb3_trpo_replay.retired import RETIRED_OPTIONS
+from sb3_trpo_replay.saved_models import DEFAULTS_VERSION, load_arguments, read_model_data
 
 SelfTRPOReplay = TypeVar("SelfTRPOReplay", bound="TRPOReplay")
 
@@ -41,8 +41,9 @@ IMPORTANCE_WEIGHTINGS = objectives.IMPORTANCE_WEIGHTINGS
 ADVANTAGE_ESTIMATORS = ("gae", "vtrace")
 
 #: The paper's exact recipe (Kangin & Pugeault, Algorithm 1 and its table), as keyword arguments of
-#: :class:`TRPOReplay`: ``TRPOReplay("MlpPolicy", env, **PAPER_KWARGS)``. The constructor's defaults differ from
-#: it in the keys of :data:`CORRECTIONS` only.
+#: :class:`TRPOReplay`: ``TRPOReplay("MlpPolicy", env, **PAPER_KWARGS)``. It is the one delta between the paper and
+#: the defaults, which live in the signatures (:class:`TRPOReplay`'s, the policy's and K-FAC's); what they change
+#: in it is :data:`CORRECTIONS`.
 PAPER_KWARGS: dict[str, Any] = dict(
     learning_rate=1e-2,
     n_steps=1000,
@@ -62,26 +63,6 @@ PAPER_KWARGS: dict[str, Any] = dict(
     policy_kwargs=dict(min_std=0.2, max_std=5.0, std_init=1.0, std_parametrization="sigmoid", state_dependent_std=True),
 )
 
-#: What the constructor's defaults change in the paper's recipe: the set chosen by the 1M-step tuning stage
-#: (``geppo_logstd_rs_vt_kl3_sistd_std05_vf30``, docs/trpo_replay.md): GePPO's clipped surrogate on the replayed
-#: segments, V-trace targets and advantages, reward scaling, K-FAC ``kl_clip`` 0.03, 30 critic minibatch steps
-#: per iteration instead of 100, and a clamped, state-independent log-std that starts at 0.5 instead of 1.0.
-#: ``kfac_kwargs`` and ``policy_kwargs`` entries are filled in where the user's dicts omit them (the policy ones
-#: for a :class:`~sb3_trpo_replay.policies.TRPOReplayPolicy` on a ``Box`` action space); the policy classes' own
-#: defaults stay the paper's, so that models saved before this change load as they were trained.
-CORRECTIONS: dict[str, Any] = dict(
-    importance_weighting="clip",
-    advantage_estimator="vtrace",
-    scale_rewards=True,
-    n_vf_updates=30,
-    kfac_kwargs=dict(kl_clip=0.03),
-    policy_kwargs=dict(std_parametrization="log_clamp", state_dependent_std=False, std_init=0.5),
-)
-
-#: Attributes whose constructor default is not the paper's value: a model file saved without one (before the
-#: option existed) was trained with the paper's value, and :meth:`TRPOReplay.load` restores that.
-_CHANGED_ATTRIBUTES = ("importance_weighting", "advantage_estimator", "scale_rewards", "kfac_kwargs")
-
 
 class TRPOReplay(OnPolicyAlgorithm):
     """
@@ -95,14 +76,11 @@ class TRPOReplay(OnPolicyAlgorithm):
     ``barrier_coef * max(0, KL(pi_old || pi) - kl_radius)`` (the paper's term ``-mean(A * log pi(a|s))``; by
     default GePPO's clipped surrogate).
 
-    The defaults are the paper's recipe (:data:`PAPER_KWARGS`, one keyword argument away:
-    ``TRPOReplay("MlpPolicy", env, **PAPER_KWARGS)``) with the corrections of :data:`CORRECTIONS`, the set the
-    tuning suites chose (docs/research.md has what each one gave, including those that changed no run): the
-    replayed segments weighed against their behaviour policies (GePPO's clipped
-    surrogate, V-trace targets and advantages), reward scaling, K-FAC ``kl_clip`` 0.03, 30 critic steps
-    (``n_vf_updates``; the paper's 100) and a clamped, state-independent log-std that starts at 0.5
-    (``policy_kwargs`` ``std_parametrization="log_clamp"``, ``state_dependent_std=False``, ``std_init=0.5``,
-    filled in for continuous actions where ``policy_kwargs`` omits them).
+    The defaults are the set the tuning suites chose (docs/research.md has what each option gave, including those
+    that changed no run); the paper's recipe is one keyword argument away: ``**PAPER_KWARGS``. They differ from it
+    in :data:`CORRECTIONS`: the replayed segments weighed against their behaviour policies (GePPO's clipped
+    surrogate, V-trace targets and advantages), reward scaling, K-FAC ``kl_clip`` 0.03, 30 critic steps (the
+    paper's 100) and the policy's clamped, state-independent log-std that starts at 0.5.
 
     :param policy: The policy model to use (``MlpPolicy``, ``CnnPolicy``, ``MultiInputPolicy``)
     :param env: The environment to learn from (if registered in Gym, can be str)
@@ -201,29 +179,6 @@ class TRPOReplay(OnPolicyAlgorithm):
         device: th.device | str = "cpu",
         _init_setup_model: bool = True,
     ):
-        _check_hyperparameters(
-            learning_rate=learning_rate,
-            vf_learning_rate=vf_learning_rate,
-            n_steps=n_steps,
-            replay_segments=replay_segments,
-            gamma=gamma,
-            gae_lambda=gae_lambda,
-            n_vf_updates=n_vf_updates,
-            vf_batch_size=vf_batch_size,
-            n_policy_updates=n_policy_updates,
-            kl_radius=kl_radius,
-            barrier_coef=barrier_coef,
-            importance_weighting=importance_weighting,
-            clip_range=clip_range,
-            advantage_estimator=advantage_estimator,
-            vtrace_rho_bar=vtrace_rho_bar,
-            vtrace_c_bar=vtrace_c_bar,
-            normalize_advantage=normalize_advantage,
-            ent_coef=ent_coef,
-            preconditioner=preconditioner,
-            kfac_kwargs=kfac_kwargs,
-            rollout_buffer_class=rollout_buffer_class,
-        )
         super().__init__(
             policy,
             env,
@@ -261,11 +216,9 @@ class TRPOReplay(OnPolicyAlgorithm):
         self.scale_rewards = scale_rewards
         self.normalize_advantage = normalize_advantage
         self.preconditioner = preconditioner
-        self.kfac_kwargs = {**CORRECTIONS["kfac_kwargs"], **(kfac_kwargs or {})}
-        gaussian = isinstance(getattr(self, "action_space", None), spaces.Box)  # (no env: load() sets it all)
-        if gaussian and isinstance(self.policy_class, type) and issubclass(self.policy_class, TRPOReplayPolicy):
-            # the std corrections, where the user's policy_kwargs leave them open (Gaussian policies only)
-            self.policy_kwargs = {**CORRECTIONS["policy_kwargs"], **self.policy_kwargs}
+        self.kfac_kwargs = dict(kfac_kwargs or {})
+        self._defaults_version = DEFAULTS_VERSION
+        _check_hyperparameters(self)
 
         if self.env is not None:
             _check_spaces(self.observation_space, self.action_space)
@@ -380,21 +333,16 @@ class TRPOReplay(OnPolicyAlgorithm):
     ) -> SelfTRPOReplay:
         """
         SB3's ``load()``, with a clear error for a truncated, corrupt or foreign file. A file saved before an option
-        whose default is no longer the paper's existed loads with the paper's value of it (what it was trained with).
+        whose default is no longer the paper's existed loads with the paper's value of it (what it was trained with),
+        and so does a file of 0.2.0 or earlier for the policy's std settings and K-FAC's ``kl_clip`` it omits.
         A file saved with an option retired in 0.2.0 (:mod:`sb3_trpo_replay.retired`) loads if the option was at its
         neutral value, and fails with a message naming the git tag that has it otherwise.
         """
         if isinstance(path, io.BufferedIOBase) and not path.seekable():
             path = io.BytesIO(path.read())  # read once, checked and loaded from memory
-        saved = _read_model_data(path, custom_objects)
+        saved = read_model_data(path, custom_objects)
         if saved is not None:
-            for key in _CHANGED_ATTRIBUTES:
-                if key not in saved:
-                    kwargs.setdefault(key, copy.deepcopy(PAPER_KWARGS[key]))
-            retired = {key: saved[key] for key in (*RETIRED_OPTIONS, *RETIRED_VALUES, "policy_kwargs") if key in saved}
-            kept = drop_retired(retired, f"Cannot load {path!s}")
-            if kept.get("policy_kwargs") != retired.get("policy_kwargs"):
-                custom_objects = {"policy_kwargs": kept["policy_kwargs"], **(custom_objects or {})}
+            custom_objects, kwargs = load_arguments(saved, PAPER_KWARGS, f"Cannot load {path!s}", custom_objects, kwargs)
         try:
             model = super().load(path, env, device, custom_objects, print_system_info, force_reset, **kwargs)
         except TypeError as error:
@@ -456,7 +404,7 @@ class TRPOReplay(OnPolicyAlgorithm):
         n_steps = 0
         rollout_buffer.start_segment()
         callback.on_rollout_start()
-        self._check_finite("observation", self._last_obs, n_steps)
+        check_finite("observation", self._last_obs, n_steps, self.num_timesteps)
 
         while n_steps < n_rollout_steps:
             with th.inference_mode():
@@ -472,12 +420,14 @@ class TRPOReplay(OnPolicyAlgorithm):
             try:
                 new_obs, rewards, dones, infos = env.step(clipped_actions)
             except Exception as error:
-                _note_env_error(error, n_steps, self.num_timesteps)
+                note_env_error(error, n_steps, self.num_timesteps)
                 raise
-            self._check_finite("observation", new_obs, n_steps)
-            self._check_finite("reward", rewards, n_steps)
+            check_finite("observation", new_obs, n_steps, self.num_timesteps)
+            check_finite("reward", rewards, n_steps, self.num_timesteps)
             if self.scale_rewards:
-                self._update_return_rms(rewards, dones)
+                self._discounted_returns = update_return_rms(
+                    self.return_rms, self._discounted_returns, rewards, dones, self.gamma
+                )
 
             self.num_timesteps += env.num_envs
 
@@ -497,7 +447,7 @@ class TRPOReplay(OnPolicyAlgorithm):
             for idx, done in enumerate(dones):
                 terminal_obs = infos[idx].get("terminal_observation")
                 if done and terminal_obs is not None and infos[idx].get("TimeLimit.truncated", False):
-                    self._check_finite("terminal observation", _batch_of_one(terminal_obs), n_steps, env_index=idx)
+                    check_finite("terminal observation", batch_of_one(terminal_obs), n_steps, self.num_timesteps, idx)
                     terminal_observations[idx] = terminal_obs
 
             rollout_buffer.add(
@@ -521,42 +471,12 @@ class TRPOReplay(OnPolicyAlgorithm):
         callback.on_rollout_end()
         return True
 
-    def _update_return_rms(self, rewards: np.ndarray, dones: np.ndarray) -> None:
-        """Fold the discounted return of every env into ``return_rms`` (as VecNormalize does)."""
-        if self._discounted_returns.shape != rewards.shape:
-            self._discounted_returns = np.zeros(rewards.shape, dtype=np.float64)
-        self._discounted_returns = self._discounted_returns * self.gamma + rewards
-        if len(rewards) <= _MAX_FOLD_BATCH:
-            _fold_batch(self.return_rms, self._discounted_returns.tolist())
-        else:
-            self.return_rms.update(self._discounted_returns)
-        self._discounted_returns[dones.astype(bool)] = 0.0
-
     @property
     def reward_scale(self) -> float:
         """The factor applied to the stored rewards: 1, or the inverse running std of the discounted return."""
         if not self.scale_rewards:
             return 1.0
         return float(1.0 / np.sqrt(self.return_rms.var + 1e-8))
-
-    def _check_finite(self, name: str, values: Any, step: int, env_index: int | None = None) -> None:
-        """Stop with a clear error before a NaN or inf from the env reaches the buffer."""
-        if isinstance(values, np.ndarray) and (values.dtype.kind != "f" or np.isfinite(values).all()):
-            return  # one vectorised check in the common case; the details below only on failure
-        items = values.items() if isinstance(values, dict) else [(None, values)]
-        for key, array in items:
-            array = np.asarray(array)
-            if not np.issubdtype(array.dtype, np.floating):
-                continue
-            bad_rows = ~np.isfinite(array.reshape(len(array), -1)).all(axis=1)
-            if bad_rows.any():
-                idx = int(np.flatnonzero(bad_rows)[0]) if env_index is None else env_index
-                what = name if key is None else f"{name} '{key}'"
-                raise ValueError(
-                    f"Non-finite {what} from env index {idx} at rollout step {step} "
-                    f"(num_timesteps={self.num_timesteps}): {array[bad_rows][0]!r}. "
-                    "Training stopped before it reached the buffer; check the environment or its wrappers."
-                )
 
     # --- Stages 3-5 ---
 
@@ -786,106 +706,32 @@ class TRPOReplay(OnPolicyAlgorithm):
         )
 
 
-def _read_model_data(
-    source: str | pathlib.Path | io.BufferedIOBase, custom_objects: dict[str, Any] | None = None
-) -> dict[str, Any] | None:
-    """
-    Fail clearly, before SB3 does obscurely, on a missing, truncated, corrupt or foreign model file; return the
-    attributes its ``data`` member holds, deserialised as SB3 does, with ``custom_objects`` in place of the entries
-    they name (``None`` where that is not a JSON object). A stream is read from its start and left there.
-    """
-    if isinstance(source, io.BufferedIOBase):
-        source.seek(0)
-        archive_source: Any = source
-    else:
-        file = pathlib.Path(source)
-        if not file.exists() and file.suffix == "":
-            file = file.with_suffix(".zip")  # as SB3's load_from_zip_file does
-        if not file.is_file():
-            raise FileNotFoundError(f"No model file at {source!s}")
-        archive_source = file
-    try:
-        with zipfile.ZipFile(archive_source) as archive:
-            corrupt_member = archive.testzip()
-            names = archive.namelist()
-            data = archive.read("data") if "data" in names and corrupt_member is None else b""
-    except (zipfile.BadZipFile, EOFError, OSError) as error:
-        raise ValueError(
-            f"Cannot load {source!s}: not a complete model zip file (truncated, corrupt or foreign?): {error}"
-        ) from error
-    finally:
-        if isinstance(source, io.BufferedIOBase):
-            source.seek(0)
-    if corrupt_member is not None:
-        raise ValueError(
-            f"Cannot load {source!s}: its member {corrupt_member!r} is corrupt (truncated, corrupt or foreign file?)"
-        )
-    if "data" not in names:
-        raise ValueError(
-            f"Cannot load {source!s}: not a complete model saved by Stable-Baselines3 (truncated, corrupt or foreign "
-            f"file?): it has no 'data' entry, only {names[:5]}"
-        )
-    try:
-        attributes = json.loads(data)
-    except ValueError:
-        return None
-    if not isinstance(attributes, dict):
-        return None
-    return json_to_data(data.decode(), custom_objects)
+def _paper_delta() -> dict[str, Any]:
+    """What the defaults (the signatures of TRPOReplay, its policy and K-FAC) change in :data:`PAPER_KWARGS`."""
+    signatures = {
+        None: inspect.signature(TRPOReplay.__init__).parameters,
+        "policy_kwargs": inspect.signature(TRPOReplayPolicy.__init__).parameters,
+    }
+    delta: dict[str, Any] = {}
+    for key, value in PAPER_KWARGS.items():
+        if key == "kfac_kwargs":
+            changed = {name: KFAC_DEFAULTS[name] for name, paper in value.items() if KFAC_DEFAULTS[name] != paper}
+        elif key == "policy_kwargs":
+            changed = {
+                name: signatures[key][name].default for name, paper in value.items() if signatures[key][name].default != paper
+            }
+        else:
+            changed = {key: signatures[None][key].default} if signatures[None][key].default != value else {}
+            delta.update(changed)
+            continue
+        if changed:
+            delta[key] = changed
+    return delta
 
 
-#: The largest batch that :func:`_fold_batch` folds (NumPy sums fewer than 8 float64 values one after the other)
-_MAX_FOLD_BATCH = 7
-
-
-def _fold_batch(rms: RunningMeanStd, values: list[float]) -> None:
-    """
-    ``rms.update(np.array(values))`` bit for bit for a batch of at most ``_MAX_FOLD_BATCH`` values, in Python floats:
-    NumPy's per-call overhead (``np.mean``, ``np.var``, the moments' arithmetic) is most of a collection step's
-    reward scaling. The same IEEE operations in the same order: NumPy's ``add.reduce`` of fewer than 8 float64
-    values adds them one after the other, starting from 0.0; ``np.var`` sums the squared deviations from the mean
-    the same way; ``update_from_moments`` as written in SB3 (a test checks it against ``update`` bit for bit).
-    """
-    n = len(values)
-    total = 0.0
-    for value in values:
-        total += value
-    batch_mean = total / n
-    squares = 0.0
-    for value in values:
-        deviation = value - batch_mean
-        squares += deviation * deviation
-    batch_var = squares / n
-    mean, var, count = float(rms.mean), float(rms.var), rms.count
-    delta = batch_mean - mean
-    tot_count = count + n
-    # numpy float64 scalars, as update() leaves them
-    rms.mean = np.float64(mean + delta * n / tot_count)  # type: ignore[assignment]
-    rms.var = np.float64((var * count + batch_var * n + delta * delta * count * n / tot_count) / tot_count)  # type: ignore[assignment]
-    rms.count = n + count
-
-
-def _note_env_error(error: Exception, step: int, num_timesteps: int) -> None:
-    """Add to an exception raised inside ``VecEnv.step`` which env raised it and when (type kept as is)."""
-    env_index = None
-    traceback = error.__traceback__
-    while traceback is not None:  # DummyVecEnv.step_wait steps its envs in a loop over ``env_idx``
-        if traceback.tb_frame.f_code.co_name == "step_wait" and "env_idx" in traceback.tb_frame.f_locals:
-            env_index = traceback.tb_frame.f_locals["env_idx"]
-        traceback = traceback.tb_next
-    where = "an env" if env_index is None else f"env index {env_index}"
-    note = (
-        f"TRPOReplay: raised by {where} at rollout step {step} (num_timesteps={num_timesteps}); "
-        "the partial segment was discarded and nothing was written to disk"
-    )
-    if hasattr(error, "add_note"):
-        error.add_note(note)
-
-
-def _batch_of_one(obs: Any) -> Any:
-    if isinstance(obs, dict):
-        return {key: np.asarray(value)[None] for key, value in obs.items()}
-    return np.asarray(obs)[None]
+#: What the constructor's defaults change in the paper's recipe (read from the signatures, not applied): the set
+#: chosen by the 1M-step tuning stage (``geppo_logstd_rs_vt_kl3_sistd_std05_vf30``, docs/research.md).
+CORRECTIONS: dict[str, Any] = _paper_delta()
 
 
 def _check_spaces(observation_space: spaces.Space, action_space: spaces.Space) -> None:
@@ -920,101 +766,61 @@ def _check_positive_rate(name: str, value: float | Schedule) -> None:
         raise ValueError(f"{name} must be > 0, got {initial}")
 
 
-def _check_hyperparameters(
-    *,
-    learning_rate: float | Schedule,
-    vf_learning_rate: float | Schedule,
-    n_steps: int,
-    replay_segments: int,
-    gamma: float,
-    gae_lambda: float,
-    n_vf_updates: int,
-    vf_batch_size: int,
-    n_policy_updates: int,
-    kl_radius: float | Schedule,
-    barrier_coef: float,
-    importance_weighting: str,
-    clip_range: float | Schedule,
-    advantage_estimator: str,
-    vtrace_rho_bar: float,
-    vtrace_c_bar: float,
-    normalize_advantage: bool,
-    ent_coef: float,
-    preconditioner: str,
-    kfac_kwargs: dict[str, Any] | None,
-    rollout_buffer_class: type | None,
-) -> None:
-    """Clear errors for bad hyper-parameters, before anything is built."""
-    _check_positive_rate("learning_rate", learning_rate)
-    _check_positive_rate("vf_learning_rate", vf_learning_rate)
-    integers: tuple[tuple[str, int, int], ...] = (
-        ("n_steps", n_steps, 1),
-        ("replay_segments", replay_segments, 1),
-        ("n_vf_updates", n_vf_updates, 0),
-        ("vf_batch_size", vf_batch_size, 1),
-        ("n_policy_updates", n_policy_updates, 1),
+def _check_hyperparameters(model: TRPOReplay) -> None:
+    """Clear errors for bad hyper-parameters, before the model is built (the one place they are checked)."""
+    _check_numbers(model)
+    choices = (
+        ("preconditioner", model.preconditioner, PRECONDITIONERS),
+        ("importance_weighting", model.importance_weighting, IMPORTANCE_WEIGHTINGS),
+        ("advantage_estimator", model.advantage_estimator, ADVANTAGE_ESTIMATORS),
     )
-    for name, value, minimum in integers:
-        if isinstance(value, bool) or int(value) != value or value < minimum:
-            raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
-    ranges: tuple[tuple[str, float], ...] = (("gamma", gamma), ("gae_lambda", gae_lambda))
-    for name, fraction in ranges:
-        if not 0.0 <= fraction <= 1.0:
-            raise ValueError(f"{name} must be in [0, 1], got {fraction}")
-    for name, fraction in (("kl_radius", _initial_value("kl_radius", kl_radius)), ("barrier_coef", barrier_coef)):
-        if not fraction >= 0:
-            raise ValueError(f"{name} must be >= 0, got {fraction}")
-    if not (_is_number(ent_coef) and math.isfinite(ent_coef)):
-        raise ValueError(f"ent_coef must be a finite number, got {ent_coef!r}")
-    if preconditioner not in PRECONDITIONERS:
-        raise ValueError(f"Unknown preconditioner {preconditioner!r}; choose one of {PRECONDITIONERS}")
-    _check_replay_correction(
-        importance_weighting=importance_weighting,
-        clip_range=clip_range,
-        advantage_estimator=advantage_estimator,
-        vtrace_rho_bar=vtrace_rho_bar,
-        vtrace_c_bar=vtrace_c_bar,
-        normalize_advantage=normalize_advantage,
-    )
-    unknown = set(kfac_kwargs or {}) - set(KFAC_DEFAULTS) - {"eigen_eps", "precondition_conv", "kl_clip_estimate"}
+    for name, choice, allowed in choices:
+        if choice not in allowed:
+            raise ValueError(f"Unknown {name} {choice!r}; choose one of {allowed}")
+    unknown = set(model.kfac_kwargs) - set(KFAC_DEFAULTS) - {"eigen_eps", "precondition_conv", "kl_clip_estimate"}
     if unknown:
         raise TypeError(
             f"Unknown kfac_kwargs {sorted(unknown)}; valid keys: {sorted(KFAC_DEFAULTS)}, 'eigen_eps', "
             "'precondition_conv' and 'kl_clip_estimate'"
         )
-    if kfac_kwargs and preconditioner != "kfac":
-        raise ValueError(f"kfac_kwargs were given but preconditioner={preconditioner!r}")
-    if rollout_buffer_class is not None and not (
-        isinstance(rollout_buffer_class, type) and issubclass(rollout_buffer_class, MultiPolicyRolloutBuffer)
+    if model.kfac_kwargs and model.preconditioner != "kfac":
+        raise ValueError(f"kfac_kwargs were given but preconditioner={model.preconditioner!r}")
+    buffer_class = model.rollout_buffer_class
+    if buffer_class is not None and not (
+        isinstance(buffer_class, type) and issubclass(buffer_class, MultiPolicyRolloutBuffer)
     ):
         raise TypeError(
-            f"rollout_buffer_class must be a MultiPolicyRolloutBuffer subclass, got {rollout_buffer_class!r}"
-            + (
-                " (SB3's RolloutBuffer cannot hold several policies' segments)"
-                if rollout_buffer_class is RolloutBuffer
-                else ""
-            )
+            f"rollout_buffer_class must be a MultiPolicyRolloutBuffer subclass, got {buffer_class!r}"
+            + (" (SB3's RolloutBuffer cannot hold several policies' segments)" if buffer_class is RolloutBuffer else "")
         )
 
 
-def _check_replay_correction(
-    *,
-    importance_weighting: str,
-    clip_range: float | Schedule,
-    advantage_estimator: str,
-    vtrace_rho_bar: float,
-    vtrace_c_bar: float,
-    normalize_advantage: bool,
-) -> None:
-    """Clear errors for bad settings of the off-policy corrections of the replayed segments."""
-    if normalize_advantage not in (True, False):
-        raise ValueError(f"normalize_advantage must be True or False, got {normalize_advantage!r}")
-    if importance_weighting not in IMPORTANCE_WEIGHTINGS:
-        raise ValueError(f"Unknown importance_weighting {importance_weighting!r}; choose one of {IMPORTANCE_WEIGHTINGS}")
-    if advantage_estimator not in ADVANTAGE_ESTIMATORS:
-        raise ValueError(f"Unknown advantage_estimator {advantage_estimator!r}; choose one of {ADVANTAGE_ESTIMATORS}")
-    _check_positive_rate("clip_range", clip_range)
-    bounds = dict(vtrace_rho_bar=vtrace_rho_bar, vtrace_c_bar=vtrace_c_bar)
-    for name, bound in bounds.items():
+def _check_numbers(model: TRPOReplay) -> None:
+    _check_positive_rate("learning_rate", model.learning_rate)
+    _check_positive_rate("vf_learning_rate", model.vf_learning_rate)
+    _check_positive_rate("clip_range", model.clip_range)
+    integers: tuple[tuple[str, int, int], ...] = (
+        ("n_steps", model.n_steps, 1),
+        ("replay_segments", model.replay_segments, 1),
+        ("n_vf_updates", model.n_vf_updates, 0),
+        ("vf_batch_size", model.vf_batch_size, 1),
+        ("n_policy_updates", model.n_policy_updates, 1),
+    )
+    for name, value, minimum in integers:
+        if isinstance(value, bool) or int(value) != value or value < minimum:
+            raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    fractions: tuple[tuple[str, float], ...] = (("gamma", model.gamma), ("gae_lambda", model.gae_lambda))
+    for name, fraction in fractions:
+        if not 0.0 <= fraction <= 1.0:
+            raise ValueError(f"{name} must be in [0, 1], got {fraction}")
+    non_negative = (("kl_radius", _initial_value("kl_radius", model.kl_radius)), ("barrier_coef", model.barrier_coef))
+    for name, number in non_negative:
+        if not number >= 0:
+            raise ValueError(f"{name} must be >= 0, got {number}")
+    for name, bound in (("vtrace_rho_bar", model.vtrace_rho_bar), ("vtrace_c_bar", model.vtrace_c_bar)):
         if not bound > 0:
             raise ValueError(f"{name} must be > 0, got {bound}")
+    if not (_is_number(model.ent_coef) and math.isfinite(model.ent_coef)):
+        raise ValueError(f"ent_coef must be a finite number, got {model.ent_coef!r}")
+    if model.normalize_advantage not in (True, False):
+        raise ValueError(f"normalize_advantage must be True or False, got {model.normalize_advantage!r}")

@@ -92,6 +92,7 @@ def test_no_import_cycle():
 def test_the_algorithm_modules_import_only_the_algorithm_and_atomic_writes():
     # (retired: what loading a file saved with a retired option needs; it imports nothing)
     names = ("distributions", "policies", "buffers", "kfac", "trpo_replay", "retired", "returns", "objectives")
+    names = (*names, "collection", "saved_models")
     algorithm = {f"{PACKAGE}.{name}" for name in names}
     for name in algorithm:
         assert GRAPH[name] <= algorithm | {f"{PACKAGE}.atomic"}, (name, GRAPH[name])

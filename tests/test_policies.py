@@ -1,4 +1,4 @@
-"""The policy: bounded state-dependent std, observation normalisation, distribution parameters."""
+"""The policy: bounded std (the paper's state-dependent, the defaults' state-independent), normalisation, distributions."""
 
 import numpy as np
 import pytest
@@ -12,9 +12,12 @@ from stable_baselines3.common.distributions import (
 
 from sb3_trpo_replay.distributions import kl_divergence_per_state
 from sb3_trpo_replay.policies import RunningObsNormalizer, TRPOReplayPolicy
+from sb3_trpo_replay.trpo_replay import PAPER_KWARGS
 
 OBS = spaces.Box(-np.inf, np.inf, (5,), np.float32)
 BOX = spaces.Box(-1, 1, (3,), np.float32)
+#: the paper's state-dependent, sigmoid-bounded std (the defaults: a clamped state-independent log-std)
+PAPER_POLICY = PAPER_KWARGS["policy_kwargs"]
 
 
 def make_policy(action_space: spaces.Space = BOX, **kwargs) -> TRPOReplayPolicy:
@@ -23,7 +26,7 @@ def make_policy(action_space: spaces.Space = BOX, **kwargs) -> TRPOReplayPolicy:
 
 
 def test_std_is_bounded_starts_at_std_init_and_gets_gradient():
-    policy = make_policy()
+    policy = make_policy(**PAPER_POLICY)
     obs = th.randn(64, 5) * 3
     dist = policy.get_distribution(obs)
     std = dist.distribution.stddev
@@ -41,17 +44,19 @@ def test_std_is_bounded_starts_at_std_init_and_gets_gradient():
 
 
 def test_std_depends_on_state_unless_disabled():
-    policy = make_policy()
+    policy = make_policy(**PAPER_POLICY)
     with th.no_grad():
         policy.std_net.weight.normal_()
     obs = th.randn(8, 5)
     std = policy.get_distribution(obs).distribution.stddev
     assert std.std(dim=0).max() > 1e-3
 
-    fixed = make_policy(state_dependent_std=False)
-    std = fixed.get_distribution(obs).distribution.stddev
-    assert th.allclose(std, std[0].expand_as(std))
-    assert [name for name, _ in fixed.std_net.named_parameters()] == ["raw_std"]
+    for fixed in (make_policy(**{**PAPER_POLICY, "state_dependent_std": False}), make_policy()):
+        std = fixed.get_distribution(obs).distribution.stddev
+        assert th.allclose(std, std[0].expand_as(std))
+        assert [name for name, _ in fixed.std_net.named_parameters()] == ["raw_std"]
+    # the defaults: a state-independent std that starts at std_init=0.5
+    assert th.allclose(std, th.full_like(std, 0.5))
 
 
 def test_no_log_std_and_actor_critic_parameters_are_disjoint():

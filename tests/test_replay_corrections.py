@@ -5,18 +5,19 @@ normalisation and the reward scaling."""
 import json
 import math
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
 import torch as th
+from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.envs import IdentityEnv
 from stable_baselines3.common.running_mean_std import RunningMeanStd
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from sb3_trpo_replay import CORRECTIONS, PAPER_KWARGS, TRPOReplay, objectives
+from sb3_trpo_replay.collection import MAX_FOLD_BATCH, fold_batch
 from sb3_trpo_replay.distributions import BoundedStdGaussianDistribution
-from sb3_trpo_replay.kfac import KFAC_DEFAULTS
-from sb3_trpo_replay.trpo_replay import _MAX_FOLD_BATCH, _fold_batch
 
 SMALL = dict(n_steps=64, n_vf_updates=5, vf_batch_size=32, n_policy_updates=3)
 
@@ -39,7 +40,7 @@ def gaussian_kl(mean_p, std_p, mean_q, std_q) -> float:
     )
 
 
-@pytest.mark.parametrize("n_envs", range(1, _MAX_FOLD_BATCH + 1))
+@pytest.mark.parametrize("n_envs", range(1, MAX_FOLD_BATCH + 1))
 def test_reward_scaling_folds_returns_as_running_mean_std_does(n_envs):
     # the fast path of up to 7 envs: the same statistics as SB3's RunningMeanStd.update, bit for bit, on returns of
     # very different sizes (where the order of the additions shows in the last bits)
@@ -48,7 +49,7 @@ def test_reward_scaling_folds_returns_as_running_mean_std_does(n_envs):
     for _ in range(3000):
         values = rng.normal(3.0, 50.0, n_envs) * 10.0 ** rng.integers(-6, 12, n_envs)
         reference.update(values)
-        _fold_batch(fast, values.tolist())
+        fold_batch(fast, values.tolist())
         assert (fast.mean, fast.var, fast.count) == (reference.mean, reference.var, reference.count)
     assert type(fast.mean) is type(reference.mean) and type(fast.var) is type(reference.var)
 
@@ -255,13 +256,22 @@ def test_ent_coef_adds_minus_ent_coef_times_the_entropy_to_the_policy_loss(monke
 
 
 def test_the_defaults_are_the_paper_with_the_corrections(tmp_path):
+    # the defaults live in the signatures; CORRECTIONS is read from them, PAPER_KWARGS is the one delta
+    assert CORRECTIONS == dict(
+        n_vf_updates=30,
+        importance_weighting="clip",
+        advantage_estimator="vtrace",
+        scale_rewards=True,
+        kfac_kwargs=dict(kl_clip=0.03),
+        policy_kwargs=dict(std_init=0.5, std_parametrization="log_clamp", state_dependent_std=False),
+    )
     paper = TRPOReplay("MlpPolicy", "Pendulum-v1", **PAPER_KWARGS)
     default = TRPOReplay("MlpPolicy", "Pendulum-v1")
     for key, value in PAPER_KWARGS.items():
         if key == "kfac_kwargs":
-            assert value.items() <= KFAC_DEFAULTS.items() and paper.kfac_kwargs == value
-            assert default.kfac_kwargs == CORRECTIONS["kfac_kwargs"] == {"kl_clip": 0.03}
+            assert paper.kfac_kwargs == value and default.kfac_kwargs == {}
             assert default.actor_optimizer.defaults["kl_clip"] == 0.03 and paper.actor_optimizer.defaults["kl_clip"] == 0.01
+            assert paper.actor_optimizer.defaults["momentum"] == default.actor_optimizer.defaults["momentum"] == 0.9
         elif key == "policy_kwargs":
             for name, paper_value in value.items():
                 assert getattr(paper.policy, name) == paper_value
@@ -269,10 +279,9 @@ def test_the_defaults_are_the_paper_with_the_corrections(tmp_path):
         else:
             assert getattr(paper, key) == value
             assert getattr(default, key) == CORRECTIONS.get(key, value), key
-    assert set(CORRECTIONS) <= set(PAPER_KWARGS)
-    # the user's policy_kwargs win; the std corrections are not given to a policy of discrete actions
+    # nothing is injected: the user's policy_kwargs are the model's
     mixed = TRPOReplay("MlpPolicy", "Pendulum-v1", policy_kwargs=dict(state_dependent_std=True), _init_setup_model=False)
-    assert mixed.policy_kwargs == {"std_parametrization": "log_clamp", "state_dependent_std": True, "std_init": 0.5}
+    assert mixed.policy_kwargs == {"state_dependent_std": True}
     assert TRPOReplay("MlpPolicy", "CartPole-v1", _init_setup_model=False).policy_kwargs == {}
 
     # A model saved before the options existed (no such attribute in its file) loads with the paper's values
@@ -281,8 +290,9 @@ def test_the_defaults_are_the_paper_with_the_corrections(tmp_path):
     with zipfile.ZipFile(path) as archive:
         members = {name: archive.read(name) for name in archive.namelist()}
     data = json.loads(members["data"])
-    for key in ("importance_weighting", "advantage_estimator", "scale_rewards", "kfac_kwargs"):
+    for key in ("importance_weighting", "advantage_estimator", "scale_rewards", "kfac_kwargs", "_defaults_version"):
         del data[key]
+    data["policy_kwargs"] = {}  # (the policy's std settings omitted: a file of 0.2.0 or earlier had the paper's)
     members["data"] = json.dumps(data).encode()
     with zipfile.ZipFile(path, "w") as archive:
         for name, content in members.items():
@@ -290,10 +300,37 @@ def test_the_defaults_are_the_paper_with_the_corrections(tmp_path):
     loaded = TRPOReplay.load(path)
     assert (loaded.importance_weighting, loaded.advantage_estimator, loaded.scale_rewards) == ("none", "gae", False)
     assert loaded.policy.std_parametrization == "sigmoid" and loaded.actor_optimizer.defaults["kl_clip"] == 0.01
+    assert loaded.policy.state_dependent_std and loaded.policy.std_init == 1.0
+    # ... and one whose kfac_kwargs omit kl_clip (then K-FAC's default: the paper's 0.01)
+    data.update(kfac_kwargs={"damping": 0.02}, importance_weighting="clip")
+    members["data"] = json.dumps(data).encode()
+    with zipfile.ZipFile(path, "w") as archive:
+        for name, content in members.items():
+            archive.writestr(name, content)
+    loaded = TRPOReplay.load(path)
+    assert loaded.actor_optimizer.defaults["kl_clip"] == 0.01 and loaded.actor_optimizer.defaults["damping"] == 0.02
+    assert loaded.importance_weighting == "clip" and loaded.policy.std_parametrization == "sigmoid"
     # ... and a current file with what it saved
     default.save(tmp_path / "new.zip")
     loaded = TRPOReplay.load(tmp_path / "new.zip")
     assert (loaded.importance_weighting, loaded.advantage_estimator, loaded.scale_rewards) == ("clip", "vtrace", True)
+    assert loaded.policy.std_parametrization == "log_clamp" and loaded.actor_optimizer.defaults["kl_clip"] == 0.03
+
+
+@pytest.mark.parametrize("name", ["defaults", "defaults_damping", "paper", "defaults_discrete"])
+def test_models_saved_by_020_load_as_trained(name):
+    """Files saved by 0.2.0, whose defaults were injected into kfac_kwargs and policy_kwargs (tests/fixtures/main020)."""
+    fixtures = Path(__file__).parent / "fixtures" / "main020"
+    expected = json.loads((fixtures / "expected.json").read_text())[name]
+    model = TRPOReplay.load(fixtures / f"{name}.zip")
+    action = model.predict(np.array(expected["obs"], dtype=np.float32), deterministic=True)[0]
+    np.testing.assert_array_equal(action, expected["action"])
+    assert model.actor_optimizer.defaults["kl_clip"] == expected["kl_clip"]
+    assert model.actor_optimizer.defaults["damping"] == expected["damping"]
+    for key in ("std_parametrization", "state_dependent_std", "std_init"):
+        assert getattr(model.policy, key) == expected[key], key
+    model.set_env(make_vec_env("CartPole-v1" if name.endswith("discrete") else "Pendulum-v1", n_envs=1, seed=0))
+    model.learn(32, reset_num_timesteps=False)  # and it trains on
 
 
 def test_advantage_normalisation_over_the_whole_buffer(monkeypatch):

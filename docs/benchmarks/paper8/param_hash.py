@@ -5,6 +5,7 @@ two settings, or two commits, with the same hash compute bit for bit the same.
     python docs/benchmarks/paper8/param_hash.py                        # the defaults, Hopper-v5, 5000 steps, seed 101
     python docs/benchmarks/paper8/param_hash.py --variant nobarrier    # a variant of hyperparams/benchmark_suites.yml
     python docs/benchmarks/paper8/param_hash.py --paper --env Pendulum-v1 --steps 4000
+    python docs/benchmarks/paper8/param_hash.py --bare                 # TRPOReplay("MlpPolicy", env): no entry
 
 Each run builds the agent from the task's entry of hyperparams/trpo_replay.yml (as the benchmark runner does), with
 one torch thread; the hash covers every tensor of the policy's state dict, in order, as raw bytes.
@@ -44,10 +45,13 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=101)
     parser.add_argument("--variant", default=None, help="a trpo_replay variant of hyperparams/benchmark_suites.yml")
     parser.add_argument("--paper", action="store_true", help="sb3_trpo_replay.PAPER_KWARGS, not the task's entry")
+    parser.add_argument("--bare", action="store_true", help="the constructor's defaults, not the task's entry")
     args = parser.parse_args()
     th.set_num_threads(1)
     if args.paper:
         kwargs = dict(PAPER_KWARGS)
+    elif args.bare:
+        kwargs = {}
     else:
         path = default_hyperparams_file()
         entry = get_env_hyperparams(load_hyperparams_file(path), args.env, path)
@@ -60,7 +64,7 @@ def main() -> None:
                 kwargs[key] = eval_expression(key, kwargs[key])
     model = TRPOReplay("MlpPolicy", gym.make(args.env), seed=args.seed, device="cpu", **kwargs)
     model.learn(args.steps)
-    label = "PAPER_KWARGS" if args.paper else (args.variant or "defaults")
+    label = "PAPER_KWARGS" if args.paper else "constructor defaults" if args.bare else (args.variant or "defaults")
     print(f"{args.env} {args.steps} steps seed {args.seed} {label}: {parameter_hash(model)}")
 
 

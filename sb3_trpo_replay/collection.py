@@ -1,0 +1,103 @@
+"""
+Helpers of the collection stage (Algorithm 1, steps 1-2): checks that stop a NaN or inf from the env before it
+reaches the buffer, the note added to an exception raised by an env, and the running statistics of the
+discounted return that reward scaling divides by (VecNormalize's rule, bit for bit).
+"""
+
+from typing import Any
+
+import numpy as np
+from stable_baselines3.common.running_mean_std import RunningMeanStd
+
+#: The largest batch that :func:`fold_batch` folds (NumPy sums fewer than 8 float64 values one after the other)
+MAX_FOLD_BATCH = 7
+
+
+def check_finite(name: str, values: Any, step: int, num_timesteps: int, env_index: int | None = None) -> None:
+    """Stop with a clear error before a NaN or inf from the env reaches the buffer."""
+    if isinstance(values, np.ndarray) and (values.dtype.kind != "f" or np.isfinite(values).all()):
+        return  # one vectorised check in the common case; the details below only on failure
+    items = values.items() if isinstance(values, dict) else [(None, values)]
+    for key, array in items:
+        array = np.asarray(array)
+        if not np.issubdtype(array.dtype, np.floating):
+            continue
+        bad_rows = ~np.isfinite(array.reshape(len(array), -1)).all(axis=1)
+        if bad_rows.any():
+            idx = int(np.flatnonzero(bad_rows)[0]) if env_index is None else env_index
+            what = name if key is None else f"{name} '{key}'"
+            raise ValueError(
+                f"Non-finite {what} from env index {idx} at rollout step {step} "
+                f"(num_timesteps={num_timesteps}): {array[bad_rows][0]!r}. "
+                "Training stopped before it reached the buffer; check the environment or its wrappers."
+            )
+
+
+def batch_of_one(obs: Any) -> Any:
+    """One observation (a terminal one) as a batch of one, as the env returns batches."""
+    if isinstance(obs, dict):
+        return {key: np.asarray(value)[None] for key, value in obs.items()}
+    return np.asarray(obs)[None]
+
+
+def note_env_error(error: Exception, step: int, num_timesteps: int) -> None:
+    """Add to an exception raised inside ``VecEnv.step`` which env raised it and when (type kept as is)."""
+    env_index = None
+    traceback = error.__traceback__
+    while traceback is not None:  # DummyVecEnv.step_wait steps its envs in a loop over ``env_idx``
+        if traceback.tb_frame.f_code.co_name == "step_wait" and "env_idx" in traceback.tb_frame.f_locals:
+            env_index = traceback.tb_frame.f_locals["env_idx"]
+        traceback = traceback.tb_next
+    where = "an env" if env_index is None else f"env index {env_index}"
+    note = (
+        f"TRPOReplay: raised by {where} at rollout step {step} (num_timesteps={num_timesteps}); "
+        "the partial segment was discarded and nothing was written to disk"
+    )
+    if hasattr(error, "add_note"):
+        error.add_note(note)
+
+
+def update_return_rms(
+    rms: RunningMeanStd, discounted_returns: np.ndarray, rewards: np.ndarray, dones: np.ndarray, gamma: float
+) -> np.ndarray:
+    """
+    Fold the discounted return of every env into ``rms`` (as VecNormalize does).
+
+    :return: the discounted returns to pass to the next call (a new array if the number of envs changed)
+    """
+    if discounted_returns.shape != rewards.shape:
+        discounted_returns = np.zeros(rewards.shape, dtype=np.float64)
+    discounted_returns = discounted_returns * gamma + rewards
+    if len(rewards) <= MAX_FOLD_BATCH:
+        fold_batch(rms, discounted_returns.tolist())
+    else:
+        rms.update(discounted_returns)
+    discounted_returns[dones.astype(bool)] = 0.0
+    return discounted_returns
+
+
+def fold_batch(rms: RunningMeanStd, values: list[float]) -> None:
+    """
+    ``rms.update(np.array(values))`` bit for bit for a batch of at most ``MAX_FOLD_BATCH`` values, in Python floats:
+    NumPy's per-call overhead (``np.mean``, ``np.var``, the moments' arithmetic) is most of a collection step's
+    reward scaling. The same IEEE operations in the same order: NumPy's ``add.reduce`` of fewer than 8 float64
+    values adds them one after the other, starting from 0.0; ``np.var`` sums the squared deviations from the mean
+    the same way; ``update_from_moments`` as written in SB3 (a test checks it against ``update`` bit for bit).
+    """
+    n = len(values)
+    total = 0.0
+    for value in values:
+        total += value
+    batch_mean = total / n
+    squares = 0.0
+    for value in values:
+        deviation = value - batch_mean
+        squares += deviation * deviation
+    batch_var = squares / n
+    mean, var, count = float(rms.mean), float(rms.var), rms.count
+    delta = batch_mean - mean
+    tot_count = count + n
+    # numpy float64 scalars, as update() leaves them
+    rms.mean = np.float64(mean + delta * n / tot_count)  # type: ignore[assignment]
+    rms.var = np.float64((var * count + batch_var * n + delta * delta * count * n / tot_count) / tot_count)  # type: ignore[assignment]
+    rms.count = n + count
