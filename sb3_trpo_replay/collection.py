@@ -1,13 +1,16 @@
 """
 Helpers of the collection stage (Algorithm 1, steps 1-2): checks that stop a NaN or inf from the env before it
-reaches the buffer, the note added to an exception raised by an env, and the running statistics of the
-discounted return that reward scaling divides by (VecNormalize's rule, bit for bit).
+reaches the buffer, the note added to an exception raised by an env, the time-outs' terminal observations, and
+the running statistics of the discounted return that reward scaling divides by (VecNormalize's rule, bit for bit).
 """
 
+import warnings
 from typing import Any
 
 import numpy as np
+from gymnasium import spaces
 from stable_baselines3.common.running_mean_std import RunningMeanStd
+from stable_baselines3.common.vec_env import VecNormalize
 
 #: The largest batch that :func:`fold_batch` folds (NumPy sums fewer than 8 float64 values one after the other)
 MAX_FOLD_BATCH = 7
@@ -31,6 +34,38 @@ def check_finite(name: str, values: Any, step: int, num_timesteps: int, env_inde
                 f"(num_timesteps={num_timesteps}): {array[bad_rows][0]!r}. "
                 "Training stopped before it reached the buffer; check the environment or its wrappers."
             )
+
+
+def clip_actions(actions: np.ndarray, action_space: spaces.Space) -> np.ndarray:
+    """The actions the env gets: clipped to a ``Box`` (``np.clip``'s values, without its dispatch overhead)."""
+    if isinstance(action_space, spaces.Box):
+        return np.minimum(np.maximum(actions, action_space.low), action_space.high)
+    return actions
+
+
+def timeout_observations(dones: np.ndarray, infos: list[dict[str, Any]], step: int, num_timesteps: int) -> dict[int, Any]:
+    """
+    The terminal observations of the envs whose episode was truncated (a time-out), by env index: the buffer
+    bootstraps them with the current critic at every reuse (SB3's GH #633), so they are checked as observations.
+    """
+    terminal_observations = {}
+    for idx, done in enumerate(dones):
+        terminal_obs = infos[idx].get("terminal_observation")
+        if done and terminal_obs is not None and infos[idx].get("TimeLimit.truncated", False):
+            check_finite("terminal observation", batch_of_one(terminal_obs), step, num_timesteps, idx)
+            terminal_observations[idx] = terminal_obs
+    return terminal_observations
+
+
+def warn_if_normalised_twice(vec_normalize: VecNormalize | None, normalize_observations: bool) -> None:
+    """A warning when both VecNormalize and the policy normalise the observations."""
+    if vec_normalize is not None and vec_normalize.norm_obs and normalize_observations:
+        warnings.warn(
+            "Observations are normalised twice: by VecNormalize(norm_obs=True) and by the policy "
+            "(normalize_observations=True). Use VecNormalize(norm_obs=False) for reward normalisation only, "
+            "or policy_kwargs=dict(normalize_observations=False).",
+            UserWarning,
+        )
 
 
 def batch_of_one(obs: Any) -> Any:

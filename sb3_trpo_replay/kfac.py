@@ -209,6 +209,20 @@ class KFACOptimizer(th.optim.Optimizer):
         self._update_factors()
         self._inputs, self._grads, self._n_samples = {}, {}, {}
 
+    def sample_fisher(self, distribution_fn: Callable[[], Any]) -> Any:
+        """
+        Update the Kronecker factors with the model's own Fisher, ``-log pi(a'|s)`` for actions ``a'`` sampled from
+        the current policy (never the stored ones: replayed actions come from older policies), and return the
+        distribution of ``distribution_fn()``, its graph kept for the loss (the gradients are zeroed).
+        """
+        with self.record_statistics():
+            distribution = distribution_fn()
+            sampled_actions = distribution.sample().detach()
+            fisher_loss = -distribution.log_prob(sampled_actions).mean()
+            fisher_loss.backward(retain_graph=True)
+        self.zero_grad()
+        return distribution
+
     def _update_factors(self) -> None:
         group = self.param_groups[0]
         for layer in self.layers:

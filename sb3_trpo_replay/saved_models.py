@@ -1,8 +1,8 @@
 """
-Model files of TRPOReplay: a clear error for a missing, truncated, corrupt or foreign file before SB3 reads it,
-and what a file saved by an older version needs to load as it was trained: the paper's value of an option that
-did not exist yet, the options retired in 0.2.0 (:mod:`sb3_trpo_replay.retired`), and the defaults that moved
-into the policy's and K-FAC's signatures after 0.2.0.
+Model and buffer files of TRPOReplay: crash-safe writes, a clear error for a missing, truncated, corrupt or foreign
+file before SB3 reads it, and what a file saved by an older version needs to load as it was trained: the paper's
+value of an option that did not exist yet, the options retired in 0.2.0 (:mod:`sb3_trpo_replay.retired`), and the
+defaults that moved into the policy's and K-FAC's signatures after 0.2.0.
 """
 
 import copy
@@ -10,10 +10,13 @@ import io
 import json
 import pathlib
 import zipfile
+from collections.abc import Callable
 from typing import Any
 
-from stable_baselines3.common.save_util import json_to_data
+from stable_baselines3.common.save_util import json_to_data, load_from_pkl, save_to_pkl
 
+from sb3_trpo_replay.atomic import atomic_path
+from sb3_trpo_replay.buffers import MultiPolicyRolloutBuffer
 from sb3_trpo_replay.retired import RETIRED_OPTIONS, RETIRED_VALUES, drop_retired
 
 #: Attributes whose constructor default is not the paper's value: a model file saved without one (before the
@@ -106,3 +109,40 @@ def read_model_data(
     if not isinstance(attributes, dict):
         return None
     return json_to_data(data.decode(), custom_objects)
+
+
+def save_atomically(save: Callable[[Any], None], path: str | pathlib.Path | io.BufferedIOBase, suffix: str) -> None:
+    """
+    ``save(path)``, crash-safe: a path (``suffix`` added where it has none, as SB3 does) is written under a temporary
+    name and renamed when complete, so a process killed while saving leaves the previous file intact.
+    """
+    if isinstance(path, io.BufferedIOBase):
+        save(path)
+        return
+    target = pathlib.Path(path)
+    if target.suffix == "":
+        target = target.with_suffix(suffix)
+    with atomic_path(target) as tmp:
+        save(tmp)
+
+
+def save_buffer(buffer: MultiPolicyRolloutBuffer, path: str | pathlib.Path, verbose: int) -> None:
+    """The multi-policy buffer pickled as SB3 pickles a replay buffer, crash-safe (``.pkl`` added without suffix)."""
+    save_atomically(lambda file: save_to_pkl(file, buffer, verbose), path, ".pkl")
+
+
+def load_buffer(path: str | pathlib.Path, expected: tuple[Any, ...], verbose: int) -> MultiPolicyRolloutBuffer:
+    """
+    A buffer saved by :func:`save_buffer`, checked against the model's ``expected`` (n_steps, n_envs,
+    replay_segments, observation space, action space).
+    """
+    buffer = load_from_pkl(path, verbose)
+    if not isinstance(buffer, MultiPolicyRolloutBuffer):
+        raise TypeError(f"{path!s} holds a {type(buffer).__name__}, not a MultiPolicyRolloutBuffer")
+    found = (buffer.buffer_size, buffer.n_envs, buffer.replay_segments, buffer.observation_space, buffer.action_space)
+    if found != expected:
+        raise ValueError(
+            f"The buffer in {path!s} does not fit this model: (n_steps, n_envs, replay_segments, observation space, "
+            f"action space) are {found}, the model's are {expected}"
+        )
+    return buffer

@@ -5,8 +5,7 @@ import io
 import math
 import numbers
 import pathlib
-import warnings
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable
 from typing import Any, ClassVar, TypeVar
 
 import numpy as np
@@ -17,20 +16,32 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.running_mean_std import RunningMeanStd
-from stable_baselines3.common.save_util import load_from_pkl, save_to_pkl
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
 from stable_baselines3.common.utils import FloatSchedule, explained_variance, obs_as_tensor, update_learning_rate
 from stable_baselines3.common.vec_env import VecEnv
-from torch.nn import functional as F
 
 from sb3_trpo_replay import objectives
-from sb3_trpo_replay.atomic import atomic_path
 from sb3_trpo_replay.buffers import DictMultiPolicyRolloutBuffer, MultiPolicyRolloutBuffer, MultiPolicyRolloutBufferSamples
-from sb3_trpo_replay.collection import batch_of_one, check_finite, note_env_error, update_return_rms
+from sb3_trpo_replay.collection import (
+    check_finite,
+    clip_actions,
+    note_env_error,
+    timeout_observations,
+    update_return_rms,
+    warn_if_normalised_twice,
+)
+from sb3_trpo_replay.critic import cycle_minibatches, fit_critic
 from sb3_trpo_replay.kfac import KFAC_DEFAULTS, KFACOptimizer
 from sb3_trpo_replay.policies import CnnTRPOReplayPolicy, MultiInputTRPOReplayPolicy, TRPOReplayPolicy
 from sb3_trpo_replay.retired import RETIRED_OPTIONS
-from sb3_trpo_replay.saved_models import DEFAULTS_VERSION, load_arguments, read_model_data
+from sb3_trpo_replay.saved_models import (
+    DEFAULTS_VERSION,
+    load_arguments,
+    load_buffer,
+    read_model_data,
+    save_atomically,
+    save_buffer,
+)
 
 SelfTRPOReplay = TypeVar("SelfTRPOReplay", bound="TRPOReplay")
 
@@ -284,14 +295,7 @@ class TRPOReplay(OnPolicyAlgorithm):
             # A fresh run starts from fresh episodes: it replays no segment of the previous one.
             self.rollout_buffer.reset()
         result = super()._setup_learn(total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar)
-        vec_normalize = self.get_vec_normalize_env()
-        if vec_normalize is not None and vec_normalize.norm_obs and self.policy.normalize_observations:
-            warnings.warn(
-                "Observations are normalised twice: by VecNormalize(norm_obs=True) and by the policy "
-                "(normalize_observations=True). Use VecNormalize(norm_obs=False) for reward normalisation only, "
-                "or policy_kwargs=dict(normalize_observations=False).",
-                UserWarning,
-            )
+        warn_if_normalised_twice(self.get_vec_normalize_env(), self.policy.normalize_observations)
         return result
 
     def set_env(self, env: GymEnv, force_reset: bool = True) -> None:
@@ -311,14 +315,7 @@ class TRPOReplay(OnPolicyAlgorithm):
         SB3's ``save()``, crash-safe: a path is written under a temporary name and renamed when complete,
         so a process killed while saving leaves the previous file intact.
         """
-        if isinstance(path, io.BufferedIOBase):
-            super().save(path, exclude=exclude, include=include)
-            return
-        target = pathlib.Path(path)
-        if target.suffix == "":
-            target = target.with_suffix(".zip")  # as SB3's save_to_zip_file does
-        with atomic_path(target) as tmp:
-            super().save(tmp, exclude=exclude, include=include)
+        save_atomically(lambda file: super(TRPOReplay, self).save(file, exclude=exclude, include=include), path, ".zip")
 
     @classmethod
     def load(  # type: ignore[override]
@@ -358,24 +355,12 @@ class TRPOReplay(OnPolicyAlgorithm):
         Save the multi-policy buffer (SB3's off-policy name), crash-safe, so that a resumed run replays the
         same segments. ``.pkl`` is added to a path without suffix.
         """
-        target = pathlib.Path(path)
-        if target.suffix == "":
-            target = target.with_suffix(".pkl")
-        with atomic_path(target) as tmp:
-            save_to_pkl(tmp, self.rollout_buffer, self.verbose)
+        save_buffer(self.rollout_buffer, path, self.verbose)
 
     def load_replay_buffer(self, path: str | pathlib.Path) -> None:
         """Load a buffer saved by :meth:`save_replay_buffer`; it must fit this model's spaces and sizes."""
-        buffer = load_from_pkl(path, self.verbose)
-        if not isinstance(buffer, MultiPolicyRolloutBuffer):
-            raise TypeError(f"{path!s} holds a {type(buffer).__name__}, not a MultiPolicyRolloutBuffer")
         expected = (self.n_steps, self.n_envs, self.replay_segments, self.observation_space, self.action_space)
-        found = (buffer.buffer_size, buffer.n_envs, buffer.replay_segments, buffer.observation_space, buffer.action_space)
-        if found != expected:
-            raise ValueError(
-                f"The buffer in {path!s} does not fit this model: (n_steps, n_envs, replay_segments, observation space, "
-                f"action space) are {found}, the model's are {expected}"
-            )
+        buffer = load_buffer(path, expected, self.verbose)
         buffer.device = self.device
         self.rollout_buffer = buffer
 
@@ -412,13 +397,8 @@ class TRPOReplay(OnPolicyAlgorithm):
                 actions_tensor, log_probs, behaviour_params = self.policy.rollout_step(obs_tensor)
             actions: np.ndarray = actions_tensor.cpu().numpy().reshape((-1, *self.action_space.shape))  # type: ignore[misc, arg-type]
 
-            clipped_actions = actions
-            if isinstance(self.action_space, spaces.Box):
-                # np.clip's values, without its dispatch overhead
-                clipped_actions = np.minimum(np.maximum(actions, self.action_space.low), self.action_space.high)
-
             try:
-                new_obs, rewards, dones, infos = env.step(clipped_actions)
+                new_obs, rewards, dones, infos = env.step(clip_actions(actions, self.action_space))
             except Exception as error:
                 note_env_error(error, n_steps, self.num_timesteps)
                 raise
@@ -443,13 +423,7 @@ class TRPOReplay(OnPolicyAlgorithm):
                 actions = actions.reshape(-1, 1)
 
             # Time-outs keep their terminal observation; the buffer bootstraps them at every reuse (GH #633).
-            terminal_observations = {}
-            for idx, done in enumerate(dones):
-                terminal_obs = infos[idx].get("terminal_observation")
-                if done and terminal_obs is not None and infos[idx].get("TimeLimit.truncated", False):
-                    check_finite("terminal observation", batch_of_one(terminal_obs), n_steps, self.num_timesteps, idx)
-                    terminal_observations[idx] = terminal_obs
-
+            terminal_observations = timeout_observations(dones, infos, n_steps, self.num_timesteps)
             rollout_buffer.add(
                 self._last_obs,  # type: ignore[arg-type]
                 actions,
@@ -546,43 +520,14 @@ class TRPOReplay(OnPolicyAlgorithm):
         return self.policy.get_distribution(observations).log_prob(actions)
 
     def _fit_critic(self) -> list[float]:
-        """
-        Adam on the squared error to the TD(lambda) targets, minibatches drawn across all segments (those of
-        ``rollout_buffer.get(vf_batch_size)``, passes repeated as needed; only the observations and the targets
-        are gathered).
-        """
+        """The critic's fit to the targets of every stored segment (:func:`~sb3_trpo_replay.critic.fit_critic`)."""
         data = self.rollout_buffer.all_samples()
         # normalised once: the statistics do not change during the fit (images are not normalised, and are
         # scaled per minibatch, so the buffer keeps them as uint8)
         with th.no_grad():
             observations = self.policy.normalize_obs(data.observations)
-        returns = data.returns
-        value_losses = []
-        minibatches = self._cycle_minibatch_indices(self.vf_batch_size)
-        for _ in range(self.n_vf_updates):
-            index = next(minibatches)
-            batch_observations = (
-                {key: obs[index] for key, obs in observations.items()}
-                if isinstance(observations, dict)
-                else observations[index]
-            )
-            values = self.policy.predict_values_normalized(batch_observations).flatten()
-            value_loss = F.mse_loss(values, returns[index])
-            loss = value_loss.item()
-            if not math.isfinite(loss):
-                raise RuntimeError(
-                    f"Non-finite critic loss ({loss}): the critic or its targets are not finite. "
-                    "The critic was not updated; check reward scale (e.g. VecNormalize(norm_reward=True))."
-                )
-            self.policy.optimizer.zero_grad()
-            value_loss.backward()
-            self.policy.optimizer.step()
-            value_losses.append(loss)
-        return value_losses
-
-    def _cycle_minibatch_indices(self, batch_size: int) -> Iterator[th.Tensor]:
-        while True:
-            yield from self.rollout_buffer.minibatch_indices(batch_size)
+        minibatches = cycle_minibatches(self.rollout_buffer, self.vf_batch_size)
+        return fit_critic(self.policy, observations, data.returns, minibatches, self.n_vf_updates)
 
     def _update_policy(self, data: MultiPolicyRolloutBufferSamples) -> dict[str, float]:
         observations, actions = data.observations, data.actions
@@ -620,15 +565,8 @@ class TRPOReplay(OnPolicyAlgorithm):
         policy_losses, entropy_losses, barrier_active, step_scales, fallbacks = [], [], [], [], 0
         for _ in range(self.n_policy_updates):
             self.actor_optimizer.zero_grad()
-            if kfac is not None:
-                # The model's own Fisher: actions sampled from the current policy, never the stored ones
-                # (replayed actions come from older policies).
-                with kfac.record_statistics():
-                    distribution = self.policy.get_distribution(observations)
-                    sampled_actions = distribution.sample().detach()
-                    fisher_loss = -distribution.log_prob(sampled_actions).mean()
-                    fisher_loss.backward(retain_graph=True)
-                self.actor_optimizer.zero_grad()
+            if kfac is not None:  # (the model's own Fisher: actions sampled from the current policy)
+                distribution = kfac.sample_fisher(lambda: self.policy.get_distribution(observations))
             else:
                 distribution = self.policy.get_distribution(observations)
             log_prob = distribution.log_prob(actions)

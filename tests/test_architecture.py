@@ -55,7 +55,7 @@ GRAPH = {name: imported_modules(name) for name in MODULES}
 def test_the_graph_is_read():
     assert "sb3_trpo_replay.hyperparams" in GRAPH["sb3_trpo_replay.benchmark.suites"]
     assert "sb3_trpo_replay.cli.zoo" in GRAPH["sb3_trpo_replay.cli.main"]
-    assert "sb3_trpo_replay.atomic" in GRAPH["sb3_trpo_replay.trpo_replay"]
+    assert "sb3_trpo_replay.atomic" in GRAPH["sb3_trpo_replay.saved_models"]
 
 
 def test_nothing_imports_the_command_line():
@@ -92,7 +92,7 @@ def test_no_import_cycle():
 def test_the_algorithm_modules_import_only_the_algorithm_and_atomic_writes():
     # (retired: what loading a file saved with a retired option needs; it imports nothing)
     names = ("distributions", "policies", "buffers", "kfac", "trpo_replay", "retired", "returns", "objectives")
-    names = (*names, "collection", "saved_models")
+    names = (*names, "collection", "critic", "saved_models")
     algorithm = {f"{PACKAGE}.{name}" for name in names}
     for name in algorithm:
         assert GRAPH[name] <= algorithm | {f"{PACKAGE}.atomic"}, (name, GRAPH[name])
