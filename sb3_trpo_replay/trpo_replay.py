@@ -530,6 +530,11 @@ class TRPOReplay(OnPolicyAlgorithm):
         return fit_critic(self.policy, observations, data.returns, minibatches, self.n_vf_updates)
 
     def _update_policy(self, data: MultiPolicyRolloutBufferSamples) -> dict[str, float]:
+        """
+        Stage 5 (eq. 22-23): ``n_policy_updates`` preconditioned steps on every stored sample of
+        ``-mean(objective) + barrier_coef * max(0, KL(pi_old || pi) - kl_radius)`` (``- ent_coef * H``), with
+        ``pi_old`` the policy before the update; returns what the logger records.
+        """
         observations, actions = data.observations, data.actions
         if isinstance(self.action_space, spaces.Discrete):
             actions = actions.long().flatten()
@@ -547,7 +552,7 @@ class TRPOReplay(OnPolicyAlgorithm):
             )
             if len(data.advantages) > 1:
                 replay_stats.update(objectives.advantage_offsets(normalized, data.segment_ages))
-        old_distribution = self.policy.distribution_from_params(self.policy.distribution_params(old_distribution_now))
+        old_distribution = self._as_distribution(old_distribution_now)
         clip_range = self.clip_range_schedule(progress)
         clip_eps = objectives.geppo_clip_eps(clip_range, int(data.segment_ages.max().item()) + 1)
         # c = pi_old / mu, the centre of GePPO's clipping interval
