@@ -13,6 +13,7 @@ import zipfile
 from collections.abc import Callable
 from typing import Any
 
+from gymnasium import spaces
 from stable_baselines3.common.save_util import json_to_data, load_from_pkl, save_to_pkl
 
 from sb3_trpo_replay.atomic import atomic_path
@@ -40,26 +41,31 @@ def load_arguments(
     """
     The ``custom_objects`` and keyword arguments for SB3's ``load()`` with which a model file loads as it was trained.
 
-    :param saved: the file's attributes (:func:`read_model_data`)
+    :param saved: the file's attributes (:func:`read_model_data`, with ``custom_objects`` in place)
     :param paper_kwargs: the paper's recipe (``PAPER_KWARGS``), the values of what an older file omits
     :param where: the start of the error message for a retired option at a value other than its neutral one
-    :param custom_objects: the user's ``custom_objects`` (they win)
+    :param custom_objects: the user's ``custom_objects`` (they win: what they name is not filled in)
     :param kwargs: the user's keyword arguments of ``load()`` (they win)
     """
     kwargs = dict(kwargs)
+    custom = custom_objects or {}
     for key in CHANGED_ATTRIBUTES:
         if key not in saved:
             kwargs.setdefault(key, copy.deepcopy(paper_kwargs[key]))
     retired = {key: saved[key] for key in (*RETIRED_OPTIONS, *RETIRED_VALUES, "policy_kwargs") if key in saved}
     policy_kwargs = drop_retired(retired, where).get("policy_kwargs")
     if "_defaults_version" not in saved:
-        paper_policy = {key: paper_kwargs["policy_kwargs"][key] for key in POLICY_DEFAULTS_MOVED}
-        policy_kwargs = {**paper_policy, **(policy_kwargs or {})}
+        if isinstance(saved.get("action_space"), spaces.Box) and "policy_kwargs" not in custom:
+            # (the std settings act on Gaussian policies only: a discrete policy's file is left as it was)
+            paper_policy = {key: paper_kwargs["policy_kwargs"][key] for key in POLICY_DEFAULTS_MOVED}
+            policy_kwargs = {**paper_policy, **(policy_kwargs or {})}
+            if isinstance(kwargs.get("policy_kwargs"), dict):  # SB3 checks them against the file's, as filled in
+                kwargs["policy_kwargs"] = {**paper_policy, **kwargs["policy_kwargs"]}
         saved_kfac = saved.get("kfac_kwargs")
-        if isinstance(saved_kfac, dict) and "kl_clip" not in saved_kfac:
+        if isinstance(saved_kfac, dict) and "kl_clip" not in saved_kfac and "kfac_kwargs" not in custom:
             kwargs.setdefault("kfac_kwargs", {**saved_kfac, "kl_clip": paper_kwargs["kfac_kwargs"]["kl_clip"]})
     if policy_kwargs != retired.get("policy_kwargs"):
-        custom_objects = {"policy_kwargs": policy_kwargs, **(custom_objects or {})}
+        custom_objects = {"policy_kwargs": policy_kwargs, **custom}
     return custom_objects, kwargs
 
 

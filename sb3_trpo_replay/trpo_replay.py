@@ -227,7 +227,7 @@ class TRPOReplay(OnPolicyAlgorithm):
         self.scale_rewards = scale_rewards
         self.normalize_advantage = normalize_advantage
         self.preconditioner = preconditioner
-        self.kfac_kwargs = dict(kfac_kwargs or {})
+        self.kfac_kwargs = dict(kfac_kwargs) if isinstance(kfac_kwargs, dict) else kfac_kwargs or {}  # (else: an error)
         self._defaults_version = DEFAULTS_VERSION
         _check_hyperparameters(self)
 
@@ -710,7 +710,10 @@ def _check_positive_rate(name: str, value: float | Schedule) -> None:
 
 
 def _check_hyperparameters(model: TRPOReplay) -> None:
-    """Clear errors for bad hyper-parameters, before the model is built (the one place they are checked)."""
+    """
+    Clear errors for bad hyper-parameters, before the model is built (the spaces, and the policy's std bounds, are
+    checked where they are used).
+    """
     _check_numbers(model)
     choices = (
         ("preconditioner", model.preconditioner, PRECONDITIONERS),
@@ -720,6 +723,8 @@ def _check_hyperparameters(model: TRPOReplay) -> None:
     for name, choice, allowed in choices:
         if choice not in allowed:
             raise ValueError(f"Unknown {name} {choice!r}; choose one of {allowed}")
+    if not isinstance(model.kfac_kwargs, dict):
+        raise TypeError(f"kfac_kwargs must be a dict, got {model.kfac_kwargs!r}")
     unknown = set(model.kfac_kwargs) - set(KFAC_DEFAULTS) - {"eigen_eps", "precondition_conv", "kl_clip_estimate"}
     if unknown:
         raise TypeError(

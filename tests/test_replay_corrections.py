@@ -18,6 +18,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 from sb3_trpo_replay import CORRECTIONS, PAPER_KWARGS, TRPOReplay, objectives
 from sb3_trpo_replay.collection import MAX_FOLD_BATCH, fold_batch
 from sb3_trpo_replay.distributions import BoundedStdGaussianDistribution
+from sb3_trpo_replay.saved_models import read_model_data
 
 SMALL = dict(n_steps=64, n_vf_updates=5, vf_batch_size=32, n_policy_updates=3)
 
@@ -325,10 +326,17 @@ def test_models_saved_by_020_load_as_trained(name):
     model = TRPOReplay.load(fixtures / f"{name}.zip")
     action = model.predict(np.array(expected["obs"], dtype=np.float32), deterministic=True)[0]
     np.testing.assert_array_equal(action, expected["action"])
-    assert model.actor_optimizer.defaults["kl_clip"] == expected["kl_clip"]
-    assert model.actor_optimizer.defaults["damping"] == expected["damping"]
-    for key in ("std_parametrization", "state_dependent_std", "std_init"):
-        assert getattr(model.policy, key) == expected[key], key
+    # (the settings a K-FAC step reads are its parameter group's, restored from the file's optimiser state)
+    for settings in (model.actor_optimizer.defaults, model.actor_optimizer.param_groups[0]):
+        assert settings["kl_clip"] == expected["kl_clip"] and settings["damping"] == expected["damping"]
+    if not name.endswith("discrete"):  # (the std settings act on Gaussian policies only)
+        for key in ("std_parametrization", "state_dependent_std", "std_init"):
+            assert getattr(model.policy, key) == expected[key], key
+    # SB3 accepts the file's own policy_kwargs given again, and the user's custom_objects win
+    saved_policy_kwargs = read_model_data(fixtures / f"{name}.zip")["policy_kwargs"]
+    TRPOReplay.load(fixtures / f"{name}.zip", policy_kwargs=saved_policy_kwargs)
+    custom = TRPOReplay.load(fixtures / f"{name}.zip", custom_objects={"kfac_kwargs": {"damping": 0.05}})
+    assert custom.kfac_kwargs == {"damping": 0.05}
     model.set_env(make_vec_env("CartPole-v1" if name.endswith("discrete") else "Pendulum-v1", n_envs=1, seed=0))
     model.learn(32, reset_num_timesteps=False)  # and it trains on
 

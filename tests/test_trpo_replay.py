@@ -300,6 +300,8 @@ def test_non_finite_env_output_stops_training_with_step_and_env_index(what):
         (dict(gamma=1.5), ValueError, "gamma"),
         (dict(preconditioner="sgd"), ValueError, "preconditioner"),
         (dict(kfac_kwargs=dict(dampening=0.1)), TypeError, "kfac_kwargs"),
+        (dict(kfac_kwargs="dict(damping=0.1)"), TypeError, "kfac_kwargs must be a dict"),
+        (dict(kfac_kwargs=[("damping", 0.1)]), TypeError, "kfac_kwargs must be a dict"),
         (dict(kfac_kwargs=dict(damping=-1.0)), ValueError, "damping"),
         (dict(policy_kwargs=dict(min_std=0.0)), ValueError, "min_std"),
         (dict(policy_kwargs=dict(min_std=2.0, max_std=1.0)), ValueError, "min_std"),

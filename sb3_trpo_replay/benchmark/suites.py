@@ -229,7 +229,8 @@ def _with_paper_values(hyperparams: dict[str, Any]) -> dict[str, Any]:
     TRPOReplay hyper-parameters with the paper's value (``PAPER_KWARGS``) filled in for each key they omit, so
     that a key spelled at the paper's value and an omitted one give one training key. Right as long as every run
     omitting a key ran with the paper's value: ``hyperparams/trpo_replay.yml``'s entries spell out every
-    constructor default that differs from it (a test checks this). Retired options at their neutral values count
+    constructor default that differs from it (a test checks this; the policy's std settings only for continuous
+    actions, the only ones they act on). Retired options at their neutral values count
     as omitted (they computed what omitting them computes).
     """
     from sb3_trpo_replay.retired import drop_retired
