@@ -229,12 +229,16 @@ class TRPOReplay(OnPolicyAlgorithm):
         self.preconditioner = preconditioner
         self.kfac_kwargs = dict(kfac_kwargs) if isinstance(kfac_kwargs, dict) else kfac_kwargs or {}  # (else: an error)
         self._defaults_version = DEFAULTS_VERSION
-        _check_hyperparameters(self)
-
-        if self.env is not None:
-            _check_spaces(self.observation_space, self.action_space)
-            if normalize_advantage and n_steps * self.n_envs < 2:
-                raise ValueError(f"normalize_advantage=True needs n_steps * n_envs > 1, got {n_steps} * {self.n_envs}")
+        try:
+            _check_hyperparameters(self)
+            if self.env is not None:
+                _check_spaces(self.observation_space, self.action_space)
+                if normalize_advantage and n_steps * self.n_envs < 2:
+                    raise ValueError(f"normalize_advantage=True needs n_steps * n_envs > 1, got {n_steps} * {self.n_envs}")
+        except (TypeError, ValueError):
+            if isinstance(env, str) and self.env is not None:
+                self.env.close()  # made here from its id, so held by nobody else (a user's env stays open)
+            raise
         if _init_setup_model:
             self._setup_model()
 

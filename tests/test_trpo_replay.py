@@ -285,6 +285,18 @@ def test_non_finite_env_output_stops_training_with_step_and_env_index(what):
         assert th.isfinite(param).all()
 
 
+def test_bad_hyperparameters_close_the_env_made_from_its_id_only(monkeypatch):
+    closed = []
+    monkeypatch.setattr(DummyVecEnv, "close", lambda self: closed.append(self))
+    with pytest.raises(ValueError, match="n_steps"):
+        TRPOReplay("MlpPolicy", "Pendulum-v1", n_steps=0)
+    assert len(closed) == 1
+    env = DummyVecEnv([lambda: gym.make("Pendulum-v1")])
+    with pytest.raises(ValueError, match="n_steps"):
+        TRPOReplay("MlpPolicy", env, n_steps=0)
+    assert len(closed) == 1  # the user's env is theirs
+
+
 @pytest.mark.parametrize(
     "kwargs,error,match",
     [
