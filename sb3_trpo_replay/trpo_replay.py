@@ -336,11 +336,13 @@ class TRPOReplay(OnPolicyAlgorithm):
         SB3's ``load()``, with a clear error for a truncated, corrupt or foreign file. A file saved before an option
         whose default is no longer the paper's existed loads with the paper's value of it (what it was trained with),
         and so does a file of 0.2.0 or earlier for the policy's std settings and K-FAC's ``kl_clip`` it omits.
-        A file saved with an option retired in 0.2.0 (:mod:`sb3_trpo_replay.retired`) loads if the option was at its
-        neutral value, and fails with a message naming the git tag that has it otherwise.
+        ``kfac_kwargs`` given here set the K-FAC step's settings (not only the attribute: SB3 restores the saved
+        optimiser's). A file saved with an option retired in 0.2.0 (:mod:`sb3_trpo_replay.retired`) loads if the
+        option was at its neutral value, and fails with a message naming the git tag that has it otherwise.
         """
         if isinstance(path, io.BufferedIOBase) and not path.seekable():
             path = io.BytesIO(path.read())  # read once, checked and loaded from memory
+        given_kfac = kwargs.get("kfac_kwargs")
         saved = read_model_data(path, custom_objects)
         if saved is not None:
             custom_objects, kwargs = load_arguments(saved, PAPER_KWARGS, f"Cannot load {path!s}", custom_objects, kwargs)
@@ -352,6 +354,10 @@ class TRPOReplay(OnPolicyAlgorithm):
             raise
         for key in RETIRED_OPTIONS:
             model.__dict__.pop(key, None)
+        if isinstance(given_kfac, dict) and isinstance(model.actor_optimizer, KFACOptimizer):
+            # SB3 restores the saved optimiser state, its settings too: those given to load() win, as SB3's do
+            for group in model.actor_optimizer.param_groups:
+                group.update({key: value for key, value in given_kfac.items() if key in group})
         return model
 
     def save_replay_buffer(self, path: str | pathlib.Path) -> None:

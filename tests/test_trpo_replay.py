@@ -193,6 +193,14 @@ def test_save_load_round_trip(tmp_path):
     # and it trains on
     loaded.learn(64 * 2, reset_num_timesteps=False)
     assert loaded.num_timesteps == 64 * 5
+    # K-FAC settings given to load() are the step's (SB3 restores the saved optimiser's settings with its state)
+    group = TRPOReplay.load(tmp_path / "model.zip").actor_optimizer.param_groups[0]
+    assert (group["kl_clip"], group["damping"]) == (0.03, 1e-2)
+    changed = TRPOReplay.load(tmp_path / "model.zip", kfac_kwargs=dict(kl_clip=0.05, damping=0.02))
+    group = changed.actor_optimizer.param_groups[0]
+    assert (group["kl_clip"], group["damping"]) == (0.05, 0.02)
+    assert group["kfac_steps"] == old_state["param_groups"][0]["kfac_steps"]  # (the rest of the state as saved)
+    assert changed.kfac_kwargs == dict(kl_clip=0.05, damping=0.02)
 
 
 def test_same_seed_same_parameters():
