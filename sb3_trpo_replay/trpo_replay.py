@@ -414,6 +414,8 @@ class TRPOReplay(OnPolicyAlgorithm):
                 raise
             check_finite("observation", new_obs, n_steps, self.num_timesteps)
             check_finite("reward", rewards, n_steps, self.num_timesteps)
+            # Time-outs keep their terminal observation; the buffer bootstraps them at every reuse (GH #633).
+            terminal_observations = timeout_observations(dones, infos, n_steps, self.num_timesteps)
             if self.scale_rewards:
                 self._discounted_returns = update_return_rms(
                     self.return_rms, self._discounted_returns, rewards, dones, self.gamma
@@ -432,8 +434,6 @@ class TRPOReplay(OnPolicyAlgorithm):
             if isinstance(self.action_space, spaces.Discrete):
                 actions = actions.reshape(-1, 1)
 
-            # Time-outs keep their terminal observation; the buffer bootstraps them at every reuse (GH #633).
-            terminal_observations = timeout_observations(dones, infos, n_steps, self.num_timesteps)
             rollout_buffer.add(
                 self._last_obs,  # type: ignore[arg-type]
                 actions,

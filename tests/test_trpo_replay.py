@@ -273,16 +273,17 @@ class BadEnv(gym.Env):
 
     def step(self, action):
         self.t += 1
-        obs, reward = np.zeros(2, np.float32), 0.0
+        obs, reward, truncated = np.zeros(2, np.float32), 0.0, False
         if self.t == self.bad_step:
-            if self.what == "observation":
-                obs[1] = np.nan
-            else:
+            if self.what == "reward":
                 reward = np.inf
-        return obs, reward, False, False, {}
+            else:
+                obs[1] = np.nan
+                truncated = self.what == "terminal observation"  # (then the env returns the reset observation)
+        return obs, reward, False, truncated, {}
 
 
-@pytest.mark.parametrize("what", ["observation", "reward"])
+@pytest.mark.parametrize("what", ["observation", "reward", "terminal observation"])
 def test_non_finite_env_output_stops_training_with_step_and_env_index(what):
     env = DummyVecEnv([lambda: BadEnv(10**9, what), lambda: BadEnv(20, what)])
     model = TRPOReplay("MlpPolicy", env, seed=0, **SMALL)
