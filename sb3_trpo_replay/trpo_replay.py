@@ -661,24 +661,19 @@ class TRPOReplay(OnPolicyAlgorithm):
 
 def _paper_delta() -> dict[str, Any]:
     """What the defaults (the signatures of TRPOReplay, its policy and K-FAC) change in :data:`PAPER_KWARGS`."""
-    signatures = {
-        None: inspect.signature(TRPOReplay.__init__).parameters,
-        "policy_kwargs": inspect.signature(TRPOReplayPolicy.__init__).parameters,
+    constructor = {name: p.default for name, p in inspect.signature(TRPOReplay.__init__).parameters.items()}
+    nested = {
+        "kfac_kwargs": KFAC_DEFAULTS,
+        "policy_kwargs": {name: p.default for name, p in inspect.signature(TRPOReplayPolicy.__init__).parameters.items()},
     }
     delta: dict[str, Any] = {}
-    for key, value in PAPER_KWARGS.items():
-        if key == "kfac_kwargs":
-            changed = {name: KFAC_DEFAULTS[name] for name, paper in value.items() if KFAC_DEFAULTS[name] != paper}
-        elif key == "policy_kwargs":
-            changed = {
-                name: signatures[key][name].default for name, paper in value.items() if signatures[key][name].default != paper
-            }
-        else:
-            changed = {key: signatures[None][key].default} if signatures[None][key].default != value else {}
-            delta.update(changed)
-            continue
-        if changed:
-            delta[key] = changed
+    for key, paper in PAPER_KWARGS.items():
+        if key in nested:
+            changed = {name: nested[key][name] for name, value in paper.items() if nested[key][name] != value}
+            if changed:
+                delta[key] = changed
+        elif constructor[key] != paper:
+            delta[key] = constructor[key]
     return delta
 
 
