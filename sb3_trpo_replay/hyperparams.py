@@ -17,20 +17,6 @@ from typing import Any
 
 import yaml
 
-__all__ = [
-    "ALGO_NAME",
-    "DICT_KWARGS",
-    "HYPERPARAMS_FILE_NAME",
-    "ConfigError",
-    "as_int",
-    "data_file",
-    "default_hyperparams_file",
-    "eval_expression",
-    "get_env_hyperparams",
-    "load_hyperparams_file",
-    "merge_overrides",
-]
-
 #: The algorithm's name in the zoo: ``--algo``, ``logs/<name>/``, ``hyperparams/<name>.yml``
 ALGO_NAME = "trpo_replay"
 HYPERPARAMS_FILE_NAME = f"{ALGO_NAME}.yml"

@@ -25,13 +25,13 @@ import yaml
 from conftest import PNG_SIGNATURE, subprocess_env
 
 from sb3_trpo_replay.benchmark import report as report_module
+from sb3_trpo_replay.benchmark.logs import load_monitor
 from sb3_trpo_replay.benchmark.runner import (
     BenchmarkEvalCallback,
     PhaseTimers,
     execute_run,
     find_zoo_entry,
     instrument,
-    load_monitor,
     zoo_config_file,
 )
 from sb3_trpo_replay.benchmark.stats import (

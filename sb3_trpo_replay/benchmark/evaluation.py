@@ -8,6 +8,7 @@ Until every run of a rule is in, its verdict reads "pending" and the numbers are
 from __future__ import annotations
 
 import json
+from collections import Counter
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -15,19 +16,9 @@ from typing import Any
 import numpy as np
 
 from sb3_trpo_replay.benchmark import stats
+from sb3_trpo_replay.benchmark.logs import read_evaluations
 from sb3_trpo_replay.benchmark.runner import EVALUATIONS_FILE
-from sb3_trpo_replay.benchmark.tables import markdown_table
-
-__all__ = [
-    "BASELINES",
-    "difference_interval",
-    "evaluate",
-    "late_return",
-    "mean_interval",
-    "performance_profile",
-    "steps_to_reach",
-    "write_evaluation_report",
-]
+from sb3_trpo_replay.benchmark.tables import interval_text, markdown_table, number_text
 
 #: The plan's settings
 PLAN = "docs/benchmarks/paper8_plan.md"
@@ -37,6 +28,7 @@ CONFIDENCE = 0.95
 LATE_FRACTION = 0.6
 DEFAULTS, ONE_SEGMENT = "trpo_replay", "trpo_replay-seg1"
 BASELINES = ("ppo", "trpo")
+LABELS = (DEFAULTS, ONE_SEGMENT, *BASELINES)
 CORE_TASKS = ("Hopper-v5", "Walker2d-v5", "HalfCheetah-v5")
 TASKS = (*CORE_TASKS, "Ant-v5", "Humanoid-v5", "HumanoidStandup-v5", "Reacher-v5", "Pusher-v5")
 AGGREGATE_SEEDS = (10, 11, 12)
@@ -55,40 +47,30 @@ PROFILE_TAUS = np.linspace(0.0, 2.0, 41)
 
 def late_return(run: dict[str, Any]) -> float | None:
     """The mean of the evaluations after ``LATE_FRACTION`` of the budget (650k to 1M: 8 rows of 5 episodes)."""
-    path = Path(run["_dir"]) / EVALUATIONS_FILE
-    if not path.is_file():
+    if (evaluations := read_evaluations(Path(run["_dir"]) / EVALUATIONS_FILE)) is None:
         return None
-    with np.load(path) as data:
-        late = data["timesteps"] > LATE_FRACTION * float(run["n_timesteps"])
-        return float(data["results"][late].mean()) if late.any() else None
+    late = evaluations[0] > LATE_FRACTION * float(run["n_timesteps"])
+    return float(evaluations[1][late].mean()) if late.any() else None
 
 
 def _curve(run: dict[str, Any]) -> tuple[np.ndarray, np.ndarray] | None:
-    path = Path(run["_dir"]) / EVALUATIONS_FILE
-    if not path.is_file():
-        return None
-    with np.load(path) as data:
-        return np.asarray(data["timesteps"]), np.asarray(data["results"]).mean(axis=1)
+    evaluations = read_evaluations(Path(run["_dir"]) / EVALUATIONS_FILE)
+    return None if evaluations is None else (evaluations[0], evaluations[1].mean(axis=1))
 
 
 # --- statistics ---
 
 
-def _percentile_interval(samples: np.ndarray) -> tuple[float, float]:
-    low, high = np.quantile(samples, [(1 - CONFIDENCE) / 2, (1 + CONFIDENCE) / 2])
-    return float(low), float(high)
-
-
 def mean_interval(values: Sequence[float], reps: int = REPS) -> tuple[float, float]:
     """The 95% percentile bootstrap interval of the mean over seeds (its own generator, ``default_rng(0)``)."""
-    return _percentile_interval(stats._resample(np.asarray(values), reps, np.random.default_rng(0)).mean(axis=1))
+    return stats.percentile_interval(stats.resample(values, reps, np.random.default_rng(0)).mean(axis=1), CONFIDENCE)
 
 
 def difference_interval(x: Sequence[float], y: Sequence[float], reps: int = REPS) -> tuple[float, float]:
     """The 95% bootstrap interval of ``mean(x) - mean(y)``, each algorithm's seeds resampled independently."""
     rng = np.random.default_rng(0)
-    a, b = stats._resample(np.asarray(x), reps, rng), stats._resample(np.asarray(y), reps, rng)
-    return _percentile_interval(a.mean(axis=1) - b.mean(axis=1))
+    differences = stats.resample(x, reps, rng).mean(axis=1) - stats.resample(y, reps, rng).mean(axis=1)
+    return stats.percentile_interval(differences, CONFIDENCE)
 
 
 def _outcome(interval: tuple[float, float]) -> str:
@@ -131,10 +113,6 @@ def _finals(runs: list[dict[str, Any]]) -> list[float]:
     return [float(run["final_eval"]["mean"]) for run in runs]
 
 
-def _planned(suite_runs: dict[str, Any], suite: str, label: str, env_id: str) -> int:
-    return int(suite_runs.get(suite, {}).get((label, env_id), 0))
-
-
 def evaluate(
     summaries: dict[str, list[dict[str, Any]]],
     random_scores: dict[str, float],
@@ -146,34 +124,29 @@ def evaluate(
     of the tasks and how many runs the suite file plans per (label, task) (``planned[suite]``).
     """
     paper8 = summaries.get("paper8", [])
-    labels = (DEFAULTS, ONE_SEGMENT, *BASELINES)
     per_task: dict[str, Any] = {}
     complete = True
     for env_id in TASKS:
         row: dict[str, Any] = {"algorithms": {}}
-        for label in labels:
+        for label in LABELS:
             runs = _runs(paper8, label, env_id)
             finals, lates = _finals(runs), [v for v in (late_return(r) for r in runs) if v is not None]
             cell: dict[str, Any] = {
                 "n": len(runs),
-                "planned": _planned(planned, "paper8", label, env_id),
+                "planned": int(planned.get("paper8", {}).get((label, env_id), 0)),
                 "seeds": [r["seed"] for r in runs],
             }
             complete &= cell["n"] == cell["planned"] and cell["n"] > 0
             for name, values in (("final", finals), ("late", lates)):
                 if values:
                     mean, se, _ = stats.mean_and_standard_error(values)
-                    cell[name] = {
-                        "mean": mean,
-                        "se": se,
-                        "interval": mean_interval(values, reps) if len(values) > 1 else None,
-                        "values": values,
-                    }
+                    interval = mean_interval(values, reps) if len(values) > 1 else None
+                    cell[name] = {"mean": mean, "se": se, "interval": interval, "values": values}
             if runs and label in BASELINES:
                 config = runs[0].get("config", {})
                 cell["zoo_entry"], cell["entry_note"] = config.get("hyperparams_entry"), config.get("hyperparams_entry_note")
             row["algorithms"][label] = cell
-        means = {label: row["algorithms"][label].get("final", {}).get("mean") for label in labels}
+        means = {label: row["algorithms"][label].get("final", {}).get("mean") for label in LABELS}
         present = [label for label in BASELINES if means[label] is not None]
         if present and means[DEFAULTS] is not None:
             best = max(present, key=lambda label: means[label])
@@ -221,7 +194,7 @@ def _goals(result: dict[str, Any]) -> list[dict[str, Any]]:
     early = sum(1 for row in efficiency.values() if row[DEFAULTS]["steps"] is not None and row[DEFAULTS]["steps"] <= 500_000)
     goals = [
         ("at least the best baseline (win or tie) on 6 of 8 tasks", f"{level} of 8", level >= 6),
-        ("the 8-task IQM at least 1.2", _fmt(iqm, 2), bool(iqm >= 1.2)),
+        ("the 8-task IQM at least 1.2", number_text(iqm, ".2f"), bool(iqm >= 1.2)),
         ("3 segments ahead of 1 on most tasks", f"{ahead} of 8", ahead >= 5),
         ("the best baseline's 1M return reached by 500k steps on most tasks", f"{early} of 8", early >= 5),
     ]
@@ -233,17 +206,15 @@ def _provenance(summaries: dict[str, list[dict[str, Any]]]) -> dict[str, Any]:
     """Per suite, how many runs came from each (commit, tags, dirty) and from each host: all must be the tag's."""
     out: dict[str, Any] = {}
     for suite, runs in summaries.items():
-        commits: dict[str, int] = {}
-        hosts: dict[str, int] = {}
-        for run in runs:
-            versions = run.get("versions", {})
-            key = f"{str(versions.get('git_commit'))[:7]} tags {versions.get('git_tags')} dirty {versions.get('git_dirty')}"
-            commits[key] = commits.get(key, 0) + 1
-            host = run.get("host", {})
-            machine = f"{host.get('processor')}, {host.get('cpu_count')} cores"
-            hosts[machine] = hosts.get(machine, 0) + 1
-        from_tag = sum(1 for run in runs if EVAL_TAG in (run.get("versions", {}).get("git_tags") or []))
-        out[suite] = {"commits": commits, "hosts": hosts, "runs": len(runs), "from_the_tag": from_tag}
+        versions, hosts = [run.get("versions", {}) for run in runs], [run.get("host", {}) for run in runs]
+        out[suite] = {
+            "commits": Counter(
+                f"{str(v.get('git_commit'))[:7]} tags {v.get('git_tags')} dirty {v.get('git_dirty')}" for v in versions
+            ),
+            "hosts": Counter(f"{host.get('processor')}, {host.get('cpu_count')} cores" for host in hosts),
+            "runs": len(runs),
+            "from_the_tag": sum(EVAL_TAG in (v.get("git_tags") or []) for v in versions),
+        }
     return out
 
 
@@ -256,14 +227,11 @@ def _aggregate(paper8: list[dict], random_scores: dict[str, float], per_task: di
         env_id
         for env_id in TASKS
         if "normalized" in per_task[env_id]
-        and all(
-            len(_runs(paper8, label, env_id, AGGREGATE_SEEDS)) == len(AGGREGATE_SEEDS)
-            for label in (DEFAULTS, ONE_SEGMENT, *BASELINES)
-        )
+        and all(len(_runs(paper8, label, env_id, AGGREGATE_SEEDS)) == len(AGGREGATE_SEEDS) for label in LABELS)
     ]
     if not tasks:
         return {"tasks": []}
-    scores: dict[str, list[np.ndarray]] = {label: [] for label in (DEFAULTS, ONE_SEGMENT, *BASELINES)}
+    scores: dict[str, list[np.ndarray]] = {label: [] for label in LABELS}
     for env_id in tasks:
         best = per_task[env_id]["algorithms"][per_task[env_id]["best_baseline"]]["final"]["mean"]
         zero = random_scores[env_id]
@@ -390,32 +358,21 @@ def _barrier(barrier: list[dict], planned: dict[str, Any]) -> dict[str, Any]:
 
 
 def _claims(result: dict[str, Any]) -> list[dict[str, str]]:
-    per_task, aggregate = result["per_task"], result["aggregate"]
-    complete = result["complete"]
-    claims = []
+    per_task, complete = result["per_task"], result["complete"]
+    improvement = result["aggregate"].get("probability_of_improvement", {})
+    claims = []  # (claim, deciding cell, verdict); the verdicts of claims 1 to 3 wait for every run
     for baseline in BASELINES:
-        wins = sum(row.get("outcomes", {}).get(baseline, {}).get("outcome") == "win" for row in per_task.values())
-        losses = sum(row.get("outcomes", {}).get(baseline, {}).get("outcome") == "loss" for row in per_task.values())
-        _, low, high = aggregate.get("probability_of_improvement", {}).get(baseline, (None, float("nan"), float("nan")))
+        outcomes = [row.get("outcomes", {}).get(baseline, {}).get("outcome") for row in per_task.values()]
+        wins, losses = outcomes.count("win"), outcomes.count("loss")
+        _, low, high = improvement.get(baseline, (None, float("nan"), float("nan")))
         verdict = "confirmed" if low > 0.5 and losses < wins else "refuted" if high < 0.5 or losses > wins else "undecided"
         cell = f"P(TRPOReplay > {baseline}) interval [{low:.2f}, {high:.2f}]; wins {wins}, losses {losses}"
-        claims.append(
-            {
-                "claim": f"1. beats {baseline.upper()} with one hyper-parameter set",
-                "cell": cell,
-                "verdict": verdict if complete else "pending",
-            }
-        )
+        claims.append((f"1. beats {baseline.upper()} with one hyper-parameter set", cell, verdict if complete else "pending"))
     higher = sum(_mean(row, DEFAULTS) > _mean(row, ONE_SEGMENT) > -np.inf for row in per_task.values())
-    _, low, high = aggregate.get("probability_of_improvement", {}).get(ONE_SEGMENT, (None, float("nan"), float("nan")))
+    _, low, high = improvement.get(ONE_SEGMENT, (None, float("nan"), float("nan")))
     verdict = "confirmed" if higher >= 5 and low > 0.5 else "refuted" if higher <= 3 or high < 0.5 else "undecided"
-    claims.append(
-        {
-            "claim": "2. replay of 3 policies beats 1 on most tasks",
-            "cell": f"3 segments ahead on {higher} of 8 tasks; P(3 > 1) interval [{low:.2f}, {high:.2f}]",
-            "verdict": verdict if complete else "pending",
-        }
-    )
+    cell = f"3 segments ahead on {higher} of 8 tasks; P(3 > 1) interval [{low:.2f}, {high:.2f}]"
+    claims.append(("2. replay of 3 policies beats 1 on most tasks", cell, verdict if complete else "pending"))
     row = per_task["HumanoidStandup-v5"]
     outcome = row.get("outcomes", {}).get(ONE_SEGMENT)
     three, one = (row["algorithms"][label].get("final", {}).get("mean") for label in (DEFAULTS, ONE_SEGMENT))
@@ -425,46 +382,34 @@ def _claims(result: dict[str, Any]) -> list[dict[str, str]]:
         cell = f"difference interval [{outcome['interval'][0]:.0f}, {outcome['interval'][1]:.0f}], ratio {ratio:.2f}"
     else:
         verdict, cell = "pending", "no runs yet"
-    claims.append(
-        {"claim": "3. ... with a large gain on HumanoidStandup", "cell": cell, "verdict": verdict if complete else "pending"}
-    )
-    claims.append(
-        {"claim": "4. a trainable std beats a fixed one", "cell": "no fixed-std option at the tag", "verdict": "not tested"}
-    )
+    claims.append(("3. ... with a large gain on HumanoidStandup", cell, verdict if complete else "pending"))
+    claims.append(("4. a trainable std beats a fixed one", "no fixed-std option at the tag", "not tested"))
     for label, entry in result["components"].items():
-        means = ", ".join(_fmt(value, 2) for value in entry["mean"])
+        means = ", ".join(number_text(value, ".2f") for value in entry["mean"])
         cell = f"the defaults ahead on {entry['higher_on']} of 3 tasks; mean normalised (defaults, ablation) {means}"
-        claims.append({"claim": f"5. {entry['component']} earns its place ({label})", "cell": cell, "verdict": entry["claim"]})
-    claims.append(
-        {
-            "claim": "6. the KL barrier at the defaults",
-            "cell": "the same parameters with barrier_coef 0 (paper8/nobarrier_check.txt)",
-            "verdict": "inert at the defaults",
-        }
-    )
-    barrier = result["barrier"]["lr5_klc1"]
+        claims.append((f"5. {entry['component']} earns its place ({label})", cell, entry["claim"]))
+    cell = "the same parameters with barrier_coef 0 (paper8/nobarrier_check.txt)"
+    claims.append(("6. the KL barrier at the defaults", cell, "inert at the defaults"))
     for label in ("trpo_replay-kr01", "trpo_replay-kr003"):
-        entry, active = result["barrier"][label], result["barrier"]["barrier_active"].get(label)
-        cell = f"barrier active in {_fmt(active, 3)} of the steps; the defaults ahead on {entry['higher_on']} of 3 tasks"
-        claims.append(
-            {"claim": f"6. the barrier at a radius the steps reach ({label})", "cell": cell, "verdict": entry["claim"]}
-        )
-    claims.append(
-        {
-            "claim": "6. the barrier where it binds (recommendation only)",
-            "cell": f"with the barrier ahead on {barrier['higher_on']} of 3 tasks; mean scaled return (with, without) "
-            + ", ".join(_fmt(value, 2) for value in barrier["mean"]),
-            "verdict": barrier["claim"],
-        }
-    )
-    return claims
+        entry, active = result["barrier"][label], number_text(result["barrier"]["barrier_active"].get(label), ".3f")
+        cell = f"barrier active in {active} of the steps; the defaults ahead on {entry['higher_on']} of 3 tasks"
+        claims.append((f"6. the barrier at a radius the steps reach ({label})", cell, entry["claim"]))
+    barrier = result["barrier"]["lr5_klc1"]
+    means = ", ".join(number_text(value, ".2f") for value in barrier["mean"])
+    cell = f"with the barrier ahead on {barrier['higher_on']} of 3 tasks; mean scaled return (with, without) {means}"
+    claims.append(("6. the barrier where it binds (recommendation only)", cell, barrier["claim"]))
+    return [{"claim": claim, "cell": cell, "verdict": verdict} for claim, cell, verdict in claims]
 
 
 # --- the report ---
 
 
-def _fmt(value: float | None, digits: int = 0) -> str:
-    return "n/a" if value is None or not np.isfinite(value) else f"{value:.{digits}f}"
+def _mean_text(cell: dict[str, Any] | None) -> str:
+    """A final or late cell's ``mean ± s.e. [interval]`` (``n/a`` without runs)."""
+    if not cell:
+        return "n/a"
+    bounds = f" [{number_text(cell['interval'][0])}, {number_text(cell['interval'][1])}]" if cell.get("interval") else ""
+    return f"{number_text(cell['mean'])} ± {number_text(cell['se'])}{bounds}"
 
 
 def _markdown(result: dict[str, Any]) -> list[str]:
@@ -491,27 +436,20 @@ def _markdown(result: dict[str, Any]) -> list[str]:
     rows = []
     for env_id, row in result["per_task"].items():
         for label, cell in row["algorithms"].items():
-            final, late = cell.get("final"), cell.get("late")
-            interval = final.get("interval") if final else None
-            text = f"{_fmt(final['mean'])} ± {_fmt(final['se'])}" if final else "n/a"
-            text += f" [{_fmt(interval[0])}, {_fmt(interval[1])}]" if interval else ""
-            late_text = f"{_fmt(late['mean'])} ± {_fmt(late['se'])}" if late else "n/a"
-            late_text += (
-                f" [{_fmt(late['interval'][0])}, {_fmt(late['interval'][1])}]" if late and late.get("interval") else ""
-            )
             outcome = row.get("outcomes", {}).get(label, {}).get("outcome", "")
             note = " (zoo fallback entry)" if "zoo_fallback_entry" in str(cell.get("entry_note", "")) else ""
-            rows.append([env_id, label + note, f"{cell['n']}/{cell['planned']}", text, late_text, outcome])
+            finished = f"{cell['n']}/{cell['planned']}"
+            rows.append([env_id, label + note, finished, _mean_text(cell.get("final")), _mean_text(cell.get("late")), outcome])
     header = ["task", "algorithm", "runs", "final mean ± s.e. [95% interval]", "late mean ± s.e.", "vs TRPOReplay"]
     lines += markdown_table(header, rows)
     lines += [
         "",
         "Normalised score of TRPOReplay's final mean (random 0, the best baseline's final mean over its seeds 1): "
-        + ", ".join(f"{env_id} {_fmt(row.get('normalized'), 2)}" for env_id, row in result["per_task"].items()),
+        + ", ".join(f"{env_id} {number_text(row.get('normalized'), '.2f')}" for env_id, row in result["per_task"].items()),
         "",
         "TRPOReplay / best baseline (final): "
         + ", ".join(
-            f"{env_id} {_fmt(row.get('ratio'), 2)} ({row.get('best_baseline', 'n/a')})"
+            f"{env_id} {number_text(row.get('ratio'), '.2f')} ({row.get('best_baseline', 'n/a')})"
             for env_id, row in result["per_task"].items()
         ),
         "",
@@ -520,10 +458,9 @@ def _markdown(result: dict[str, Any]) -> list[str]:
     lines += ["## Across the tasks (seeds 10-12; random 0, best baseline's final mean 1)", ""]
     if aggregate["tasks"]:
         lines += [f"Tasks: {', '.join(aggregate['tasks'])}.", ""]
-        iqm = [[label, f"{point:.2f} [{low:.2f}, {high:.2f}]"] for label, (point, low, high) in aggregate["iqm"].items()]
+        iqm = [[label, interval_text(*numbers)] for label, numbers in aggregate["iqm"].items()]
         lines += markdown_table(["algorithm", "IQM [95% stratified bootstrap]"], iqm)
-        improvement = aggregate["probability_of_improvement"].items()
-        rows = [[label, f"{point:.2f} [{low:.2f}, {high:.2f}]"] for label, (point, low, high) in improvement]
+        rows = [[label, interval_text(*numbers)] for label, numbers in aggregate["probability_of_improvement"].items()]
         lines += ["", *markdown_table(["P(TRPOReplay > X)", "point [95%]"], rows)]
         taus = aggregate["taus"]
         shown = [i for i, tau in enumerate(taus) if abs(round(tau * 4) - tau * 4) < 1e-9]  # 0, 0.25, ..., 2
@@ -537,16 +474,13 @@ def _markdown(result: dict[str, Any]) -> list[str]:
         "## Sample efficiency (first evaluation step at which the mean curve reaches the best final mean of the others)",
         "",
     ]
-    rows = [
-        [env_id]
-        + [
-            f"{_fmt(row[label]['steps'])} (target {_fmt(row[label]['target'])})"
-            if row[label]["steps"]
-            else f"not reached ({_fmt(row[label]['target'])})"
-            for label in (DEFAULTS, *BASELINES)
-        ]
-        for env_id, row in result["sample_efficiency"].items()
-    ]
+
+    def reached(cell: dict[str, Any]) -> str:
+        target = number_text(cell["target"])
+        return f"{number_text(cell['steps'])} (target {target})" if cell["steps"] else f"not reached ({target})"
+
+    efficiency = result["sample_efficiency"].items()
+    rows = [[env_id, *(reached(row[label]) for label in (DEFAULTS, *BASELINES))] for env_id, row in efficiency]
     lines += markdown_table(["task", DEFAULTS, *BASELINES], rows)
     claims = [[claim["claim"], claim["cell"], claim["verdict"]] for claim in result["claims"]]
     lines += ["", "## Claims (the plan's rules)", "", *markdown_table(["claim", "deciding cell", "verdict"], claims)]
@@ -559,13 +493,10 @@ def _markdown(result: dict[str, Any]) -> list[str]:
 def _planned_runs(suites_file: Any) -> dict[str, dict[tuple[str, str], int]]:
     from sb3_trpo_replay.benchmark.suites import load_suite
 
-    planned: dict[str, dict[tuple[str, str], int]] = {}
-    for name in ("paper8", "components", "barrier"):
-        counts: dict[tuple[str, str], int] = {}
-        for run in load_suite(name, suites_file).runs:
-            counts[(run.label, run.env_id)] = counts.get((run.label, run.env_id), 0) + 1
-        planned[name] = counts
-    return planned
+    return {
+        name: Counter((run.label, run.env_id) for run in load_suite(name, suites_file).runs)
+        for name in ("paper8", "components", "barrier")
+    }
 
 
 def write_evaluation_report(

@@ -1,6 +1,6 @@
 """
-A finished run's logs stored compressed: ``progress.csv``, ``monitor.csv`` and the per-env Monitor files as
-``.gz`` (``benchmark compress``), read back by the reports as they read the plain files.
+A finished run's logs as the reports read them, stored compressed or not: ``progress.csv``, ``monitor.csv`` and the
+per-env Monitor files may be ``.gz`` (``benchmark compress``); ``evaluations.npz`` is never compressed.
 """
 
 from __future__ import annotations
@@ -15,8 +15,6 @@ from typing import Any
 import numpy as np
 
 from sb3_trpo_replay.atomic import atomic_path
-
-__all__ = ["COMPRESSED_LOGS", "by_step", "compress_run", "find_log", "load_monitor", "read_progress"]
 
 #: The logs of a run folder that ``compress_run`` stores as ``.gz`` (glob patterns relative to the folder)
 COMPRESSED_LOGS = ("progress.csv", "monitor.csv", "monitor/*.monitor.csv")
@@ -35,6 +33,14 @@ def read_progress(path: str | os.PathLike[str]):  # type: ignore[no-untyped-def]
 
     found = find_log(path)
     return None if found is None else pd.read_csv(found)
+
+
+def read_evaluations(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray] | None:
+    """The steps of a run's periodic evaluations (``evaluations.npz``) and their returns, a row of episodes each."""
+    if not Path(path).is_file():
+        return None
+    with np.load(path) as data:
+        return data["timesteps"], data["results"]
 
 
 def load_monitor(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray]:

@@ -19,21 +19,12 @@ import numpy as np
 from huggingface_sb3 import EnvironmentName
 
 from sb3_trpo_replay.benchmark import stats
-from sb3_trpo_replay.benchmark.logs import find_log, read_progress
-from sb3_trpo_replay.benchmark.runner import (
-    CHECKPOINTS,
-    EVALUATIONS_FILE,
-    FAILED_FILE,
-    MONITOR_FILE,
-    SUMMARY_FILE,
-    load_monitor,
-)
-from sb3_trpo_replay.benchmark.tables import markdown_table
+from sb3_trpo_replay.benchmark.logs import find_log, load_monitor, read_evaluations, read_progress
+from sb3_trpo_replay.benchmark.runner import CHECKPOINTS, EVALUATIONS_FILE, FAILED_FILE, MONITOR_FILE, SUMMARY_FILE
+from sb3_trpo_replay.benchmark.tables import interval_text, markdown_table, number_text
 from sb3_trpo_replay.hyperparams import ALGO_NAME, ConfigError
 from sb3_trpo_replay.policies import TRPOReplayPolicy
 from sb3_trpo_replay.trpo_replay import TRPOReplay
-
-__all__ = ["SuiteResults", "load_results", "write_reports", "write_suite_report"]
 
 #: The late evaluation metric averages the periodic evaluations from this fraction of the budget on
 LATE_FRACTION = 0.6
@@ -124,9 +115,7 @@ def _order(results: SuiteResults, suites_file: str | os.PathLike[str] | None) ->
 
 
 def _format(value: float | None) -> str:
-    if value is None or not np.isfinite(value):
-        return "n/a"
-    return f"{value:.0f}" if abs(value) >= 1000 else f"{value:.1f}"
+    return number_text(value, ".0f" if value is not None and abs(value) >= 1000 else ".1f")
 
 
 def _metric_values(runs: list[dict[str, Any]], metric: str) -> list[float]:
@@ -142,17 +131,11 @@ def _metric_values(runs: list[dict[str, Any]], metric: str) -> list[float]:
 
 
 def _late_eval(run: dict[str, Any]) -> float | None:
-    """
-    The mean of a run's periodic evaluations (``evaluations.npz``, every episode) from ``LATE_FRACTION`` of its
-    budget on, the last one included; ``None`` without the file or such an evaluation.
-    """
-    path = Path(run["_dir"]) / EVALUATIONS_FILE
-    if not path.is_file():
+    """The mean of a run's periodic evaluations (every episode) from ``LATE_FRACTION`` of its budget on, the last included."""
+    if (evaluations := read_evaluations(Path(run["_dir"]) / EVALUATIONS_FILE)) is None:
         return None
-    with np.load(path) as data:
-        timesteps, returns = data["timesteps"], data["results"]
-    late = timesteps >= LATE_FRACTION * float(run["n_timesteps"])
-    return float(returns[late].mean()) if late.any() else None
+    late = evaluations[0] >= LATE_FRACTION * float(run["n_timesteps"])
+    return float(evaluations[1][late].mean()) if late.any() else None
 
 
 def _cell(values: list[float]) -> dict[str, Any]:
@@ -162,9 +145,7 @@ def _cell(values: list[float]) -> dict[str, Any]:
 
 def _ratio(reference: float | None, other: float | None) -> float | None:
     """Ratio of two mean returns, only when both are positive (a ratio of returns of mixed signs means nothing)."""
-    if reference is None or other is None or reference <= 0 or other <= 0:
-        return None
-    return reference / other
+    return reference / other if reference is not None and other is not None and reference > 0 and other > 0 else None
 
 
 def _metric_table(results: SuiteResults, metric: str) -> tuple[list[str], dict[str, Any]]:
@@ -199,6 +180,15 @@ def _metric_table(results: SuiteResults, metric: str) -> tuple[list[str], dict[s
 TIMING_KEYS = ("env_steps_per_second", "collect_share", "train_share")
 
 
+def _speed_text(cell: dict[str, Any]) -> str:
+    ratio = f" ({cell['ratio_to_ppo']:.2f}x PPO)" if "ratio_to_ppo" in cell else ""
+    return f"{cell['env_steps_per_second']:.0f}{ratio}"
+
+
+def _share_text(cell: dict[str, Any]) -> str:
+    return f"{100 * cell['collect_share']:.0f}% / {100 * cell['train_share']:.0f}% / {cell['peak_memory_mb']:.0f} MB"
+
+
 def _throughput_section(results: SuiteResults) -> Section:
     """Environment steps per second (and the ratio to PPO), time shares and peak memory."""
     speed_rows, share_rows = [], []
@@ -211,23 +201,12 @@ def _throughput_section(results: SuiteResults) -> Section:
                 memory = float(np.mean([run["peak_memory_mb"] for run in runs]))
                 row[label] = {**timing, "peak_memory_mb": memory, "n": len(runs)}
         ppo = row["ppo"]["env_steps_per_second"] if "ppo" in row else None
-        speed_texts, share_texts = [env_id], [env_id]
-        for label in results.labels:
-            cell = row.get(label)
-            if cell is None:
-                speed_texts.append("n/a")
-                share_texts.append("n/a")
-                continue
-            text = f"{cell['env_steps_per_second']:.0f}"
+        for cell in row.values():
             if ppo is not None:
                 cell["ratio_to_ppo"] = cell["env_steps_per_second"] / ppo
-                text += f" ({cell['ratio_to_ppo']:.2f}x PPO)"
-            speed_texts.append(text)
-            share_texts.append(
-                f"{100 * cell['collect_share']:.0f}% / {100 * cell['train_share']:.0f}% / {cell['peak_memory_mb']:.0f} MB"
-            )
-        speed_rows.append(speed_texts)
-        share_rows.append(share_texts)
+        cells = [row.get(label) for label in results.labels]
+        speed_rows.append([env_id, *("n/a" if cell is None else _speed_text(cell) for cell in cells)])
+        share_rows.append([env_id, *("n/a" if cell is None else _share_text(cell) for cell in cells)])
         numbers[env_id] = row
     speed_lines = markdown_table(["task", *results.labels], speed_rows)
     share_lines = markdown_table(["task", *results.labels], share_rows)
@@ -333,16 +312,13 @@ def diagnostics_summary(
     frame: Any, kl_radius: float | None, min_std: float | None, from_steps: int = DIAGNOSTICS_FROM_STEPS
 ) -> dict[str, Any]:
     """
-    Summarise one TRPOReplay run's ``progress.csv`` (a DataFrame): from ``from_steps`` on, the iterations, the
-    share with ``train/kl`` above ``kl_radius``, the max KL, the mean barrier-active share, the median explained
-    variance and the medians of the oldest segment's KL(behaviour || pi) and ESS; over the whole run, the first
-    step at which the min and the mean std are within ``NEAR_FLOOR`` of ``min_std``. ``None`` for a missing key.
+    Summarise one TRPOReplay run's ``progress.csv`` (a DataFrame): the KL, barrier, explained variance and replay
+    figures count the iterations from ``from_steps`` on, the std ones the whole run; ``None`` for a missing key.
     """
     steps = frame["time/total_timesteps"].to_numpy(dtype=float)
     late = steps >= from_steps
 
     def column(key: str) -> np.ndarray:
-        """The finite values of a key from ``from_steps`` on."""
         if key not in frame:
             return np.empty(0)
         values = frame[key].to_numpy(dtype=float)[late]
@@ -465,13 +441,7 @@ def _aggregate_over(results: SuiteResults, labels: list[str], tasks: list[str], 
         for other in results.others
         if other in labels
     }
-    return {
-        "tasks": tasks,
-        "labels": labels,
-        "iqm": iqms,
-        "probability_of_improvement": improvements,
-        "reference": results.reference,
-    }
+    return dict(tasks=tasks, labels=labels, iqm=iqms, probability_of_improvement=improvements, reference=results.reference)
 
 
 def _intervals_panel(axes: Any, intervals: dict[str, tuple[float, float, float]], ticks: list[str], xlabel: str) -> None:
@@ -616,11 +586,11 @@ def _curves_section(results: SuiteResults, image_dir: Path, written: list[Path])
     return lines, numbers
 
 
-def _text(value: float | None, spec: str) -> str:
-    """``value`` in format ``spec`` ("step": a number of steps, "never" for None), "n/a" for None."""
+def _cell_text(value: float | None, spec: str) -> str:
+    """A diagnostics cell: ``value`` in format ``spec``, or "step": a number of steps ("never" for None)."""
     if spec == "step":
         return "never" if value is None else _budget_text(int(value))
-    return "n/a" if value is None else format(value, spec)
+    return number_text(value, spec)
 
 
 def _diagnostics_section(results: SuiteResults, image_dir: Path, written: list[Path]) -> Section:
@@ -665,7 +635,7 @@ def _diagnostics_section(results: SuiteResults, image_dir: Path, written: list[P
     columns += (("std_min_near_floor", "step"), ("std_mean_near_floor", "step"))
     columns += (("replay_kl_oldest", ".3g"), ("replay_ess_oldest", ".3g"))
     rows = [
-        [env_id, run["label"], run["seed"], run["iterations"], *(_text(run.get(key), spec) for key, spec in columns)]
+        [env_id, run["label"], run["seed"], run["iterations"], *(_cell_text(run.get(key), spec) for key, spec in columns)]
         for env_id, counts in diagnostics.items()
         for run in counts["per_run"]
     ]
@@ -673,19 +643,15 @@ def _diagnostics_section(results: SuiteResults, image_dir: Path, written: list[P
 
 
 def _aggregate_table(results: SuiteResults, numbers: dict[str, Any]) -> list[str]:
-    """The rows of one aggregate: IQM, and the reference's probability of improvement."""
-    lines = [
-        "| algorithm | IQM [95% CI] |" + (f" P({results.reference} > algorithm) [95% CI] |" if results.reference else ""),
-        "|---|---|" + ("---|" if results.reference else ""),
+    """One aggregate's table: the IQM, and the reference's probability of improvement (blank for the reference's own row)."""
+    header = ["algorithm", "IQM [95% CI]"] + ([f"P({results.reference} > algorithm) [95% CI]"] if results.reference else [])
+    improvements = numbers["probability_of_improvement"]
+    rows = [
+        [label, interval_text(*numbers["iqm"][label])]
+        + ([interval_text(*improvements[label])] if label in improvements else [])
+        for label in numbers["labels"]
     ]
-    for label in numbers["labels"]:
-        point, low, high = numbers["iqm"][label]
-        row = f"| {label} | {point:.2f} [{low:.2f}, {high:.2f}] |"
-        if results.reference:
-            improvement = numbers["probability_of_improvement"].get(label)
-            row += f" {improvement[0]:.2f} [{improvement[1]:.2f}, {improvement[2]:.2f}] |" if improvement else " |"
-        lines.append(row)
-    return lines
+    return markdown_table(header, rows)
 
 
 def _aggregate_section(results: SuiteResults, image_dir: Path, written: list[Path], reps: int) -> Section:

@@ -30,25 +30,10 @@ from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.vec_env import sync_envs_normalization
 
 from sb3_trpo_replay.atomic import json_safe, write_json_atomic
-from sb3_trpo_replay.benchmark.logs import by_step, load_monitor
+from sb3_trpo_replay.benchmark.logs import by_step
 from sb3_trpo_replay.benchmark.suites import RunSpec, check_retired, without_retired
 from sb3_trpo_replay.hyperparams import ALGO_NAME, merge_overrides
 from sb3_trpo_replay.plotting import monitor_episodes
-
-__all__ = [
-    "CHECKPOINTS",
-    "FAILED_FILE",
-    "SUMMARY_FILE",
-    "BenchmarkEvalCallback",
-    "PhaseTimers",
-    "collect_versions",
-    "execute_run",
-    "find_zoo_entry",
-    "instrument",
-    "load_monitor",
-    "run_and_record",
-    "write_failure",
-]
 
 SUMMARY_FILE = "summary.json"
 FAILED_FILE = "FAILED.json"
@@ -93,7 +78,6 @@ def collect_versions() -> dict[str, Any]:
 
 
 def host_info() -> dict[str, Any]:
-    """The machine the run is on."""
     return {
         "hostname": socket.gethostname(),
         "cpu_count": os.cpu_count(),
@@ -402,19 +386,15 @@ def merge_monitor_files(monitor_dir: Path, out: Path, env_id: str, n_envs: int) 
     return merged
 
 
-def _mean_or_none(values: np.ndarray) -> float | None:
-    return float(np.mean(values)) if len(values) else None
-
-
 def training_return_stats(steps: np.ndarray, returns: np.ndarray, n_timesteps: int) -> dict[str, Any]:
     """The mean training return over the last 100k steps, and "at" each checkpoint (the 50k steps before it)."""
     last = returns[steps > n_timesteps - LAST_STEPS_WINDOW]
-    at = {}
+    at: dict[str, float | None] = {}
     for checkpoint in CHECKPOINTS:
         window = returns[(steps > checkpoint - CHECKPOINT_WINDOW) & (steps <= checkpoint)]
-        at[str(checkpoint)] = _mean_or_none(window) if checkpoint <= n_timesteps else None
+        at[str(checkpoint)] = float(np.mean(window)) if len(window) and checkpoint <= n_timesteps else None
     return {
-        "train_return_last_100k": _mean_or_none(last),
+        "train_return_last_100k": float(np.mean(last)) if len(last) else None,
         "n_train_episodes_last_100k": len(last),
         "train_return_at": at,
         "n_train_episodes": len(returns),

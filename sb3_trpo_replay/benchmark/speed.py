@@ -23,10 +23,8 @@ from pathlib import Path
 from typing import Any
 
 from sb3_trpo_replay.atomic import atomic_path, json_safe, write_json_atomic
-from sb3_trpo_replay.benchmark.tables import markdown_table
-from sb3_trpo_replay.hyperparams import ALGO_NAME, ConfigError
-
-__all__ = ["DEFAULT_CASES", "RAW_ENV", "SpeedCase", "measure", "run_speed_benchmark", "speed_summary", "write_speed_report"]
+from sb3_trpo_replay.benchmark.tables import markdown_table, number_text
+from sb3_trpo_replay.hyperparams import ALGO_NAME
 
 #: The label of the raw env rate (random actions, no agent)
 RAW_ENV = "env-random-actions"
@@ -229,16 +227,11 @@ def run_speed_benchmark(
     out_dir: Path,
     seed: int = 0,
     command: str | None = None,
-    progress: Callable[[str], None] = print,
 ) -> dict[str, Any]:
     """
     Measure every case on every task ``repeats`` times, interleaved; write ``OUT/speed.json`` after each measurement
     (a stopped run keeps what it measured) and ``OUT/speed.md`` at the end. Return the content of ``speed.json``.
     """
-    if repeats < 1:
-        raise ConfigError(f"repeats must be at least 1, got {repeats}")
-    if not cases or not env_ids:
-        raise ConfigError("give at least one case and one task")
     out_dir.mkdir(parents=True, exist_ok=True)
     data: dict[str, Any] = {
         "schema_version": 1,
@@ -261,7 +254,7 @@ def run_speed_benchmark(
                 result["repeat"] = repeat
                 data["measurements"].append(result)
                 write_json_atomic(out_dir / "speed.json", json_safe(data))
-                progress(f"[{repeat + 1}/{repeats}] {env_id:16s} {case.label:28s} {result['steps_per_s']:8.0f} steps/s")
+                print(f"[{repeat + 1}/{repeats}] {env_id:16s} {case.label:28s} {result['steps_per_s']:8.0f} steps/s")
     data.update(load_average_end=list(os.getloadavg()), finished_at=time.time())
     data["summary"] = speed_summary(data)
     write_json_atomic(out_dir / "speed.json", json_safe(data))
@@ -309,10 +302,6 @@ def speed_summary(data: dict[str, Any]) -> dict[str, Any]:
     return summary
 
 
-def _cell(value: float | None, fmt: str, unit: str = "") -> str:
-    return "-" if value is None else format(value, fmt) + unit
-
-
 def write_speed_report(data: dict[str, Any], path: Path) -> None:
     """Write ``speed.md`` from ``speed.json``'s content: one table per task, the ratios first."""
     summary = data.get("summary") or speed_summary(data)
@@ -350,12 +339,12 @@ def write_speed_report(data: dict[str, Any], path: Path) -> None:
         table = [
             [
                 label,
-                _cell(row["ratio_to_trpo"], ".2f", "x"),
-                _cell(row["share_of_raw_env"], ".2f"),
+                number_text(row["ratio_to_trpo"], ".2f", "-", "x"),
+                number_text(row["share_of_raw_env"], ".2f", "-"),
                 f"{row['steps_per_s']:.0f} ({row['steps_per_s_min']:.0f}-{row['steps_per_s_max']:.0f})",
-                _cell(row["collect_steps_per_s"], ".0f"),
-                _cell(row["collect_ratio_to_1env"], ".2f", "x"),
-                _cell(row["train_s_per_1k_steps"], ".3f"),
+                number_text(row["collect_steps_per_s"], ".0f", "-"),
+                number_text(row["collect_ratio_to_1env"], ".2f", "-", "x"),
+                number_text(row["train_s_per_1k_steps"], ".3f", "-"),
                 row["n"],
             ]
             for label, row in rows.items()

@@ -2,7 +2,8 @@
 Statistics of the reports, in numpy only: the interquartile mean (IQM) and the probability of improvement of
 Agarwal et al. (NeurIPS 2021) with stratified-bootstrap percentile intervals, defined as ``rliable.metrics``
 defines them. ``rliable`` itself is not used: its only release (1.2.0) needs ``arch<8``, which does not import
-with pandas 3 (pinned in ``constraints.txt``).
+with pandas 3 (pinned in ``constraints.txt``). Nor is ``scipy.stats``: its ``trim_mean`` sums in another order
+(results differ in the last bits) and its ``bootstrap`` resamples otherwise, so the published intervals would move.
 """
 
 from __future__ import annotations
@@ -10,16 +11,6 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 
 import numpy as np
-
-__all__ = [
-    "bootstrap_iqm",
-    "bootstrap_probability_of_improvement",
-    "iqm",
-    "mean_and_standard_error",
-    "normalize_per_task",
-    "probability_of_improvement",
-    "trimmed_mean",
-]
 
 #: Scores of one algorithm: one 1D array of run scores per task (tasks in the same order for every algorithm)
 TaskScores = Sequence[np.ndarray]
@@ -67,23 +58,24 @@ def probability_of_improvement(x: TaskScores, y: TaskScores) -> float:
     return float(np.mean(per_task))
 
 
-def _resample(scores: np.ndarray, reps: int, rng: np.random.Generator) -> np.ndarray:
+def resample(scores: np.ndarray | Sequence[float], reps: int, rng: np.random.Generator) -> np.ndarray:
     """``reps`` resamples with replacement of one task's run scores: shape (reps, n)."""
     scores = np.asarray(scores, dtype=np.float64).ravel()
     return scores[rng.integers(0, scores.size, size=(reps, scores.size))]
 
 
-def _interval(point: float, samples: np.ndarray, confidence: float) -> tuple[float, float, float]:
+def percentile_interval(samples: np.ndarray, confidence: float = 0.95) -> tuple[float, float]:
+    """The bounds of the central ``confidence`` interval of bootstrap samples."""
     alpha = (1.0 - confidence) / 2.0
     low, high = np.quantile(samples, [alpha, 1.0 - alpha])
-    return point, float(low), float(high)
+    return float(low), float(high)
 
 
 def bootstrap_iqm(scores: TaskScores, reps: int = 2000, confidence: float = 0.95, seed: int = 0) -> tuple[float, float, float]:
     """The IQM and the bounds of its stratified-bootstrap percentile interval."""
     rng = np.random.default_rng(seed)
-    samples = np.concatenate([_resample(s, reps, rng) for s in scores], axis=1)
-    return _interval(iqm(scores), np.asarray(trimmed_mean(samples, axis=1)), confidence)
+    samples = np.concatenate([resample(s, reps, rng) for s in scores], axis=1)
+    return iqm(scores), *percentile_interval(np.asarray(trimmed_mean(samples, axis=1)), confidence)
 
 
 def bootstrap_probability_of_improvement(
@@ -91,8 +83,8 @@ def bootstrap_probability_of_improvement(
 ) -> tuple[float, float, float]:
     """``P(X > Y)`` and its stratified-bootstrap percentile interval (X's and Y's runs resampled independently)."""
     rng = np.random.default_rng(seed)
-    per_task = [_p_greater(_resample(a, reps, rng), _resample(b, reps, rng)) for a, b in zip(x, y, strict=True)]
-    return _interval(probability_of_improvement(x, y), np.mean(per_task, axis=0), confidence)
+    per_task = [_p_greater(resample(a, reps, rng), resample(b, reps, rng)) for a, b in zip(x, y, strict=True)]
+    return probability_of_improvement(x, y), *percentile_interval(np.mean(per_task, axis=0), confidence)
 
 
 def normalize_per_task(scores: Mapping[str, TaskScores]) -> dict[str, list[np.ndarray]]:

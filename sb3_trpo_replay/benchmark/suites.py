@@ -30,22 +30,6 @@ from sb3_trpo_replay.hyperparams import (
 )
 from sb3_trpo_replay.retired import retired_message
 
-__all__ = [
-    "ALGORITHMS",
-    "DEFAULT_SETTINGS",
-    "SUITES_FILE_NAME",
-    "ZOO_ALGORITHMS",
-    "RunSpec",
-    "Suite",
-    "check_retired",
-    "default_suites_file",
-    "load_suite",
-    "load_suites_file",
-    "make_custom_suite",
-    "make_runs",
-    "parse_algo_label",
-]
-
 #: Baselines, built by RL-Zoo (``rl_zoo3.utils.ALGOS``) with its tuned hyper-parameters
 ZOO_ALGORITHMS = ("ppo", "trpo", "a2c", "ddpg", "td3", "sac")
 #: Every algorithm a suite may name
@@ -140,7 +124,6 @@ class RunSpec:
 
     @property
     def eval_seed(self) -> int:
-        """The evaluation env's seed."""
         return self.seed + self.eval_seed_offset
 
     @property
@@ -151,11 +134,9 @@ class RunSpec:
         return f"{self.suite}/{self.label}/{EnvironmentName(self.env_id)}/seed_{self.seed}"
 
     def run_dir(self, results_dir: str | os.PathLike[str]) -> Path:
-        """The run's folder in a results folder."""
         return Path(results_dir) / self.run_id
 
     def to_dict(self) -> dict[str, Any]:
-        """The spec as JSON-compatible data."""
         return json.loads(json.dumps(asdict(self), default=str))
 
     @classmethod

@@ -33,21 +33,6 @@ from sb3_trpo_replay.benchmark.runner import FAILED_FILE, SUMMARY_FILE, write_fa
 from sb3_trpo_replay.benchmark.suites import RunSpec, Suite
 from sb3_trpo_replay.hyperparams import ConfigError
 
-__all__ = [
-    "RUNNING_FILE",
-    "RunStatus",
-    "SweepProgress",
-    "find_reusable_runs",
-    "format_duration",
-    "mark_twins",
-    "plan_runs",
-    "plan_sweep",
-    "reuse_run",
-    "run_sweep",
-    "running_elsewhere",
-    "select_shard",
-]
-
 #: Marker of a run in progress: ``{"pid", "hostname", "started_at"}`` of the process whose life covers the run
 RUNNING_FILE = "RUNNING.json"
 
@@ -268,7 +253,6 @@ class SweepProgress:
 
     @property
     def pending(self) -> int:
-        """Runs not started yet."""
         return self.total - self.done - self.failed - len(self.running)
 
     def eta(self) -> float | None:
@@ -290,18 +274,15 @@ class SweepProgress:
         )
 
     def write(self, text: str) -> None:
-        """Write a line of the display."""
         stream = self.stream if self.stream is not None else sys.stderr
         print(text, file=stream, flush=True)
         self.last_line = time.monotonic()
 
     def started(self, run_id: str) -> None:
-        """A run started."""
         self.running[run_id] = time.monotonic()
         self.write(f"  start  {run_id}")
 
     def finished(self, run_id: str, ok: bool, detail: str = "") -> None:
-        """A run ended, done (``ok``) or failed."""
         start = self.running.pop(run_id, time.monotonic())
         duration = time.monotonic() - start
         self.durations.append(duration)

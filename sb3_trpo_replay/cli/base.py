@@ -8,8 +8,6 @@ import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 
-__all__ = ["Subcommand", "prog_name"]
-
 
 @dataclass(frozen=True)
 class Subcommand:

@@ -14,8 +14,6 @@ from sb3_trpo_replay.cli.base import Subcommand
 from sb3_trpo_replay.hyperparams import ConfigError, as_int
 from sb3_trpo_replay.retired import RETIRED_TAG
 
-__all__ = ["BENCHMARK", "DEFAULT_RESULTS_DIR", "add_benchmark_arguments", "run_benchmark"]
-
 #: Default results folder (ignored by git, as all of ``logs/``)
 DEFAULT_RESULTS_DIR = Path("logs") / "benchmark"
 #: Default output folder of ``report`` and ``speed``

@@ -10,13 +10,12 @@ import argparse
 import sys
 from collections.abc import Callable, Sequence
 
+from sb3_trpo_replay import __version__
 from sb3_trpo_replay.cli.base import Subcommand, prog_name
 from sb3_trpo_replay.cli.benchmark import BENCHMARK
 from sb3_trpo_replay.cli.resume import RESUME
 from sb3_trpo_replay.cli.zoo import TRAIN, ZOO
 from sb3_trpo_replay.hyperparams import ConfigError
-
-__all__ = ["build_parser", "get_subcommands", "main"]
 
 
 def get_subcommands() -> list[Subcommand]:
@@ -24,27 +23,12 @@ def get_subcommands() -> list[Subcommand]:
     return [TRAIN, RESUME, ZOO, BENCHMARK]
 
 
-def _version() -> str:
-    """The package version, without failing when the package cannot be imported fully."""
-    try:
-        from sb3_trpo_replay import __version__
-
-        return str(__version__)
-    except ImportError:
-        from importlib.metadata import PackageNotFoundError, version
-
-        try:
-            return version("sb3-trpo-replay")
-        except PackageNotFoundError:
-            return "unknown"
-
-
 def build_parser() -> argparse.ArgumentParser:
     """The command line parser, with one sub-parser per subcommand."""
     parser = argparse.ArgumentParser(
         prog=prog_name(), description="TRPOReplay (trust region policy optimisation with replay buffers) for Stable-Baselines3"
     )
-    parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
     for subcommand in get_subcommands():
         subparser = subparsers.add_parser(

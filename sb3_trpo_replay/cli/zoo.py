@@ -29,18 +29,6 @@ from sb3_trpo_replay.hyperparams import (
 )
 from sb3_trpo_replay.retired import retired_message
 
-__all__ = [
-    "SCRIPTS",
-    "TRAIN",
-    "TRAIN_DEFAULTS",
-    "ZOO",
-    "default_storage",
-    "default_study_name",
-    "run_zoo_script",
-    "train_argv",
-    "zoo_argv",
-]
-
 #: The zoo scripts this command runs, with a one line description
 SCRIPTS: dict[str, str] = {
     "train": "train an agent, or tune its hyperparameters with -optimize (rl_zoo3 train)",
