@@ -66,6 +66,8 @@ class MultiPolicyRolloutBuffer(BaseBuffer):
     :param gamma: Discount factor
     :param n_envs: Number of parallel environments
     :param replay_segments: Number of segments kept (paper: RBP_CAPACITY)
+    :param vtrace_rho_bar: V-trace's truncation of the TD errors' importance weights (IMPALA's 1, never varied)
+    :param vtrace_c_bar: V-trace's truncation of the traces (IMPALA's 1, never varied)
     """
 
     observations: Any
@@ -82,15 +84,22 @@ class MultiPolicyRolloutBuffer(BaseBuffer):
         gamma: float = 0.99,
         n_envs: int = 1,
         replay_segments: int = 3,
+        vtrace_rho_bar: float = 1.0,
+        vtrace_c_bar: float = 1.0,
     ):
         if replay_segments < 1:
             raise ValueError(f"replay_segments must be >= 1, got {replay_segments}")
+        for name, bound in (("vtrace_rho_bar", vtrace_rho_bar), ("vtrace_c_bar", vtrace_c_bar)):
+            if not bound > 0:
+                raise ValueError(f"{name} must be > 0, got {bound}")
         if buffer_size < 1:
             raise ValueError(f"buffer_size (n_steps) must be >= 1, got {buffer_size}")
         super().__init__(buffer_size, observation_space, action_space, device, n_envs=n_envs)
         self.gae_lambda = gae_lambda
         self.gamma = gamma
         self.replay_segments = replay_segments
+        self.vtrace_rho_bar = vtrace_rho_bar
+        self.vtrace_c_bar = vtrace_c_bar
         self.n_params = distribution_param_dim(action_space)
         self.n_slots = replay_segments + 1  # one spare slot to write the next segment into
         shape = (self.n_slots, buffer_size, n_envs)
@@ -121,7 +130,7 @@ class MultiPolicyRolloutBuffer(BaseBuffer):
         # buffers saved at levers-1 and before hold the bootstrap parameters of the retired critic_sees_behaviour
         # option (all NaN unless it was on, which a model with the option refuses to load)
         state = {key: value for key, value in state.items() if key not in _RETIRED_BUFFER_STATE}
-        self.__dict__.update(state)
+        self.__dict__.update({"vtrace_rho_bar": 1.0, "vtrace_c_bar": 1.0, **state})  # (older buffers: the constructor's)
 
     # --- size ---
 
@@ -248,8 +257,8 @@ class MultiPolicyRolloutBuffer(BaseBuffer):
         chunk_size: int = 1 << 16,
         reward_scale: float = 1.0,
         predict_log_prob: Callable[[PyTorchObs, th.Tensor], th.Tensor] | None = None,
-        rho_bar: float = 1.0,
-        c_bar: float = 1.0,
+        rho_bar: float | None = None,
+        c_bar: float | None = None,
         log_prob: np.ndarray | None = None,
     ) -> None:
         """
@@ -276,8 +285,8 @@ class MultiPolicyRolloutBuffer(BaseBuffer):
         :param reward_scale: Factor applied to the stored (raw) rewards, e.g. the inverse running std of the
             discounted return
         :param predict_log_prob: ``(observations, actions) -> log pi(a|s)`` of the current policy, for V-trace
-        :param rho_bar: V-trace truncation of the importance weight of the TD errors
-        :param c_bar: V-trace truncation of the traces
+        :param rho_bar: V-trace truncation of the importance weight of the TD errors (``None``: ``vtrace_rho_bar``)
+        :param c_bar: V-trace truncation of the traces (``None``: ``vtrace_c_bar``)
         :param log_prob: For V-trace, ``log pi(a|s)`` of the stored actions as an earlier call with the same
             policy left it in :attr:`current_log_probs`, instead of calling ``predict_log_prob`` again
         """
@@ -315,6 +324,8 @@ class MultiPolicyRolloutBuffer(BaseBuffer):
                 raise ValueError(f"log_prob has shape {log_prob.shape}, the stored segments {values.shape}")
             self.current_log_probs = log_prob
             log_ratios = log_prob - self.log_probs[slots]
+            rho_bar = self.vtrace_rho_bar if rho_bar is None else rho_bar
+            c_bar = self.vtrace_c_bar if c_bar is None else c_bar
             corrections, advantages = vtrace(deltas, log_ratios, not_done, self.gamma, self.gae_lambda, rho_bar, c_bar)
         returns = corrections + values  # the critic's targets: TD(lambda) returns, or V-trace's v_t
         self.values[slots] = values

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.running_mean_std import RunningMeanStd
-from stable_baselines3.common.vec_env import VecNormalize
+from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
 #: The largest batch that :func:`fold_batch` folds (NumPy sums fewer than 8 float64 values one after the other)
 MAX_FOLD_BATCH = 7
@@ -34,6 +34,25 @@ def check_finite(name: str, values: Any, step: int, num_timesteps: int, env_inde
                 f"(num_timesteps={num_timesteps}): {array[bad_rows][0]!r}. "
                 "Training stopped before it reached the buffer; check the environment or its wrappers."
             )
+
+
+def checked_step(
+    env: VecEnv, actions: np.ndarray, action_space: spaces.Space, step: int, num_timesteps: int
+) -> tuple[Any, np.ndarray, np.ndarray, list[dict[str, Any]], dict[int, Any]]:
+    """
+    ``env.step(actions)`` (clipped to a ``Box``), checked: an exception raised by an env gets a note saying which
+    env and when (:func:`note_env_error`), and a NaN or inf in an observation, a reward or a time-out's terminal
+    observation stops with a clear error before it reaches the buffer. Returns the step's outputs and the terminal
+    observations of its time-outs (:func:`timeout_observations`).
+    """
+    try:
+        new_obs, rewards, dones, infos = env.step(clip_actions(actions, action_space))
+    except Exception as error:
+        note_env_error(error, step, num_timesteps)
+        raise
+    check_finite("observation", new_obs, step, num_timesteps)
+    check_finite("reward", rewards, step, num_timesteps)
+    return new_obs, rewards, dones, infos, timeout_observations(dones, infos, step, num_timesteps)
 
 
 def clip_actions(actions: np.ndarray, action_space: spaces.Space) -> np.ndarray:

@@ -5,7 +5,6 @@ error to the targets of every stored segment, in minibatches drawn across all of
 
 import math
 from collections.abc import Iterator
-from typing import Any
 
 import torch as th
 from torch.nn import functional as F
@@ -20,16 +19,20 @@ def cycle_minibatches(buffer: MultiPolicyRolloutBuffer, batch_size: int) -> Iter
         yield from buffer.minibatch_indices(batch_size)
 
 
-def fit_critic(
-    policy: TRPOReplayPolicy, observations: Any, returns: th.Tensor, minibatches: Iterator[th.Tensor], n_updates: int
-) -> list[float]:
+def fit_critic(policy: TRPOReplayPolicy, buffer: MultiPolicyRolloutBuffer, batch_size: int, n_updates: int) -> list[float]:
     """
-    ``n_updates`` Adam steps of the critic on ``mse(V(s), target)``, one minibatch of ``minibatches`` each; only the
-    observations and the targets are gathered. Stops with a clear error, before the step, on a non-finite loss.
+    ``n_updates`` Adam steps of the critic on ``mse(V(s), target)`` over the targets of every stored segment, one
+    minibatch of :func:`cycle_minibatches` each; only the observations and the targets are gathered. Stops with a
+    clear error, before the step, on a non-finite loss.
 
-    :param observations: the stored observations, normalised (their statistics do not change during the fit)
     :return: the loss of every step
     """
+    data = buffer.all_samples()
+    # normalised once: the statistics do not change during the fit (images are not normalised, and are scaled per
+    # minibatch, so the buffer keeps them as uint8)
+    with th.no_grad():
+        observations = policy.normalize_obs(data.observations)
+    returns, minibatches = data.returns, cycle_minibatches(buffer, batch_size)
     value_losses = []
     for _ in range(n_updates):
         index = next(minibatches)
@@ -49,3 +52,9 @@ def fit_critic(
         policy.optimizer.step()
         value_losses.append(loss)
     return value_losses
+
+
+def fit_keeps_the_actor(policy: TRPOReplayPolicy) -> bool:
+    """Whether the critic's optimiser holds no parameter of the actor (then its fit leaves the policy as it was)."""
+    critic = {id(param) for group in policy.optimizer.param_groups for param in group["params"]}
+    return not any(id(param) in critic for param in policy.actor_parameters())

@@ -7,6 +7,8 @@ advantage offsets, clip fraction). :meth:`TRPOReplay._update_policy` puts them t
 
 from __future__ import annotations
 
+from typing import Any
+
 import torch as th
 import torch.nn.functional as F
 from stable_baselines3.common.distributions import Distribution
@@ -19,6 +21,7 @@ __all__ = [
     "barrier_excess",
     "clip_fraction",
     "geppo_clip_eps",
+    "kl_from_here",
     "mean_kl",
     "normalized_advantages",
     "policy_objective",
@@ -64,6 +67,16 @@ def policy_objective(
 def mean_kl(old: Distribution, new: Distribution) -> th.Tensor:
     """``mean KL(old || new)`` over the states: what the barrier bounds."""
     return kl_divergence_per_state(old, new).mean()
+
+
+def kl_from_here(policy: Any, observations: Any) -> th.Tensor:
+    """
+    ``mean KL(pi_detached || pi)`` over ``observations`` for a TRPOReplay policy: zero here, with the Fisher of the
+    mean KL as its Hessian (K-FAC's ``kl_closure`` for ``kl_clip_estimate="exact"``).
+    """
+    params = policy.distribution_params(policy.get_distribution(observations))
+    here = policy.distribution_from_params(params.detach())
+    return mean_kl(here, policy.distribution_from_params(params))
 
 
 def barrier_excess(kl: th.Tensor, kl_radius: float) -> th.Tensor:

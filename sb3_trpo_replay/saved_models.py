@@ -10,14 +10,18 @@ import io
 import json
 import pathlib
 import zipfile
-from collections.abc import Callable
-from typing import Any
+from collections.abc import Callable, Iterable
+from typing import Any, ClassVar, TypeVar
 
+import torch as th
 from gymnasium import spaces
+from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.save_util import json_to_data, load_from_pkl, save_to_pkl
+from stable_baselines3.common.type_aliases import GymEnv
 
 from sb3_trpo_replay.atomic import atomic_path
 from sb3_trpo_replay.buffers import MultiPolicyRolloutBuffer
+from sb3_trpo_replay.kfac import KFACOptimizer
 from sb3_trpo_replay.retired import RETIRED_OPTIONS, RETIRED_VALUES, drop_retired
 
 #: Attributes whose constructor default is not the paper's value: a model file saved without one (before the
@@ -29,6 +33,65 @@ CHANGED_ATTRIBUTES = ("importance_weighting", "advantage_estimator", "scale_rewa
 DEFAULTS_VERSION = 1
 #: The policy settings whose signature default was the paper's value until 0.2.0
 POLICY_DEFAULTS_MOVED = ("std_parametrization", "state_dependent_std", "std_init")
+#: Constructor arguments until 0.2.0 that are keyword arguments of the buffer since (V-trace's truncations, 1 if not given)
+MOVED_TO_BUFFER = ("vtrace_rho_bar", "vtrace_c_bar")
+
+
+SelfModelFiles = TypeVar("SelfModelFiles", bound="ModelFiles")
+
+
+class ModelFiles(BaseAlgorithm):
+    """
+    TRPOReplay's files: ``save()`` and ``load()``, SB3's, crash-safe, with a clear error for a bad file and a file of
+    an older version loading as it was trained (:func:`load_model`, with ``_paper_kwargs`` for what it omits), and
+    the replay buffer's (SB3's off-policy names).
+    """
+
+    #: The values an older file that omits an option was trained with (``PAPER_KWARGS``)
+    _paper_kwargs: ClassVar[dict[str, Any]]
+    rollout_buffer: Any
+    n_steps: int
+    replay_segments: int
+
+    def save(
+        self,
+        path: str | pathlib.Path | io.BufferedIOBase,
+        exclude: Iterable[str] | None = None,
+        include: Iterable[str] | None = None,
+    ) -> None:
+        """SB3's ``save()``, crash-safe: a process killed while saving leaves the previous file intact."""
+        save_atomically(lambda file: super(ModelFiles, self).save(file, exclude=exclude, include=include), path, ".zip")
+
+    @classmethod
+    def load(  # type: ignore[override]
+        cls: type[SelfModelFiles],
+        path: str | pathlib.Path | io.BufferedIOBase,
+        env: GymEnv | None = None,
+        device: th.device | str = "auto",
+        custom_objects: dict[str, Any] | None = None,
+        print_system_info: bool = False,
+        force_reset: bool = True,
+        **kwargs: Any,
+    ) -> SelfModelFiles:
+        """SB3's ``load()`` for the files of every version (:func:`load_model`)."""
+        arguments = (env, device, custom_objects, print_system_info, force_reset, kwargs)
+        return load_model(super().load, path, cls._paper_kwargs, *arguments)
+
+    def save_replay_buffer(self, path: str | pathlib.Path) -> None:
+        """
+        Save the multi-policy buffer, crash-safe, so that a resumed run replays the same segments. ``.pkl`` is added
+        to a path without suffix.
+        """
+        save_buffer(self.rollout_buffer, path, self.verbose)
+
+    def load_replay_buffer(self, path: str | pathlib.Path) -> None:
+        """Load a buffer saved by :meth:`save_replay_buffer`; it must fit this model's spaces and sizes."""
+        expected = (self.n_steps, self.n_envs, self.replay_segments, self.observation_space, self.action_space)
+        buffer = load_buffer(path, expected, self.verbose)
+        buffer.device = self.device
+        # (the V-trace truncations are the model's hyper-parameters: its own buffer's)
+        buffer.vtrace_rho_bar, buffer.vtrace_c_bar = self.rollout_buffer.vtrace_rho_bar, self.rollout_buffer.vtrace_c_bar
+        self.rollout_buffer = buffer
 
 
 def load_arguments(
@@ -64,9 +127,53 @@ def load_arguments(
         saved_kfac = saved.get("kfac_kwargs")
         if isinstance(saved_kfac, dict) and "kl_clip" not in saved_kfac and "kfac_kwargs" not in custom:
             kwargs.setdefault("kfac_kwargs", {**saved_kfac, "kl_clip": paper_kwargs["kfac_kwargs"]["kl_clip"]})
+    moved = {key: saved[key] for key in MOVED_TO_BUFFER if saved.get(key, 1.0) != 1.0}
+    if moved and "rollout_buffer_kwargs" not in custom:
+        kwargs.setdefault("rollout_buffer_kwargs", {**(saved.get("rollout_buffer_kwargs") or {}), **moved})
     if policy_kwargs != retired.get("policy_kwargs"):
         custom_objects = {"policy_kwargs": policy_kwargs, **custom}
     return custom_objects, kwargs
+
+
+def load_model(
+    load: Callable[..., Any],
+    path: str | pathlib.Path | io.BufferedIOBase,
+    paper_kwargs: dict[str, Any],
+    env: Any,
+    device: Any,
+    custom_objects: dict[str, Any] | None,
+    print_system_info: bool,
+    force_reset: bool,
+    kwargs: dict[str, Any],
+) -> Any:
+    """
+    SB3's ``load()`` (``load``, the base class's) with a clear error for a truncated, corrupt or foreign file. A file
+    saved before an option whose default is no longer the paper's existed loads with the paper's value of it (what
+    it was trained with), and so does a file of 0.2.0 or earlier for the policy's std settings and K-FAC's
+    ``kl_clip`` it omits; its V-trace truncations become the buffer's. ``kfac_kwargs`` given here set the K-FAC
+    step's settings (not only the attribute: SB3 restores the saved optimiser's). A file saved with an option
+    retired in 0.2.0 (:mod:`sb3_trpo_replay.retired`) loads if the option was at its neutral value, and fails with
+    a message naming the git tag that has it otherwise.
+    """
+    if isinstance(path, io.BufferedIOBase) and not path.seekable():
+        path = io.BytesIO(path.read())  # read once, checked and loaded from memory
+    given_kfac = kwargs.get("kfac_kwargs")
+    saved = read_model_data(path, custom_objects)
+    if saved is not None:
+        custom_objects, kwargs = load_arguments(saved, paper_kwargs, f"Cannot load {path!s}", custom_objects, kwargs)
+    try:
+        model = load(path, env, device, custom_objects, print_system_info, force_reset, **kwargs)
+    except TypeError as error:
+        if "TRPOReplayPolicy" in str(error):
+            raise ValueError(f"Cannot load {path!s} as TRPOReplay: it was saved by another algorithm ({error})") from error
+        raise
+    for key in (*RETIRED_OPTIONS, *MOVED_TO_BUFFER):
+        model.__dict__.pop(key, None)
+    if isinstance(given_kfac, dict) and isinstance(model.actor_optimizer, KFACOptimizer):
+        # SB3 restores the saved optimiser state, its settings too: those given to load() win, as SB3's do
+        for group in model.actor_optimizer.param_groups:
+            group.update({key: value for key, value in given_kfac.items() if key in group})
+    return model
 
 
 def read_model_data(

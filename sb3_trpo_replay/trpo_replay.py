@@ -1,11 +1,9 @@
 """TRPO with replay buffers (Kangin & Pugeault, "On-Policy Trust Region Policy Optimisation with Replay Buffers")."""
 
+import functools
 import inspect
-import io
 import math
 import numbers
-import pathlib
-from collections.abc import Iterable
 from typing import Any, ClassVar, TypeVar
 
 import numpy as np
@@ -22,25 +20,13 @@ from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_trpo_replay import objectives
 from sb3_trpo_replay.buffers import DictMultiPolicyRolloutBuffer, MultiPolicyRolloutBuffer, MultiPolicyRolloutBufferSamples
-from sb3_trpo_replay.collection import (
-    check_finite,
-    clip_actions,
-    note_env_error,
-    timeout_observations,
-    update_return_rms,
-    warn_if_normalised_twice,
-)
-from sb3_trpo_replay.critic import cycle_minibatches, fit_critic
+from sb3_trpo_replay.collection import check_finite, checked_step, update_return_rms, warn_if_normalised_twice
+from sb3_trpo_replay.critic import fit_critic, fit_keeps_the_actor
 from sb3_trpo_replay.kfac import KFAC_DEFAULTS, KFACOptimizer
 from sb3_trpo_replay.policies import CnnTRPOReplayPolicy, MultiInputTRPOReplayPolicy, TRPOReplayPolicy
-from sb3_trpo_replay.retired import RETIRED_OPTIONS
 from sb3_trpo_replay.saved_models import (
     DEFAULTS_VERSION,
-    load_arguments,
-    load_buffer,
-    read_model_data,
-    save_atomically,
-    save_buffer,
+    ModelFiles,
 )
 
 SelfTRPOReplay = TypeVar("SelfTRPOReplay", bound="TRPOReplay")
@@ -75,28 +61,19 @@ PAPER_KWARGS: dict[str, Any] = dict(
 )
 
 
-class TRPOReplay(OnPolicyAlgorithm):
+class TRPOReplay(ModelFiles, OnPolicyAlgorithm):
     """
-    Trust-region policy optimisation with a replay buffer of the last policies' rollouts
-    (Kangin & Pugeault, ICLR 2019 submission; Algorithm 1).
+    Trust-region policy optimisation with a replay buffer of the last policies' rollouts (Kangin & Pugeault,
+    Algorithm 1): each iteration collects ``n_steps`` per env, keeps the last ``replay_segments`` segments, fits
+    the critic to targets of all of them, recomputes their advantages with the fitted critic, and takes
+    ``n_policy_updates`` K-FAC steps on the policy term plus ``barrier_coef * max(0, KL(pi_old || pi) - kl_radius)``.
 
-    Each iteration collects ``n_steps`` per env with the current policy, keeps the last ``replay_segments``
-    segments, fits the critic on targets of all of them (the paper: TD(lambda); by default V-trace), recomputes
-    the advantages of all of them with the fitted critic (GAE in the paper, V-trace by default: one value function
-    for the mixture of policies), and takes ``n_policy_updates`` K-FAC steps on the policy term plus
-    ``barrier_coef * max(0, KL(pi_old || pi) - kl_radius)`` (the paper's term ``-mean(A * log pi(a|s))``; by
-    default GePPO's clipped surrogate).
-
-    The defaults are the set the tuning suites chose (docs/research.md has what each option gave, including those
-    that changed no run); the paper's recipe is one keyword argument away: ``**PAPER_KWARGS``. They differ from it
-    in :data:`CORRECTIONS`: the replayed segments weighed against their behaviour policies (GePPO's clipped
-    surrogate, V-trace targets and advantages), reward scaling, K-FAC ``kl_clip`` 0.03, 30 critic steps (the
-    paper's 100) and the policy's clamped, state-independent log-std that starts at 0.5.
+    The defaults are the set the tuning suites chose (docs/research.md); ``**PAPER_KWARGS`` is the paper's recipe,
+    and :data:`CORRECTIONS` is what the defaults change in it.
 
     :param policy: The policy model to use (``MlpPolicy``, ``CnnPolicy``, ``MultiInputPolicy``)
     :param env: The environment to learn from (if registered in Gym, can be str)
     :param learning_rate: Step size of the policy preconditioner (paper: PL_STEP_SIZE); a float or a schedule
-        of the remaining progress (from 1 to 0)
     :param n_steps: Steps per env in one rollout segment (paper: TIMESTEPS_PER_BATCH)
     :param replay_segments: Number of segments, one per policy, kept in the buffer (paper: RBP_CAPACITY)
     :param gamma: Discount factor
@@ -105,35 +82,25 @@ class TRPOReplay(OnPolicyAlgorithm):
     :param n_vf_updates: Critic minibatch steps per iteration (paper: N_ITER_VF_UPDATE, 100)
     :param vf_batch_size: Critic minibatch size, drawn across all stored segments
     :param n_policy_updates: Policy steps per iteration (paper: N_ITER_PL_UPDATE)
-    :param kl_radius: Trust-region radius of the barrier (paper: DELTA), on the mean ``KL(pi_old || pi)`` over
-        every stored state (``pi_old`` the policy before the update, frozen); a float or a schedule of the
-        remaining progress
+    :param kl_radius: Radius of the barrier (paper: DELTA) on the mean ``KL(pi_old || pi)`` over every stored state
+        (``pi_old``: the policy before the update); a float or a schedule
     :param barrier_coef: Slope of the linear KL barrier (paper: alpha)
-    :param importance_weighting: How the policy term weighs a sample against its behaviour policy ``mu`` (the
-        policy that collected its segment): ``"none"`` (the paper's: ``-A * log pi``, no ratio) or ``"clip"``
-        (GePPO's generalised clipping: ``-min(r A, clip(r, c - eps, c + eps) A)`` with ``r = pi / mu``,
-        ``c = pi_old / mu`` and ``eps = clip_range * 2 / (n_segments + 1)``; the default)
-    :param clip_range: PPO's clip range that ``importance_weighting="clip"`` scales to the number of segments;
-        a float or a schedule of the remaining progress, as in PPO
-    :param advantage_estimator: ``"gae"`` (the paper's: TD(lambda) targets and GAE, no correction for the older
-        policies) or ``"vtrace"`` (the default: V-trace targets and advantages relative to each sample's behaviour
-        policy; see :meth:`MultiPolicyRolloutBuffer.compute_returns_and_advantage`)
-    :param vtrace_rho_bar: V-trace's truncation of the TD errors' weights
-    :param vtrace_c_bar: V-trace's truncation of the traces
-    :param scale_rewards: Divide the rewards by the running std of the discounted return (VecNormalize's
-        ``norm_reward`` rule, without clipping); the raw rewards stay in the buffer and the current scale is
-        applied at every reuse (the paper's: ``False``)
+    :param importance_weighting: ``"none"`` (the paper's ``-A log pi``) or ``"clip"`` (GePPO's surrogate, clipped
+        around each segment's behaviour policy: :func:`~sb3_trpo_replay.objectives.policy_objective`)
+    :param clip_range: PPO's clip range, scaled to the number of segments by ``"clip"``; a float or a schedule
+    :param advantage_estimator: ``"gae"`` (the paper's TD(lambda) and GAE) or ``"vtrace"`` (V-trace targets and
+        advantages relative to each sample's behaviour policy: :mod:`sb3_trpo_replay.returns`)
+    :param scale_rewards: Divide the rewards by the running std of the discounted return (VecNormalize's rule, not
+        clipped), applied at every reuse of the raw rewards in the buffer (the paper's: ``False``)
     :param normalize_advantage: Whether to normalise the advantages over the whole buffer (as PPO)
-    :param ent_coef: Entropy coefficient of the policy loss, as in PPO: the loss gains ``-ent_coef * H``, ``H``
-        the current policy's mean entropy over the stored states (the paper's: 0, no entropy term)
+    :param ent_coef: Entropy coefficient of the policy loss, as in PPO (the paper's: 0)
     :param preconditioner: ``"kfac"`` (the paper's) or ``"adam"`` (ablation)
-    :param kfac_kwargs: K-FAC settings: ``damping`` (1e-2), ``stat_decay`` (0.99), ``kl_clip`` (0.03 here; the
-        paper's and ACKTR's 0.01), ``momentum`` (0.9), ``update_freq`` (2: eigen-decomposition every 2 steps),
-        ``precondition_conv`` (False), ``kl_clip_estimate`` (``"kfac"``; ``"exact"``: the clip from the exact
-        Fisher of the mean KL over the stored states, see :class:`~sb3_trpo_replay.kfac.KFACOptimizer`)
+    :param kfac_kwargs: K-FAC settings (:data:`~sb3_trpo_replay.kfac.KFAC_DEFAULTS` has the defaults; the paper's
+        ``kl_clip`` is ACKTR's 0.01; :class:`~sb3_trpo_replay.kfac.KFACOptimizer` has the others)
     :param rollout_buffer_class: A :class:`~sb3_trpo_replay.MultiPolicyRolloutBuffer` subclass, chosen
         automatically if ``None``
-    :param rollout_buffer_kwargs: Keyword arguments of the rollout buffer
+    :param rollout_buffer_kwargs: Keyword arguments of the rollout buffer (V-trace's truncations ``vtrace_rho_bar``
+        and ``vtrace_c_bar``, 1 by default)
     :param stats_window_size: Window size for the rollout logging, specifying the number of episodes to average
         the reported success rate, mean episode length, and mean reward over
     :param tensorboard_log: the log location for tensorboard (if None, no logging)
@@ -141,8 +108,7 @@ class TRPOReplay(OnPolicyAlgorithm):
         (see :class:`~sb3_trpo_replay.policies.TRPOReplayPolicy`)
     :param verbose: Verbosity level: 0 for no output, 1 for info messages, 2 for debug messages
     :param seed: Seed for the pseudo random generators
-    :param device: Device (cpu, cuda, ...) on which the code should be run (CPU by default: small MLPs run
-        faster there)
+    :param device: Device (cpu, cuda, ...) on which the code should be run (CPU by default: small MLPs run faster)
     :param _init_setup_model: Whether or not to build the network at the creation of the instance
     """
 
@@ -151,6 +117,7 @@ class TRPOReplay(OnPolicyAlgorithm):
         "CnnPolicy": CnnTRPOReplayPolicy,
         "MultiInputPolicy": MultiInputTRPOReplayPolicy,
     }
+    _paper_kwargs = PAPER_KWARGS
     policy: TRPOReplayPolicy
     rollout_buffer: MultiPolicyRolloutBuffer  # type: ignore[assignment]
     actor_optimizer: th.optim.Optimizer
@@ -173,8 +140,6 @@ class TRPOReplay(OnPolicyAlgorithm):
         importance_weighting: str = "clip",
         clip_range: float | Schedule = 0.2,
         advantage_estimator: str = "vtrace",
-        vtrace_rho_bar: float = 1.0,
-        vtrace_c_bar: float = 1.0,
         scale_rewards: bool = True,
         normalize_advantage: bool = True,
         ent_coef: float = 0.0,
@@ -222,23 +187,12 @@ class TRPOReplay(OnPolicyAlgorithm):
         self.importance_weighting = importance_weighting
         self.clip_range = clip_range
         self.advantage_estimator = advantage_estimator
-        self.vtrace_rho_bar = vtrace_rho_bar
-        self.vtrace_c_bar = vtrace_c_bar
         self.scale_rewards = scale_rewards
         self.normalize_advantage = normalize_advantage
         self.preconditioner = preconditioner
         self.kfac_kwargs = dict(kfac_kwargs) if isinstance(kfac_kwargs, dict) else kfac_kwargs or {}  # (else: an error)
         self._defaults_version = DEFAULTS_VERSION
-        try:
-            _check_hyperparameters(self)
-            if self.env is not None:
-                _check_spaces(self.observation_space, self.action_space)
-                if normalize_advantage and n_steps * self.n_envs < 2:
-                    raise ValueError(f"normalize_advantage=True needs n_steps * n_envs > 1, got {n_steps} * {self.n_envs}")
-        except (TypeError, ValueError):
-            if isinstance(env, str) and self.env is not None:
-                self.env.close()  # made here from its id, so held by nobody else (a user's env stays open)
-            raise
+        _check_hyperparameters(self, env)
         if _init_setup_model:
             self._setup_model()
 
@@ -253,10 +207,8 @@ class TRPOReplay(OnPolicyAlgorithm):
         _check_spaces(self.observation_space, self.action_space)
 
         if self.rollout_buffer_class is None:
-            if isinstance(self.observation_space, spaces.Dict):
-                self.rollout_buffer_class = DictMultiPolicyRolloutBuffer  # type: ignore[assignment]
-            else:
-                self.rollout_buffer_class = MultiPolicyRolloutBuffer  # type: ignore[assignment]
+            dict_obs = isinstance(self.observation_space, spaces.Dict)
+            self.rollout_buffer_class = DictMultiPolicyRolloutBuffer if dict_obs else MultiPolicyRolloutBuffer  # type: ignore[assignment]
         self.rollout_buffer = self.rollout_buffer_class(  # type: ignore[assignment, misc, call-arg]
             self.n_steps,
             self.observation_space,  # type: ignore[arg-type]
@@ -307,73 +259,6 @@ class TRPOReplay(OnPolicyAlgorithm):
         super().set_env(env, force_reset=force_reset)
         self.rollout_buffer.reset()
 
-    # --- saving ---
-
-    def save(
-        self,
-        path: str | pathlib.Path | io.BufferedIOBase,
-        exclude: Iterable[str] | None = None,
-        include: Iterable[str] | None = None,
-    ) -> None:
-        """
-        SB3's ``save()``, crash-safe: a path is written under a temporary name and renamed when complete,
-        so a process killed while saving leaves the previous file intact.
-        """
-        save_atomically(lambda file: super(TRPOReplay, self).save(file, exclude=exclude, include=include), path, ".zip")
-
-    @classmethod
-    def load(  # type: ignore[override]
-        cls: type[SelfTRPOReplay],
-        path: str | pathlib.Path | io.BufferedIOBase,
-        env: GymEnv | None = None,
-        device: th.device | str = "auto",
-        custom_objects: dict[str, Any] | None = None,
-        print_system_info: bool = False,
-        force_reset: bool = True,
-        **kwargs: Any,
-    ) -> SelfTRPOReplay:
-        """
-        SB3's ``load()``, with a clear error for a truncated, corrupt or foreign file. A file saved before an option
-        whose default is no longer the paper's existed loads with the paper's value of it (what it was trained with),
-        and so does a file of 0.2.0 or earlier for the policy's std settings and K-FAC's ``kl_clip`` it omits.
-        ``kfac_kwargs`` given here set the K-FAC step's settings (not only the attribute: SB3 restores the saved
-        optimiser's). A file saved with an option retired in 0.2.0 (:mod:`sb3_trpo_replay.retired`) loads if the
-        option was at its neutral value, and fails with a message naming the git tag that has it otherwise.
-        """
-        if isinstance(path, io.BufferedIOBase) and not path.seekable():
-            path = io.BytesIO(path.read())  # read once, checked and loaded from memory
-        given_kfac = kwargs.get("kfac_kwargs")
-        saved = read_model_data(path, custom_objects)
-        if saved is not None:
-            custom_objects, kwargs = load_arguments(saved, PAPER_KWARGS, f"Cannot load {path!s}", custom_objects, kwargs)
-        try:
-            model = super().load(path, env, device, custom_objects, print_system_info, force_reset, **kwargs)
-        except TypeError as error:
-            if "TRPOReplayPolicy" in str(error):
-                raise ValueError(f"Cannot load {path!s} as TRPOReplay: it was saved by another algorithm ({error})") from error
-            raise
-        for key in RETIRED_OPTIONS:
-            model.__dict__.pop(key, None)
-        if isinstance(given_kfac, dict) and isinstance(model.actor_optimizer, KFACOptimizer):
-            # SB3 restores the saved optimiser state, its settings too: those given to load() win, as SB3's do
-            for group in model.actor_optimizer.param_groups:
-                group.update({key: value for key, value in given_kfac.items() if key in group})
-        return model
-
-    def save_replay_buffer(self, path: str | pathlib.Path) -> None:
-        """
-        Save the multi-policy buffer (SB3's off-policy name), crash-safe, so that a resumed run replays the
-        same segments. ``.pkl`` is added to a path without suffix.
-        """
-        save_buffer(self.rollout_buffer, path, self.verbose)
-
-    def load_replay_buffer(self, path: str | pathlib.Path) -> None:
-        """Load a buffer saved by :meth:`save_replay_buffer`; it must fit this model's spaces and sizes."""
-        expected = (self.n_steps, self.n_envs, self.replay_segments, self.observation_space, self.action_space)
-        buffer = load_buffer(path, expected, self.verbose)
-        buffer.device = self.device
-        self.rollout_buffer = buffer
-
     # --- Stages 1-2: collection into the multi-policy buffer ---
 
     def collect_rollouts(  # type: ignore[override]
@@ -384,15 +269,11 @@ class TRPOReplay(OnPolicyAlgorithm):
         n_rollout_steps: int,
     ) -> bool:
         """
-        Collect one segment of ``n_rollout_steps`` per env with the current policy into the multi-policy buffer.
+        Collect one segment of ``n_rollout_steps`` per env with the current policy into the multi-policy buffer:
+        no value is computed and nothing is folded into the rewards (targets are recomputed at each reuse), and the
+        policy's observation statistics are updated once the segment is complete (one fixed policy per segment).
 
-        Unlike SB3's collection, no value is computed here and nothing is folded into the rewards: the time-out
-        bootstrap is recomputed with the current critic each time the segment is reused. The observation
-        statistics of the policy are updated with the segment once it is complete, so that each segment comes
-        from one fixed policy.
-
-        :return: True if the segment was completed, False if a callback stopped the collection (the partial
-            segment is discarded).
+        :return: True if the segment was completed, False if a callback stopped it (the partial segment is discarded)
         """
         assert self._last_obs is not None, "No previous observation was provided"
         self.policy.set_training_mode(False)
@@ -407,15 +288,10 @@ class TRPOReplay(OnPolicyAlgorithm):
                 actions_tensor, log_probs, behaviour_params = self.policy.rollout_step(obs_tensor)
             actions: np.ndarray = actions_tensor.cpu().numpy().reshape((-1, *self.action_space.shape))  # type: ignore[misc, arg-type]
 
-            try:
-                new_obs, rewards, dones, infos = env.step(clip_actions(actions, self.action_space))
-            except Exception as error:
-                note_env_error(error, n_steps, self.num_timesteps)
-                raise
-            check_finite("observation", new_obs, n_steps, self.num_timesteps)
-            check_finite("reward", rewards, n_steps, self.num_timesteps)
-            # Time-outs keep their terminal observation; the buffer bootstraps them at every reuse (GH #633).
-            terminal_observations = timeout_observations(dones, infos, n_steps, self.num_timesteps)
+            # (time-outs keep their terminal observation: the buffer bootstraps them at every reuse, SB3's GH #633)
+            new_obs, rewards, dones, infos, terminal_observations = checked_step(
+                env, actions, self.action_space, n_steps, self.num_timesteps
+            )
             if self.scale_rewards:
                 self._discounted_returns = update_return_rms(
                     self.return_rms, self._discounted_returns, rewards, dones, self.gamma
@@ -478,11 +354,11 @@ class TRPOReplay(OnPolicyAlgorithm):
         self._compute_targets()
         data = buffer.all_samples()
         explained_var = explained_variance(data.old_values.cpu().numpy(), data.returns.cpu().numpy())
-        value_losses = self._fit_critic()
+        value_losses = fit_critic(self.policy, buffer, self.vf_batch_size, self.n_vf_updates)
 
         # Stage 4: values and advantages for every stored segment with the fitted critic (eq. 21); the actor's
         # log-probabilities of V-trace are those of stage 3 unless the critic's optimiser moved actor parameters.
-        self._compute_targets(reuse_log_prob=self._critic_fit_keeps_the_actor())
+        self._compute_targets(reuse_log_prob=fit_keeps_the_actor(self.policy))
         data = buffer.all_samples()
         explained_var_fitted = explained_variance(data.old_values.cpu().numpy(), data.returns.cpu().numpy())
 
@@ -513,31 +389,14 @@ class TRPOReplay(OnPolicyAlgorithm):
             self.policy.predict_values,
             reward_scale=self.reward_scale,
             predict_log_prob=self._log_prob if vtrace else None,
-            rho_bar=self.vtrace_rho_bar,
-            c_bar=self.vtrace_c_bar,
             log_prob=self.rollout_buffer.current_log_probs if vtrace and reuse_log_prob else None,
         )
-
-    def _critic_fit_keeps_the_actor(self) -> bool:
-        """Whether the critic's optimiser holds no parameter of the actor (then the fit leaves the policy as it was)."""
-        critic = {id(param) for group in self.policy.optimizer.param_groups for param in group["params"]}
-        return not any(id(param) in critic for param in self.policy.actor_parameters())
 
     def _log_prob(self, observations: Any, actions: th.Tensor) -> th.Tensor:
         """log pi(a|s) of the current policy for buffered (float) actions."""
         if isinstance(self.action_space, spaces.Discrete):
             actions = actions.long().flatten()
         return self.policy.get_distribution(observations).log_prob(actions)
-
-    def _fit_critic(self) -> list[float]:
-        """The critic's fit to the targets of every stored segment (:func:`~sb3_trpo_replay.critic.fit_critic`)."""
-        data = self.rollout_buffer.all_samples()
-        # normalised once: the statistics do not change during the fit (images are not normalised, and are
-        # scaled per minibatch, so the buffer keeps them as uint8)
-        with th.no_grad():
-            observations = self.policy.normalize_obs(data.observations)
-        minibatches = cycle_minibatches(self.rollout_buffer, self.vf_batch_size)
-        return fit_critic(self.policy, observations, data.returns, minibatches, self.n_vf_updates)
 
     def _update_policy(self, data: MultiPolicyRolloutBufferSamples) -> dict[str, float]:
         """
@@ -569,14 +428,8 @@ class TRPOReplay(OnPolicyAlgorithm):
         clip_centre = th.exp(old_log_prob - data.old_log_prob)
 
         kfac = self.actor_optimizer if isinstance(self.actor_optimizer, KFACOptimizer) else None
-        if kfac is not None and kfac.kl_clip_estimate == "exact":
-            # the clip's quadratic form from the Fisher of the mean KL over the stored states (kfac.py)
-            def kl_from_here() -> th.Tensor:
-                params = self.policy.distribution_params(self.policy.get_distribution(observations))
-                here = self.policy.distribution_from_params(params.detach())
-                return objectives.mean_kl(here, self.policy.distribution_from_params(params))
-
-            kfac.kl_closure = kl_from_here
+        if kfac is not None and kfac.kl_clip_estimate == "exact":  # (the clip's quadratic form from the exact Fisher)
+            kfac.kl_closure = functools.partial(objectives.kl_from_here, self.policy, observations)
         policy_losses, entropy_losses, barrier_active, step_scales, fallbacks = [], [], [], [], 0
         for _ in range(self.n_policy_updates):
             self.actor_optimizer.zero_grad()
@@ -714,11 +567,24 @@ def _check_positive_rate(name: str, value: float | Schedule) -> None:
         raise ValueError(f"{name} must be > 0, got {initial}")
 
 
-def _check_hyperparameters(model: TRPOReplay) -> None:
+def _check_hyperparameters(model: TRPOReplay, env: GymEnv | str) -> None:
     """
-    Clear errors for bad hyper-parameters, before the model is built (the spaces, and the policy's std bounds, are
-    checked where they are used).
+    Clear errors for bad hyper-parameters and spaces, before the model is built (the policy's std bounds are checked
+    where they are used); an env made from its id (``env`` a string) is closed first.
     """
+    try:
+        _check_options(model)
+        if model.env is not None:
+            _check_spaces(model.observation_space, model.action_space)
+            if model.normalize_advantage and model.n_steps * model.n_envs < 2:
+                raise ValueError(f"normalize_advantage=True needs n_steps * n_envs > 1, got {model.n_steps} * {model.n_envs}")
+    except (TypeError, ValueError):
+        if isinstance(env, str) and model.env is not None:
+            model.env.close()  # made here from its id, so held by nobody else (a user's env stays open)
+        raise
+
+
+def _check_options(model: TRPOReplay) -> None:
     _check_numbers(model)
     choices = (
         ("preconditioner", model.preconditioner, PRECONDITIONERS),
@@ -770,9 +636,6 @@ def _check_numbers(model: TRPOReplay) -> None:
     for name, number in non_negative:
         if not number >= 0:
             raise ValueError(f"{name} must be >= 0, got {number}")
-    for name, bound in (("vtrace_rho_bar", model.vtrace_rho_bar), ("vtrace_c_bar", model.vtrace_c_bar)):
-        if not bound > 0:
-            raise ValueError(f"{name} must be > 0, got {bound}")
     if not (_is_number(model.ent_coef) and math.isfinite(model.ent_coef)):
         raise ValueError(f"ent_coef must be a finite number, got {model.ent_coef!r}")
     if model.normalize_advantage not in (True, False):

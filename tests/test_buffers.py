@@ -81,7 +81,7 @@ def reference_gae(seg: dict, gamma: float = GAMMA, lam: float = LAMBDA) -> tuple
     return advantages, advantages + values
 
 
-def make_buffer(n_steps: int = 7, n_envs: int = 3, replay_segments: int = 3) -> MultiPolicyRolloutBuffer:
+def make_buffer(n_steps: int = 7, n_envs: int = 3, replay_segments: int = 3, **kwargs: float) -> MultiPolicyRolloutBuffer:
     return MultiPolicyRolloutBuffer(
         n_steps,
         OBS_SPACE,
@@ -91,6 +91,7 @@ def make_buffer(n_steps: int = 7, n_envs: int = 3, replay_segments: int = 3) -> 
         gae_lambda=LAMBDA,
         n_envs=n_envs,
         replay_segments=replay_segments,
+        **kwargs,
     )
 
 

@@ -325,7 +325,7 @@ def test_models_saved_by_020_load_as_trained(name):
     expected = json.loads((fixtures / "expected.json").read_text())[name]
     model = TRPOReplay.load(fixtures / f"{name}.zip")
     action = model.predict(np.array(expected["obs"], dtype=np.float32), deterministic=True)[0]
-    np.testing.assert_array_equal(action, expected["action"])
+    np.testing.assert_allclose(action, expected["action"], rtol=1e-5, atol=1e-7)  # (to another CPU's float rounding)
     # (the settings a K-FAC step reads are its parameter group's, restored from the file's optimiser state)
     for settings in (model.actor_optimizer.defaults, model.actor_optimizer.param_groups[0]):
         assert settings["kl_clip"] == expected["kl_clip"] and settings["damping"] == expected["damping"]

@@ -31,7 +31,8 @@ EXPECTED = json.loads((FIXTURES / "expected_actions.json").read_text())
 def test_a_model_saved_with_retired_options_at_their_neutral_values_loads_and_acts_as_saved(name: str) -> None:
     model = TRPOReplay.load(FIXTURES / f"{name}.zip")
     action, _ = model.predict(np.array(EXPECTED["obs"], dtype=np.float32), deterministic=True)
-    assert action.tolist() == EXPECTED["actions"][name]
+    # (to float32 rounding: another CPU's kernels round the network's last bits differently from the saving machine's)
+    np.testing.assert_allclose(action, EXPECTED["actions"][name], rtol=1e-5, atol=1e-7)
     assert not set(RETIRED_OPTIONS) & set(vars(model))  # the retired attributes are dropped
     assert "critic_sees_behaviour" not in model.policy_kwargs
     # ... from a file object too, and it trains on (with its saved replay buffer)

@@ -10,6 +10,7 @@ from stable_baselines3.common.envs import SimpleMultiObsEnv
 from torch.nn import functional as F
 
 from sb3_trpo_replay import TRPOReplay
+from sb3_trpo_replay.critic import fit_critic
 
 
 def reference_fit_critic(model: TRPOReplay) -> list[float]:
@@ -44,7 +45,7 @@ def filled_model(env_id, policy):
 def test_critic_fit_equals_the_reference(env_id, policy):
     lean, reference = filled_model(env_id, policy), filled_model(env_id, policy)
     np.random.seed(11)
-    lean_losses = lean._fit_critic()
+    lean_losses = fit_critic(lean.policy, lean.rollout_buffer, lean.vf_batch_size, lean.n_vf_updates)
     after_lean = np.random.random()
     np.random.seed(11)
     reference_losses = reference_fit_critic(reference)

@@ -336,7 +336,7 @@ def test_bad_hyperparameters_close_the_env_made_from_its_id_only(monkeypatch):
         (dict(ent_coef=float("nan")), ValueError, "ent_coef must be a finite number"),
         (dict(ent_coef="0.01"), ValueError, "ent_coef must be a finite number"),
         (dict(kl_radius=lambda _: -0.1), ValueError, "kl_radius must be >= 0"),
-        (dict(vtrace_c_bar=0.0), ValueError, "vtrace_c_bar"),
+        (dict(rollout_buffer_kwargs=dict(vtrace_c_bar=0.0)), ValueError, "vtrace_c_bar must be > 0"),
         # retired in 0.2.0 (levers-1 has them)
         (dict(reset_momentum=True), TypeError, "reset_momentum"),
         (dict(importance_weighting="truncated"), ValueError, "importance_weighting"),

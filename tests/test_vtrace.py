@@ -202,3 +202,51 @@ def test_the_pure_gae_and_vtrace_functions_equal_the_definitions():
     corrections, advantages = vtrace(deltas, log_ratios, not_done, gamma, lam, rho_bar, c_bar)
     np.testing.assert_allclose(corrections, expected_corrections, rtol=1e-4, atol=1e-4)
     np.testing.assert_allclose(advantages, expected_vtrace, rtol=1e-4, atol=1e-4)
+
+
+def test_the_buffers_truncations_are_the_ones_it_uses():
+    """V-trace's truncations are keyword arguments of the buffer (TRPOReplay's rollout_buffer_kwargs), 1 by default."""
+    rng = np.random.default_rng(3)
+    buffer = make_buffer(6, 2, vtrace_rho_bar=2.0, vtrace_c_bar=0.5)
+    for _ in range(2):
+        seg = random_segment(rng, 6, 2, p_done=0.2, p_trunc=0.5)
+        seg["log_probs"] = stored_log_pi(seg, 0.0) + rng.normal(scale=0.5, size=seg["log_probs"].shape)
+        fill(buffer, seg)
+    results = []
+    for bars in ({}, dict(rho_bar=2.0, c_bar=0.5), dict(rho_bar=1.0, c_bar=1.0)):
+        buffer.compute_returns_and_advantage(value_fn, predict_log_prob=log_prob_fn(0.3), **bars)
+        results.append((buffer.returns.copy(), buffer.advantages.copy()))
+    np.testing.assert_array_equal(results[0][0], results[1][0])
+    np.testing.assert_array_equal(results[0][1], results[1][1])
+    assert not np.array_equal(results[0][0], results[2][0])  # (the truncations act on these segments)
+    assert (make_buffer(6, 2).vtrace_rho_bar, make_buffer(6, 2).vtrace_c_bar) == (1.0, 1.0)
+    with pytest.raises(ValueError, match="vtrace_c_bar must be > 0"):
+        make_buffer(6, 2, vtrace_c_bar=0.0)
+
+
+def test_a_file_with_the_old_constructor_truncations_loads_them_into_the_buffer(tmp_path):
+    """Until 0.2.0 the truncations were TRPOReplay's arguments, saved as its attributes: they move to the buffer."""
+    import json
+    import zipfile
+
+    from sb3_trpo_replay import TRPOReplay
+
+    model = TRPOReplay("MlpPolicy", "Pendulum-v1", n_steps=32, seed=0)
+    model.learn(64)
+    path = tmp_path / "old.zip"
+    model.save(path)
+    model.save_replay_buffer(tmp_path / "buffer.pkl")
+    for c_bar, expected in ((1.0, 1.0), (0.5, 0.5)):
+        with zipfile.ZipFile(path) as archive:
+            members = {name: archive.read(name) for name in archive.namelist()}
+        data = json.loads(members["data"])
+        data.update(vtrace_rho_bar=1.0, vtrace_c_bar=c_bar)
+        members["data"] = json.dumps(data).encode()
+        with zipfile.ZipFile(path, "w") as archive:
+            for name, content in members.items():
+                archive.writestr(name, content)
+        loaded = TRPOReplay.load(path, env=model.get_env())
+        assert (loaded.rollout_buffer.vtrace_rho_bar, loaded.rollout_buffer.vtrace_c_bar) == (1.0, expected)
+        assert "vtrace_c_bar" not in vars(loaded) and "vtrace_rho_bar" not in vars(loaded)
+        loaded.load_replay_buffer(tmp_path / "buffer.pkl")  # (a buffer file keeps the model's truncations)
+        assert loaded.rollout_buffer.vtrace_c_bar == expected and loaded.rollout_buffer.n_segments == 2
