@@ -1,10 +1,15 @@
 """V-trace targets and advantages of the multi-policy buffer against a slow reference written from the sums of
 IMPALA's definition (Espeholt et al. 2018, eq. 1), and reward scaling against scaled rewards."""
 
+import json
+import zipfile
+
 import numpy as np
 import pytest
 import torch as th
 from test_buffers import GAMMA, LAMBDA, fill, make_buffer, random_segment, reference_gae, value_fn, value_np
+
+from sb3_trpo_replay import TRPOReplay
 
 
 def log_prob_fn(shift: float):
@@ -226,11 +231,6 @@ def test_the_buffers_truncations_are_the_ones_it_uses():
 
 def test_a_file_with_the_old_constructor_truncations_loads_them_into_the_buffer(tmp_path):
     """Until 0.2.0 the truncations were TRPOReplay's arguments, saved as its attributes: they move to the buffer."""
-    import json
-    import zipfile
-
-    from sb3_trpo_replay import TRPOReplay
-
     model = TRPOReplay("MlpPolicy", "Pendulum-v1", n_steps=32, seed=0)
     model.learn(64)
     path = tmp_path / "old.zip"

@@ -25,18 +25,14 @@ SUITES = ("paper8", "components", "barrier")
 
 
 def cpu() -> dict[str, str]:
-    """This machine's CPU, as /proc/cpuinfo names it."""
-    fields = {}
+    """This machine's CPU, as /proc/cpuinfo names it (its first processor), and the platform string."""
+    fields: dict[str, str] = {}
     for line in Path("/proc/cpuinfo").read_text().splitlines():
-        key, _, value = line.partition(":")
-        key = key.strip()
-        if key in ("model name", "cpu family", "model") and key not in fields:
-            fields[key] = value.strip()
-        if key == "flags" and "flags" not in fields:
-            fields["avx512f"] = str("avx512f" in value.split())
-            fields["flags"] = ""
-    fields.pop("flags", None)
-    return {**fields, "platform": platform.platform()}
+        key, _, value = (part.strip() for part in line.partition(":"))
+        if key in ("cpu family", "model", "model name", "flags"):
+            fields.setdefault(key, value)
+    flags = fields.pop("flags", "").split()
+    return {**fields, "avx512f": str("avx512f" in flags), "platform": platform.platform()}
 
 
 def main() -> None:
