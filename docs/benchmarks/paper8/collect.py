@@ -1,13 +1,15 @@
 """
 Copy the finished runs of the evaluation's suites from the worktree at eval-1 into this checkout's results folder,
-one whole (task, seed) group at a time, and write each copied run's ``machine.json`` (the CPU of this machine).
+one whole (task, seed) group at a time, and write each copied run's ``machine.json`` (the CPU that ran it).
 
-The plan has every algorithm of a (task, seed) from the same kind of machine. A worktree does not outlive its
-session, so its runs all come from this session's machine, whose CPU the summaries do not record (their
-``versions.platform`` is the kernel build, the same on machines that round differently: machines.txt). So a group
-is copied only when all of its runs are finished in the worktree; a group with runs already committed is left
-(``--mixed`` copies it anyway, after a machines.txt check that the two machines compute the same). Runs left here
-restart from scratch in a later session. Used by collect.sh.
+The plan has every algorithm of a (task, seed) from the same kind of machine, whose CPU the summaries do not record
+(their ``versions.platform`` is the kernel build, the same on machines that round differently: machines.txt). So
+each start of the sweeps first stamps the machine (``--stamp``: start.sh appends this machine's CPU and the time to
+the worktree's ``machines.jsonl``); a run's machine is the last stamp before its ``started_at`` (a run cut off by
+the end of a session starts again from scratch, so a finished run lies within one session). A group is copied only
+when all of its runs are finished in the worktree, each after a stamp, all stamps naming one CPU; a group with runs
+already committed is left (``--mixed`` copies it anyway, after a machines.txt check that the two machines compute
+the same). Runs left here restart from scratch in a later session. Used by collect.sh and start.sh.
 """
 
 from __future__ import annotations
@@ -16,12 +18,14 @@ import argparse
 import json
 import platform
 import shutil
+import time
 from collections import defaultdict
 from pathlib import Path
 
 from sb3_trpo_replay.benchmark.suites import load_suite
 
 SUITES = ("paper8", "components", "barrier")
+STAMPS = "docs/benchmarks/results/machines.jsonl"
 
 
 def cpu() -> dict[str, str]:
@@ -35,12 +39,26 @@ def cpu() -> dict[str, str]:
     return {**fields, "avx512f": str("avx512f" in flags), "platform": platform.platform()}
 
 
+def machine_of(run_dir: Path, stamps: list[dict]) -> dict[str, str] | None:
+    """The CPU of the last stamp before the finished run's start (``None`` when no stamp precedes it)."""
+    started_at = json.loads((run_dir / "summary.json").read_text())["started_at"]
+    before = [stamp for stamp in stamps if stamp["at"] <= started_at]
+    return None if not before else {k: v for k, v in max(before, key=lambda stamp: stamp["at"]).items() if k != "at"}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("worktree", type=Path)
     parser.add_argument("--mixed", action="store_true", help="also complete groups that have committed runs")
+    parser.add_argument("--stamp", action="store_true", help="only record this machine in the worktree's stamps")
     args = parser.parse_args()
-    here, machine, copied = Path("docs/benchmarks/results"), cpu(), 0
+    if args.stamp:
+        with open(args.worktree / STAMPS, "a") as stamps_file:
+            stamps_file.write(json.dumps({"at": time.time(), **cpu()}) + "\n")
+        return
+    stamps_path = args.worktree / STAMPS
+    stamps = [json.loads(line) for line in stamps_path.read_text().splitlines()] if stamps_path.exists() else []
+    here, copied = Path("docs/benchmarks/results"), 0
     for name in SUITES:
         groups: dict[tuple[str, int], list] = defaultdict(list)
         for run in load_suite(name).runs:
@@ -55,13 +73,17 @@ def main() -> None:
             if any(committed) and not args.mixed:
                 print(f"collect: {name} {env_id} seed {seed} left: some of its runs are committed (see --mixed)")
                 continue
+            machines = [machine_of(s, stamps) for s, done in zip(source, committed, strict=True) if not done]
+            if None in machines or any(m != machines[0] for m in machines):
+                print(f"collect: {name} {env_id} seed {seed} left: its runs' machines are unknown or differ ({STAMPS})")
+                continue
             for source_dir, target_dir, done in zip(source, target, committed, strict=True):
                 if done:
                     continue
                 target_dir.mkdir(parents=True, exist_ok=True)
                 shutil.copytree(source_dir, target_dir, dirs_exist_ok=True)
                 (target_dir / "model.zip").unlink(missing_ok=True)  # not committed (.gitignore)
-                (target_dir / "machine.json").write_text(json.dumps(machine, indent=1) + "\n")
+                (target_dir / "machine.json").write_text(json.dumps(machines[0], indent=1) + "\n")
                 copied += 1
     print(f"collect: {copied} finished run(s) copied from {args.worktree}")
 
