@@ -14,7 +14,10 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["backward_recursion", "gae", "td_errors", "vtrace", "vtrace_recursion"]
+__all__ = ["ADVANTAGE_ESTIMATORS", "backward_recursion", "gae", "td_errors", "vtrace", "vtrace_recursion"]
+
+#: The estimators of the returns and advantages this module computes: :func:`gae` and :func:`vtrace`
+ADVANTAGE_ESTIMATORS = ("gae", "vtrace")
 
 #: The largest log-ratio ``log pi - log mu`` that V-trace exponentiates (beyond it the weights are truncated anyway)
 MAX_LOG_RATIO = 50.0

@@ -18,7 +18,7 @@ from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedul
 from stable_baselines3.common.utils import FloatSchedule, explained_variance, obs_as_tensor, update_learning_rate
 from stable_baselines3.common.vec_env import VecEnv
 
-from sb3_trpo_replay import objectives
+from sb3_trpo_replay import objectives, returns
 from sb3_trpo_replay.buffers import DictMultiPolicyRolloutBuffer, MultiPolicyRolloutBuffer, MultiPolicyRolloutBufferSamples
 from sb3_trpo_replay.collection import check_finite, checked_step, update_return_rms, warn_if_normalised_twice
 from sb3_trpo_replay.critic import fit_critic, fit_keeps_the_actor
@@ -35,7 +35,7 @@ SUPPORTED_ACTION_SPACES = (spaces.Box, spaces.Discrete, spaces.MultiDiscrete, sp
 SUPPORTED_OBSERVATION_SPACES = (spaces.Box, spaces.Discrete, spaces.MultiDiscrete, spaces.MultiBinary)
 PRECONDITIONERS = ("kfac", "adam")
 IMPORTANCE_WEIGHTINGS = objectives.IMPORTANCE_WEIGHTINGS
-ADVANTAGE_ESTIMATORS = ("gae", "vtrace")
+ADVANTAGE_ESTIMATORS = returns.ADVANTAGE_ESTIMATORS
 
 #: The paper's exact recipe (Kangin & Pugeault, Algorithm 1 and its table), as keyword arguments of
 #: :class:`TRPOReplay`: ``TRPOReplay("MlpPolicy", env, **PAPER_KWARGS)``. It is the one delta between the paper and

@@ -100,6 +100,12 @@ def test_the_algorithm_modules_import_only_the_algorithm_and_atomic_writes():
     assert GRAPH[f"{PACKAGE}.hyperparams"] == set() and GRAPH[f"{PACKAGE}.retired"] == set()
 
 
+def test_the_algorithm_uses_the_returns_and_objectives_which_import_nothing_above_them():
+    assert {f"{PACKAGE}.returns", f"{PACKAGE}.objectives"} <= GRAPH[f"{PACKAGE}.trpo_replay"]
+    assert GRAPH[f"{PACKAGE}.returns"] == set()
+    assert GRAPH[f"{PACKAGE}.objectives"] <= {f"{PACKAGE}.distributions"}
+
+
 def _definitions() -> list[tuple[str, str]]:
     """(module, name) of every function and class of the package."""
     return [
