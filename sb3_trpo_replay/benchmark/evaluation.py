@@ -9,19 +9,20 @@ from __future__ import annotations
 
 import json
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from sb3_trpo_replay.benchmark import stats
-from sb3_trpo_replay.benchmark.logs import read_evaluations
-from sb3_trpo_replay.benchmark.runner import EVALUATIONS_FILE
+from sb3_trpo_replay.benchmark.logs import read_evaluations, read_progress
+from sb3_trpo_replay.benchmark.suites import load_suite
 from sb3_trpo_replay.benchmark.tables import interval_text, markdown_table, number_text
 
 #: The plan's settings
 PLAN = "docs/benchmarks/paper8_plan.md"
+SUITES = ("paper8", "components", "barrier")
 EVAL_TAG = "eval-1"
 REPS = 10_000
 CONFIDENCE = 0.95
@@ -47,14 +48,14 @@ PROFILE_TAUS = np.linspace(0.0, 2.0, 41)
 
 def late_return(run: dict[str, Any]) -> float | None:
     """The mean of the evaluations after ``LATE_FRACTION`` of the budget (650k to 1M: 8 rows of 5 episodes)."""
-    if (evaluations := read_evaluations(Path(run["_dir"]) / EVALUATIONS_FILE)) is None:
+    if (evaluations := read_evaluations(run["_dir"])) is None:
         return None
     late = evaluations[0] > LATE_FRACTION * float(run["n_timesteps"])
     return float(evaluations[1][late].mean()) if late.any() else None
 
 
 def _curve(run: dict[str, Any]) -> tuple[np.ndarray, np.ndarray] | None:
-    evaluations = read_evaluations(Path(run["_dir"]) / EVALUATIONS_FILE)
+    evaluations = read_evaluations(run["_dir"])
     return None if evaluations is None else (evaluations[0], evaluations[1].mean(axis=1))
 
 
@@ -116,7 +117,7 @@ def _finals(runs: list[dict[str, Any]]) -> list[float]:
 def evaluate(
     summaries: dict[str, list[dict[str, Any]]],
     random_scores: dict[str, float],
-    planned: dict[str, dict[tuple[str, str], int]],
+    planned: Mapping[str, Mapping[tuple[str, str], int]],
     reps: int = REPS,
 ) -> dict[str, Any]:
     """
@@ -171,7 +172,7 @@ def evaluate(
     # the claims on the eight tasks need all of them in the aggregate (every run, a valid normaliser)
     result["complete"] = result["complete"] and result["aggregate"]["tasks"] == list(TASKS)
     result["sample_efficiency"] = _sample_efficiency(paper8)
-    result["components"] = _components(summaries, paper8, planned, random_scores)
+    result["components"] = _components(summaries, paper8, random_scores)
     result["barrier"] = _barrier(summaries.get("barrier", []), planned)
     result["claims"] = _claims(result)
     result["goals"] = _goals(result)
@@ -293,9 +294,7 @@ def _pending(n: int, planned: int) -> dict[str, Any]:
     return {"higher_on": None, "lower_on": None, "mean": [None, None], "verdict": "pending", "n": n, "planned": planned}
 
 
-def _components(
-    summaries: dict[str, list[dict]], paper8: list[dict], planned: dict[str, Any], random_scores: dict[str, float]
-) -> dict[str, Any]:
+def _components(summaries: dict[str, list[dict]], paper8: list[dict], random_scores: dict[str, float]) -> dict[str, Any]:
     """Claim 5: the defaults against each ablation, seeds 10-12 of the core tasks, normalised as the aggregate."""
     components = summaries.get("components", [])
     defaults = {
@@ -324,18 +323,15 @@ def _components(
 
 def _barrier_active(runs: list[dict[str, Any]]) -> float | None:
     """The mean of ``train/barrier_active`` over every iteration of the runs' ``progress.csv`` (or .gz)."""
-    from sb3_trpo_replay.benchmark.logs import read_progress
-    from sb3_trpo_replay.benchmark.runner import PROGRESS_FILE
-
     values = []
     for run in runs:
-        frame = read_progress(Path(run["_dir"]) / PROGRESS_FILE)
+        frame = read_progress(run["_dir"])
         if frame is not None and "train/barrier_active" in frame:
             values.extend(frame["train/barrier_active"].dropna().tolist())
     return float(np.mean(values)) if values else None
 
 
-def _barrier(barrier: list[dict], planned: dict[str, Any]) -> dict[str, Any]:
+def _barrier(barrier: list[dict], planned: Mapping[str, Mapping[tuple[str, str], int]]) -> dict[str, Any]:
     """Claim 6's screen (tuning seeds): returns scaled by the defaults' mean return on each task."""
     labels = ("trpo_replay", "trpo_replay-kr01", "trpo_replay-kr003", "trpo_replay-lr5_klc1", "trpo_replay-lr5_klc1_nobarrier")
     finals = {label: {t: _finals(_runs(barrier, label, t)) for t in CORE_TASKS} for label in labels}
@@ -490,24 +486,14 @@ def _markdown(result: dict[str, Any]) -> list[str]:
     return [*lines, ""]
 
 
-def _planned_runs(suites_file: Any) -> dict[str, dict[tuple[str, str], int]]:
-    from sb3_trpo_replay.benchmark.suites import load_suite
-
-    return {
-        name: Counter((run.label, run.env_id) for run in load_suite(name, suites_file).runs)
-        for name in ("paper8", "components", "barrier")
-    }
-
-
-def write_evaluation_report(
-    summaries: dict[str, list[dict[str, Any]]], out_dir: Path, suites_file: Any = None, reps: int = REPS
-) -> list[Path]:
+def write_evaluation_report(summaries: dict[str, list[dict[str, Any]]], out_dir: Path, suites_file: Any = None) -> list[Path]:
     """``paper8_evaluation.md`` and ``.json`` in ``out_dir`` (random scores: ``out_dir/paper8/random_scores.json``)."""
     scores_path = out_dir / "paper8" / "random_scores.json"
     if not scores_path.is_file():
         raise FileNotFoundError(f"{scores_path}: the normalisation's random scores (docs/benchmarks/paper8/random_scores.py)")
     random_scores = {k: v["mean"] for k, v in json.loads(scores_path.read_text())["scores"].items()}
-    result = evaluate(summaries, random_scores, _planned_runs(suites_file), reps)
+    planned = {name: Counter((run.label, run.env_id) for run in load_suite(name, suites_file).runs) for name in SUITES}
+    result = evaluate(summaries, random_scores, planned)
     md, js = out_dir / "paper8_evaluation.md", out_dir / "paper8_evaluation.json"
     md.write_text("\n".join(_markdown(result)))
     js.write_text(json.dumps(result, indent=1, default=float) + "\n")

@@ -16,8 +16,12 @@ import numpy as np
 
 from sb3_trpo_replay.atomic import atomic_path
 
+#: A run folder's logs: SB3's log of each iteration, the training episodes, the periodic evaluations
+PROGRESS_FILE = "progress.csv"
+MONITOR_FILE = "monitor.csv"
+EVALUATIONS_FILE = "evaluations.npz"
 #: The logs of a run folder that ``compress_run`` stores as ``.gz`` (glob patterns relative to the folder)
-COMPRESSED_LOGS = ("progress.csv", "monitor.csv", "monitor/*.monitor.csv")
+COMPRESSED_LOGS = (PROGRESS_FILE, MONITOR_FILE, "monitor/*.monitor.csv")
 
 
 def find_log(path: str | os.PathLike[str]) -> Path | None:
@@ -27,17 +31,18 @@ def find_log(path: str | os.PathLike[str]) -> Path | None:
     return path if path.is_file() else compressed if compressed.is_file() else None
 
 
-def read_progress(path: str | os.PathLike[str]):  # type: ignore[no-untyped-def]
-    """SB3's ``progress.csv`` (or its ``.gz``) as a data frame; ``None`` if the run has neither."""
+def read_progress(run_dir: str | os.PathLike[str]):  # type: ignore[no-untyped-def]
+    """A run folder's SB3 ``progress.csv`` (or its ``.gz``) as a data frame; ``None`` if the run has neither."""
     import pandas as pd
 
-    found = find_log(path)
+    found = find_log(Path(run_dir) / PROGRESS_FILE)
     return None if found is None else pd.read_csv(found)
 
 
-def read_evaluations(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray] | None:
-    """The steps of a run's periodic evaluations (``evaluations.npz``) and their returns, a row of episodes each."""
-    if not Path(path).is_file():
+def read_evaluations(run_dir: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray] | None:
+    """The steps of a run folder's periodic evaluations (``evaluations.npz``) and their returns, a row of episodes each."""
+    path = Path(run_dir) / EVALUATIONS_FILE
+    if not path.is_file():
         return None
     with np.load(path) as data:
         return data["timesteps"], data["results"]

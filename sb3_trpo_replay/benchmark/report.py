@@ -18,9 +18,10 @@ from typing import Any
 import numpy as np
 from huggingface_sb3 import EnvironmentName
 
-from sb3_trpo_replay.benchmark import stats
-from sb3_trpo_replay.benchmark.logs import find_log, load_monitor, read_evaluations, read_progress
-from sb3_trpo_replay.benchmark.runner import CHECKPOINTS, EVALUATIONS_FILE, FAILED_FILE, MONITOR_FILE, SUMMARY_FILE
+from sb3_trpo_replay.benchmark import evaluation, stats
+from sb3_trpo_replay.benchmark.logs import MONITOR_FILE, find_log, load_monitor, read_evaluations, read_progress
+from sb3_trpo_replay.benchmark.runner import CHECKPOINTS, FAILED_FILE, SUMMARY_FILE
+from sb3_trpo_replay.benchmark.suites import load_suite
 from sb3_trpo_replay.benchmark.tables import interval_text, markdown_table, number_text
 from sb3_trpo_replay.hyperparams import ALGO_NAME, ConfigError
 from sb3_trpo_replay.policies import TRPOReplayPolicy
@@ -94,8 +95,6 @@ def _ordered(items: list[str], order: list[str]) -> list[str]:
 
 def _order(results: SuiteResults, suites_file: str | os.PathLike[str] | None) -> None:
     """Order labels and tasks as the suite file defines them (when it does), pick the reference."""
-    from sb3_trpo_replay.benchmark.suites import load_suite
-
     definition = None
     with contextlib.suppress(ConfigError):
         definition = load_suite(results.name, suites_file)
@@ -132,7 +131,7 @@ def _metric_values(runs: list[dict[str, Any]], metric: str) -> list[float]:
 
 def _late_eval(run: dict[str, Any]) -> float | None:
     """The mean of a run's periodic evaluations (every episode) from ``LATE_FRACTION`` of its budget on, the last included."""
-    if (evaluations := read_evaluations(Path(run["_dir"]) / EVALUATIONS_FILE)) is None:
+    if (evaluations := read_evaluations(run["_dir"])) is None:
         return None
     late = evaluations[0] >= LATE_FRACTION * float(run["n_timesteps"])
     return float(evaluations[1][late].mean()) if late.any() else None
@@ -200,10 +199,9 @@ def _throughput_section(results: SuiteResults) -> Section:
                 timing = {key: float(np.mean([run["timing"][key] for run in runs])) for key in TIMING_KEYS}
                 memory = float(np.mean([run["peak_memory_mb"] for run in runs]))
                 row[label] = {**timing, "peak_memory_mb": memory, "n": len(runs)}
-        ppo = row["ppo"]["env_steps_per_second"] if "ppo" in row else None
-        for cell in row.values():
-            if ppo is not None:
-                cell["ratio_to_ppo"] = cell["env_steps_per_second"] / ppo
+        if "ppo" in row:
+            for cell in row.values():
+                cell["ratio_to_ppo"] = cell["env_steps_per_second"] / row["ppo"]["env_steps_per_second"]
         cells = [row.get(label) for label in results.labels]
         speed_rows.append([env_id, *("n/a" if cell is None else _speed_text(cell) for cell in cells)])
         share_rows.append([env_id, *("n/a" if cell is None else _share_text(cell) for cell in cells)])
@@ -231,16 +229,14 @@ def _figure(width: float, height: float, out_png: Path) -> Iterator[Any]:
     figure.savefig(out_png)
 
 
-def _smoothed_curve(
-    steps: np.ndarray, returns: np.ndarray, grid: np.ndarray, window: float, min_episodes: int = 5
-) -> np.ndarray:
+def _smoothed_curve(steps: np.ndarray, returns: np.ndarray, grid: np.ndarray, window: float) -> np.ndarray:
     """
     For each ``x`` of the grid, the mean return of the episodes that ended in ``(x - window, x]``, or of the last
-    ``min_episodes`` episodes that ended by ``x`` when the window holds fewer (NaN before the first episode).
+    five episodes that ended by ``x`` when the window holds fewer (NaN before the first episode).
     """
     cumulative = np.concatenate([[0.0], np.cumsum(returns)])
     high = np.searchsorted(steps, grid, side="right")
-    low = np.minimum(np.searchsorted(steps, grid - window, side="right"), np.maximum(high - min_episodes, 0))
+    low = np.minimum(np.searchsorted(steps, grid - window, side="right"), np.maximum(high - 5, 0))
     count = high - low
     sums = cumulative[high] - cumulative[low]
     return np.where(count > 0, sums / np.maximum(count, 1), np.nan)
@@ -360,8 +356,6 @@ def plot_diagnostics(results: SuiteResults, env_id: str, out_png: Path) -> dict[
     Plot TRPOReplay's training diagnostics (:data:`DIAGNOSTIC_KEYS`) from the ``progress.csv`` of its runs on a
     task, a line per seed; return how many runs had one and their :func:`diagnostics_summary`, ``None`` if none had.
     """
-    from sb3_trpo_replay.benchmark.runner import PROGRESS_FILE
-
     logs: dict[str, list[Any]] = defaultdict(list)
     kl_radius = set()
     n_runs = 0
@@ -369,7 +363,7 @@ def plot_diagnostics(results: SuiteResults, env_id: str, out_png: Path) -> dict[
     for label in filter(results.is_trpo_replay, results.labels):
         for run in results.runs(label, env_id):
             n_runs += 1
-            frame = read_progress(Path(run["_dir"]) / PROGRESS_FILE)
+            frame = read_progress(run["_dir"])
             if frame is not None:
                 logs[label].append(frame)
                 algo_kwargs = run.get("config", {}).get("algo_kwargs", {})
@@ -740,12 +734,7 @@ def write_reports(
     for results in found.values():
         if results.summaries:
             written += write_suite_report(results, out_dir, reps=bootstrap_reps, suites_file=suites_file)
-    if "paper8" in found:
-        # the pre-registered evaluation's own statistics and rules (docs/benchmarks/paper8_plan.md)
-        from sb3_trpo_replay.benchmark.evaluation import write_evaluation_report
-
-        evaluated: dict[str, list[dict[str, Any]]] = {
-            name: found[name].summaries for name in ("paper8", "components", "barrier") if name in found
-        }
-        written += write_evaluation_report(evaluated, Path(out_dir), suites_file)
+    if "paper8" in found:  # the pre-registered evaluation's own statistics and rules (docs/benchmarks/paper8_plan.md)
+        evaluated = {name: found[name].summaries for name in evaluation.SUITES if name in found}
+        written += evaluation.write_evaluation_report(evaluated, Path(out_dir), suites_file)
     return written

@@ -24,23 +24,23 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import torch as th
 import yaml
 from stable_baselines3.common.callbacks import EvalCallback
 from stable_baselines3.common.evaluation import evaluate_policy
-from stable_baselines3.common.vec_env import sync_envs_normalization
+from stable_baselines3.common.logger import configure as configure_logger
+from stable_baselines3.common.utils import set_random_seed
+from stable_baselines3.common.vec_env import VecNormalize, sync_envs_normalization
 
 from sb3_trpo_replay.atomic import json_safe, write_json_atomic
-from sb3_trpo_replay.benchmark.logs import by_step
+from sb3_trpo_replay.benchmark.logs import EVALUATIONS_FILE, MONITOR_FILE, by_step
 from sb3_trpo_replay.benchmark.suites import RunSpec, check_retired, without_retired
 from sb3_trpo_replay.hyperparams import ALGO_NAME, merge_overrides
 from sb3_trpo_replay.plotting import monitor_episodes
 
 SUMMARY_FILE = "summary.json"
 FAILED_FILE = "FAILED.json"
-MONITOR_FILE = "monitor.csv"
-EVALUATIONS_FILE = "evaluations.npz"
 LOG_FILE = "log.txt"
-PROGRESS_FILE = "progress.csv"
 #: Budgets at which the summary (and the report) give the return
 CHECKPOINTS = (100_000, 300_000, 1_000_000)
 #: Window of the training-return summaries, in environment steps
@@ -329,8 +329,6 @@ def build_zoo_run(spec: RunSpec, run_dir: Path) -> BuiltRun:
     Build an agent exactly as ``python -m rl_zoo3.train --algo ALGO --env ENV -n N --seed S`` would (TRPOReplay as
     ``train`` builds it), with :func:`find_zoo_entry`'s entry, no evaluation callback and the run folder for its logs.
     """
-    from stable_baselines3.common.vec_env import VecNormalize
-
     if spec.algo == ALGO_NAME:
         from sb3_trpo_replay.zoo import register
 
@@ -417,9 +415,6 @@ def _rusage() -> tuple[float, float]:
 
 def _build(spec: RunSpec, run_dir: Path, sweep: dict[str, Any] | None) -> BuiltRun:
     """Seed everything, build the agent inside its (absolute) folder and point SB3's logger at ``progress.csv``."""
-    from stable_baselines3.common.logger import configure as configure_logger
-    from stable_baselines3.common.utils import set_random_seed
-
     set_random_seed(spec.seed)
     # RL-Zoo looks for ENV/vecnormalize.pkl in the current directory when it creates envs: the fresh run folder
     with contextlib.chdir(run_dir):
@@ -458,8 +453,6 @@ def _final_evaluation(built: BuiltRun, callback: BenchmarkEvalCallback, n_episod
 
 def _save_model(model: Any, run_dir: Path) -> None:
     """``model.zip``, and ``vecnormalize.pkl`` for an agent trained on a ``VecNormalize`` env."""
-    from stable_baselines3.common.vec_env import VecNormalize
-
     model.save(run_dir / "model.zip")
     vec_normalize = model.get_vec_normalize_env()
     if isinstance(vec_normalize, VecNormalize):
@@ -521,8 +514,6 @@ def execute_run(spec: RunSpec, run_dir: str | os.PathLike[str], sweep: dict[str,
     Train and evaluate one run in ``run_dir`` (created; should be empty) and write its files, ``summary.json`` (which
     records ``sweep``, facts about the sweep) last, atomically; return the summary. Exceptions propagate.
     """
-    import torch as th
-
     run_dir = Path(run_dir).resolve()  # builders work inside run_dir: relative paths would nest
     run_dir.mkdir(parents=True, exist_ok=True)
     if spec.n_final_eval_episodes < spec.n_eval_episodes:
@@ -629,8 +620,6 @@ def run_and_record(
 
 def child_main(spec_data: dict[str, Any], run_dir: str, sweep: dict[str, Any]) -> None:
     """The entry point of a run's own process (local backend): one torch thread, exit status 1 when it failed."""
-    import torch as th
-
     th.set_num_threads(1)
     ok = run_and_record(RunSpec.from_dict(spec_data), run_dir, sweep, file_descriptors=True)
     sys.exit(0 if ok else 1)

@@ -6,6 +6,7 @@ Benchmark suites: the grid of (algorithm, task, seed, variant) runs, read from `
 from __future__ import annotations
 
 import hashlib
+import inspect
 import json
 import os
 import re
@@ -28,7 +29,7 @@ from sb3_trpo_replay.hyperparams import (
     load_hyperparams_file,
     merge_overrides,
 )
-from sb3_trpo_replay.retired import retired_message
+from sb3_trpo_replay.retired import RETIRED_OPTIONS, RETIRED_POLICY_OPTIONS, drop_retired, retired_message
 
 #: Baselines, built by RL-Zoo (``rl_zoo3.utils.ALGOS``) with its tuned hyper-parameters
 ZOO_ALGORITHMS = ("ppo", "trpo", "a2c", "ddpg", "td3", "sac")
@@ -180,8 +181,6 @@ def without_retired(hyperparams: dict[str, Any], where: str) -> dict[str, Any]:
     string of the zoo that names one is evaluated first); a retired option at another value raises
     :class:`ConfigError` naming the git tag.
     """
-    from sb3_trpo_replay.retired import RETIRED_POLICY_OPTIONS, drop_retired
-
     hyperparams = dict(hyperparams)
     policy_kwargs = hyperparams.get("policy_kwargs")
     if isinstance(policy_kwargs, str) and any(key in policy_kwargs for key in RETIRED_POLICY_OPTIONS):
@@ -214,7 +213,6 @@ def _with_paper_values(hyperparams: dict[str, Any]) -> dict[str, Any]:
     actions, the only ones they act on). Retired options at their neutral values count
     as omitted (they computed what omitting them computes).
     """
-    from sb3_trpo_replay.retired import drop_retired
     from sb3_trpo_replay.trpo_replay import PAPER_KWARGS  # imports torch: not at the top
 
     try:
@@ -329,9 +327,6 @@ def _check_env_ids(env_ids: list[str], where: str) -> list[str]:
 
 def _check_trpo_replay_keys(hyperparams: dict[str, Any], label: str) -> None:
     """A misspelt hyper-parameter fails when the suite is read, not as a ``TypeError`` inside its runs."""
-    import inspect
-
-    from sb3_trpo_replay.retired import RETIRED_OPTIONS
     from sb3_trpo_replay.trpo_replay import TRPOReplay
 
     # (a retired option is known: published suites keep their variants; running one fails, see check_retired)

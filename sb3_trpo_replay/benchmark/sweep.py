@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import Any, TextIO, cast
 
 from sb3_trpo_replay.atomic import write_json_atomic
-from sb3_trpo_replay.benchmark.runner import FAILED_FILE, SUMMARY_FILE, write_failure
+from sb3_trpo_replay.benchmark.runner import FAILED_FILE, SUMMARY_FILE, child_main, run_and_record, write_failure
 from sb3_trpo_replay.benchmark.suites import RunSpec, Suite
 from sb3_trpo_replay.hyperparams import ConfigError
 
@@ -328,8 +328,6 @@ def _outcome(spec: RunSpec, run_dir: Path, no_result: str) -> tuple[bool, str]:
 
 def _run_local(runs: list[RunSpec], results_dir: Path, jobs: int, progress: SweepProgress, sweep: dict[str, Any]) -> None:
     """Run each spec in its own process, at most ``jobs`` at a time."""
-    from sb3_trpo_replay.benchmark.runner import child_main
-
     context = multiprocessing.get_context("spawn")
     pending = deque(runs)
     running: dict[int, tuple[Any, RunSpec, Path]] = {}
@@ -389,8 +387,6 @@ def _child_environment() -> Iterator[None]:
 def _ray_task(spec_data: dict[str, Any], sweep: dict[str, Any]) -> dict[str, bytes]:
     """A run as a Ray task: work in a temporary folder of the node, return the files by path in the run's folder."""
     import torch as th
-
-    from sb3_trpo_replay.benchmark.runner import run_and_record
 
     th.set_num_threads(1)
     spec = RunSpec.from_dict(spec_data)
