@@ -53,6 +53,7 @@ def main() -> None:
     parser.add_argument("--stamp", action="store_true", help="only record this machine in the worktree's stamps")
     args = parser.parse_args()
     if args.stamp:
+        (args.worktree / STAMPS).parent.mkdir(parents=True, exist_ok=True)
         with open(args.worktree / STAMPS, "a") as stamps_file:
             stamps_file.write(json.dumps({"at": time.time(), **cpu()}) + "\n")
         return
