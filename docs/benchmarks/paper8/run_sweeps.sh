@@ -2,6 +2,8 @@
 # The pre-registered evaluation's sweeps (docs/benchmarks/paper8_plan.md), in the plan's order: paper8, then
 # components, then barrier. Run it from a worktree at the tag eval-1 after `make install`:
 #   nohup docs/benchmarks/paper8/run_sweeps.sh > sweep.log 2>&1 &
+# The project's own sessions start it from main with docs/benchmarks/paper8/start.sh ../eval-1, which first
+# stamps the machine (collect.py then knows each run's CPU).
 # Resumable: finished runs are skipped, a run that was cut off starts again from scratch. JOBS=1 for one core.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/../../.."
