@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Any
 
@@ -129,3 +130,26 @@ def test_components_barrier_and_goals(tmp_path):
     assert goals["the 8-task IQM at least 1.2"] == "met" and goals["3 segments ahead of 1 on most tasks"] == "met"
     text = "\n".join(ev._markdown(result))
     assert "| 5. K-FAC (against Adam) earns its place (trpo_replay-adamopt) |" in text and "## Goals" in text
+
+
+def test_provenance_names_each_runs_machine_and_the_groups_from_more_than_one(tmp_path):
+    runs = [
+        _run(tmp_path, "trpo_replay", "Hopper-v5", 10, 1.0, [1.0]),
+        _run(tmp_path, "ppo", "Hopper-v5", 10, 1.0, [1.0]),
+        _run(tmp_path, "ppo", "Walker2d-v5", 10, 1.0, [1.0]),
+    ]
+    intel = {"cpu family": "6", "model": "106", "model name": "Intel Xeon", "avx512f": "True", "platform": "Linux-A"}
+    for run in runs:
+        run["host"] = {"hostname": "vm", "cpu_count": 2}
+    for run in (runs[0], runs[2]):
+        (Path(run["_dir"]) / "machine.json").write_text(json.dumps(intel))
+    runs[1]["versions"] = {**runs[1]["versions"], "platform": "Linux-B"}  # committed before machine.json existed
+    provenance = ev._provenance({"paper8": runs})["paper8"]
+    assert provenance["machines"] == {"Intel Xeon (family 6 model 106), 2 cores": 2, "CPU not recorded, Linux-B, 2 cores": 1}
+    assert provenance["mixed_groups"] == ["Hopper-v5 seed 10"]
+    planned = {"paper8": {(r["label"], r["env_id"]): 3 for r in runs}, "components": {}, "barrier": {}}
+    markdown = "\n".join(ev._markdown(ev.evaluate({"paper8": runs}, dict.fromkeys(ev.TASKS, 0.0), planned, reps=100)))
+    assert "(task, seed) groups from more than one machine (see paper8/machines.txt): Hopper-v5 seed 10" in markdown
+    # one machine throughout
+    provenance = ev._provenance({"paper8": [runs[0], runs[2]]})["paper8"]
+    assert provenance["mixed_groups"] == [] and provenance["machines"] == {"Intel Xeon (family 6 model 106), 2 cores": 2}

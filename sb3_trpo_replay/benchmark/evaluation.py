@@ -203,16 +203,32 @@ def _goals(result: dict[str, Any]) -> list[dict[str, Any]]:
     return [{"goal": goal, "value": value, "status": status(met)} for goal, value, met in goals]
 
 
+def _machine(run: dict[str, Any]) -> str:
+    """The CPU that ran a run (``machine.json``, written as it is committed), or only its kernel build before that."""
+    path, cores = Path(run["_dir"]) / "machine.json", run.get("host", {}).get("cpu_count")
+    machine = json.loads(path.read_text()) if path.is_file() else {}
+    if "model name" in machine:
+        return f"{machine['model name']} (family {machine['cpu family']} model {machine['model']}), {cores} cores"
+    return f"CPU not recorded, {run.get('versions', {}).get('platform')}, {cores} cores"
+
+
 def _provenance(summaries: dict[str, list[dict[str, Any]]]) -> dict[str, Any]:
-    """Per suite, how many runs came from each (commit, tags, dirty) and from each host: all must be the tag's."""
+    """
+    Per suite, how many runs came from each (commit, tags, dirty), all of which must be the tag's, and from each
+    machine; and the (task, seed) groups whose runs name more than one machine (docs/benchmarks/paper8/machines.txt).
+    """
     out: dict[str, Any] = {}
     for suite, runs in summaries.items():
-        versions, hosts = [run.get("versions", {}) for run in runs], [run.get("host", {}) for run in runs]
+        versions = [run.get("versions", {}) for run in runs]
+        groups: dict[str, set[str]] = {}
+        for run in runs:
+            groups.setdefault(f"{run['env_id']} seed {run['seed']}", set()).add(_machine(run))
         out[suite] = {
             "commits": Counter(
                 f"{str(v.get('git_commit'))[:7]} tags {v.get('git_tags')} dirty {v.get('git_dirty')}" for v in versions
             ),
-            "hosts": Counter(f"{host.get('processor')}, {host.get('cpu_count')} cores" for host in hosts),
+            "machines": Counter(_machine(run) for run in runs),
+            "mixed_groups": sorted(group for group, machines in groups.items() if len(machines) > 1),
             "runs": len(runs),
             "from_the_tag": sum(EVAL_TAG in (v.get("git_tags") or []) for v in versions),
         }
@@ -422,7 +438,13 @@ def _markdown(result: dict[str, Any]) -> list[str]:
             f"- `{suite}`: {entry['from_the_tag']} of {entry['runs']} runs from the tag {EVAL_TAG}; commits "
             + "; ".join(f"{key}: {n}" for key, n in entry["commits"].items())
             + "; machines "
-            + "; ".join(f"{key}: {n}" for key, n in entry["hosts"].items())
+            + "; ".join(f"{key}: {n}" for key, n in entry["machines"].items())
+            + (
+                "; (task, seed) groups from more than one machine (see paper8/machines.txt): "
+                + ", ".join(entry["mixed_groups"])
+                if entry["mixed_groups"]
+                else "; every (task, seed) group from one machine"
+            )
             for suite, entry in result["provenance"].items()
         ),
         "",
