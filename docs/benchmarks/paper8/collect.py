@@ -5,8 +5,9 @@ one whole (task, seed) group at a time, and write each copied run's ``machine.js
 The plan has every algorithm of a (task, seed) from the same kind of machine, whose CPU the summaries do not record
 (their ``versions.platform`` is the kernel build, the same on machines that round differently: machines.txt), and
 a worktree can outlive its session. So each start of the sweeps goes through start.sh, which calls ``--start``:
-copy this checkout's committed runs into the worktree where it lacks them (the sweep skips finished runs), then
-append this machine's CPU and the time to the worktree's ``machines.jsonl``. A run the sweep trained ran on the
+clear the stale run markers of an earlier session, copy this checkout's committed runs into the worktree where it
+lacks them (the sweep skips finished runs), then append this machine's CPU and the time to the worktree's
+``machines.jsonl``. A run the sweep trained ran on the
 machine of the last stamp before its ``started_at`` (a run cut off by the end of a session starts again from
 scratch, with a new ``started_at``), provided that the stamp's platform is the summary's. A run the sweep reused
 (``reused_from``: a finished run of the same computation, which the plan has for components' defaults) keeps its
@@ -24,6 +25,7 @@ from __future__ import annotations
 import argparse
 import itertools
 import json
+import os
 import platform
 import shutil
 import time
@@ -50,8 +52,30 @@ def cpu() -> dict[str, str]:
     return {**fields, "avx512f": str("avx512f" in flags), "platform": platform.platform()}
 
 
+def runs_here(pid: int, worktree: Path) -> bool:
+    """Whether process ``pid`` is alive and works in the worktree (a sweep's children are multiprocessing's)."""
+    process = Path(f"/proc/{pid}")
+    try:
+        cmdline, cwd = (process / "cmdline").read_bytes(), Path(os.readlink(process / "cwd")).resolve()
+    except OSError:
+        return False
+    return (
+        b"sb3_trpo_replay" in cmdline
+        or str(worktree.resolve()).encode() in cmdline
+        or worktree.resolve() in (cwd, *cwd.parents)
+    )
+
+
 def start(worktree: Path) -> None:
-    """Copy the committed runs the worktree lacks (a partial folder is replaced), then stamp this machine."""
+    """
+    Clear the worktree's stale run markers, copy the committed runs it lacks (a partial folder is replaced), then
+    stamp this machine. A marker is stale unless its process runs this package: a pid of an earlier
+    session may be alive again here as another process, and the tag's sweep would then skip that run as running.
+    """
+    for marker in sorted((worktree / RESULTS).glob("*/*/*/seed_*/RUNNING.json")):
+        if runs_here(json.loads(marker.read_text())["pid"], worktree):
+            raise SystemExit(f"collect: {marker.parent} is running (a sweep runs in {worktree}): stop it first")
+        marker.unlink()
     copied = 0
     for name in SUITES:
         for summary in sorted((RESULTS / name).glob("*/*/seed_*/summary.json")):
