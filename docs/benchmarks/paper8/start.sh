@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Start (or restart) the evaluation's sweeps in the worktree at eval-1 (after `make install` there), from main:
-# collect.py --start clears an earlier session's stale run markers, copies this checkout's committed runs into the worktree where it lacks them (so that the sweep
-# skips them) and stamps this machine's CPU in the worktree's machines.jsonl (collect.py reads each run's machine
-# from it); then run_sweeps.sh starts in the background, its output appended to the log.
+# collect.py --start clears an earlier session's stale run markers, copies this checkout's committed runs into the
+# worktree where it lacks them (so that the sweep skips them) and stamps this machine's CPU in the worktree's
+# machines.jsonl (collect.py reads each run's machine from it); then run_sweeps.sh starts in the background, its
+# output appended to the log.
 #   docs/benchmarks/paper8/start.sh ../eval-1 [LOG]        (LOG: WORKTREE/../sweep.log)
 set -euo pipefail
 worktree=$(cd "$1" && pwd -P)
