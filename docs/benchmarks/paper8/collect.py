@@ -7,11 +7,11 @@ The plan has every algorithm of a (task, seed) from the same kind of machine, wh
 a worktree can outlive its session. So each start of the sweeps goes through start.sh, which calls ``--start``:
 clear the stale run markers of an earlier session, copy this checkout's committed runs into the worktree where it
 lacks them (the sweep skips finished runs), then append this machine's CPU and the time to the worktree's
-``machines.jsonl``. A run the sweep trained ran on the
-machine of the last stamp before its ``started_at`` (a run cut off by the end of a session starts again from
-scratch, with a new ``started_at``), provided that the stamp's platform is the summary's. A run the sweep reused
-(``reused_from``: a finished run of the same computation, which the plan has for components' defaults) keeps its
-source's machine: the source's ``machine.json``, or only its platform for runs made before the stamps.
+``machines.jsonl``. A run the sweep trained ran on the machine of the last stamp before its ``started_at`` (a run
+cut off by the end of a session starts again from scratch, with a new ``started_at``), provided that the stamp's
+platform is the summary's. A run the sweep reused (``reused_from``: a finished run of the same computation, which
+the plan has for components' defaults) keeps its source's machine: the source's ``machine.json``, its stamp if
+the worktree trained it, or only its platform for a run made before the stamps.
 
 A group is copied when all of its runs are finished in the worktree, the runs it trained have one CPU, and every
 run it reused and every run of it already committed has that CPU too. Otherwise it is left with a message:
