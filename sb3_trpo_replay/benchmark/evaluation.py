@@ -219,16 +219,16 @@ def _provenance(summaries: dict[str, list[dict[str, Any]]]) -> dict[str, Any]:
     """
     out: dict[str, Any] = {}
     for suite, runs in summaries.items():
-        versions = [run.get("versions", {}) for run in runs]
+        versions, machines = [run.get("versions", {}) for run in runs], [_machine(run) for run in runs]
         groups: dict[str, set[str]] = {}
-        for run in runs:
-            groups.setdefault(f"{run['env_id']} seed {run['seed']}", set()).add(_machine(run))
+        for run, machine in zip(runs, machines, strict=True):
+            groups.setdefault(f"{run['env_id']} seed {run['seed']}", set()).add(machine)
         out[suite] = {
             "commits": Counter(
                 f"{str(v.get('git_commit'))[:7]} tags {v.get('git_tags')} dirty {v.get('git_dirty')}" for v in versions
             ),
-            "machines": Counter(_machine(run) for run in runs),
-            "mixed_groups": sorted(group for group, machines in groups.items() if len(machines) > 1),
+            "machines": Counter(machines),
+            "mixed_groups": sorted(group for group, names in groups.items() if len(names) > 1),
             "runs": len(runs),
             "from_the_tag": sum(EVAL_TAG in (v.get("git_tags") or []) for v in versions),
         }
