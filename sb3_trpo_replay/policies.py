@@ -155,6 +155,9 @@ class TRPOReplayPolicy(ActorCriticPolicy):
     :param normalize_observations: Normalise observations inside the policy with running statistics
         (updated while collecting, frozen while training, saved with the model)
     :param clip_obs: Normalised observations are clipped to ``[-clip_obs, clip_obs]``
+    :param max_logit: Discrete actions only: bound each logit of the action head smoothly to
+        ``(-max_logit, max_logit)`` (``max_logit * tanh(logit / max_logit)``), so that no action's probability
+        falls below about ``exp(-2 max_logit) / n``; ``None`` (the default) leaves the logits unbounded
     """
 
     def __init__(
@@ -173,6 +176,7 @@ class TRPOReplayPolicy(ActorCriticPolicy):
         std_parametrization: str = "log_clamp",
         normalize_observations: bool = True,
         clip_obs: float = 10.0,
+        max_logit: float | None = None,
         features_extractor_class: type[BaseFeaturesExtractor] = FlattenExtractor,
         features_extractor_kwargs: dict[str, Any] | None = None,
         share_features_extractor: bool = False,
@@ -190,6 +194,11 @@ class TRPOReplayPolicy(ActorCriticPolicy):
             raise ValueError(f"std_init must lie strictly between min_std and max_std, got {std_init}")
         if std_parametrization not in STD_PARAMETRIZATIONS:
             raise ValueError(f"Unknown std_parametrization {std_parametrization!r}; choose one of {STD_PARAMETRIZATIONS}")
+        if max_logit is not None:
+            if isinstance(action_space, spaces.Box):
+                raise ValueError("max_logit bounds the logits of discrete actions; a Box action space has none")
+            if not max_logit > 0:
+                raise ValueError(f"max_logit must be > 0 (or None), got {max_logit}")
         self.state_dependent_std = state_dependent_std
         self.std_parametrization = std_parametrization
         self.std_init = std_init
@@ -197,6 +206,7 @@ class TRPOReplayPolicy(ActorCriticPolicy):
         self.max_std = max_std
         self.normalize_observations = normalize_observations
         self.clip_obs = clip_obs
+        self.max_logit = max_logit
         self._rollout_plan: tuple[Any, ...] | None = None
         super().__init__(
             observation_space,
@@ -227,6 +237,7 @@ class TRPOReplayPolicy(ActorCriticPolicy):
                 std_parametrization=self.std_parametrization,
                 normalize_observations=self.normalize_observations,
                 clip_obs=self.clip_obs,
+                max_logit=self.max_logit,
                 share_features_extractor=self.share_features_extractor,
             )
         )
@@ -305,6 +316,8 @@ class TRPOReplayPolicy(ActorCriticPolicy):
         if isinstance(self.action_dist, BoundedStdGaussianDistribution):
             std = self.action_dist.std_from_raw(self.std_net(latent_pi))
             return self.action_dist.proba_distribution_from_std(mean_actions, std)
+        if self.max_logit is not None:
+            mean_actions = self.max_logit * th.tanh(mean_actions / self.max_logit)
         return self.action_dist.proba_distribution(action_logits=mean_actions)  # type: ignore[call-arg]
 
     def get_distribution(self, obs: PyTorchObs) -> Distribution:
@@ -444,6 +457,22 @@ class TRPOReplayPolicy(ActorCriticPolicy):
         if isinstance(distribution, BoundedStdGaussianDistribution):
             return distribution.distribution.stddev
         return None
+
+    def logit_gaps(self, distribution: Distribution) -> th.Tensor | None:
+        """
+        Per state, the largest gap between two logits of one categorical (``log`` of the most to the least likely
+        action's probability; for Bernoulli, ``|logit|``), for logging; ``None`` for a Gaussian policy.
+        """
+        if isinstance(distribution, BoundedStdGaussianDistribution):
+            return None
+        if isinstance(distribution, BernoulliDistribution):
+            return distribution.distribution.logits.abs().amax(dim=1)
+        parts = (
+            distribution.distribution
+            if isinstance(distribution, MultiCategoricalDistribution)
+            else [distribution.distribution]
+        )
+        return th.stack([(d.logits.amax(dim=1) - d.logits.amin(dim=1)) for d in parts], dim=1).amax(dim=1)  # type: ignore[union-attr]
 
 
 class CnnTRPOReplayPolicy(TRPOReplayPolicy):

@@ -179,3 +179,42 @@ def test_discrete_kl_is_torchs_bit_for_bit_elsewhere():
     bernoulli = [BernoulliDistribution(7).proba_distribution(x) for x in logits]
     expected = th.distributions.kl_divergence(bernoulli[0].distribution, bernoulli[1].distribution).sum(dim=1)
     assert th.equal(kl_divergence_per_state(*bernoulli), expected)
+
+
+@pytest.mark.parametrize(
+    "action_space", [spaces.Discrete(4), spaces.MultiDiscrete([2, 3]), spaces.MultiBinary(3)], ids=["discrete", "multi", "bin"]
+)
+def test_max_logit_bounds_each_logit_smoothly(action_space):
+    unbounded, bounded = make_policy(action_space), make_policy(action_space, max_logit=2.0)
+    bounded.load_state_dict(unbounded.state_dict())
+    with th.no_grad():  # logits far beyond the bound
+        unbounded.action_net.weight.mul_(1e4)
+        bounded.action_net.weight.mul_(1e4)
+    obs = th.randn(16, 5)
+    raw = unbounded.action_net(
+        unbounded.mlp_extractor.forward_actor(unbounded._features(obs, unbounded.pi_features_extractor))
+    )
+    expected = unbounded.distribution_params(unbounded.action_dist.proba_distribution(2.0 * th.tanh(raw / 2.0)))
+    params = bounded.distribution_params(bounded.get_distribution(obs))
+    th.testing.assert_close(params, expected)
+    assert (
+        bounded.logit_gaps(bounded.get_distribution(obs)).max()
+        <= 4.0
+        < unbounded.logit_gaps(unbounded.get_distribution(obs)).max()
+    )
+    assert bounded._get_constructor_parameters()["max_logit"] == 2.0
+
+
+def test_logit_gaps_reference():
+    policy = make_policy(spaces.MultiDiscrete([2, 3]))
+    dist = policy.get_distribution(th.randn(8, 5))
+    logits = [d.logits for d in dist.distribution]
+    expected = th.stack([(lg.max(dim=1).values - lg.min(dim=1).values) for lg in logits], dim=1).max(dim=1).values
+    th.testing.assert_close(policy.logit_gaps(dist), expected)
+    assert make_policy().logit_gaps(make_policy().get_distribution(th.randn(8, 5))) is None
+
+
+@pytest.mark.parametrize("action_space, kwargs", [(BOX, dict(max_logit=5.0)), (spaces.Discrete(2), dict(max_logit=0.0))])
+def test_bad_max_logit(action_space, kwargs):
+    with pytest.raises(ValueError, match="max_logit"):
+        make_policy(action_space, **kwargs)

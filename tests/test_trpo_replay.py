@@ -131,6 +131,14 @@ def test_logger_keys():
     # (equal for the default state-independent std, up to the float rounding of the mean)
     std_min, std_mean, std_max = (values[f"train/std_{name}"] for name in ("min", "mean", "max"))
     assert 0.2 <= std_min <= std_mean * (1 + 1e-6) and std_mean <= std_max * (1 + 1e-6) and std_max <= 5.0
+    assert not any(key.startswith("train/logit_gap") for key in values)  # (discrete actions only)
+
+
+def test_logit_gaps_are_logged_for_discrete_actions():
+    model = TRPOReplay("MlpPolicy", "CartPole-v1", seed=0, **SMALL)
+    model.set_logger(configure(None, []))
+    values = _logged_values(model, 64 * 2)
+    assert 0 <= values["train/logit_gap_median"] <= values["train/logit_gap_max"] < 50
 
 
 def _barrier_setup(kl_radius: float):
