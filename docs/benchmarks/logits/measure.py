@@ -12,6 +12,7 @@ the update, and the deterministic return over 20 episodes (out of 20) at the end
 
 import argparse
 import json
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -35,6 +36,10 @@ CASES = {
     "conv_exact": ({"precondition_conv": True, "kl_clip_estimate": "exact"}, {}),
     "conv_exact_max_logit10": ({"precondition_conv": True, "kl_clip_estimate": "exact"}, {"max_logit": 10.0}),
 }
+#: The commit measured, "+dirty" when the working tree differs from it
+COMMIT = subprocess.run(
+    ["git", "-C", str(REPO), "describe", "--always", "--dirty=+dirty", "--abbrev=40"], capture_output=True, text=True
+).stdout.strip()
 KEYS = ("train/logit_gap_max", "train/logit_gap_median", "train/kl")
 
 
@@ -114,9 +119,8 @@ def main() -> None:
                 f"last {r['logit_gap_max_last']:.1f}, KL max {r['kl_max']:.4f}, {r['seconds']:.0f} s, error {r['error']}",
                 flush=True,
             )
-            args.out.write_text(
-                json.dumps({"command": " ".join(sys.argv), "steps": args.steps, "runs": results}, indent=1) + "\n"
-            )
+            header = {"command": " ".join(sys.argv), "commit": COMMIT, "steps": args.steps}
+            args.out.write_text(json.dumps({**header, "runs": results}, indent=1) + "\n")
     for case in args.cases:
         rows = [r for r in results if r["case"] == case]
         gaps = [r["logit_gap_max"] for r in rows]
