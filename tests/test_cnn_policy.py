@@ -13,6 +13,8 @@ from sb3_trpo_replay import TRPOReplay
 from sb3_trpo_replay.policies import CnnTRPOReplayPolicy
 
 SMALL = dict(n_steps=64, n_vf_updates=3, vf_batch_size=32, n_policy_updates=2)
+#: The settings that learn SideImageEnv (docs/benchmarks/logits/measure.py uses them too)
+IMAGE_TASK = dict(n_steps=200, n_vf_updates=10, vf_batch_size=200)
 
 
 class SideImageEnv(gym.Env):
@@ -65,15 +67,7 @@ def test_cnn_policy_uses_nature_cnn_by_default():
 
 
 def test_cnn_policy_learns_an_image_task():
-    model = TRPOReplay(
-        "CnnPolicy",
-        SideImageEnv(),
-        n_steps=200,
-        n_vf_updates=10,
-        vf_batch_size=200,
-        seed=0,
-        policy_kwargs=dict(features_extractor_class=TinyCNN),
-    )
+    model = TRPOReplay("CnnPolicy", SideImageEnv(), seed=0, policy_kwargs=dict(features_extractor_class=TinyCNN), **IMAGE_TASK)
     before, _ = evaluate_policy(model, model.get_env(), n_eval_episodes=10, deterministic=True)
     model.learn(3000)
     after, _ = evaluate_policy(model, model.get_env(), n_eval_episodes=10, deterministic=True)

@@ -25,7 +25,7 @@ from stable_baselines3.common.logger import configure
 
 REPO = Path(__file__).resolve().parents[3]
 sys.path.insert(0, str(REPO / "tests"))
-from test_cnn_policy import SideImageEnv  # noqa: E402
+from test_cnn_policy import IMAGE_TASK, SideImageEnv  # noqa: E402
 
 from sb3_trpo_replay import TRPOReplay  # noqa: E402
 
@@ -61,15 +61,9 @@ class Record(BaseCallback):
 def run(case: str, seed: int, steps: int) -> dict:
     kfac_kwargs, policy_kwargs = CASES[case]
     th.set_num_threads(1)
+    kfac_kwargs = {"kl_clip": 0.03, **kfac_kwargs}
     model = TRPOReplay(
-        "CnnPolicy",
-        SideImageEnv(),
-        n_steps=200,
-        n_vf_updates=10,
-        vf_batch_size=200,
-        seed=seed,
-        kfac_kwargs={"kl_clip": 0.03, **kfac_kwargs},
-        policy_kwargs=policy_kwargs,
+        "CnnPolicy", SideImageEnv(), seed=seed, kfac_kwargs=kfac_kwargs, policy_kwargs=policy_kwargs, **IMAGE_TASK
     )
     model.set_logger(configure(None, []))
     record = Record()
