@@ -53,13 +53,13 @@ type: install
 	$(BIN)/mypy sb3_trpo_replay
 
 pytest: install
-	$(BIN)/python -m pytest -n 2 tests $(PYTEST_ARGS)
+	$(BIN)/python -m pytest -n 2 --durations=20 tests $(PYTEST_ARGS)
 
 test: install
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 	$(BIN)/mypy sb3_trpo_replay
-	$(BIN)/python -m pytest -n 2 tests $(PYTEST_ARGS)
+	$(BIN)/python -m pytest -n 2 --durations=20 tests $(PYTEST_ARGS)
 
 format: install
 	$(BIN)/ruff format .
