@@ -500,7 +500,9 @@ variants:
     lr5_klc1_nobarrier: {learning_rate: 0.05, barrier_coef: 0.0, kfac_kwargs: {kl_clip: 1.0}}
     # K-FAC's clip from the exact Fisher-vector product instead of ACKTR's g^T d (issue 31, item 2)
     klexact: {kfac_kwargs: {kl_clip: 0.03, kl_clip_estimate: exact}}
-    # K-FAC on the convolutions too (issue 31, item 4), and with the exact clip (item 2); MinAtar's entries
+    # K-FAC on the convolutions too (issue 31, item 4), and with the exact clip (item 2); MinAtar's entries.
+    # convoff names the conv setting of every run until now (the CnnPolicy default when the screen began)
+    convoff: {kfac_kwargs: {precondition_conv: false}}
     conv: {kfac_kwargs: {precondition_conv: true}}
     conv_klexact: {kfac_kwargs: {precondition_conv: true, kl_clip_estimate: exact}}
 
@@ -740,11 +742,12 @@ suites:
   # Issue 31's MinAtar screen. The rule, written before its first run: per game, the metric is the mean over the
   # seeds of the mean training episode return over the last 100k steps (summary.json's train_return_last_100k:
   # thousands of episodes, where the final evaluation has 10). Conv K-FAC (trpo_replay-conv) becomes CnnPolicy's
-  # default only if its metric is at least 0.95x the defaults' (conv off) on both games ("at least level" for a
-  # 2-seed screen). The exact clip (conv_klexact) costs more per iteration, so it becomes the default for images
+  # default only if its metric is at least 0.95x conv off's (trpo_replay-convoff, the default when the screen
+  # began) on both games ("at least level" for a 2-seed screen). The exact clip (conv_klexact) costs more per iteration, so it becomes the default for images
   # only if it pays: at least 1.05x trpo_replay-conv's metric on both games. Either way the `pixels` suite then
   # reruns on seeds 0-2 with the defaults that result. The logit gaps (train/logit_gap_max in progress.csv) of
-  # these runs say whether a few states' logits run away (item 3).
+  # these runs say whether a few states' logits run away (item 3). (convoff was first labelled trpo_replay, the
+  # entry as it is; its first run, Breakout seed 100, finished under that label and is reused: the same training key.)
   pixels_screen:
     description: >-
       conv K-FAC on vs off, and the exact KL clip, for TRPOReplay's CnnPolicy on two MinAtar games, a 200k-step
@@ -752,9 +755,9 @@ suites:
     n_timesteps: !!float 2e5
     seeds: [100, 101]
     envs: [MinAtar/Breakout-v1, MinAtar/SpaceInvaders-v1]
-    algos: [trpo_replay, trpo_replay-conv, trpo_replay-conv_klexact]
+    algos: [trpo_replay-convoff, trpo_replay-conv, trpo_replay-conv_klexact]
     eval_freq: 25000
-    reference: trpo_replay
+    reference: trpo_replay-convoff
 
   smoke:
     description: a quick check of the whole pipeline (a few thousand steps; the numbers mean nothing)

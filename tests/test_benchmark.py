@@ -69,7 +69,7 @@ from sb3_trpo_replay.hyperparams import (
     load_hyperparams_file,
     merge_overrides,
 )
-from sb3_trpo_replay.kfac import KFAC_DEFAULTS
+from sb3_trpo_replay.kfac import KFAC_DEFAULTS, KFACOptimizer
 from sb3_trpo_replay.policies import TRPOReplayPolicy
 from sb3_trpo_replay.saved_models import POLICY_DEFAULTS_MOVED
 from sb3_trpo_replay.trpo_replay import PAPER_KWARGS, TRPOReplay
@@ -542,6 +542,11 @@ def test_the_paper_variant_and_the_defaults_have_their_own_training_keys():
     assert not set(omitted) & set(paper.hyperparams)
     reduced = dataclasses.replace(paper, overrides={k: v for k, v in paper.overrides.items() if k not in omitted})
     assert reduced.training_key() == paper.training_key()
+    # (K-FAC's conv setting: omitted is False, every run's value until now)
+    kfac = paper.overrides["kfac_kwargs"]
+    off = dataclasses.replace(paper, overrides={**paper.overrides, "kfac_kwargs": {**kfac, "precondition_conv": False}})
+    on = dataclasses.replace(paper, overrides={**paper.overrides, "kfac_kwargs": {**kfac, "precondition_conv": True}})
+    assert off.training_key() == paper.training_key() != on.training_key()
 
 
 def test_hyperparams_entries_spell_out_every_default_that_is_not_the_papers():
@@ -564,7 +569,9 @@ def test_hyperparams_entries_spell_out_every_default_that_is_not_the_papers():
         model = TRPOReplay(entry.get("policy", "MlpPolicy"), env, **kwargs, _init_setup_model=False)
         for key, paper_value in PAPER_KWARGS.items():
             if key == "kfac_kwargs":
-                trained = {**KFAC_DEFAULTS, **model.kfac_kwargs}
+                conv_default = inspect.signature(KFACOptimizer.__init__).parameters["precondition_conv"].default
+                trained = {**KFAC_DEFAULTS, "precondition_conv": conv_default, **model.kfac_kwargs}
+                paper_value = {**paper_value, "precondition_conv": filled[key]["precondition_conv"]}
             elif key == "policy_kwargs":
                 trained = {k: model.policy_kwargs.get(k, policy_defaults[k].default) for k in paper_value}
                 if not isinstance(env.action_space, gym.spaces.Box):  # the std settings act on Box actions only

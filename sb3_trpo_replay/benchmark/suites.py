@@ -211,7 +211,8 @@ def _with_paper_values(hyperparams: dict[str, Any]) -> dict[str, Any]:
     omitting a key ran with the paper's value: ``hyperparams/trpo_replay.yml``'s entries spell out every
     constructor default that differs from it (a test checks this; the policy's std settings only for continuous
     actions, the only ones they act on). Retired options at their neutral values count
-    as omitted (they computed what omitting them computes).
+    as omitted (they computed what omitting them computes). K-FAC's ``precondition_conv``, which the paper's recipe
+    does not name, is filled with ``False``: the value of every run until now.
     """
     from sb3_trpo_replay.trpo_replay import PAPER_KWARGS  # imports torch: not at the top
 
@@ -228,6 +229,7 @@ def _with_paper_values(hyperparams: dict[str, Any]) -> dict[str, Any]:
             filled[key] = {**value, **current}
         else:
             filled.setdefault(key, value)
+    filled["kfac_kwargs"].setdefault("precondition_conv", False)
     return filled
 
 
