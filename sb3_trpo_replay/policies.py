@@ -197,8 +197,8 @@ class TRPOReplayPolicy(ActorCriticPolicy):
         if max_logit is not None:
             if isinstance(action_space, spaces.Box):
                 raise ValueError("max_logit bounds the logits of discrete actions; a Box action space has none")
-            if not max_logit > 0:
-                raise ValueError(f"max_logit must be > 0 (or None), got {max_logit}")
+            if isinstance(max_logit, bool) or not 0 < max_logit < math.inf:
+                raise ValueError(f"max_logit must be a finite number > 0 (or None), got {max_logit!r}")
         self.state_dependent_std = state_dependent_std
         self.std_parametrization = std_parametrization
         self.std_init = std_init

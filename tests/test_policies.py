@@ -184,12 +184,13 @@ def test_discrete_kl_is_torchs_bit_for_bit_elsewhere():
 @pytest.mark.parametrize(
     "action_space", [spaces.Discrete(4), spaces.MultiDiscrete([2, 3]), spaces.MultiBinary(3)], ids=["discrete", "multi", "bin"]
 )
-def test_max_logit_bounds_each_logit_smoothly(action_space):
+@pytest.mark.parametrize("scale", [300.0, 1e4], ids=["near", "far"])  # logits about the bound / far beyond it
+def test_max_logit_bounds_each_logit_smoothly(action_space, scale):
     unbounded, bounded = make_policy(action_space), make_policy(action_space, max_logit=2.0)
     bounded.load_state_dict(unbounded.state_dict())
-    with th.no_grad():  # logits far beyond the bound
-        unbounded.action_net.weight.mul_(1e4)
-        bounded.action_net.weight.mul_(1e4)
+    with th.no_grad():
+        unbounded.action_net.weight.mul_(scale)
+        bounded.action_net.weight.mul_(scale)
     obs = th.randn(16, 5)
     raw = unbounded.action_net(
         unbounded.mlp_extractor.forward_actor(unbounded._features(obs, unbounded.pi_features_extractor))
@@ -197,11 +198,12 @@ def test_max_logit_bounds_each_logit_smoothly(action_space):
     expected = unbounded.distribution_params(unbounded.action_dist.proba_distribution(2.0 * th.tanh(raw / 2.0)))
     params = bounded.distribution_params(bounded.get_distribution(obs))
     th.testing.assert_close(params, expected)
-    assert (
-        bounded.logit_gaps(bounded.get_distribution(obs)).max()
-        <= 4.0
-        < unbounded.logit_gaps(unbounded.get_distribution(obs)).max()
-    )
+    if scale < 1e3:  # (the smooth part: not a hard clamp)
+        assert not th.allclose(
+            params, unbounded.distribution_params(unbounded.action_dist.proba_distribution(raw.clamp(-2, 2)))
+        )
+    gaps, raw_gaps = (policy.logit_gaps(policy.get_distribution(obs)).max() for policy in (bounded, unbounded))
+    assert gaps <= 4.0 and (raw_gaps > 4.0 or scale < 1e3)
     assert bounded._get_constructor_parameters()["max_logit"] == 2.0
 
 
@@ -214,7 +216,11 @@ def test_logit_gaps_reference():
     assert make_policy().logit_gaps(make_policy().get_distribution(th.randn(8, 5))) is None
 
 
-@pytest.mark.parametrize("action_space, kwargs", [(BOX, dict(max_logit=5.0)), (spaces.Discrete(2), dict(max_logit=0.0))])
+@pytest.mark.parametrize(
+    "action_space, kwargs",
+    [(BOX, dict(max_logit=5.0))]
+    + [(spaces.Discrete(2), dict(max_logit=bad)) for bad in (0.0, -1.0, float("inf"), float("nan"), True)],
+)
 def test_bad_max_logit(action_space, kwargs):
     with pytest.raises(ValueError, match="max_logit"):
         make_policy(action_space, **kwargs)

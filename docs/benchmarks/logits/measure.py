@@ -54,6 +54,9 @@ class Record(BaseCallback):
         if "train/kl" in self.logger.name_to_value:
             self.rows.append({key: float(self.logger.name_to_value[key]) for key in KEYS})
 
+    def _on_training_end(self) -> None:  # (the last update: no rollout starts after it)
+        self._on_rollout_start()
+
     def _on_step(self) -> bool:
         return True
 
