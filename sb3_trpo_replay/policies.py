@@ -452,6 +452,14 @@ class TRPOReplayPolicy(ActorCriticPolicy):
     def n_distribution_params(self) -> int:
         return distribution_param_dim(self.action_space)
 
+    def distribution_stats(self, distribution: Distribution) -> dict[str, float]:
+        """For the logger (``train/``): the Gaussian std's mean, min and max, or the logit gaps' median and max."""
+        std, gaps = self.std_stats(distribution), self.logit_gaps(distribution)
+        if std is not None:
+            return dict(std_mean=std.mean().item(), std_min=std.min().item(), std_max=std.max().item())
+        assert gaps is not None
+        return dict(logit_gap_median=gaps.median().item(), logit_gap_max=gaps.max().item())
+
     def std_stats(self, distribution: Distribution) -> th.Tensor | None:
         """The std of a Gaussian policy (``None`` for discrete actions), for logging."""
         if isinstance(distribution, BoundedStdGaussianDistribution):

@@ -469,7 +469,7 @@ class TRPOReplay(ModelFiles, OnPolicyAlgorithm):
         with th.no_grad():
             distribution = self.policy.get_distribution(observations)
             final_kl = objectives.mean_kl(old_distribution, self._as_distribution(distribution)).item()
-            std, gaps = self.policy.std_stats(distribution), self.policy.logit_gaps(distribution)
+            distribution_stats = self.policy.distribution_stats(distribution)
             if self.importance_weighting == "clip":
                 log_prob = distribution.log_prob(actions)
                 replay_stats["replay/clip_fraction"] = objectives.clip_fraction(
@@ -482,10 +482,7 @@ class TRPOReplay(ModelFiles, OnPolicyAlgorithm):
             "kl": final_kl,
             "barrier_active": float(np.mean(barrier_active)),
         }
-        if std is not None:
-            stats.update(std_mean=std.mean().item(), std_min=std.min().item(), std_max=std.max().item())
-        if gaps is not None:
-            stats.update(logit_gap_median=gaps.median().item(), logit_gap_max=gaps.max().item())
+        stats.update(distribution_stats)
         if kfac is not None:
             stats.update(kfac_step_scale=float(np.mean(step_scales)), kfac_fallbacks=float(fallbacks))
         stats.update(replay_stats)
