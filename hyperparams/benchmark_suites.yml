@@ -741,10 +741,11 @@ suites:
 
   # Issue 31's MinAtar screen. The rule, written before its first run: per game, the metric is the mean over the
   # seeds of the mean training episode return over the last 100k steps (summary.json's train_return_last_100k:
-  # thousands of episodes, where the final evaluation has 10). Conv K-FAC (trpo_replay-conv) becomes CnnPolicy's
-  # default only if its metric is at least 0.95x conv off's (trpo_replay-convoff, the default when the screen
-  # began) on both games ("at least level" for a 2-seed screen). The exact clip (conv_klexact) costs more per iteration, so it becomes the default for images
-  # only if it pays: at least 1.05x trpo_replay-conv's metric on both games. Either way the `pixels` suite then
+  # hundreds of episodes or more, where the final evaluation has 10). Conv K-FAC (trpo_replay-conv) becomes
+  # CnnPolicy's default only if its metric is at least 0.95x conv off's (trpo_replay-convoff, the default when the
+  # screen began) on both games ("at least level" for a 2-seed screen). The exact clip (conv_klexact) costs more
+  # per iteration, so it becomes the default for images only if it pays: at least 1.05x trpo_replay-conv's metric
+  # on both games. Either way the `pixels` suite then
   # reruns on seeds 0-2 with the defaults that result. The logit gaps (train/logit_gap_max in progress.csv) of
   # these runs say whether a few states' logits run away (item 3). (convoff was first labelled trpo_replay, the
   # entry as it is; its first run, Breakout seed 100, finished under that label and is reused: the same training key.)
