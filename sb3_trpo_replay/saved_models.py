@@ -112,6 +112,8 @@ def load_arguments(
     """
     kwargs = dict(kwargs)
     custom = custom_objects or {}
+    if "kfac_kwargs" in kwargs and kwargs["kfac_kwargs"] is None:  # (as the constructor takes it: K-FAC's defaults)
+        kwargs["kfac_kwargs"] = {}
     for key in CHANGED_ATTRIBUTES:
         if key not in saved:
             kwargs.setdefault(key, copy.deepcopy(paper_kwargs[key]))

@@ -209,6 +209,7 @@ def test_save_load_round_trip(tmp_path):
     assert (group["kl_clip"], group["damping"]) == (0.05, 0.02)
     assert group["kfac_steps"] == old_state["param_groups"][0]["kfac_steps"]  # (the rest of the state as saved)
     assert changed.kfac_kwargs == dict(kl_clip=0.05, damping=0.02)
+    assert TRPOReplay.load(tmp_path / "model.zip", kfac_kwargs=None).kfac_kwargs == {}  # (None: as the constructor)
 
 
 def test_same_seed_same_parameters():
