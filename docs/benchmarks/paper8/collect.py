@@ -69,8 +69,9 @@ def runs_here(pid: int, worktree: Path) -> bool:
 def start(worktree: Path) -> None:
     """
     Clear the worktree's stale run markers, copy the committed runs it lacks (a partial folder is replaced), then
-    stamp this machine. A marker is stale unless its process runs this package: a pid of an earlier
-    session may be alive again here as another process, and the tag's sweep would then skip that run as running.
+    stamp this machine. A marker is stale unless its process runs this package or works in the worktree (cmdline
+    or cwd): a pid of an earlier session may be alive again here as another process, and the tag's sweep would then
+    skip that run as running.
     """
     for marker in sorted((worktree / RESULTS).glob("*/*/*/seed_*/RUNNING.json")):
         if runs_here(json.loads(marker.read_text())["pid"], worktree):
