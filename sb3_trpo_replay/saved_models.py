@@ -114,6 +114,7 @@ def load_arguments(
     custom = custom_objects or {}
     if "kfac_kwargs" in kwargs and kwargs["kfac_kwargs"] is None:  # (as the constructor takes it: K-FAC's defaults)
         kwargs["kfac_kwargs"] = {}
+    user_kfac = "kfac_kwargs" in kwargs or "kfac_kwargs" in custom  # (the user's K-FAC settings win as given)
     for key in CHANGED_ATTRIBUTES:
         if key not in saved:
             kwargs.setdefault(key, copy.deepcopy(paper_kwargs[key]))
@@ -129,6 +130,9 @@ def load_arguments(
         saved_kfac = saved.get("kfac_kwargs")
         if isinstance(saved_kfac, dict) and "kl_clip" not in saved_kfac and "kfac_kwargs" not in custom:
             kwargs.setdefault("kfac_kwargs", {**saved_kfac, "kl_clip": paper_kwargs["kfac_kwargs"]["kl_clip"]})
+    if saved.get("preconditioner", "kfac") != "kfac" and not user_kfac:
+        # (an Adam file's K-FAC settings never acted: 0.2.0 saved its injected kl_clip, older files have none)
+        kwargs["kfac_kwargs"] = {}
     moved = {key: saved[key] for key in MOVED_TO_BUFFER if saved.get(key, 1.0) != 1.0}
     if moved and "rollout_buffer_kwargs" not in custom:
         kwargs.setdefault("rollout_buffer_kwargs", {**(saved.get("rollout_buffer_kwargs") or {}), **moved})

@@ -204,6 +204,7 @@ class TRPOReplay(ModelFiles, OnPolicyAlgorithm):
         self.clip_range_schedule = FloatSchedule(self.clip_range)
         self.kl_radius_schedule = FloatSchedule(self.kl_radius)
         self.set_random_seed(self.seed)
+        _check_options(self)  # (again: load() sets its keyword arguments without the constructor)
         _check_spaces(self.observation_space, self.action_space)
 
         if self.rollout_buffer_class is None:

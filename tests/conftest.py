@@ -1,6 +1,7 @@
 """
 What the tests share: the repository's paths, the documented hyper-parameters, the environment of a
-``python -m sb3_trpo_replay`` child, a Monitor file writer; and the temporary folders of the libraries.
+``python -m sb3_trpo_replay`` child, a Monitor file writer, a model-file editor; and the temporary folders of the
+libraries.
 
 SB3's ``configure()`` without a folder (every model's default logger) makes a ``SB3-<date>`` folder in the system's
 temporary folder, and Ray its session folders in ``/tmp/ray``: both are pointed at pytest's temporary folder of the
@@ -13,7 +14,8 @@ from __future__ import annotations
 import inspect
 import json
 import os
-from collections.abc import Iterator
+import zipfile
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import pytest
@@ -92,6 +94,24 @@ def write_monitor_csv(path: Path, rows: list[tuple[float, int, float]], t_start:
     header = json.dumps({"t_start": t_start, "env_id": "CartPole-v1"})
     lines = [f"#{header}", "r,l,t"] + [f"{r},{length},{t}" for r, length, t in rows]
     path.write_text("\n".join(lines) + "\n")
+
+
+def edit_model_data(path: Path, edit: Callable[[dict], None]) -> None:
+    """
+    Rewrite the attributes of a model file saved by SB3's ``save()`` (its ``data`` member, JSON), in place: an older
+    file is made by deleting or changing what today's saves.
+
+    :param path: the ``.zip`` file
+    :param edit: changes the attributes' dict in place
+    """
+    with zipfile.ZipFile(path) as archive:
+        members = {name: archive.read(name) for name in archive.namelist()}
+    data = json.loads(members["data"])
+    edit(data)
+    members["data"] = json.dumps(data).encode()
+    with zipfile.ZipFile(path, "w") as archive:
+        for name, content in members.items():
+            archive.writestr(name, content)
 
 
 @pytest.fixture(autouse=True, scope="session")

@@ -4,12 +4,12 @@ normalisation and the reward scaling."""
 
 import json
 import math
-import zipfile
 from pathlib import Path
 
 import numpy as np
 import pytest
 import torch as th
+from conftest import edit_model_data
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.envs import IdentityEnv
 from stable_baselines3.common.running_mean_std import RunningMeanStd
@@ -288,26 +288,19 @@ def test_the_defaults_are_the_paper_with_the_corrections(tmp_path):
     # A model saved before the options existed (no such attribute in its file) loads with the paper's values
     path = tmp_path / "old.zip"
     paper.save(path)
-    with zipfile.ZipFile(path) as archive:
-        members = {name: archive.read(name) for name in archive.namelist()}
-    data = json.loads(members["data"])
-    for key in ("importance_weighting", "advantage_estimator", "scale_rewards", "kfac_kwargs", "_defaults_version"):
-        del data[key]
-    data["policy_kwargs"] = {}  # (the policy's std settings omitted: a file of 0.2.0 or earlier had the paper's)
-    members["data"] = json.dumps(data).encode()
-    with zipfile.ZipFile(path, "w") as archive:
-        for name, content in members.items():
-            archive.writestr(name, content)
+
+    def before_the_options(data: dict) -> None:
+        for key in ("importance_weighting", "advantage_estimator", "scale_rewards", "kfac_kwargs", "_defaults_version"):
+            del data[key]
+        data["policy_kwargs"] = {}  # (the policy's std settings omitted: a file of 0.2.0 or earlier had the paper's)
+
+    edit_model_data(path, before_the_options)
     loaded = TRPOReplay.load(path)
     assert (loaded.importance_weighting, loaded.advantage_estimator, loaded.scale_rewards) == ("none", "gae", False)
     assert loaded.policy.std_parametrization == "sigmoid" and loaded.actor_optimizer.defaults["kl_clip"] == 0.01
     assert loaded.policy.state_dependent_std and loaded.policy.std_init == 1.0
     # ... and one whose kfac_kwargs omit kl_clip (then K-FAC's default: the paper's 0.01)
-    data.update(kfac_kwargs={"damping": 0.02}, importance_weighting="clip")
-    members["data"] = json.dumps(data).encode()
-    with zipfile.ZipFile(path, "w") as archive:
-        for name, content in members.items():
-            archive.writestr(name, content)
+    edit_model_data(path, lambda data: data.update(kfac_kwargs={"damping": 0.02}, importance_weighting="clip"))
     loaded = TRPOReplay.load(path)
     assert loaded.actor_optimizer.defaults["kl_clip"] == 0.01 and loaded.actor_optimizer.defaults["damping"] == 0.02
     assert loaded.importance_weighting == "clip" and loaded.policy.std_parametrization == "sigmoid"

@@ -15,7 +15,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import yaml
-from conftest import REPO_ROOT
+from conftest import REPO_ROOT, edit_model_data
 
 from sb3_trpo_replay import TRPOReplay
 from sb3_trpo_replay.benchmark.suites import check_retired, load_suite
@@ -93,7 +93,6 @@ def test_load_from_a_stream_at_any_position_and_with_custom_objects(tmp_path: Pa
     import base64
     import sys
     import types
-    import zipfile
 
     import cloudpickle
 
@@ -110,14 +109,8 @@ def test_load_from_a_stream_at_any_position_and_with_custom_objects(tmp_path: Pa
     del sys.modules[ghost.__name__]
     path = tmp_path / "model.zip"
     model.save(path)
-    with zipfile.ZipFile(path) as archive:
-        members = {name: archive.read(name) for name in archive.namelist()}
-    data = json.loads(members["data"])
-    data["policy_kwargs"] = {":type:": "<class 'dict'>", ":serialized:": base64.b64encode(pickled).decode()}
-    members["data"] = json.dumps(data).encode()
-    with zipfile.ZipFile(path, "w") as archive:
-        for name, content in members.items():
-            archive.writestr(name, content)
+    serialized = {":type:": "<class 'dict'>", ":serialized:": base64.b64encode(pickled).decode()}
+    edit_model_data(path, lambda data: data.update(policy_kwargs=serialized))
     with pytest.raises(ModuleNotFoundError):
         TRPOReplay.load(path)
     loaded = TRPOReplay.load(path, custom_objects={"policy_kwargs": model.policy_kwargs})

@@ -1,9 +1,12 @@
 """TRPOReplay as an SB3 algorithm: spaces, save/load, seeding, logging, the barrier, bad input."""
 
+import shutil
+
 import gymnasium as gym
 import numpy as np
 import pytest
 import torch as th
+from conftest import edit_model_data
 from gymnasium import spaces
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.env_util import make_vec_env
@@ -210,6 +213,33 @@ def test_save_load_round_trip(tmp_path):
     assert group["kfac_steps"] == old_state["param_groups"][0]["kfac_steps"]  # (the rest of the state as saved)
     assert changed.kfac_kwargs == dict(kl_clip=0.05, damping=0.02)
     assert TRPOReplay.load(tmp_path / "model.zip", kfac_kwargs=None).kfac_kwargs == {}  # (None: as the constructor)
+
+
+def test_load_checks_its_keyword_arguments_as_the_constructor_does(tmp_path):
+    TRPOReplay("MlpPolicy", "Pendulum-v1", seed=0, **SMALL).save(tmp_path / "kfac.zip")
+    # (discrete actions: a Gaussian policy's file without a defaults version would also get the paper's std settings)
+    TRPOReplay("MlpPolicy", "CartPole-v1", seed=0, preconditioner="adam", **SMALL).save(tmp_path / "adam.zip")
+    with pytest.raises(TypeError, match=r"Unknown kfac_kwargs \['bogus'\]"):
+        TRPOReplay.load(tmp_path / "kfac.zip", kfac_kwargs={"bogus": 1})
+    with pytest.raises(ValueError, match="n_vf_updates must be an integer >= 0"):
+        TRPOReplay.load(tmp_path / "kfac.zip", n_vf_updates=-1)
+    with pytest.raises(ValueError, match="kfac_kwargs were given but preconditioner='adam'"):
+        TRPOReplay.load(tmp_path / "adam.zip", kfac_kwargs={"kl_clip": 0.05})
+    assert TRPOReplay.load(tmp_path / "adam.zip", kfac_kwargs=None).kfac_kwargs == {}
+    # An Adam file of 0.2.0 saved the kl_clip it injected, and an older one no kfac_kwargs (then the paper's were
+    # filled in): K-FAC's settings never acted on it, and it loads without them
+    for edit in ({"kfac_kwargs": {"kl_clip": 0.03}}, {}):
+        path = tmp_path / "adam_old.zip"
+        shutil.copy(tmp_path / "adam.zip", path)
+
+        def older(data: dict, edit: dict = edit) -> None:
+            del data["_defaults_version"], data["kfac_kwargs"]
+            data.update(edit)
+
+        edit_model_data(path, older)
+        loaded = TRPOReplay.load(path, env=make_vec_env("CartPole-v1", n_envs=1, seed=0))
+        assert loaded.kfac_kwargs == {} and isinstance(loaded.actor_optimizer, th.optim.Adam)
+        loaded.learn(SMALL["n_steps"], reset_num_timesteps=False)  # and it trains on
 
 
 def test_same_seed_same_parameters():

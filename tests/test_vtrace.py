@@ -1,12 +1,10 @@
 """V-trace targets and advantages of the multi-policy buffer against a slow reference written from the sums of
 IMPALA's definition (Espeholt et al. 2018, eq. 1), and reward scaling against scaled rewards."""
 
-import json
-import zipfile
-
 import numpy as np
 import pytest
 import torch as th
+from conftest import edit_model_data
 from test_buffers import GAMMA, LAMBDA, fill, make_buffer, random_segment, reference_gae, value_fn, value_np
 
 from sb3_trpo_replay import TRPOReplay
@@ -237,14 +235,7 @@ def test_a_file_with_the_old_constructor_truncations_loads_them_into_the_buffer(
     model.save(path)
     model.save_replay_buffer(tmp_path / "buffer.pkl")
     for c_bar, expected in ((1.0, 1.0), (0.5, 0.5)):
-        with zipfile.ZipFile(path) as archive:
-            members = {name: archive.read(name) for name in archive.namelist()}
-        data = json.loads(members["data"])
-        data.update(vtrace_rho_bar=1.0, vtrace_c_bar=c_bar)
-        members["data"] = json.dumps(data).encode()
-        with zipfile.ZipFile(path, "w") as archive:
-            for name, content in members.items():
-                archive.writestr(name, content)
+        edit_model_data(path, lambda data, c_bar=c_bar: data.update(vtrace_rho_bar=1.0, vtrace_c_bar=c_bar))
         loaded = TRPOReplay.load(path, env=model.get_env())
         assert (loaded.rollout_buffer.vtrace_rho_bar, loaded.rollout_buffer.vtrace_c_bar) == (1.0, expected)
         assert "vtrace_c_bar" not in vars(loaded) and "vtrace_rho_bar" not in vars(loaded)
