@@ -304,7 +304,8 @@ class KFACOptimizer(th.optim.Optimizer):
         group = self.param_groups[0]
         directions = {param: param.grad.detach().clone() for param in group["params"] if param.grad is not None}
         ok = True
-        if group["kfac_steps"] % group["update_freq"] == 0 or "QA" not in self.state[self.layers[0].weight]:
+        undecomposed = any("QA" not in self.state[layer.weight] for layer in self.layers)  # (none yet, or one failed)
+        if group["kfac_steps"] % group["update_freq"] == 0 or undecomposed:
             ok = self._update_eigen()
         ok = ok and self._factors_finite()
         if not ok:

@@ -165,6 +165,38 @@ def test_failed_decomposition_falls_back(monkeypatch):
     assert opt.last_fallback
 
 
+def test_a_decomposition_that_failed_on_a_later_layer_is_retried_at_the_next_step(monkeypatch):
+    """The first layer decomposed, the second failed: the next step decomposes again (before, it checked the first
+    layer only and took the plain gradient, without a warning, until the next scheduled update)."""
+    th.manual_seed(2)
+    net = nn.Sequential(nn.Linear(4, 3), nn.Tanh(), nn.Linear(3, 2))
+    opt = KFACOptimizer([net], lr=0.1, kl_clip=1e6, momentum=0.0, update_freq=10)
+    x = th.randn(32, 4)
+
+    def gradients() -> None:
+        opt.zero_grad()
+        with opt.record_statistics():
+            out = net(x)
+            (-th.distributions.Normal(out, 1.0).log_prob(th.randn_like(out))).sum(dim=1).mean().backward()
+
+    eigh, calls = th.linalg.eigh, []
+
+    def failing_on_the_second_layer(matrix, *args, **kwargs):
+        calls.append(matrix.shape)
+        if len(calls) == 3:  # (A and G of the first layer, then A of the second)
+            raise th.linalg.LinAlgError("did not converge")
+        return eigh(matrix, *args, **kwargs)
+
+    gradients()
+    monkeypatch.setattr(th.linalg, "eigh", failing_on_the_second_layer)
+    with pytest.warns(UserWarning, match="eigen-decomposition"):
+        opt.step()
+    assert opt.last_fallback and opt.param_groups[0]["kfac_steps"] % 10 != 0  # (no update due by the schedule)
+    gradients()
+    opt.step()
+    assert not opt.last_fallback and len(calls) == 3 + 4
+
+
 def test_non_finite_gradient_never_reaches_the_parameters():
     layer, opt, _ = setup_layer()
     layer.weight.grad[0, 0] = float("inf")
