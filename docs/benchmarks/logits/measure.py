@@ -94,6 +94,11 @@ def run(case: str, seed: int, steps: int) -> dict:
     }
 
 
+def _text(value: float | None, digits: int = 1) -> str:
+    """A number of the record, or "n/a" where the run stopped before its first update."""
+    return "n/a" if value is None else f"{value:.{digits}f}"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[1])
     parser.add_argument("--steps", type=int, default=6000)
@@ -112,17 +117,19 @@ def main() -> None:
             results.append(run(case, seed, args.steps))
             r = results[-1]
             print(
-                f"{case:24s} seed {seed}: return {r['return']:5.1f}, max logit gap {r['logit_gap_max']:.1f}, "
-                f"last {r['logit_gap_max_last']:.1f}, KL max {r['kl_max']:.4f}, {r['seconds']:.0f} s, error {r['error']}",
+                f"{case:24s} seed {seed}: return {r['return']:5.1f}, max logit gap {_text(r['logit_gap_max'])}, "
+                f"last {_text(r['logit_gap_max_last'])}, KL max {_text(r['kl_max'], 4)}, {r['seconds']:.0f} s, "
+                f"error {r['error']}",
                 flush=True,
             )
             header = {"command": " ".join(sys.argv), "commit": COMMIT, "steps": args.steps}
             args.out.write_text(json.dumps({**header, "runs": results}, indent=1) + "\n")
     for case in args.cases:
         rows = [r for r in results if r["case"] == case]
-        gaps = [r["logit_gap_max"] for r in rows]
+        gaps = [r["logit_gap_max"] for r in rows if r["logit_gap_max"] is not None]  # (None: stopped before an update)
         returns = np.median([r["return"] for r in rows])
-        print(f"{case:24s} return median {returns:.1f}, max logit gap median {np.median(gaps):.1f} (max {max(gaps):.1f})")
+        gap_text = f"{np.median(gaps):.1f} (max {max(gaps):.1f})" if gaps else "n/a (no update)"
+        print(f"{case:24s} return median {returns:.1f}, max logit gap median {gap_text}")
 
 
 if __name__ == "__main__":
