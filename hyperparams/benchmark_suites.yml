@@ -685,7 +685,8 @@ suites:
       RL-Zoo's tuned Atari settings of PPO and A2C and sb3-contrib TRPO's defaults (the zoo has no TRPO Atari
       entry), all with MinAtar's wrapper and network
     n_timesteps: !!float 5e5
-    seeds: [0, 1]
+    # seed 2 added by issue 31 for every algorithm (seeds 0 and 1 were run first, with conv K-FAC off)
+    seeds: [0, 1, 2]
     envs: [MinAtar/Breakout-v1, MinAtar/SpaceInvaders-v1]
     algos: [trpo_replay, ppo, a2c, trpo]
     eval_freq: 25000
