@@ -685,10 +685,13 @@ suites:
       RL-Zoo's tuned Atari settings of PPO and A2C and sb3-contrib TRPO's defaults (the zoo has no TRPO Atari
       entry), all with MinAtar's wrapper and network
     n_timesteps: !!float 5e5
-    # seed 2 added by issue 31 for every algorithm (seeds 0 and 1 were run first, with conv K-FAC off)
+    # seed 2 added by issue 31 for every algorithm. trpo_replay is the MinAtar entry of hyperparams/trpo_replay.yml,
+    # with conv K-FAC on since pixels_screen chose it; trpo_replay-convoff the entry with it off, as it was when
+    # seeds 0 and 1 ran (those runs were labelled trpo_replay then; trpo_replay-convoff's are copies of them: the
+    # same training key)
     seeds: [0, 1, 2]
     envs: [MinAtar/Breakout-v1, MinAtar/SpaceInvaders-v1]
-    algos: [trpo_replay, ppo, a2c, trpo]
+    algos: [trpo_replay, trpo_replay-convoff, ppo, a2c, trpo]
     eval_freq: 25000
 
   # The pre-registered evaluation of issue 28 (docs/benchmarks/paper8_plan.md, frozen at the tag eval-1): seeds

@@ -130,6 +130,7 @@ MinAtar/Breakout-v1: &minatar
   scale_rewards: true
   kfac_kwargs:
     kl_clip: 0.03
+    precondition_conv: true        # K-FAC on the convolutions too (docs/benchmarks/pixels_screen.md; the default)
   # RL-Zoo evaluates this string in its own module: __import__ names the class without any registration
   policy_kwargs: "dict(features_extractor_class=__import__('sb3_trpo_replay.minatar', fromlist=['MinAtarCNN']).MinAtarCNN)"
 

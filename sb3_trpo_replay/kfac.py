@@ -96,9 +96,9 @@ class KFACOptimizer(th.optim.Optimizer):
     :param momentum: Momentum of the (clipped) natural-gradient step (Baselines' convention, see the module)
     :param update_freq: Recompute the eigen-decompositions every ``update_freq`` steps
     :param eigen_eps: Eigenvalues below it are set to zero (then only the damping remains)
-    :param precondition_conv: Precondition ``nn.Conv2d`` layers too (off by default, the convolutions then get
-        the plain gradient; it was turned off after an infinite KL on a small image task, which was float32
-        underflow in torch's categorical KL, fixed since; whether it pays is not measured yet)
+    :param precondition_conv: Precondition ``nn.Conv2d`` layers too (the default after 0.2.0, chosen by the
+        MinAtar screen of docs/benchmarks/pixels_screen.md; ``False``: the convolutions get the plain gradient, as
+        until 0.2.0)
     :param kl_clip_estimate: ``"kfac"`` (ACKTR's: the clip bounds ``lr0^2 g^T d``, which trusts the
         Kronecker-factored Fisher) or ``"exact"``: it bounds ``lr0^2 d^T F d``, ``F`` the Fisher of the mean KL over
         the states that :attr:`kl_closure` evaluates (one forward and two backward passes per step; the caller
@@ -115,7 +115,7 @@ class KFACOptimizer(th.optim.Optimizer):
         momentum: float = KFAC_DEFAULTS["momentum"],
         update_freq: int = int(KFAC_DEFAULTS["update_freq"]),
         eigen_eps: float = 1e-6,
-        precondition_conv: bool = False,
+        precondition_conv: bool = True,
         kl_clip_estimate: str = "kfac",
     ):
         modules = list(modules)

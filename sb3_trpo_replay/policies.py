@@ -486,8 +486,8 @@ class TRPOReplayPolicy(ActorCriticPolicy):
 class CnnTRPOReplayPolicy(TRPOReplayPolicy):
     """
     :class:`TRPOReplayPolicy` for image observations: SB3's ``NatureCNN`` features by default (separate for the
-    actor and the critic unless ``share_features_extractor=True``). K-FAC preconditions the actor's linear layers;
-    its convolutions get the plain gradient unless ``kfac_kwargs=dict(precondition_conv=True)``.
+    actor and the critic unless ``share_features_extractor=True``). K-FAC preconditions the actor's convolutions and
+    linear layers (``kfac_kwargs=dict(precondition_conv=False)``: the convolutions get the plain gradient).
     Images are not normalised by the running statistics (only divided by 255, ``normalize_images``).
     """
 

@@ -29,8 +29,9 @@ from sb3_trpo_replay.retired import RETIRED_OPTIONS, RETIRED_VALUES, drop_retire
 CHANGED_ATTRIBUTES = ("importance_weighting", "advantage_estimator", "scale_rewards", "kfac_kwargs")
 #: Saved with every model since the defaults live in the signatures. A file without it comes from 0.2.0 or earlier,
 #: whose policy and K-FAC signatures held the paper's values (TRPOReplay injected the corrections into the kwargs,
-#: so such a file omits one only where it was trained with the paper's value).
-DEFAULTS_VERSION = 1
+#: so such a file omits one only where it was trained with the paper's value). Version 2: K-FAC preconditions
+#: convolutions by default (a file of version 1 or earlier that omits ``precondition_conv`` was trained without).
+DEFAULTS_VERSION = 2
 #: The policy settings whose signature default was the paper's value until 0.2.0
 POLICY_DEFAULTS_MOVED = ("std_parametrization", "state_dependent_std", "std_init")
 #: Constructor arguments until 0.2.0 that are keyword arguments of the buffer since (V-trace's truncations, 1 if not given)
@@ -133,6 +134,11 @@ def load_arguments(
     if saved.get("preconditioner", "kfac") != "kfac" and not user_kfac:
         # (an Adam file's K-FAC settings never acted: 0.2.0 saved its injected kl_clip, older files have none)
         kwargs["kfac_kwargs"] = {}
+    # (convolutions: K-FAC's plain gradient until version 2)
+    saved_kfac = kwargs.get("kfac_kwargs", saved.get("kfac_kwargs"))
+    old_kfac = saved.get("_defaults_version", 0) < 2 and saved.get("preconditioner", "kfac") == "kfac"
+    if old_kfac and not user_kfac and isinstance(saved_kfac, dict):
+        kwargs["kfac_kwargs"] = {"precondition_conv": False, **saved_kfac}
     moved = {key: saved[key] for key in MOVED_TO_BUFFER if saved.get(key, 1.0) != 1.0}
     if moved and "rollout_buffer_kwargs" not in custom:
         kwargs.setdefault("rollout_buffer_kwargs", {**(saved.get("rollout_buffer_kwargs") or {}), **moved})
@@ -175,6 +181,7 @@ def load_model(
         raise
     for key in (*RETIRED_OPTIONS, *MOVED_TO_BUFFER):
         model.__dict__.pop(key, None)
+    model._defaults_version = DEFAULTS_VERSION  # (what depended on the file's version is filled in above)
     if isinstance(given_kfac, dict) and isinstance(model.actor_optimizer, KFACOptimizer):
         # SB3 restores the saved optimiser state, its settings too: those given to load() win, as SB3's do
         for group in model.actor_optimizer.param_groups:

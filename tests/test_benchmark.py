@@ -571,7 +571,8 @@ def test_hyperparams_entries_spell_out_every_default_that_is_not_the_papers():
             if key == "kfac_kwargs":
                 conv_default = inspect.signature(KFACOptimizer.__init__).parameters["precondition_conv"].default
                 trained = {**KFAC_DEFAULTS, "precondition_conv": conv_default, **model.kfac_kwargs}
-                paper_value = {**paper_value, "precondition_conv": filled[key]["precondition_conv"]}
+                if entry.get("policy") == "CnnPolicy":  # (it acts on convolutions only: MlpPolicy's entries omit it)
+                    paper_value = {**paper_value, "precondition_conv": filled[key]["precondition_conv"]}
             elif key == "policy_kwargs":
                 trained = {k: model.policy_kwargs.get(k, policy_defaults[k].default) for k in paper_value}
                 if not isinstance(env.action_space, gym.spaces.Box):  # the std settings act on Box actions only

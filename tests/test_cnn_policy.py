@@ -1,5 +1,9 @@
 """CnnPolicy: TRPOReplay on image observations (NatureCNN features), uint8 images in the buffer, save/load."""
 
+import json
+import zipfile
+from pathlib import Path
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -103,12 +107,16 @@ def test_cnn_policy_save_load(tmp_path, discrete):
     loaded.learn(64, reset_num_timesteps=False)
 
 
-def test_convolutions_preconditioned_on_request():
+def _convs(model) -> list[th.nn.Conv2d]:
+    return [layer for layer in model.actor_optimizer.layers if isinstance(layer, th.nn.Conv2d)]
+
+
+def test_convolutions_preconditioned_by_default():
     env = FakeImageEnv(screen_height=36, screen_width=36, n_channels=1, discrete=True)
-    default = TRPOReplay("CnnPolicy", env, seed=0, **SMALL)
-    assert not any(isinstance(layer, th.nn.Conv2d) for layer in default.actor_optimizer.layers)
-    model = TRPOReplay("CnnPolicy", env, seed=0, kfac_kwargs=dict(precondition_conv=True), **SMALL)
-    convs = [layer for layer in model.actor_optimizer.layers if isinstance(layer, th.nn.Conv2d)]
+    off = TRPOReplay("CnnPolicy", env, seed=0, kfac_kwargs=dict(precondition_conv=False), **SMALL)
+    assert not _convs(off)
+    model = TRPOReplay("CnnPolicy", env, seed=0, **SMALL)
+    convs = _convs(model)
     assert len(convs) == 3  # NatureCNN's
     model.learn(64 * 3)
     assert all("A" in model.actor_optimizer.state[conv.weight] for conv in convs)
@@ -178,3 +186,40 @@ def test_save_load_with_preconditioned_convolutions(tmp_path):
     for name in ("A", "G", "QA", "QG"):
         assert th.equal(loaded.actor_optimizer.state[loaded_conv.weight][name], state[name])
     loaded.learn(64, reset_num_timesteps=False)
+
+
+def _with_defaults_version(source: Path, target: Path, version: int | None) -> None:
+    """A copy of a model file as an older version wrote it: the same, but its ``_defaults_version``."""
+    with zipfile.ZipFile(source) as archive:
+        members = {name: archive.read(name) for name in archive.namelist()}
+    data = json.loads(members["data"])
+    if version is None:
+        data.pop("_defaults_version")
+    else:
+        data["_defaults_version"] = version
+    members["data"] = json.dumps(data).encode()
+    with zipfile.ZipFile(target, "w") as archive:
+        for name, content in members.items():
+            archive.writestr(name, content)
+
+
+@pytest.mark.parametrize("version", [1, None])
+def test_files_saved_before_conv_kfac_was_the_default_load_without_it(tmp_path, version):
+    env = FakeImageEnv(screen_height=36, screen_width=36, n_channels=1, discrete=True)
+    kwargs = dict(policy_kwargs=dict(features_extractor_class=TinyCNN), **SMALL)
+    old = TRPOReplay("CnnPolicy", env, seed=0, kfac_kwargs=dict(precondition_conv=False), **kwargs)
+    old.learn(64 * 2)
+    old.kfac_kwargs = {}  # (as a file of version 1 saved them: the conv setting was the default's, unnamed)
+    old.save(tmp_path / "new.zip")
+    _with_defaults_version(tmp_path / "new.zip", tmp_path / "old.zip", version)
+    loaded = TRPOReplay.load(tmp_path / "old.zip", env=old.get_env())
+    assert not _convs(loaded) and loaded.kfac_kwargs["precondition_conv"] is False
+    loaded.learn(64, reset_num_timesteps=False)
+    assert _convs(TRPOReplay.load(tmp_path / "new.zip", env=old.get_env()))  # (today's file: the default)
+    # the user's K-FAC settings win as given (here: today's defaults), and a file saved again keeps what it ran
+    for given in (dict(custom_objects={"kfac_kwargs": {}}), dict(kfac_kwargs={})):
+        kept = TRPOReplay.load(tmp_path / "old.zip", env=old.get_env(), **given)
+        assert _convs(kept)
+        kept.learn(64, reset_num_timesteps=False)
+        kept.save(tmp_path / "again.zip")
+        assert _convs(TRPOReplay.load(tmp_path / "again.zip"))

@@ -103,8 +103,8 @@ def test_unsupported_layers_get_the_plain_gradient():
     opt = KFACOptimizer([grouped, circular, norm], lr=0.1, kl_clip=1e6, momentum=0.0, precondition_conv=True)
     assert opt.layers == []
     model = nn.Sequential(nn.Conv2d(1, 2, kernel_size=2), grouped)
-    assert KFACOptimizer([model], lr=0.1).layers == []  # convolutions are preconditioned only on request
-    opt = KFACOptimizer([model], lr=0.1, kl_clip=1e6, momentum=0.0, stat_decay=0.0, precondition_conv=True)
+    assert KFACOptimizer([model], lr=0.1, precondition_conv=False).layers == []  # (then no convolution at all)
+    opt = KFACOptimizer([model], lr=0.1, kl_clip=1e6, momentum=0.0, stat_decay=0.0)  # (by default: supported ones)
     assert opt.layers == [model[0]]
     x = th.randn(3, 1, 4, 4)
     with opt.record_statistics():
