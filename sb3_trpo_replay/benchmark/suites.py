@@ -212,7 +212,9 @@ def _with_paper_values(hyperparams: dict[str, Any]) -> dict[str, Any]:
     constructor default that differs from it (a test checks this; the policy's std settings only for continuous
     actions, the only ones they act on). Retired options at their neutral values count
     as omitted (they computed what omitting them computes). K-FAC's ``precondition_conv``, which the paper's recipe
-    does not name, is filled with ``False``: the value of every run until now.
+    does not name, is filled with ``False``: the default until conv K-FAC became it (after 0.2.0); an image entry
+    must spell it since (the MinAtar entries do, and the test checks ``CnnPolicy`` entries), or its runs would
+    share a key with conv-off runs.
     """
     from sb3_trpo_replay.trpo_replay import PAPER_KWARGS  # imports torch: not at the top
 
