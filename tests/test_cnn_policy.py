@@ -1,13 +1,13 @@
 """CnnPolicy: TRPOReplay on image observations (NatureCNN features), uint8 images in the buffer, save/load."""
 
-import json
-import zipfile
+import shutil
 from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 import pytest
 import torch as th
+from conftest import edit_model_data
 from gymnasium import spaces
 from stable_baselines3.common.envs import FakeImageEnv
 from stable_baselines3.common.evaluation import evaluate_policy
@@ -190,17 +190,14 @@ def test_save_load_with_preconditioned_convolutions(tmp_path):
 
 def _with_defaults_version(source: Path, target: Path, version: int | None) -> None:
     """A copy of a model file as an older version wrote it: the same, but its ``_defaults_version``."""
-    with zipfile.ZipFile(source) as archive:
-        members = {name: archive.read(name) for name in archive.namelist()}
-    data = json.loads(members["data"])
-    if version is None:
+    shutil.copy(source, target)
+
+    def older(data: dict) -> None:
         data.pop("_defaults_version")
-    else:
-        data["_defaults_version"] = version
-    members["data"] = json.dumps(data).encode()
-    with zipfile.ZipFile(target, "w") as archive:
-        for name, content in members.items():
-            archive.writestr(name, content)
+        if version is not None:
+            data["_defaults_version"] = version
+
+    edit_model_data(target, older)
 
 
 @pytest.mark.parametrize("version", [1, None])
