@@ -1,0 +1,25 @@
+!!python/object/apply:collections.OrderedDict
+- - - algo
+    - a2c
+  - - benchmark_suite
+    - pixels
+  - - conf_file
+    - /work/screen31/docs/benchmarks/results/pixels/a2c/MinAtar-SpaceInvaders-v1/seed_2/zoo/a2c.yml
+  - - device
+    - cpu
+  - - env
+    - MinAtar/SpaceInvaders-v1
+  - - eval_freq
+    - -1
+  - - hyperparams
+    - null
+  - - n_timesteps
+    - 500000
+  - - seed
+    - 2
+  - - vec_env
+    - dummy
+  - - verbose
+    - 0
+  - - zoo_entry
+    - MinAtar/SpaceInvaders-v1
