@@ -1,0 +1,186 @@
+"""
+Which of the evaluation's remaining (task, seed) groups fit in what is left of a session, and the commands that
+run them. A run cut off by the end of a session starts again from scratch, and collect.sh commits whole groups
+only, so a session that starts a group it cannot finish loses that work; run_sweeps.sh's fixed order (HumanoidStandup
+after Humanoid, whose PPO run alone takes about 100 minutes at --jobs 2) often does.
+
+What is left comes from the worktree's own dry run, suite by suite in the plan's order (paper8, components,
+barrier): its runs, its statuses and its reuse. A run's minutes are estimated from the committed runs of the same
+suite, label and task (the median of ``timing.wall_time_s``, all of them run at --jobs 2, scaled by the budget);
+a label never run on the task takes the slowest label committed on it (any of the suites), a task with none
+``--unknown`` minutes per 1M steps; a run the sweep reuses takes none. The groups are taken first-fit in the dry
+run's order, a later suite's only once every group of the earlier suites is finished or taken, while the packed
+length times ``--margin`` stays within ``--minutes``. Packed as the sweep packs them: one command per (suite,
+seed), ``benchmark run --suite S --env ... --seeds SEED --jobs J``, its runs started in the dry run's order on the
+first free of J slots, the commands one after the other. They are the runs run_sweeps.sh would make (the same
+suite file, results folder and jobs), in another order.
+
+    .venv/bin/python docs/benchmarks/paper8/fit.py ../eval-1 --minutes 160          (prints the plan)
+    .venv/bin/python docs/benchmarks/paper8/fit.py ../eval-1 --minutes 160 --run    (and runs it, in the worktree)
+
+start.sh calls it with --run when MINUTES is set (``MINUTES=160 docs/benchmarks/paper8/start.sh ../eval-1``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import heapq
+import json
+import re
+import statistics
+import subprocess
+import sys
+from collections import defaultdict
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+
+SUITES = ("paper8", "components", "barrier")
+RESULTS = Path("docs/benchmarks/results")
+LINE = re.compile(
+    r"^(?P<status>\S+)\s+(?P<suite>[^/\s]+)/(?P<label>[^/]+)/(?P<env>[^/]+)/seed_(?P<seed>\d+) \((?P<steps>\d+) steps\)"
+)
+
+
+@dataclass(frozen=True)
+class Run:
+    suite: str
+    label: str
+    env_id: str
+    seed: int
+    steps: int
+    status: str  # the dry run's: new, done, running, ...
+    reusable: bool = False
+
+    @property
+    def group(self) -> tuple[str, str, int]:
+        return self.suite, self.env_id, self.seed
+
+
+def parse_dry_run(text: str) -> list[Run]:
+    """The runs of a ``benchmark run --dry-run`` listing, in its order."""
+    runs = []
+    for line in text.splitlines():
+        match = LINE.match(line)
+        if match:
+            runs.append(
+                Run(
+                    match["suite"],
+                    match["label"],
+                    match["env"],
+                    int(match["seed"]),
+                    int(match["steps"]),
+                    match["status"],
+                    "(reusable" in line,
+                )
+            )
+    return runs
+
+
+def committed_minutes(results: Path, suites: Iterable[str] = SUITES) -> dict[tuple[str, str, str], float]:
+    """Minutes per 1M steps of the committed runs the sweeps trained (not reused), by (suite, label, task): medians."""
+    times: dict[tuple[str, str, str], list[float]] = defaultdict(list)
+    for suite in suites:
+        for path in sorted((results / suite).glob("*/*/seed_*/summary.json")):
+            summary = json.loads(path.read_text())
+            if summary.get("reused_from") or not summary.get("num_timesteps"):
+                continue
+            minutes = summary["timing"]["wall_time_s"] / 60.0 * 1e6 / summary["num_timesteps"]
+            times[(suite, summary["label"], summary["env_id"])].append(minutes)
+    return {key: statistics.median(values) for key, values in times.items()}
+
+
+def estimate(run: Run, known: dict[tuple[str, str, str], float], unknown: float) -> float:
+    """The run's minutes at the sweep's jobs (see the module's docstring)."""
+    if run.reusable:
+        return 0.0
+    per_million = known.get((run.suite, run.label, run.env_id))
+    if per_million is None:
+        on_task = [minutes for (_, _, env_id), minutes in known.items() if env_id == run.env_id]
+        per_million = max(on_task) if on_task else unknown
+    return per_million * run.steps / 1e6
+
+
+def makespan(minutes: list[float], jobs: int) -> float:
+    """How long runs started in this order on the first free of ``jobs`` slots take."""
+    slots = [0.0] * jobs
+    for length in minutes:
+        heapq.heappush(slots, heapq.heappop(slots) + length)
+    return max(slots, default=0.0)
+
+
+def commands(chosen: list[Run]) -> list[tuple[str, int, list[str], list[Run]]]:
+    """One command per (suite, seed), in the order their first runs come: (suite, seed, tasks, runs)."""
+    by_key: dict[tuple[str, int], list[Run]] = {}
+    for run in chosen:
+        by_key.setdefault((run.suite, run.seed), []).append(run)
+    return [(suite, seed, list(dict.fromkeys(r.env_id for r in runs)), runs) for (suite, seed), runs in by_key.items()]
+
+
+def plan_length(chosen: list[Run], lengths: dict[Run, float], jobs: int) -> float:
+    return sum(makespan([lengths[run] for run in runs], jobs) for _, _, _, runs in commands(chosen))
+
+
+def choose(runs: list[Run], lengths: dict[Run, float], minutes: float, jobs: int, margin: float) -> list[Run]:
+    """The groups with runs left that fit (see the module's docstring), their runs in the dry run's order."""
+    groups: dict[tuple[str, str, int], list[Run]] = {}
+    for run in runs:
+        groups.setdefault(run.group, []).append(run)
+    chosen: list[Run] = []
+    for suite in dict.fromkeys(run.suite for run in runs):
+        left = [group for key, group in groups.items() if key[0] == suite and any(r.status != "done" for r in group)]
+        for group in left:
+            todo = [run for run in group if run.status != "done"]
+            candidate = sorted(chosen + todo, key=runs.index)
+            if plan_length(candidate, lengths, jobs) * margin <= minutes:
+                chosen = candidate
+        if any(not all(r.status == "done" or r in chosen for r in group) for group in left):
+            break  # the next suite waits until this one is all finished or chosen
+    return chosen
+
+
+def command_line(suite: str, seed: int, env_ids: list[str], jobs: int) -> list[str]:
+    return [
+        ".venv/bin/python", "-m", "sb3_trpo_replay", "benchmark", "run", "--suite", suite, "--env", *env_ids,
+        "--seeds", str(seed), "--jobs", str(jobs), "--results", str(RESULTS),
+    ]  # fmt: skip
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("worktree", type=Path, help="the worktree at eval-1")
+    parser.add_argument("--minutes", type=float, required=True, help="what is left of the session for runs")
+    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--margin", type=float, default=1.15, help="the estimates' safety factor (1.15)")
+    parser.add_argument("--unknown", type=float, default=60.0, help="minutes per 1M steps of a task never run (60)")
+    parser.add_argument("--run", action="store_true", help="run the commands in the worktree, one after the other")
+    args = parser.parse_args()
+    worktree = args.worktree.resolve()
+    runs: list[Run] = []
+    for suite in SUITES:
+        listing = subprocess.run(
+            [".venv/bin/python", "-m", "sb3_trpo_replay", "benchmark", "run", "--suite", suite, "--results", str(RESULTS),
+             "--dry-run"],
+            cwd=worktree, capture_output=True, text=True, check=True,
+        )  # fmt: skip
+        runs += parse_dry_run(listing.stdout + listing.stderr)
+    known = committed_minutes(Path(__file__).resolve().parents[3] / RESULTS)
+    lengths = {run: estimate(run, known, args.unknown) for run in runs}
+    if args.run and any(run.status == "running" for run in runs):
+        raise SystemExit("fit.py: a run of the worktree is running (a sweep is going on there)")
+    chosen = choose(runs, lengths, args.minutes, args.jobs, args.margin)  # (a running run counts as not done)
+    plan = commands(chosen)
+    total = plan_length(chosen, lengths, args.jobs)
+    print(f"fit.py: {len(chosen)} run(s) in {len(plan)} command(s), about {total:.0f} of {args.minutes:.0f} minutes")
+    for suite, seed, env_ids, group_runs in plan:
+        span = makespan([lengths[run] for run in group_runs], args.jobs)
+        print(f"  {' '.join(command_line(suite, seed, env_ids, args.jobs))}    # {len(group_runs)} runs, ~{span:.0f} min")
+    if args.run:
+        for suite, seed, env_ids, _ in plan:
+            print(f"== fit.py {suite} seed {seed}: {' '.join(env_ids)}", flush=True)
+            subprocess.run(command_line(suite, seed, env_ids, args.jobs), cwd=worktree, check=False)
+    sys.stdout.flush()
+
+
+if __name__ == "__main__":
+    main()
