@@ -130,6 +130,22 @@ def test_components_barrier_and_goals(tmp_path):
     assert goals["the 8-task IQM at least 1.2"] == "met" and goals["3 segments ahead of 1 on most tasks"] == "met"
     text = "\n".join(ev._markdown(result))
     assert "| 5. K-FAC (against Adam) earns its place (trpo_replay-adamopt) |" in text and "## Goals" in text
+    verdicts = {claim["claim"]: claim["verdict"] for claim in result["claims"]}
+    adam = "5. K-FAC (against Adam) earns its place (trpo_replay-adamopt)"
+    binds = "6. the barrier where it binds (recommendation only)"
+    assert verdicts[adam] == "earns its place" and verdicts[binds] == "pays where it binds"
+
+    # claims 5 and 6 wait for their runs from the tag with a clean tree, claim 5 for paper8's too
+    def verdicts_with(**suites: list[dict[str, Any]]) -> dict[str, str]:
+        every = {"paper8": paper8, "components": components, "barrier": barrier, **suites}
+        claims = ev.evaluate(every, dict.fromkeys(ev.TASKS, 0.0), planned, reps=50)["claims"]
+        return {claim["claim"]: claim["verdict"] for claim in claims}
+
+    dirty = [dict(run, versions={**run["versions"], "git_dirty": True}) if i == 0 else run for i, run in enumerate(components)]
+    assert verdicts_with(components=dirty)[adam] == "pending" and verdicts_with(components=dirty)[binds] != "pending"
+    assert verdicts_with(paper8=paper8[1:])[adam] == "pending"
+    stray = [dict(run, versions={"git_commit": "abc", "git_tags": []}) if i == 0 else run for i, run in enumerate(barrier)]
+    assert verdicts_with(barrier=stray)[binds] == "pending" and verdicts_with(barrier=stray)[adam] == "earns its place"
 
 
 def test_provenance_names_each_runs_machine_and_the_groups_from_more_than_one(tmp_path):

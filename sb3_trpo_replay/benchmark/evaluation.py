@@ -166,8 +166,9 @@ def evaluate(
         per_task[env_id] = row
     result: dict[str, Any] = {"plan": PLAN, "complete": complete, "per_task": per_task}
     result["provenance"] = _provenance(summaries)
-    # a run not made from the tag does not count for a verdict
-    result["complete"] = complete and all(entry["from_the_tag"] == entry["runs"] for entry in result["provenance"].values())
+    # a run not made from the tag does not count for a verdict (claims 5 and 6 check their own suites: _claims)
+    paper8_provenance = result["provenance"].get("paper8", {"from_the_tag": 0, "runs": 1})
+    result["complete"] = complete and paper8_provenance["from_the_tag"] == paper8_provenance["runs"]
     result["aggregate"] = _aggregate(paper8, random_scores, per_task, reps)
     # the claims on the eight tasks need all of them in the aggregate (every run, a valid normaliser)
     result["complete"] = result["complete"] and result["aggregate"]["tasks"] == list(TASKS)
@@ -191,7 +192,7 @@ def _goals(result: dict[str, Any]) -> list[dict[str, Any]]:
         row.get("outcomes", {}).get(row.get("best_baseline"), {}).get("outcome") in ("win", "tie") for row in per_task.values()
     )
     iqm = aggregate.get("iqm", {}).get(DEFAULTS, (float("nan"),))[0]
-    ahead = sum(_mean(row, DEFAULTS) > _mean(row, ONE_SEGMENT) for row in per_task.values())
+    ahead = sum(_mean(row, DEFAULTS) > _mean(row, ONE_SEGMENT) > -np.inf for row in per_task.values())
     early = sum(1 for row in efficiency.values() if row[DEFAULTS]["steps"] is not None and row[DEFAULTS]["steps"] <= 500_000)
     goals = [
         ("at least the best baseline (win or tie) on 6 of 8 tasks", f"{level} of 8", level >= 6),
@@ -214,8 +215,9 @@ def _machine(run: dict[str, Any]) -> str:
 
 def _provenance(summaries: dict[str, list[dict[str, Any]]]) -> dict[str, Any]:
     """
-    Per suite, how many runs came from each (commit, tags, dirty), all of which must be the tag's, and from each
-    machine; and the (task, seed) groups whose runs name more than one machine (docs/benchmarks/paper8/machines.txt).
+    Per suite, how many runs came from each (commit, tags, dirty), all of which must be the tag's with a clean
+    tree, and from each machine; and the (task, seed) groups whose runs name more than one machine
+    (docs/benchmarks/paper8/machines.txt).
     """
     out: dict[str, Any] = {}
     for suite, runs in summaries.items():
@@ -230,7 +232,7 @@ def _provenance(summaries: dict[str, list[dict[str, Any]]]) -> dict[str, Any]:
             "machines": Counter(machines),
             "mixed_groups": sorted(group for group, names in groups.items() if len(names) > 1),
             "runs": len(runs),
-            "from_the_tag": sum(EVAL_TAG in (v.get("git_tags") or []) for v in versions),
+            "from_the_tag": sum(EVAL_TAG in (v.get("git_tags") or []) and v.get("git_dirty") is False for v in versions),
         }
     return out
 
@@ -396,20 +398,26 @@ def _claims(result: dict[str, Any]) -> list[dict[str, str]]:
         verdict, cell = "pending", "no runs yet"
     claims.append(("3. ... with a large gain on HumanoidStandup", cell, verdict if complete else "pending"))
     claims.append(("4. a trainable std beats a fixed one", "no fixed-std option at the tag", "not tested"))
+    # claims 5 and 6 wait for their suite's runs, all from the tag; claim 5 also for paper8 (its normaliser, 1 segment)
+    from_the_tag = {suite: entry["from_the_tag"] == entry["runs"] for suite, entry in result["provenance"].items()}
     for label, entry in result["components"].items():
         means = ", ".join(number_text(value, ".2f") for value in entry["mean"])
         cell = f"the defaults ahead on {entry['higher_on']} of 3 tasks; mean normalised (defaults, ablation) {means}"
-        claims.append((f"5. {entry['component']} earns its place ({label})", cell, entry["claim"]))
+        ready = complete and from_the_tag.get("components", True)
+        claims.append((f"5. {entry['component']} earns its place ({label})", cell, entry["claim"] if ready else "pending"))
     cell = "the same parameters with barrier_coef 0 (paper8/nobarrier_check.txt)"
     claims.append(("6. the KL barrier at the defaults", cell, "inert at the defaults"))
+    barrier_ready = from_the_tag.get("barrier", True)
     for label in ("trpo_replay-kr01", "trpo_replay-kr003"):
         entry, active = result["barrier"][label], number_text(result["barrier"]["barrier_active"].get(label), ".3f")
         cell = f"barrier active in {active} of the steps; the defaults ahead on {entry['higher_on']} of 3 tasks"
-        claims.append((f"6. the barrier at a radius the steps reach ({label})", cell, entry["claim"]))
+        verdict = entry["claim"] if barrier_ready else "pending"
+        claims.append((f"6. the barrier at a radius the steps reach ({label})", cell, verdict))
     barrier = result["barrier"]["lr5_klc1"]
     means = ", ".join(number_text(value, ".2f") for value in barrier["mean"])
     cell = f"with the barrier ahead on {barrier['higher_on']} of 3 tasks; mean scaled return (with, without) {means}"
-    claims.append(("6. the barrier where it binds (recommendation only)", cell, barrier["claim"]))
+    verdict = barrier["claim"] if barrier_ready else "pending"
+    claims.append(("6. the barrier where it binds (recommendation only)", cell, verdict))
     return [{"claim": claim, "cell": cell, "verdict": verdict} for claim, cell, verdict in claims]
 
 
@@ -469,7 +477,9 @@ def _markdown(result: dict[str, Any]) -> list[str]:
         + ", ".join(
             f"{env_id} {number_text(row.get('ratio'), '.2f')} ({row.get('best_baseline', 'n/a')})"
             for env_id, row in result["per_task"].items()
-        ),
+        )
+        + " (n/a where one of the two means is not positive, as on tasks with negative returns: the normalised score"
+        " above compares them there).",
         "",
     ]
     aggregate = result["aggregate"]

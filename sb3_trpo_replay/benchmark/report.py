@@ -472,6 +472,26 @@ def _budget_text(steps: int) -> str:
     return str(steps)
 
 
+def _machine(summary: dict[str, Any]) -> dict[str, Any] | None:
+    """The CPU of the run's ``machine.json`` (the evaluation's runs have one: docs/benchmarks/paper8/collect.py)."""
+    path = Path(summary.get("_dir", "")) / "machine.json"
+    return json.loads(path.read_text()) if summary.get("_dir") and path.is_file() else None
+
+
+def _machines(summaries: list[dict[str, Any]]) -> list[str]:
+    """The machines of the runs: host names, with their CPUs where any run recorded one."""
+    cpus = [_machine(s) for s in summaries]
+    names = set()
+    for summary, cpu in zip(summaries, cpus, strict=True):
+        host = summary.get("host", {}).get("hostname", "?")
+        if cpu is not None:
+            host += f": {cpu.get('model name', '?')}, family {cpu.get('cpu family', '?')} model {cpu.get('model', '?')}"
+        elif any(cpus):
+            host += ": CPU not recorded"
+        names.add(host)
+    return sorted(names)
+
+
 def _notes(results: SuiteResults) -> list[str]:
     """Hyper-parameter entries borrowed from another task version, machines, versions, failed runs."""
     borrowed = {}
@@ -481,7 +501,7 @@ def _notes(results: SuiteResults) -> list[str]:
             version = summary.get("versions", {}).get("rl_zoo3")
             borrowed[(summary["label"], summary["env_id"])] = f"{note} (`{source}` of rl_zoo3 {version})"
     notes = [f"- {label} on {env_id}: {note}." for (label, env_id), note in sorted(borrowed.items())]
-    hosts = sorted({s.get("host", {}).get("hostname", "?") for s in results.summaries})
+    hosts = _machines(results.summaries)
     jobs = sorted({str(s.get("sweep", {}).get("jobs")) for s in results.summaries})
     notes.append(
         f"- Runs measured on {len(hosts)} machine(s) ({', '.join(hosts)}), with {', '.join(jobs)} concurrent run(s) "
@@ -529,6 +549,14 @@ def _header(results: SuiteResults, budgets: list[int], seeds: list[int]) -> list
         "(number of seeds); the best mean of each task in bold. Baselines use RL-Zoo's tuned hyper-parameters.",
         "",
     ]
+    if results.name in evaluation.SUITES:
+        lines += [
+            "This is the suite's standard report. The pre-registered plan's statistics and verdicts "
+            "([paper8_plan.md](paper8_plan.md)) are in [paper8_evaluation.md](paper8_evaluation.md); what differs "
+            "from the plan below is exploratory (the late return here averages the evaluations from 60% of the "
+            "budget on, 600k included; the plan's those after 600k).",
+            "",
+        ]
     if results.planned_runs is not None and len(results.summaries) < results.planned_runs:
         lines += [
             f"**Partial results: {len(results.summaries)} of the suite's {results.planned_runs} runs have finished**; "
