@@ -242,7 +242,7 @@ def _compress(args: argparse.Namespace) -> int:
 
     if not args.results.is_dir():
         raise ConfigError(f"results folder not found: {args.results}")
-    summaries = sorted({*args.results.glob(SUMMARY_FILE), *args.results.rglob(SUMMARY_FILE)})
+    summaries = sorted(args.results.rglob(SUMMARY_FILE))
     n_files = 0
     for summary in summaries:
         if (summary.parent / RUNNING_FILE).exists():
@@ -271,7 +271,7 @@ def run_benchmark(args: argparse.Namespace) -> int:
     """Run ``benchmark ACTION``; returns the exit status."""
     action = getattr(args, "_benchmark", None)
     if action is None:
-        raise ConfigError("choose an action: run, report, list or speed (see --help)")
+        raise ConfigError("choose an action: run, report, list, compress or speed (see --help)")
     return int(action(args))
 
 
