@@ -89,3 +89,36 @@ def test_whole_groups_first_fit_and_a_later_suite_only_after_the_earlier_one():
     assert fit.command_line("paper8", 11, ["Hopper-v5", "Reacher-v5"], 2)[-8:] == [
         "Hopper-v5", "Reacher-v5", "--seeds", "11", "--jobs", "2", "--results", "docs/benchmarks/results",
     ]  # fmt: skip
+
+
+def test_run_takes_the_first_command_then_plans_again_until_nothing_fits(monkeypatch, tmp_path, capsys):
+    state = {"done": set()}
+    listing = [line for line in LISTING.splitlines() if "running" not in line and "seed_" in line]
+
+    def dry_run(worktree):
+        lines = [line.replace("new ", "done", 1) if line.split()[1] in state["done"] else line for line in listing]
+        return fit.parse_dry_run("\n".join(lines))
+
+    ran = []
+
+    def run(command, cwd, check):
+        suite, seed, envs = command[6], command[command.index("--seeds") + 1], command[8 : command.index("--seeds")]
+        ran.append((suite, seed, envs))
+        state["done"] |= {line.split()[1] for line in listing if line.split()[1].startswith(suite) and f"seed_{seed}" in line}
+
+    monkeypatch.setattr(fit, "dry_run", dry_run)
+    monkeypatch.setattr(fit.subprocess, "run", run)
+    monkeypatch.setattr(fit, "committed_minutes", lambda results: {})
+    argv = ["fit.py", str(tmp_path), "--minutes", "70", "--unknown", "30", "--margin", "1"]
+    monkeypatch.setattr("sys.argv", argv)
+    fit.main()  # without --run: the plan only; paper8's groups (30 | 30 then 30 | 30) fit, components' 30 more do not
+    assert ran == [] and "4 run(s) in 1 command(s), about 60 of 70 minutes" in capsys.readouterr().out
+    monkeypatch.setattr("sys.argv", [*argv, "--run"])
+    fit.main()
+    # paper8's runs end at once here, so the next plan has the time for components (seg5; the reused run takes none)
+    # and barrier
+    assert ran == [
+        ("paper8", "11", ["Hopper-v5", "Humanoid-v5", "Reacher-v5"]),
+        ("components", "10", ["Hopper-v5"]),
+        ("barrier", "101", ["Hopper-v5"]),
+    ]

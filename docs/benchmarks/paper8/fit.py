@@ -16,7 +16,10 @@ first free of J slots, the commands one after the other. They are the runs run_s
 suite file, results folder and jobs), in another order.
 
     .venv/bin/python docs/benchmarks/paper8/fit.py ../eval-1 --minutes 160          (prints the plan)
-    .venv/bin/python docs/benchmarks/paper8/fit.py ../eval-1 --minutes 160 --run    (and runs it, in the worktree)
+    .venv/bin/python docs/benchmarks/paper8/fit.py ../eval-1 --minutes 160 --run    (runs it, in the worktree)
+
+With --run it runs the plan's first command, then plans again for the time left, until no group fits: the
+estimates come from other machines, and a faster one finishes early.
 
 start.sh calls it with --run when MINUTES is set (``MINUTES=160 docs/benchmarks/paper8/start.sh ../eval-1``).
 """
@@ -29,7 +32,7 @@ import json
 import re
 import statistics
 import subprocess
-import sys
+import time
 from collections import defaultdict
 from collections.abc import Iterable
 from dataclasses import dataclass
@@ -37,6 +40,7 @@ from pathlib import Path
 
 SUITES = ("paper8", "components", "barrier")
 RESULTS = Path("docs/benchmarks/results")
+ROOT = Path(__file__).resolve().parents[3]
 LINE = re.compile(
     r"^(?P<status>\S+)\s+(?P<suite>[^/\s]+)/(?P<label>[^/]+)/(?P<env>[^/]+)/seed_(?P<seed>\d+) \((?P<steps>\d+) steps\)"
 )
@@ -146,16 +150,8 @@ def command_line(suite: str, seed: int, env_ids: list[str], jobs: int) -> list[s
     ]  # fmt: skip
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("worktree", type=Path, help="the worktree at eval-1")
-    parser.add_argument("--minutes", type=float, required=True, help="what is left of the session for runs")
-    parser.add_argument("--jobs", type=int, default=2)
-    parser.add_argument("--margin", type=float, default=1.15, help="the estimates' safety factor (1.15)")
-    parser.add_argument("--unknown", type=float, default=60.0, help="minutes per 1M steps of a task never run (60)")
-    parser.add_argument("--run", action="store_true", help="run the commands in the worktree, one after the other")
-    args = parser.parse_args()
-    worktree = args.worktree.resolve()
+def dry_run(worktree: Path) -> list[Run]:
+    """The worktree's runs of the plan's suites, suite by suite, as its own ``benchmark run --dry-run`` lists them."""
     runs: list[Run] = []
     for suite in SUITES:
         listing = subprocess.run(
@@ -164,22 +160,38 @@ def main() -> None:
             cwd=worktree, capture_output=True, text=True, check=True,
         )  # fmt: skip
         runs += parse_dry_run(listing.stdout + listing.stderr)
-    known = committed_minutes(Path(__file__).resolve().parents[3] / RESULTS)
-    lengths = {run: estimate(run, known, args.unknown) for run in runs}
-    if args.run and any(run.status == "running" for run in runs):
-        raise SystemExit("fit.py: a run of the worktree is running (a sweep is going on there)")
-    chosen = choose(runs, lengths, args.minutes, args.jobs, args.margin)  # (a running run counts as not done)
-    plan = commands(chosen)
-    total = plan_length(chosen, lengths, args.jobs)
-    print(f"fit.py: {len(chosen)} run(s) in {len(plan)} command(s), about {total:.0f} of {args.minutes:.0f} minutes")
-    for suite, seed, env_ids, group_runs in plan:
-        span = makespan([lengths[run] for run in group_runs], args.jobs)
-        print(f"  {' '.join(command_line(suite, seed, env_ids, args.jobs))}    # {len(group_runs)} runs, ~{span:.0f} min")
-    if args.run:
-        for suite, seed, env_ids, _ in plan:
-            print(f"== fit.py {suite} seed {seed}: {' '.join(env_ids)}", flush=True)
-            subprocess.run(command_line(suite, seed, env_ids, args.jobs), cwd=worktree, check=False)
-    sys.stdout.flush()
+    return runs
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("worktree", type=Path, help="the worktree at eval-1")
+    parser.add_argument("--minutes", type=float, required=True, help="what is left of the session for runs")
+    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--margin", type=float, default=1.15, help="the estimates' safety factor (1.15)")
+    parser.add_argument("--unknown", type=float, default=60.0, help="minutes per 1M steps of a task never run (60)")
+    parser.add_argument("--run", action="store_true", help="run the plan's first command, then plan again, until none fits")
+    args = parser.parse_args()
+    worktree = args.worktree.resolve()
+    deadline = time.monotonic() + 60.0 * args.minutes
+    while True:  # with --run: the plan's first command, then a new plan for the time left (runs end sooner or later)
+        left = (deadline - time.monotonic()) / 60.0
+        runs = dry_run(worktree)
+        if args.run and any(run.status == "running" for run in runs):
+            raise SystemExit("fit.py: a run of the worktree is running (a sweep is going on there)")
+        lengths = {run: estimate(run, committed_minutes(ROOT / RESULTS), args.unknown) for run in runs}
+        chosen = choose(runs, lengths, left, args.jobs, args.margin)  # (a running run counts as not done)
+        plan = commands(chosen)
+        total = plan_length(chosen, lengths, args.jobs)
+        print(f"fit.py: {len(chosen)} run(s) in {len(plan)} command(s), about {total:.0f} of {left:.0f} minutes", flush=True)
+        for suite, seed, env_ids, group_runs in plan:
+            span = makespan([lengths[run] for run in group_runs], args.jobs)
+            print(f"  {' '.join(command_line(suite, seed, env_ids, args.jobs))}    # {len(group_runs)} runs, ~{span:.0f} min")
+        if not (args.run and plan):
+            break
+        suite, seed, env_ids, _ = plan[0]
+        print(f"== fit.py {suite} seed {seed}: {' '.join(env_ids)}", flush=True)
+        subprocess.run(command_line(suite, seed, env_ids, args.jobs), cwd=worktree, check=False)
 
 
 if __name__ == "__main__":

@@ -4,7 +4,8 @@
 # worktree where it lacks them (so that the sweep skips them) and stamps this machine's CPU in the worktree's
 # machines.jsonl (collect.py reads each run's machine from it); then run_sweeps.sh starts in the background, its
 # output appended to the log. With MINUTES set (what is left of the session for runs), fit.py --run starts instead:
-# only the (task, seed) groups that can finish in that time, the same runs in another order.
+# only the (task, seed) groups that can finish in that time (planned again after each command), the same runs in
+# another order.
 #   [MINUTES=160] docs/benchmarks/paper8/start.sh ../eval-1 [LOG]        (LOG: WORKTREE/../sweep.log)
 set -euo pipefail
 worktree=$(cd "$1" && pwd -P)
