@@ -94,6 +94,12 @@ def test_the_claims_follow_the_plans_rules(tmp_path):
     partial = ev.evaluate({"paper8": paper8[1:]}, dict.fromkeys(ev.TASKS, 0.0), planned, reps=200)
     assert not partial["complete"]
     assert {claim["verdict"] for claim in partial["claims"][:3]} == {"pending"}
+    assert partial["aggregate"]["left_out"] == {paper8[0]["env_id"]: "not every algorithm has its runs of seeds 10-12"}
+    # a best baseline not above the random score: no normaliser, the task is left out (and said why)
+    random_scores = {**dict.fromkeys(ev.TASKS, 0.0), "Reacher-v5": 1e9}
+    unnormalised = ev.evaluate({"paper8": paper8}, random_scores, planned, reps=200)
+    assert not unnormalised["complete"] and "Reacher-v5" not in unnormalised["aggregate"]["tasks"]
+    assert "Reacher-v5 (no normaliser: the best baseline's final mean is not above" in "\n".join(ev._markdown(unnormalised))
 
 
 def test_components_barrier_and_goals(tmp_path):

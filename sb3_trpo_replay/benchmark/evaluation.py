@@ -242,14 +242,15 @@ def _aggregate(paper8: list[dict], random_scores: dict[str, float], per_task: di
     Normalised final scores (random 0, the best baseline's final mean over all its seeds 1), seeds 10-12 of every
     task that has them for all four algorithms and a normaliser above the random score.
     """
-    tasks = [
-        env_id
-        for env_id in TASKS
-        if "normalized" in per_task[env_id]
-        and all(len(_runs(paper8, label, env_id, AGGREGATE_SEEDS)) == len(AGGREGATE_SEEDS) for label in LABELS)
-    ]
+    left_out = {}
+    for env_id in TASKS:
+        if not all(len(_runs(paper8, label, env_id, AGGREGATE_SEEDS)) == len(AGGREGATE_SEEDS) for label in LABELS):
+            left_out[env_id] = "not every algorithm has its runs of seeds 10-12"
+        elif "normalized" not in per_task[env_id]:
+            left_out[env_id] = "no normaliser: the best baseline's final mean is not above the random score"
+    tasks = [env_id for env_id in TASKS if env_id not in left_out]
     if not tasks:
-        return {"tasks": []}
+        return {"tasks": [], "left_out": left_out}
     scores: dict[str, list[np.ndarray]] = {label: [] for label in LABELS}
     for env_id in tasks:
         best = per_task[env_id]["algorithms"][per_task[env_id]["best_baseline"]]["final"]["mean"]
@@ -257,7 +258,7 @@ def _aggregate(paper8: list[dict], random_scores: dict[str, float], per_task: di
         for label in scores:
             finals = np.asarray(_finals(_runs(paper8, label, env_id, AGGREGATE_SEEDS)))
             scores[label].append((finals - zero) / (best - zero))
-    out: dict[str, Any] = {"tasks": tasks, "iqm": {}, "probability_of_improvement": {}, "profiles": {}}
+    out: dict[str, Any] = {"tasks": tasks, "left_out": left_out, "iqm": {}, "probability_of_improvement": {}, "profiles": {}}
     for label, task_scores in scores.items():
         out["iqm"][label] = stats.bootstrap_iqm(task_scores, reps=reps, confidence=CONFIDENCE, seed=0)
         out["profiles"][label] = performance_profile(task_scores).tolist()
@@ -497,6 +498,9 @@ def _markdown(result: dict[str, Any]) -> list[str]:
         lines += markdown_table(["algorithm", *(f"{taus[i]:.2f}" for i in shown)], profiles)
     else:
         lines.append("No task has all four algorithms on seeds 10-12 yet.")
+    if aggregate.get("left_out"):
+        reasons = "; ".join(f"{env_id} ({why})" for env_id, why in aggregate["left_out"].items())
+        lines += ["", f"Left out of the aggregate: {reasons}."]
     lines += [
         "",
         "## Sample efficiency (first evaluation step at which the mean curve reaches the best final mean of the others)",
