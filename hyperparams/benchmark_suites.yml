@@ -733,10 +733,18 @@ suites:
     algos: [trpo_replay, trpo_replay-kr01, trpo_replay-kr003, trpo_replay-lr5_klc1, trpo_replay-lr5_klc1_nobarrier]
     reference: trpo_replay
 
+  # Issue 31's MuJoCo screen of the exact clip. The rule, written before its first run (2026-12-25): if the clip
+  # never binds in the klexact runs (docs/benchmarks/kl_clip_exact/binds.py: no iteration with a step scale below
+  # 1), the two settings take the same steps and the exact one, which costs 1.27x per train() on Hopper
+  # (kl_clip_exact/cost.txt), stays off for MuJoCo. Otherwise, per task, the metric is the mean over the seeds of
+  # train_return_last_100k (as in pixels_screen), and the exact clip is recommended for MuJoCo only if its metric
+  # is at least 1.05x the defaults' on 2 of the 3 tasks and at least 0.95x on the third. The MuJoCo defaults are
+  # frozen by the evaluation (issue 28), so a recommendation waits for it. Run in a slot of a session where no
+  # further sweep group was started, not beside the sweeps (so it does not slow them).
   kl_clip_exact:
     description: >-
       K-FAC's KL clip from the exact Fisher (kl_clip_estimate exact) against ACKTR's estimate, at the defaults,
-      300k steps on tuning seeds (issue 31; to run after the evaluation's sweeps, never beside them)
+      300k steps on tuning seeds (issue 31; never beside the evaluation's sweeps)
     n_timesteps: !!float 3e5
     seeds: [101, 102]
     envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5]
