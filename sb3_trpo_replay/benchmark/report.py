@@ -554,7 +554,7 @@ def _header(results: SuiteResults, budgets: list[int], seeds: list[int]) -> list
             "This is the suite's standard report. The pre-registered plan's statistics and verdicts "
             "([paper8_plan.md](paper8_plan.md)) are in [paper8_evaluation.md](paper8_evaluation.md); what differs "
             "from the plan below is exploratory (the late return here averages the evaluations from 60% of the "
-            "budget on, 600k included; the plan's those after 600k).",
+            "budget on, the one at 60% included; the plan's starts after it).",
             "",
         ]
     if results.planned_runs is not None and len(results.summaries) < results.planned_runs:
