@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from sb3_trpo_replay.benchmark import stats
-from sb3_trpo_replay.benchmark.logs import read_evaluations, read_progress
+from sb3_trpo_replay.benchmark.logs import read_evaluations, read_machine, read_progress
 from sb3_trpo_replay.benchmark.suites import load_suite
 from sb3_trpo_replay.benchmark.tables import interval_text, markdown_table, number_text
 
@@ -206,8 +206,7 @@ def _goals(result: dict[str, Any]) -> list[dict[str, Any]]:
 
 def _machine(run: dict[str, Any]) -> str:
     """The CPU that ran a run (``machine.json``, written as it is committed), or only its kernel build before that."""
-    path, cores = Path(run["_dir"]) / "machine.json", run.get("host", {}).get("cpu_count")
-    machine = json.loads(path.read_text()) if path.is_file() else {}
+    machine, cores = read_machine(run["_dir"]) or {}, run.get("host", {}).get("cpu_count")
     if "model name" in machine:
         return f"{machine['model name']} (family {machine['cpu family']} model {machine['model']}), {cores} cores"
     return f"CPU not recorded, {run.get('versions', {}).get('platform')}, {cores} cores"
@@ -401,10 +400,10 @@ def _claims(result: dict[str, Any]) -> list[dict[str, str]]:
     claims.append(("4. a trainable std beats a fixed one", "no fixed-std option at the tag", "not tested"))
     # claims 5 and 6 wait for their suite's runs, all from the tag; claim 5 also for paper8 (its normaliser, 1 segment)
     from_the_tag = {suite: entry["from_the_tag"] == entry["runs"] for suite, entry in result["provenance"].items()}
+    ready = complete and from_the_tag.get("components", True)
     for label, entry in result["components"].items():
         means = ", ".join(number_text(value, ".2f") for value in entry["mean"])
         cell = f"the defaults ahead on {entry['higher_on']} of 3 tasks; mean normalised (defaults, ablation) {means}"
-        ready = complete and from_the_tag.get("components", True)
         claims.append((f"5. {entry['component']} earns its place ({label})", cell, entry["claim"] if ready else "pending"))
     cell = "the same parameters with barrier_coef 0 (paper8/nobarrier_check.txt)"
     claims.append(("6. the KL barrier at the defaults", cell, "inert at the defaults"))

@@ -6,6 +6,7 @@ per-env Monitor files may be ``.gz`` (``benchmark compress``); ``evaluations.npz
 from __future__ import annotations
 
 import gzip
+import json
 import os
 import shutil
 import tempfile
@@ -20,8 +21,16 @@ from sb3_trpo_replay.atomic import atomic_path
 PROGRESS_FILE = "progress.csv"
 MONITOR_FILE = "monitor.csv"
 EVALUATIONS_FILE = "evaluations.npz"
+#: The CPU that ran a run, written by docs/benchmarks/paper8/collect.py as it copies the run
+MACHINE_FILE = "machine.json"
 #: The logs of a run folder that ``compress_run`` stores as ``.gz`` (glob patterns relative to the folder)
 COMPRESSED_LOGS = (PROGRESS_FILE, MONITOR_FILE, "monitor/*.monitor.csv")
+
+
+def read_machine(run_dir: str | os.PathLike[str]) -> dict[str, Any] | None:
+    """The CPU of a run's ``machine.json`` (the evaluation's runs have one: docs/benchmarks/paper8/collect.py)."""
+    path = Path(run_dir) / MACHINE_FILE
+    return json.loads(path.read_text()) if path.is_file() else None
 
 
 def find_log(path: str | os.PathLike[str]) -> Path | None:

@@ -19,7 +19,14 @@ import numpy as np
 from huggingface_sb3 import EnvironmentName
 
 from sb3_trpo_replay.benchmark import evaluation, stats
-from sb3_trpo_replay.benchmark.logs import MONITOR_FILE, find_log, load_monitor, read_evaluations, read_progress
+from sb3_trpo_replay.benchmark.logs import (
+    MONITOR_FILE,
+    find_log,
+    load_monitor,
+    read_evaluations,
+    read_machine,
+    read_progress,
+)
 from sb3_trpo_replay.benchmark.runner import CHECKPOINTS, FAILED_FILE, SUMMARY_FILE
 from sb3_trpo_replay.benchmark.suites import load_suite
 from sb3_trpo_replay.benchmark.tables import interval_text, markdown_table, number_text
@@ -472,15 +479,9 @@ def _budget_text(steps: int) -> str:
     return str(steps)
 
 
-def _machine(summary: dict[str, Any]) -> dict[str, Any] | None:
-    """The CPU of the run's ``machine.json`` (the evaluation's runs have one: docs/benchmarks/paper8/collect.py)."""
-    path = Path(summary.get("_dir", "")) / "machine.json"
-    return json.loads(path.read_text()) if summary.get("_dir") and path.is_file() else None
-
-
 def _machines(summaries: list[dict[str, Any]]) -> list[str]:
     """The machines of the runs: host names, with their CPUs where any run recorded one."""
-    cpus = [_machine(s) for s in summaries]
+    cpus = [read_machine(s["_dir"]) if s.get("_dir") else None for s in summaries]
     names = set()
     for summary, cpu in zip(summaries, cpus, strict=True):
         host = summary.get("host", {}).get("hostname", "?")

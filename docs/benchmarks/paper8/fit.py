@@ -179,7 +179,8 @@ def main() -> None:
         runs = dry_run(worktree)
         if args.run and any(run.status == "running" for run in runs):
             raise SystemExit("fit.py: a run of the worktree is running (a sweep is going on there)")
-        lengths = {run: estimate(run, committed_minutes(ROOT / RESULTS), args.unknown) for run in runs}
+        known = committed_minutes(ROOT / RESULTS)
+        lengths = {run: estimate(run, known, args.unknown) for run in runs}
         chosen = choose(runs, lengths, left, args.jobs, args.margin)  # (a running run counts as not done)
         plan = commands(chosen)
         total = plan_length(chosen, lengths, args.jobs)
