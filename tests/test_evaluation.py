@@ -25,6 +25,7 @@ def _run(tmp_path: Path, label: str, env_id: str, seed: int, final: float, curve
         "env_id": env_id,
         "seed": seed,
         "n_timesteps": 1_000_000,
+        "num_timesteps": 1_000_000,
         "final_eval": {"mean": final},
         "config": config,
         "versions": {"git_commit": "ccbe307", "git_tags": ["eval-1"], "git_dirty": False},
@@ -95,6 +96,15 @@ def test_the_claims_follow_the_plans_rules(tmp_path):
     assert not partial["complete"]
     assert {claim["verdict"] for claim in partial["claims"][:3]} == {"pending"}
     assert partial["aggregate"]["left_out"] == {paper8[0]["env_id"]: "not every algorithm has its runs of seeds 10-12"}
+    # a run cut short, or one without its evaluations: left out of every number, everything pending, and said
+    short = [dict(run, num_timesteps=900_000) if i == 0 else run for i, run in enumerate(paper8)]
+    (Path(paper8[1]["_dir"]) / "evaluations.npz").rename(Path(paper8[1]["_dir"]) / "moved.npz")
+    cut = ev.evaluate({"paper8": short}, dict.fromkeys(ev.TASKS, 0.0), planned, reps=200)
+    (Path(paper8[1]["_dir"]) / "moved.npz").rename(Path(paper8[1]["_dir"]) / "evaluations.npz")
+    assert not cut["complete"] and {claim["verdict"] for claim in cut["claims"][:3]} == {"pending"}
+    assert cut["not_whole"] == [f"paper8/{r['label']}/{r['env_id']}/seed_{r['seed']}" for r in paper8[:2]]
+    assert cut["per_task"][paper8[0]["env_id"]]["algorithms"][paper8[0]["label"]]["n"] == len(seeds[paper8[0]["env_id"]]) - 1
+    assert "left out of every number (not trained to their budget" in "\n".join(ev._markdown(cut))
     # a best baseline not above the random score: no normaliser, the task is left out (and said why)
     random_scores = {**dict.fromkeys(ev.TASKS, 0.0), "Reacher-v5": 1e9}
     unnormalised = ev.evaluate({"paper8": paper8}, random_scores, planned, reps=200)

@@ -54,6 +54,11 @@ def late_return(run: dict[str, Any]) -> float | None:
     return float(evaluations[1][late].mean()) if late.any() else None
 
 
+def _whole(run: dict[str, Any]) -> bool:
+    """A run counts only if it trained its whole budget and its evaluations cover the late part of it."""
+    return int(run.get("num_timesteps", 0)) >= int(run["n_timesteps"]) and late_return(run) is not None
+
+
 def _curve(run: dict[str, Any]) -> tuple[np.ndarray, np.ndarray] | None:
     evaluations = read_evaluations(run["_dir"])
     return None if evaluations is None else (evaluations[0], evaluations[1].mean(axis=1))
@@ -124,6 +129,9 @@ def evaluate(
     The plan's numbers and verdicts from the finished runs of each suite (``summaries[suite]``), the random scores
     of the tasks and how many runs the suite file plans per (label, task) (``planned[suite]``).
     """
+    # a run cut short or without its evaluations is left out of every number, and keeps every verdict pending
+    committed, not_whole = summaries, {suite: [s for s in runs if not _whole(s)] for suite, runs in summaries.items()}
+    summaries = {suite: [s for s in runs if _whole(s)] for suite, runs in summaries.items()}
     paper8 = summaries.get("paper8", [])
     per_task: dict[str, Any] = {}
     complete = True
@@ -164,11 +172,12 @@ def evaluate(
             interval = difference_interval(ours, theirs, reps=reps)
             row["outcomes"][other] = {"interval": interval, "outcome": _outcome(interval)}
         per_task[env_id] = row
-    result: dict[str, Any] = {"plan": PLAN, "complete": complete, "per_task": per_task}
-    result["provenance"] = _provenance(summaries)
+    left_out = [f"{suite}/{s['label']}/{s['env_id']}/seed_{s['seed']}" for suite, runs in not_whole.items() for s in runs]
+    result: dict[str, Any] = {"plan": PLAN, "complete": complete and not left_out, "per_task": per_task, "not_whole": left_out}
+    result["provenance"] = _provenance(committed)  # of every committed run, whole or not
     # a run not made from the tag does not count for a verdict (claims 5 and 6 check their own suites: _claims)
     paper8_provenance = result["provenance"].get("paper8", {"from_the_tag": 0, "runs": 1})
-    result["complete"] = complete and paper8_provenance["from_the_tag"] == paper8_provenance["runs"]
+    result["complete"] = result["complete"] and paper8_provenance["from_the_tag"] == paper8_provenance["runs"]
     result["aggregate"] = _aggregate(paper8, random_scores, per_task, reps)
     # the claims on the eight tasks need all of them in the aggregate (every run, a valid normaliser)
     result["complete"] = result["complete"] and result["aggregate"]["tasks"] == list(TASKS)
@@ -281,8 +290,8 @@ def _sample_efficiency(paper8: list[dict]) -> dict[str, dict[str, Any]]:
         for label in labels:
             target = max(float(np.mean(finals[other])) for other in labels if other != label)
             curves = [c for c in (_curve(run) for run in _runs(paper8, label, env_id)) if c is not None]
-            used = len(_common_curves(curves))
-            out[env_id][label] = {"target": target, "steps": steps_to_reach(curves, target), "seeds": used}
+            steps, used = steps_to_reach(curves, target), len(_common_curves(curves))
+            out[env_id][label] = {"target": target, "steps": steps, "seeds": used, "runs": len(curves)}
     return out
 
 
@@ -455,6 +464,11 @@ def _markdown(result: dict[str, Any]) -> list[str]:
             )
             for suite, entry in result["provenance"].items()
         ),
+        *(
+            [f"- left out of every number (not trained to their budget, or without their evaluations): {', '.join(nw)}"]
+            if (nw := result.get("not_whole"))
+            else []
+        ),
         "",
         "## Per task (final: 10 episodes after 1M steps; late: the evaluations after 600k steps)",
         "",
@@ -508,7 +522,8 @@ def _markdown(result: dict[str, Any]) -> list[str]:
 
     def reached(cell: dict[str, Any]) -> str:
         target = number_text(cell["target"])
-        return f"{number_text(cell['steps'])} (target {target})" if cell["steps"] else f"not reached ({target})"
+        seeds = f", {cell['seeds']} of {cell['runs']} seeds" if cell["seeds"] < cell.get("runs", cell["seeds"]) else ""
+        return f"{number_text(cell['steps'])} (target {target}{seeds})" if cell["steps"] else f"not reached ({target}{seeds})"
 
     efficiency = result["sample_efficiency"].items()
     rows = [[env_id, *(reached(row[label]) for label in (DEFAULTS, *BASELINES))] for env_id, row in efficiency]
