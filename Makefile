@@ -50,7 +50,7 @@ lint: install
 	$(BIN)/ruff format --check .
 
 type: install
-	$(BIN)/mypy sb3_trpo_replay
+	$(BIN)/mypy sb3_trpo_replay docs/benchmarks/paper8/evaluate.py docs/benchmarks/paper8/fit.py
 
 pytest: install
 	$(BIN)/python -m pytest -n 2 --durations=20 tests $(PYTEST_ARGS)
@@ -58,7 +58,7 @@ pytest: install
 test: install
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
-	$(BIN)/mypy sb3_trpo_replay
+	$(BIN)/mypy sb3_trpo_replay docs/benchmarks/paper8/evaluate.py docs/benchmarks/paper8/fit.py
 	$(BIN)/python -m pytest -n 2 --durations=20 tests $(PYTEST_ARGS)
 
 format: install

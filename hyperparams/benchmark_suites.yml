@@ -699,7 +699,10 @@ suites:
   paper8:
     description: >-
       the frozen defaults on the paper's eight MuJoCo tasks (Gymnasium -v5) against RL-Zoo PPO and TRPO, and the
-      defaults without replay (1 segment), on fresh seeds (pre-registered, docs/benchmarks/paper8_plan.md)
+      defaults without replay (1 segment), on fresh seeds (pre-registered, docs/benchmarks/paper8_plan.md).
+      The plan's statistics and verdicts are in paper8_evaluation.md (docs/benchmarks/paper8/evaluate.py); what this
+      suite's standard report adds is exploratory (its late return includes the evaluation at 60% of the budget, the
+      plan's starts after it)
     n_timesteps: !!float 1e6
     seeds: [10, 11, 12]
     seeds_by_env:
@@ -716,7 +719,10 @@ suites:
   components:
     description: >-
       the frozen defaults minus one component at a time on the three core tasks, fresh seeds (pre-registered,
-      docs/benchmarks/paper8_plan.md; the defaults' runs are paper8's)
+      docs/benchmarks/paper8_plan.md; the defaults' runs are paper8's).
+      The plan's statistics and verdicts are in paper8_evaluation.md (docs/benchmarks/paper8/evaluate.py); what this
+      suite's standard report adds is exploratory (its late return includes the evaluation at 60% of the budget, the
+      plan's starts after it)
     n_timesteps: !!float 1e6
     seeds: [10, 11, 12]
     envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5]
@@ -726,7 +732,10 @@ suites:
   barrier:
     description: >-
       the KL barrier where it binds (a smaller radius; a larger step with K-FAC's clip out of the way, with and
-      without the barrier), 300k steps on tuning seeds (pre-registered, docs/benchmarks/paper8_plan.md)
+      without the barrier), 300k steps on tuning seeds (pre-registered, docs/benchmarks/paper8_plan.md).
+      The plan's statistics and verdicts are in paper8_evaluation.md (docs/benchmarks/paper8/evaluate.py); what this
+      suite's standard report adds is exploratory (its late return includes the evaluation at 60% of the budget, the
+      plan's starts after it)
     n_timesteps: !!float 3e5
     seeds: [101, 102]
     envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5]

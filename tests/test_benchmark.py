@@ -951,7 +951,7 @@ def test_report_marks_partial_results(tmp_path):
     assert (numbers["finished_runs"], numbers["planned_runs"]) == (3, 12)
 
 
-def test_report_names_the_cpus_that_machine_json_records_and_points_paper8_to_the_plans_report(tmp_path):
+def test_report_names_the_cpus_that_machine_json_records(tmp_path):
     results = tmp_path / "results"
     for seed in range(2):
         fake_run(results, "trpo_replay", "Hopper-v5", seed, 300.0, speed=500.0)
@@ -960,11 +960,6 @@ def test_report_names_the_cpus_that_machine_json_records_and_points_paper8_to_th
     report_module.write_reports(results, tmp_path / "out", bootstrap_reps=50)
     text = (tmp_path / "out" / "fake.md").read_text()
     assert "Runs measured on 2 machine(s) (test: AMD X, family 26 model 2, test: CPU not recorded)" in text
-    assert "paper8_evaluation.md" not in text
-    suite = report_module.load_results(results)["fake"]
-    suite.name = "paper8"
-    header = "\n".join(report_module._header(suite, [100_000], [0, 1]))
-    assert "The pre-registered plan's statistics and verdicts" in header and "(paper8_evaluation.md)" in header
 
 
 def test_a_finished_run_is_stale_when_its_training_differs(tmp_path):

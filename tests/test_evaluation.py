@@ -1,15 +1,31 @@
-"""The pre-registered evaluation's statistics (sb3_trpo_replay.benchmark.evaluation) on synthetic runs."""
+"""The pre-registered evaluation's statistics (docs/benchmarks/paper8/evaluate.py) on synthetic runs."""
 
 from __future__ import annotations
 
+import importlib.util
 import json
+import sys
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 
-from sb3_trpo_replay.benchmark import evaluation as ev
+from sb3_trpo_replay.benchmark.suites import load_suite
+
+SPEC = importlib.util.spec_from_file_location(
+    "paper8_evaluate", Path(__file__).parents[1] / "docs/benchmarks/paper8/evaluate.py"
+)
+assert SPEC is not None and SPEC.loader is not None
+ev = importlib.util.module_from_spec(SPEC)
+sys.modules[SPEC.name] = ev
+SPEC.loader.exec_module(ev)
+
+
+def test_the_suites_standard_reports_point_to_the_plans_report():
+    for name in ev.SUITES:
+        description = load_suite(name).description
+        assert "paper8_plan.md" in description and "paper8_evaluation.md (docs/benchmarks/paper8/evaluate.py)" in description
 
 
 def _run(tmp_path: Path, label: str, env_id: str, seed: int, final: float, curve: list[float]) -> dict[str, Any]:

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 from huggingface_sb3 import EnvironmentName
 
-from sb3_trpo_replay.benchmark import evaluation, stats
+from sb3_trpo_replay.benchmark import stats
 from sb3_trpo_replay.benchmark.logs import (
     MONITOR_FILE,
     find_log,
@@ -550,14 +550,6 @@ def _header(results: SuiteResults, budgets: list[int], seeds: list[int]) -> list
         "(number of seeds); the best mean of each task in bold. Baselines use RL-Zoo's tuned hyper-parameters.",
         "",
     ]
-    if results.name in evaluation.SUITES:
-        lines += [
-            "This is the suite's standard report. The pre-registered plan's statistics and verdicts "
-            "([paper8_plan.md](paper8_plan.md)) are in [paper8_evaluation.md](paper8_evaluation.md); what differs "
-            "from the plan below is exploratory (the late return here averages the evaluations from 60% of the "
-            "budget on, the one at 60% included; the plan's starts after it).",
-            "",
-        ]
     if results.planned_runs is not None and len(results.summaries) < results.planned_runs:
         lines += [
             f"**Partial results: {len(results.summaries)} of the suite's {results.planned_runs} runs have finished**; "
@@ -763,7 +755,4 @@ def write_reports(
     for results in found.values():
         if results.summaries:
             written += write_suite_report(results, out_dir, reps=bootstrap_reps, suites_file=suites_file)
-    if "paper8" in found:  # the pre-registered evaluation's own statistics and rules (docs/benchmarks/paper8_plan.md)
-        evaluated = {name: found[name].summaries for name in evaluation.SUITES if name in found}
-        written += evaluation.write_evaluation_report(evaluated, Path(out_dir), suites_file)
     return written

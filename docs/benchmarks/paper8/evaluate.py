@@ -1,12 +1,17 @@
 """
 The statistics and claim rules of the pre-registered evaluation (docs/benchmarks/paper8_plan.md, issue 28), as
-the plan defines them, on the finished runs of the suites ``paper8``, ``components`` and ``barrier``.
-``benchmark report`` writes them to ``paper8_evaluation.md`` / ``.json`` beside the suites' standard reports.
-Until every run of a rule is in, its verdict reads "pending" and the numbers are partial.
+the plan defines them, on the finished runs of the suites ``paper8``, ``components`` and ``barrier``: written to
+``paper8_evaluation.md`` / ``.json`` beside the suites' standard reports (``benchmark report``), from main:
+
+    .venv/bin/python docs/benchmarks/paper8/evaluate.py [--results docs/benchmarks/results] [--out docs/benchmarks]
+
+Until every run of a rule is in, its verdict reads "pending" and the numbers are partial. (This study's own
+analysis, beside its other scripts; the package's benchmark layer knows nothing of it.)
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 from collections import Counter
 from collections.abc import Mapping, Sequence
@@ -17,6 +22,7 @@ import numpy as np
 
 from sb3_trpo_replay.benchmark import stats
 from sb3_trpo_replay.benchmark.logs import read_evaluations, read_machine, read_progress
+from sb3_trpo_replay.benchmark.report import load_results
 from sb3_trpo_replay.benchmark.suites import load_suite
 from sb3_trpo_replay.benchmark.tables import interval_text, markdown_table, number_text
 
@@ -548,3 +554,21 @@ def write_evaluation_report(summaries: dict[str, list[dict[str, Any]]], out_dir:
     md.write_text("\n".join(_markdown(result)))
     js.write_text(json.dumps(result, indent=1, default=float) + "\n")
     return [md, js]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--results", type=Path, default=Path("docs/benchmarks/results"), help="the committed runs")
+    parser.add_argument("--out", type=Path, default=Path("docs/benchmarks"), help="where the report goes")
+    parser.add_argument("--suites-file", default=None, help="the suites' file (hyperparams/benchmark_suites.yml)")
+    args = parser.parse_args()
+    found = load_results(args.results)
+    if "paper8" not in found:
+        raise SystemExit(f"evaluate.py: no paper8 runs under {args.results}")
+    summaries = {name: found[name].summaries for name in SUITES if name in found}
+    for path in write_evaluation_report(summaries, args.out, args.suites_file):
+        print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()
