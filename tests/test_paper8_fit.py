@@ -65,6 +65,26 @@ def test_estimates_come_from_committed_runs_else_the_slowest_label_on_the_task(t
     assert fit.estimate(runs[8], known, 60.0) == 55.0 * 0.3  # scaled by the budget
 
 
+def test_estimates_prefer_this_cpus_runs_and_scale_the_others_by_its_speed(tmp_path):
+    fast, slow = {"cpu family": "26", "model": "2", "model name": "AMD EPYC", "avx512f": "True"}, {"model name": "Xeon"}
+    runs = (("ppo", 10, 6000, slow), ("ppo", 11, 3000, fast), ("trpo", 10, 1800, slow), ("trpo_replay", 10, 2400, None))
+    for label, seed, seconds, machine in runs:
+        run_dir = tmp_path / "paper8" / label / "Hopper-v5" / f"seed_{seed}"
+        run_dir.mkdir(parents=True)
+        summary = {"label": label, "env_id": "Hopper-v5", "num_timesteps": 1_000_000, "timing": {"wall_time_s": seconds}}
+        (run_dir / "summary.json").write_text(json.dumps(summary))
+        if machine is not None:
+            (run_dir / "machine.json").write_text(json.dumps({**machine, "platform": "Linux"}))
+    known, speed = fit.known_minutes(tmp_path, {**fast, "platform": "another kernel"})
+    assert speed == 0.5  # PPO: 50 minutes here, 100 elsewhere
+    assert known == {
+        ("paper8", "ppo", "Hopper-v5"): 50.0,  # measured here
+        ("paper8", "trpo", "Hopper-v5"): 15.0,  # 30 elsewhere, at this CPU's speed
+        ("paper8", "trpo_replay", "Hopper-v5"): 20.0,  # a run without machine.json counts as elsewhere
+    }
+    assert fit.known_minutes(tmp_path, {"model name": "never seen"})[1] == 1.0
+
+
 def test_whole_groups_first_fit_and_a_later_suite_only_after_the_earlier_one():
     runs = fit.parse_dry_run(LISTING)
     minutes = {"Hopper-v5": 50.0, "Humanoid-v5": 100.0, "Reacher-v5": 20.0}
@@ -108,7 +128,8 @@ def test_run_takes_the_first_command_then_plans_again_until_nothing_fits(monkeyp
 
     monkeypatch.setattr(fit, "dry_run", dry_run)
     monkeypatch.setattr(fit.subprocess, "run", run)
-    monkeypatch.setattr(fit, "committed_minutes", lambda results: {})
+    monkeypatch.setattr(fit, "known_minutes", lambda results, machine: ({}, 1.0))
+    monkeypatch.setattr(fit, "cpu", lambda: {})  # (platform.platform() would call the patched subprocess.run)
     argv = ["fit.py", str(tmp_path), "--minutes", "70", "--unknown", "30", "--margin", "1"]
     monkeypatch.setattr("sys.argv", argv)
     fit.main()  # without --run: the plan only; paper8's groups (30 | 30 then 30 | 30) fit, components' 30 more do not

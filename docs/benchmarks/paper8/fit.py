@@ -6,9 +6,11 @@ after Humanoid, whose PPO run alone takes about 100 minutes at --jobs 2) often d
 
 What is left comes from the worktree's own dry run, suite by suite in the plan's order (paper8, components,
 barrier): its runs, its statuses and its reuse. A run's minutes are estimated from the committed runs of the same
-suite, label and task (the median of ``timing.wall_time_s``, all of them run at --jobs 2, scaled by the budget);
-a label never run on the task takes the slowest label committed on it (any of the suites), a task with none
-``--unknown`` minutes per 1M steps; a run the sweep reuses takes none. The groups are taken first-fit in the dry
+suite, label and task (the median of ``timing.wall_time_s``, all of them run at --jobs 2, scaled by the budget):
+those run on this machine's CPU (their ``machine.json``) where there are any, else the others' times this CPU's
+speed (the median ratio of its medians to the others' where both exist; 1 without any); a label never run on
+the task takes the slowest label committed on it (any of the suites), a task with none ``--unknown`` minutes per
+1M steps; a run the sweep reuses takes none. The groups are taken first-fit in the dry
 run's order, a later suite's only once every group of the earlier suites is finished or taken, while the packed
 length times ``--margin`` stays within ``--minutes``. Packed as the sweep packs them: one command per (suite,
 seed), ``benchmark run --suite S --env ... --seeds SEED --jobs J``, its runs started in the dry run's order on the
@@ -18,8 +20,8 @@ suite file, results folder and jobs), in another order.
     .venv/bin/python docs/benchmarks/paper8/fit.py ../eval-1 --minutes 160          (prints the plan)
     .venv/bin/python docs/benchmarks/paper8/fit.py ../eval-1 --minutes 160 --run    (runs it, in the worktree)
 
-With --run it runs the plan's first command, then plans again for the time left, until no group fits: the
-estimates come from other machines, and a faster one finishes early.
+With --run it runs the plan's first command, then plans again for the time left, until no group fits: a
+command that ends sooner than estimated leaves time for more.
 
 start.sh calls it with --run when MINUTES is set (``MINUTES=160 docs/benchmarks/paper8/start.sh ../eval-1``).
 """
@@ -32,11 +34,15 @@ import json
 import re
 import statistics
 import subprocess
+import sys
 import time
 from collections import defaultdict
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from collect import committed_machine, cpu, same_cpu  # (the sibling script)
 
 SUITES = ("paper8", "components", "barrier")
 RESULTS = Path("docs/benchmarks/results")
@@ -81,17 +87,36 @@ def parse_dry_run(text: str) -> list[Run]:
     return runs
 
 
-def committed_minutes(results: Path, suites: Iterable[str] = SUITES) -> dict[tuple[str, str, str], float]:
-    """Minutes per 1M steps of the committed runs the sweeps trained (not reused), by (suite, label, task): medians."""
+Minutes = dict[tuple[str, str, str], float]
+
+
+def committed_minutes(
+    results: Path, suites: Iterable[str] = SUITES, where: Callable[[dict[str, str] | None], bool] | None = None
+) -> Minutes:
+    """
+    Minutes per 1M steps of the committed runs the sweeps trained (not reused), by (suite, label, task): medians;
+    ``where``: of the runs whose ``machine.json`` (``None`` without one) it accepts.
+    """
     times: dict[tuple[str, str, str], list[float]] = defaultdict(list)
     for suite in suites:
         for path in sorted((results / suite).glob("*/*/seed_*/summary.json")):
             summary = json.loads(path.read_text())
             if summary.get("reused_from") or not summary.get("num_timesteps"):
                 continue
+            if where is not None and not where(committed_machine(path.parent)):
+                continue
             minutes = summary["timing"]["wall_time_s"] / 60.0 * 1e6 / summary["num_timesteps"]
             times[(suite, summary["label"], summary["env_id"])].append(minutes)
     return {key: statistics.median(values) for key, values in times.items()}
+
+
+def known_minutes(results: Path, machine: dict[str, str]) -> tuple[Minutes, float]:
+    """The medians to estimate with on ``machine`` (see the module's docstring), and its speed factor."""
+    here = committed_minutes(results, where=lambda other: same_cpu(other, machine))
+    elsewhere = committed_minutes(results, where=lambda other: not same_cpu(other, machine))
+    ratios = [minutes / elsewhere[key] for key, minutes in here.items() if key in elsewhere]
+    speed = statistics.median(ratios) if ratios else 1.0
+    return {**{key: minutes * speed for key, minutes in elsewhere.items()}, **here}, speed
 
 
 def estimate(run: Run, known: dict[tuple[str, str, str], float], unknown: float) -> float:
@@ -174,17 +199,22 @@ def main() -> None:
     args = parser.parse_args()
     worktree = args.worktree.resolve()
     deadline = time.monotonic() + 60.0 * args.minutes
+    machine = cpu()
     while True:  # with --run: the plan's first command, then a new plan for the time left (runs end sooner or later)
         left = (deadline - time.monotonic()) / 60.0
         runs = dry_run(worktree)
         if args.run and any(run.status == "running" for run in runs):
             raise SystemExit("fit.py: a run of the worktree is running (a sweep is going on there)")
-        known = committed_minutes(ROOT / RESULTS)
+        known, speed = known_minutes(ROOT / RESULTS, machine)
         lengths = {run: estimate(run, known, args.unknown) for run in runs}
         chosen = choose(runs, lengths, left, args.jobs, args.margin)  # (a running run counts as not done)
         plan = commands(chosen)
         total = plan_length(chosen, lengths, args.jobs)
-        print(f"fit.py: {len(chosen)} run(s) in {len(plan)} command(s), about {total:.0f} of {left:.0f} minutes", flush=True)
+        print(
+            f"fit.py: {len(chosen)} run(s) in {len(plan)} command(s), about {total:.0f} of {left:.0f} minutes "
+            f"(this CPU's speed factor {speed:.2f}; margin {args.margin})",
+            flush=True,
+        )
         for suite, seed, env_ids, group_runs in plan:
             span = makespan([lengths[run] for run in group_runs], args.jobs)
             print(f"  {' '.join(command_line(suite, seed, env_ids, args.jobs))}    # {len(group_runs)} runs, ~{span:.0f} min")
