@@ -5,7 +5,7 @@
 #   make train ENV=Hopper-v5 STEPS=1000000 SEED=0
 #   make benchmark JOBS=2 [SEEDS="0 1"]     the published suites into docs/benchmarks/results (resumable;
 #                                            SEEDS: only those of the suites' seeds)
-#   make benchmark-report                    their tables and plots in docs/benchmarks
+#   make benchmark-report                    their tables and plots in docs/benchmarks (and the evaluation's, paper8/evaluate.py)
 #
 # Everything runs through $(VENV)/bin, so no venv needs to be activated.
 
@@ -73,6 +73,7 @@ benchmark: install
 
 benchmark-report: install
 	$(BIN)/python -m sb3_trpo_replay benchmark report --results $(RESULTS) --out docs/benchmarks
+	if [ -d $(RESULTS)/paper8 ]; then $(BIN)/python docs/benchmarks/paper8/evaluate.py --results $(RESULTS) --out docs/benchmarks; fi
 
 # Re-pin constraints.txt to what is installed in the venv now (keeps the comment header).
 constraints:
