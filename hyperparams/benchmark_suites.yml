@@ -565,7 +565,7 @@ suites:
   tuning:
     description: >-
       screening of the off-policy corrections of TRPOReplay (issue 11) at 300k steps on tuning seeds only
-      (>= 100; the evaluation seeds 0-4 are never tuned on)
+      (>= 100; the evaluation seeds 0-4 are not used here)
     n_timesteps: !!float 3e5
     seeds: [101, 102]
     envs: [Hopper-v5, Walker2d-v5, HalfCheetah-v5]
