@@ -36,6 +36,8 @@ DEFAULTS_VERSION = 2
 POLICY_DEFAULTS_MOVED = ("std_parametrization", "state_dependent_std", "std_init")
 #: Constructor arguments until 0.2.0 that are keyword arguments of the buffer since (V-trace's truncations, 1 if not given)
 MOVED_TO_BUFFER = ("vtrace_rho_bar", "vtrace_c_bar")
+#: The ``custom_objects`` that RL-Zoo's enjoy and SB3's docs pass at 0 to load a model for prediction only
+ZERO_PLACEHOLDERS = ("learning_rate", "lr_schedule", "clip_range")
 
 
 SelfModelFiles = TypeVar("SelfModelFiles", bound="ModelFiles")
@@ -53,6 +55,7 @@ class ModelFiles(BaseAlgorithm):
     rollout_buffer: Any
     n_steps: int
     replay_segments: int
+    actor_optimizer: th.optim.Optimizer
 
     def save(
         self,
@@ -74,9 +77,37 @@ class ModelFiles(BaseAlgorithm):
         force_reset: bool = True,
         **kwargs: Any,
     ) -> SelfModelFiles:
-        """SB3's ``load()`` for the files of every version (:func:`load_model`)."""
+        """
+        SB3's ``load()`` for the files of every version (:func:`load_model`). SB3's zero placeholders in
+        ``custom_objects`` (``learning_rate``, ``lr_schedule`` and ``clip_range`` at 0, for a model loaded to predict)
+        are left out: TRPOReplay's rates must be positive, so the file's stay.
+        """
+        if custom_objects:
+            custom_objects = {
+                key: value for key, value in custom_objects.items() if not (key in ZERO_PLACEHOLDERS and _is_zero(value))
+            }
         arguments = (env, device, custom_objects, print_system_info, force_reset, kwargs)
         return load_model(super().load, path, cls._paper_kwargs, *arguments)
+
+    def set_parameters(
+        self,
+        load_path_or_dict: str | dict[str, th.Tensor],
+        exact_match: bool = True,
+        device: th.device | str = "auto",
+    ) -> None:
+        """
+        SB3's. It also restores the saved optimiser's settings, K-FAC's ``initial_lr`` (its clip's step size) too,
+        which is set again to this model's ``learning_rate`` at the start of training, as a new model's is.
+        """
+        super().set_parameters(load_path_or_dict, exact_match, device)
+        for group in self.actor_optimizer.param_groups:
+            if "initial_lr" in group:  # (state saved before it existed clips at the current rate, as then)
+                group["initial_lr"] = float(self.lr_schedule(1.0))
+
+    @property
+    def replay_buffer(self) -> MultiPolicyRolloutBuffer:
+        """The multi-policy buffer, under SB3's off-policy name (SB3's ``CheckpointCallback(save_replay_buffer=True)``)."""
+        return self.rollout_buffer
 
     def save_replay_buffer(self, path: str | pathlib.Path) -> None:
         """
@@ -93,6 +124,14 @@ class ModelFiles(BaseAlgorithm):
         # (the V-trace truncations are the model's hyper-parameters: its own buffer's)
         buffer.vtrace_rho_bar, buffer.vtrace_c_bar = self.rollout_buffer.vtrace_rho_bar, self.rollout_buffer.vtrace_c_bar
         self.rollout_buffer = buffer
+
+
+def _is_zero(value: Any) -> bool:
+    """Whether a ``custom_objects`` value is a zero rate, a number or a schedule."""
+    try:
+        return float(value(1.0) if callable(value) else value) == 0.0
+    except (TypeError, ValueError):
+        return False
 
 
 def load_arguments(

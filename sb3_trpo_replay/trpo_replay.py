@@ -251,6 +251,8 @@ class TRPOReplay(ModelFiles, OnPolicyAlgorithm):
         if reset_num_timesteps:
             # A fresh run starts from fresh episodes: it replays no segment of the previous one.
             self.rollout_buffer.reset()
+        if reset_num_timesteps or self._last_obs is None:  # SB3 resets the env: new episodes (VecNormalize's rule)
+            self._discounted_returns = np.zeros(self.n_envs, dtype=np.float64)
         result = super()._setup_learn(total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar)
         warn_if_normalised_twice(self.get_vec_normalize_env(), self.policy.normalize_observations)
         return result

@@ -61,19 +61,6 @@ class TrainingDivergedError(ValueError, RuntimeError):
     """
 
 
-def _is_zero_placeholder(value: Any) -> bool:
-    """
-    :param value: a ``custom_objects`` value
-    :return: whether it is one of the zero learning rates (number or schedule) that the zoo's ``enjoy``
-        and ``record_video`` pass to every ``load``
-    """
-    try:
-        rate = value(1.0) if callable(value) else value
-        return bool(float(rate) <= 0.0)
-    except (TypeError, ValueError):
-        return False
-
-
 def _zoo_schedule(key: str, value: str) -> Any:
     """
     RL-Zoo's ``lin_<initial value>`` string as the zoo's linear schedule, a number written as a string (YAML
@@ -93,11 +80,6 @@ class ZooTRPOReplay(TRPOReplay):
     ``TRPOReplay`` as registered in the zoo's ``ALGOS``: the same algorithm, saving the same files (a zip
     holds no algorithm class, ``TRPOReplay.load`` reads them), with adaptations to how the zoo calls it.
 
-    - ``load``: the zoo's ``enjoy`` and ``record_video`` always pass
-      ``custom_objects={"learning_rate": 0.0, "lr_schedule": lambda _: 0.0, "clip_range": lambda _: 0.0}``
-      (a workaround for schedules pickled by old Python versions). K-FAC refuses a zero step size and a zero
-      clip range freezes GePPO's clipped objective, so those zero placeholders are dropped and the saved values
-      are kept; other custom objects are passed on.
     - ``learn``: a non-finite loss (``RuntimeError`` of TRPOReplay) is raised as
       :class:`TrainingDivergedError`, which ``-optimize`` prunes.
     - ``load_replay_buffer`` accepts (and ignores) the zoo's ``truncate_last_traj``, so that ``train -i``
@@ -112,34 +94,6 @@ class ZooTRPOReplay(TRPOReplay):
             if isinstance(kwargs.get(key), str):
                 kwargs[key] = _zoo_schedule(key, kwargs[key])
         super().__init__(*args, **kwargs)
-
-    @classmethod
-    def load(  # type: ignore[override]
-        cls,
-        path: str | pathlib.Path | Any,
-        env: Any = None,
-        device: Any = "auto",
-        custom_objects: dict[str, Any] | None = None,
-        print_system_info: bool = False,
-        force_reset: bool = True,
-        **kwargs: Any,
-    ) -> ZooTRPOReplay:
-        if custom_objects:
-            custom_objects = {
-                key: value
-                for key, value in custom_objects.items()
-                if not (key in ("learning_rate", "lr_schedule", "clip_range") and _is_zero_placeholder(value))
-            }
-        model = super().load(
-            path,
-            env=env,
-            device=device,
-            custom_objects=custom_objects,
-            print_system_info=print_system_info,
-            force_reset=force_reset,
-            **kwargs,
-        )
-        return model  # type: ignore[return-value]
 
     def load_replay_buffer(self, path: str | pathlib.Path, truncate_last_traj: bool = True) -> None:
         """

@@ -215,6 +215,43 @@ def test_save_load_round_trip(tmp_path):
     assert TRPOReplay.load(tmp_path / "model.zip", kfac_kwargs=None).kfac_kwargs == {}  # (None: as the constructor)
 
 
+def test_a_model_loaded_with_another_learning_rate_clips_its_steps_as_a_new_model_with_it(tmp_path):
+    TRPOReplay("MlpPolicy", "Pendulum-v1", seed=0, learning_rate=1e-2, **SMALL).learn(64).save(tmp_path / "m.zip")
+    fresh = TRPOReplay("MlpPolicy", "Pendulum-v1", seed=0, learning_rate=1e-3, **SMALL)
+    # K-FAC's clip uses initial_lr, which SB3 restores with the saved optimiser state; the model's rate wins
+    loaded = TRPOReplay.load(tmp_path / "m.zip", custom_objects={"learning_rate": 1e-3})
+    assert loaded.actor_optimizer.param_groups[0]["initial_lr"] == fresh.actor_optimizer.param_groups[0]["initial_lr"]
+    fresh.set_parameters(str(tmp_path / "m.zip"))
+    assert fresh.actor_optimizer.param_groups[0]["initial_lr"] == 1e-3
+    assert TRPOReplay.load(tmp_path / "m.zip").actor_optimizer.param_groups[0]["initial_lr"] == 1e-2  # (unchanged)
+
+
+def test_sb3_checkpoint_callback_saves_the_replay_buffer(tmp_path):
+    from stable_baselines3.common.callbacks import CheckpointCallback
+
+    model = TRPOReplay("MlpPolicy", "Pendulum-v1", seed=0, **SMALL)
+    model.learn(64 * 3, callback=CheckpointCallback(160, str(tmp_path), save_replay_buffer=True))
+    # SB3 saves model.replay_buffer where a model has one: here the multi-policy buffer (its finished segments)
+    saved = tmp_path / "rl_model_replay_buffer_160_steps.pkl"
+    assert saved.is_file() and model.replay_buffer is model.rollout_buffer
+    loaded = TRPOReplay.load(tmp_path / "rl_model_160_steps.zip", env=make_vec_env("Pendulum-v1", n_envs=1))
+    loaded.load_replay_buffer(saved)
+    assert len(loaded.rollout_buffer.segment_slots) == 2  # (the third segment was being collected)
+    loaded.learn(64, reset_num_timesteps=False)
+
+
+def test_the_reward_scale_running_return_restarts_with_the_episodes():
+    model = TRPOReplay("MlpPolicy", "Pendulum-v1", seed=0, **SMALL)
+    model.learn(64)
+    assert model.scale_rewards and np.all(model._discounted_returns != 0)
+    model._discounted_returns[:] = 1e6
+    model.learn(64, reset_num_timesteps=False)  # the same episodes go on
+    assert np.all(np.abs(model._discounted_returns) > 1e5)
+    model._discounted_returns[:] = 1e6
+    model.learn(64)  # SB3 resets the env: new episodes, as VecNormalize's reset() zeroes its returns
+    assert np.all(np.abs(model._discounted_returns) < 1e5)
+
+
 def test_load_checks_its_keyword_arguments_as_the_constructor_does(tmp_path):
     TRPOReplay("MlpPolicy", "Pendulum-v1", seed=0, **SMALL).save(tmp_path / "kfac.zip")
     # (discrete actions: a Gaussian policy's file without a defaults version would also get the paper's std settings)

@@ -269,13 +269,18 @@ def test_load_with_the_zoo_custom_objects(tmp_path: Path) -> None:
     path = tmp_path / "model.zip"
     model.save(path)
     # What rl_zoo3's enjoy and record_video pass to every load (a zero K-FAC step, which K-FAC refuses)
+    # (SB3's docs give the same for loading with another Python version: TRPOReplay.load takes it too)
     custom_objects = {"learning_rate": 0.0, "lr_schedule": lambda _: 0.0, "clip_range": lambda _: 0.0}
-    loaded = ZooTRPOReplay.load(path, custom_objects=custom_objects, device="cpu", seed=0)
-    assert loaded.learning_rate == pytest.approx(3e-3) and loaded.clip_range_schedule(0.5) == pytest.approx(0.2)
     obs = np.zeros((1, 4), dtype=np.float32)
-    np.testing.assert_array_equal(loaded.predict(obs, deterministic=True)[0], model.predict(obs, deterministic=True)[0])
-    # Other custom objects still apply
-    assert ZooTRPOReplay.load(path, custom_objects={"learning_rate": 5e-3}).learning_rate == pytest.approx(5e-3)
+    for cls in (ZooTRPOReplay, TRPOReplay):
+        loaded = cls.load(path, custom_objects=custom_objects, device="cpu", seed=0)
+        assert loaded.learning_rate == pytest.approx(3e-3) and loaded.clip_range_schedule(0.5) == pytest.approx(0.2)
+        expected = model.predict(obs, deterministic=True)[0]
+        np.testing.assert_array_equal(loaded.predict(obs, deterministic=True)[0], expected)
+        # Other custom objects still apply, and a rate that is not a placeholder is checked
+        assert cls.load(path, custom_objects={"learning_rate": 5e-3}).learning_rate == pytest.approx(5e-3)
+        with pytest.raises(ValueError, match="learning_rate must be > 0"):
+            cls.load(path, custom_objects={"learning_rate": -1.0})
 
 
 def test_vf_learning_rate_and_kl_radius_take_the_zoo_schedule_strings() -> None:
