@@ -187,6 +187,55 @@ def test_unknown_gymnasium_env(tmp_path: Path, capsys: pytest.CaptureFixture[str
     assert "unknown Gymnasium environment 'NotRegistered-v3'" in err
 
 
+@pytest.mark.parametrize(
+    ("options", "message"),
+    [
+        (["-n", "0"], "-n/--n-timesteps must be at least 1, got 0"),
+        (["--n-timesteps", "-5"], "-n/--n-timesteps must be at least 1, got -5"),
+        (["-params", "n_stepz:100"], "-params n_stepz: unknown hyper-parameter"),
+        (["-params", "n_steps:64", "gamma:abc"], "-params gamma:abc: not a Python value (NameError"),
+        (["--hyperparams", "reset_momentum:True"], "-params reset_momentum was retired in 0.2.0"),
+    ],
+)
+def test_train_refuses_a_bad_budget_or_hyper_parameter_before_the_zoo_starts(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], options: list[str], message: str
+) -> None:
+    assert main(["train", "--env", "CartPole-v1", "-f", str(tmp_path / "logs"), *options]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+    assert not (tmp_path / "logs").exists()  # (the zoo makes the run folder before it builds the model)
+
+
+def test_benchmark_refuses_bad_options_and_paths_in_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    a_file = tmp_path / "a_file"
+    a_file.write_text("kept\n")
+    cases = (
+        (["report", "--results", str(tmp_path), "--bootstrap-reps", "0"], "--bootstrap-reps must be at least 1"),
+        (["report", "--results", str(tmp_path), "--out", str(a_file)], f"--out {a_file}: cannot be a folder"),
+        (["run", "--suite", "smoke", "--results", str(a_file)], f"--results {a_file}: not a folder"),
+        (["run", "--suite", "smoke", "--results", str(a_file), "--dry-run"], f"--results {a_file}: not a folder"),
+        (["speed", "--env", "Nope-v0", "--cases", "env-random-actions", "--out", str(tmp_path)], "unknown Gymnasium"),
+        (["speed", "--cases", "env-random-actions", "--out", str(a_file)], f"--out {a_file}: cannot be a folder"),
+        (["compress", "--results", str(a_file)], "results folder not found: " + f"{a_file} (a file)"),
+    )
+    for argv, message in cases:
+        assert main(["benchmark", *argv]) == 2, argv
+        err = capsys.readouterr().err
+        assert message in err and "Traceback" not in err, (argv, err)
+    assert a_file.read_text() == "kept\n" and sorted(p.name for p in tmp_path.iterdir()) == ["a_file"]
+
+
+def test_an_interrupted_command_says_so_without_a_traceback(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    def interrupted(args: Any) -> int:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli_main, "get_subcommands", lambda: [Subcommand("x", "x", lambda parser: None, interrupted)])
+    assert main(["x"]) == 130
+    assert capsys.readouterr().err.strip().endswith("x: interrupted")
+
+
 @pytest.mark.parametrize("option", [["--vec-env", "shm"], ["--vec-env=shm"]])
 def test_retired_shared_memory_vec_env(tmp_path: Path, capsys: pytest.CaptureFixture[str], option: list[str]) -> None:
     status = main(["train", "--env", "CartPole-v1", "-f", str(tmp_path / "logs"), *option])

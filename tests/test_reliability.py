@@ -326,7 +326,7 @@ def test_memory_is_flat_over_200_iterations():
     assert after_200 - after_20 < 1_000_000, (after_20, after_200)
 
 
-def test_killed_train_run_resumes_from_its_last_checkpoint(tmp_path):
+def test_killed_train_run_resumes_from_its_last_checkpoint(tmp_path, capsys):
     """The documented workflow: `train --save-freq N`, the process dies, `resume RUN_DIR` finishes the run."""
     command = [sys.executable, "-m", "sb3_trpo_replay", "train", "--env", "Pendulum-v1", "-n", "3000", "--seed", "0"]
     command += ["-f", str(tmp_path / "logs"), "--save-freq", "400", "--no-progress-bar"]
@@ -360,3 +360,26 @@ def test_killed_train_run_resumes_from_its_last_checkpoint(tmp_path):
     assert (run_dir / "learning_curve.png").is_file()
     monitor_lines = (run_dir / "0.monitor.csv").read_text().splitlines()
     assert len(monitor_lines) == 2 + 3000 // 200  # every episode once, none twice
+
+    # resume again: nothing to train, and the run's final model stays as it is
+    from sb3_trpo_replay.cli.main import main
+
+    final = (run_dir / "Pendulum-v1.zip").read_bytes()
+    assert main(["resume", str(run_dir), "-n", "2000"]) == 0
+    assert "Nothing to train" in capsys.readouterr().out and (run_dir / "Pendulum-v1.zip").read_bytes() == final
+    # bad input: one line, exit 2, nothing written
+    for argv, message in (
+        (["-n", "-5"], "-n/--n-timesteps must be at least 1"),
+        (["--save-freq", "-3"], "--save-freq must be at least 1"),
+    ):
+        assert main(["resume", str(run_dir), *argv]) == 2
+        assert message in capsys.readouterr().err
+    newest = latest_checkpoint(run_dir, "rl_model")
+    (newest / "env.pkl").rename(tmp_path / "env.pkl")
+    assert main(["resume", str(run_dir)]) == 2
+    assert "holds no pickled env" in capsys.readouterr().err
+    (tmp_path / "env.pkl").rename(newest / "env.pkl")
+    (newest / "model.zip").write_bytes((newest / "model.zip").read_bytes()[:100])
+    assert main(["resume", str(run_dir)]) == 2
+    assert f"cannot resume from {newest}" in capsys.readouterr().err
+    assert (run_dir / "Pendulum-v1.zip").read_bytes() == final

@@ -76,6 +76,27 @@ def test_report_has_one_table_per_task(tmp_path):
     assert f"| {RAW_ENV} | 4.00x | 1.00 | 4000 (4000-4000) | - | - | - | 1 |" in text
 
 
+def test_a_stopped_speed_run_leaves_the_earlier_report_whole(tmp_path, monkeypatch):
+    from sb3_trpo_replay.benchmark import speed
+
+    (tmp_path / "speed.json").write_text('{"published": true}')
+    calls = []
+
+    def measure(case, env_id, n_timesteps, seed):
+        if calls:
+            raise KeyboardInterrupt
+        calls.append(case.label)
+        return {"label": case.label, "env_id": env_id, "steps_per_s": 1000.0}
+
+    monkeypatch.setattr(speed, "_measure_in_child", measure)
+    cases = [DEFAULT_CASES[RAW_ENV], DEFAULT_CASES["trpo_replay"]]
+    with pytest.raises(KeyboardInterrupt):
+        speed.run_speed_benchmark(["CartPole-v1"], cases, 100, 1, tmp_path)
+    assert json.loads((tmp_path / "speed.json").read_text()) == {"published": True}
+    partial = json.loads((tmp_path / "speed.partial.json").read_text())  # what it measured
+    assert [m["label"] for m in partial["measurements"]] == [RAW_ENV]
+
+
 def test_speed_command_end_to_end(tmp_path):
     """Each kind of case once (zoo-built TRPOReplay and a baseline, SB3 defaults, subprocess envs, raw env bare and
     behind SubprocVecEnv)."""
@@ -85,6 +106,7 @@ def test_speed_command_end_to_end(tmp_path):
     done = subprocess.run(command, cwd=REPO_ROOT, env=subprocess_env(), capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-3000:]
     data = json.loads((tmp_path / "speed.json").read_text())
+    assert not (tmp_path / "speed.partial.json").exists()
     by_label = {m["label"]: m for m in data["measurements"]}
     assert list(by_label) == cases and data["command"].startswith("python -m sb3_trpo_replay benchmark speed")
     assert by_label["trpo_replay"]["n_envs"] == 1 and by_label["trpo_replay-2envs-subproc"]["n_envs"] == 2

@@ -229,8 +229,9 @@ def run_speed_benchmark(
     command: str | None = None,
 ) -> dict[str, Any]:
     """
-    Measure every case on every task ``repeats`` times, interleaved; write ``OUT/speed.json`` after each measurement
-    (a stopped run keeps what it measured) and ``OUT/speed.md`` at the end. Return the content of ``speed.json``.
+    Measure every case on every task ``repeats`` times, interleaved; write ``OUT/speed.partial.json`` after each
+    measurement (a stopped run keeps what it measured there, and an earlier report stays whole) and ``OUT/speed.json``
+    and ``OUT/speed.md`` at the end. Return the content of ``speed.json``.
     """
     out_dir.mkdir(parents=True, exist_ok=True)
     data: dict[str, Any] = {
@@ -253,12 +254,13 @@ def run_speed_benchmark(
                 result = _measure_in_child(case, env_id, n_timesteps, seed + repeat)
                 result["repeat"] = repeat
                 data["measurements"].append(result)
-                write_json_atomic(out_dir / "speed.json", json_safe(data))
+                write_json_atomic(out_dir / "speed.partial.json", json_safe(data))
                 print(f"[{repeat + 1}/{repeats}] {env_id:16s} {case.label:28s} {result['steps_per_s']:8.0f} steps/s")
     data.update(load_average_end=list(os.getloadavg()), finished_at=time.time())
     data["summary"] = speed_summary(data)
     write_json_atomic(out_dir / "speed.json", json_safe(data))
     write_speed_report(data, out_dir / "speed.md")
+    (out_dir / "speed.partial.json").unlink(missing_ok=True)
     return data
 
 

@@ -30,6 +30,15 @@ def _budget(text: str) -> int:
         raise argparse.ArgumentTypeError(str(e)) from e
 
 
+def _output_folder(path: Path, option: str) -> Path:
+    """``path`` as a folder to write into (made if missing), else a ConfigError naming ``option``."""
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise ConfigError(f"{option} {path}: cannot be a folder to write into ({error.strerror or error})") from None
+    return path
+
+
 def _add_common(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--results", type=Path, default=DEFAULT_RESULTS_DIR, help=f"results folder (default: {DEFAULT_RESULTS_DIR})"
@@ -147,6 +156,10 @@ def _run(args: argparse.Namespace) -> int:
     from sb3_trpo_replay.benchmark.sweep import plan_runs, run_sweep
 
     suite = _load_suite(args)
+    if args.results.exists() and not args.results.is_dir():
+        raise ConfigError(f"--results {args.results}: not a folder")
+    if not args.dry_run:
+        _output_folder(args.results, "--results")
     where = args.results if suite.combined else args.results / suite.name
     statuses = plan_runs(suite, args.results, not args.no_reuse, args.shard)
     if args.dry_run:
@@ -211,6 +224,9 @@ def _refuse_retired(runs: list[Any]) -> None:
 def _report(args: argparse.Namespace) -> int:
     from sb3_trpo_replay.benchmark.report import write_reports
 
+    if args.bootstrap_reps < 1:
+        raise ConfigError(f"--bootstrap-reps must be at least 1, got {args.bootstrap_reps}")
+    _output_folder(args.out, "--out")
     written = write_reports(
         args.results, args.out, suites=args.suite, suites_file=args.suites_file, bootstrap_reps=args.bootstrap_reps
     )
@@ -241,7 +257,7 @@ def _compress(args: argparse.Namespace) -> int:
     from sb3_trpo_replay.benchmark.sweep import RUNNING_FILE
 
     if not args.results.is_dir():
-        raise ConfigError(f"results folder not found: {args.results}")
+        raise ConfigError(f"results folder not found: {args.results}" + (" (a file)" if args.results.exists() else ""))
     summaries = sorted(args.results.rglob(SUMMARY_FILE))
     n_files = 0
     for summary in summaries:
@@ -260,6 +276,11 @@ def _speed(args: argparse.Namespace) -> int:
         raise ConfigError(f"unknown speed case(s) {', '.join(unknown)}; known: {', '.join(DEFAULT_CASES)}")
     if args.repeats < 1:
         raise ConfigError(f"--repeats must be at least 1, got {args.repeats}")
+    from sb3_trpo_replay.cli.zoo import check_env_id
+
+    for env_id in args.env:
+        check_env_id(env_id)
+    _output_folder(args.out, "--out")
     command = " ".join(["python -m sb3_trpo_replay", *sys.argv[1:]]) if sys.argv[1:2] == ["benchmark"] else None
     cases = [DEFAULT_CASES[name] for name in dict.fromkeys(names)]
     run_speed_benchmark(args.env, cases, args.n_timesteps, args.repeats, args.out, seed=args.seed, command=command)

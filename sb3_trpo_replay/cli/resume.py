@@ -6,6 +6,7 @@ checkpoint (``RUN_DIR/rl_model_{steps}_steps/``) to the run's budget, then save 
 
 import argparse
 import pathlib
+import pickle
 from typing import Any
 
 import yaml
@@ -32,10 +33,13 @@ def add_resume_arguments(parser: argparse.ArgumentParser) -> None:
 def _run_settings(run_dir: pathlib.Path) -> tuple[str, dict[str, Any], dict[str, Any]]:
     """The env id, the zoo's args.yml and the hyperparameters (config.yml) of a run folder."""
     for params_dir in sorted(p for p in run_dir.iterdir() if p.is_dir() and (p / "args.yml").is_file()):
-        with open(params_dir / "args.yml") as args_file, open(params_dir / "config.yml") as config_file:
-            # the zoo writes OrderedDicts
-            args, config = (dict(yaml.load(file, Loader=yaml.UnsafeLoader)) for file in (args_file, config_file))
-        return str(args["env"]), args, config
+        try:
+            with open(params_dir / "args.yml") as args_file, open(params_dir / "config.yml") as config_file:
+                # the zoo writes OrderedDicts
+                args, config = (dict(yaml.load(file, Loader=yaml.UnsafeLoader)) for file in (args_file, config_file))
+            return str(args["env"]), args, config
+        except (OSError, yaml.YAMLError, KeyError, TypeError, ValueError) as error:
+            raise ConfigError(f"cannot read the run's settings in {params_dir}: {error}") from None
     raise ConfigError(f"{run_dir} is not a run folder of `train` (no */args.yml in it)")
 
 
@@ -43,7 +47,7 @@ def run_resume(args: argparse.Namespace) -> int:
     import torch as th
     from stable_baselines3.common.callbacks import BaseCallback
 
-    from sb3_trpo_replay.checkpoint import CheckpointCallback, latest_checkpoint, load_checkpoint
+    from sb3_trpo_replay.checkpoint import ENV_FILE, CheckpointCallback, latest_checkpoint, load_checkpoint
     from sb3_trpo_replay.plotting import plot_learning_curve
 
     run_dir: pathlib.Path = args.run_dir
@@ -53,6 +57,9 @@ def run_resume(args: argparse.Namespace) -> int:
     checkpoint = latest_checkpoint(run_dir, CHECKPOINT_PREFIX)
     if checkpoint is None:
         raise ConfigError(f"no complete checkpoint in {run_dir} (train with --save-freq N to write them)")
+    for option, value in (("-n/--n-timesteps", args.n_timesteps), ("--save-freq", args.save_freq)):
+        if value is not None and value < 1:
+            raise ConfigError(f"{option} must be at least 1, got {value}")
     total = args.n_timesteps
     if total is None:
         total = int(zoo_args.get("n_timesteps", -1))
@@ -62,15 +69,25 @@ def run_resume(args: argparse.Namespace) -> int:
 
     if int(zoo_args.get("num_threads", -1)) > 0:
         th.set_num_threads(int(zoo_args["num_threads"]))
-    model = load_checkpoint(checkpoint, device=str(zoo_args.get("device", "auto")))
+    if not (checkpoint / ENV_FILE).is_file():
+        raise ConfigError(
+            f"{checkpoint} holds no pickled env (the run's VecEnv did not pickle, as with --vec-env subproc), so resume "
+            "cannot continue its episodes; in Python, load_checkpoint(path, env=...) continues it on new ones"
+        )
+    try:
+        model = load_checkpoint(checkpoint, device=str(zoo_args.get("device", "auto")))
+    except (OSError, ValueError, TypeError, EOFError, pickle.UnpicklingError) as error:
+        raise ConfigError(f"cannot resume from {checkpoint}: {error}") from None
+    if model.num_timesteps >= total:  # (the run's final model stays as it is)
+        print(f"Nothing to train: {checkpoint.name} has {model.num_timesteps} steps, the budget is {total}")
+        return 0
     print(f"Resuming {run_dir} from {checkpoint.name} ({model.num_timesteps} of {total} steps)")
     every = max(save_freq // model.n_envs, 1)
     callbacks: list[BaseCallback] = (
         [CheckpointCallback(every, run_dir, name_prefix=CHECKPOINT_PREFIX, verbose=1)] if save_freq > 0 else []
     )
     remaining = total - model.num_timesteps
-    if remaining > 0:
-        model.learn(remaining, callback=callbacks, reset_num_timesteps=False, progress_bar=not args.no_progress_bar)
+    model.learn(remaining, callback=callbacks, reset_num_timesteps=False, progress_bar=not args.no_progress_bar)
     model.save(run_dir / f"{env_id}.zip")
     if (env := model.get_env()) is not None:
         env.close()  # flushes the Monitor files

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import inspect
 import itertools
 import os
 import re
@@ -22,6 +23,7 @@ from typing import Any
 from sb3_trpo_replay.cli.base import Subcommand, prog_name
 from sb3_trpo_replay.hyperparams import (
     ALGO_NAME,
+    ZOO_ENTRY_KEYS,
     ConfigError,
     default_hyperparams_file,
     get_env_hyperparams,
@@ -72,6 +74,8 @@ def _parse_train_options(argv: Sequence[str]) -> argparse.Namespace | None:
     parser.add_argument("--trial-id", default=None)
     parser.add_argument("-uuid", "--uuid", action="store_true")
     parser.add_argument("--gym-packages", nargs="+", default=[])
+    parser.add_argument("-n", "--n-timesteps", type=int, default=None)
+    parser.add_argument("-params", "--hyperparams", nargs="+", default=[])
     try:
         known, _ = parser.parse_known_args(list(argv))
     except argparse.ArgumentError:
@@ -142,6 +146,10 @@ def _check_train(argv: Sequence[str]) -> None:
     known = _parse_train_options(argv)
     if known is None or known.help or known.algo != ALGO_NAME:
         return
+    if known.n_timesteps is not None and known.n_timesteps < 1:
+        raise ConfigError(f"-n/--n-timesteps must be at least 1, got {known.n_timesteps} (leave it out for the entry's)")
+    for item in known.hyperparams:
+        _check_hyperparameter_option(*item.partition(":")[::2])
     for module in known.gym_packages:
         try:
             importlib.import_module(module)
@@ -157,6 +165,24 @@ def _check_train(argv: Sequence[str]) -> None:
     if known.storage is not None and known.storage.startswith("sqlite:///"):
         # SQLite creates the file, not its folder
         Path(known.storage[len("sqlite:///") :]).parent.mkdir(parents=True, exist_ok=True)
+
+
+def _check_hyperparameter_option(key: str, value: str) -> None:
+    """One ``-params KEY:VALUE``: a TRPOReplay argument or a zoo key, with a value the zoo can evaluate."""
+    import rl_zoo3.utils
+
+    from sb3_trpo_replay.retired import RETIRED_OPTIONS
+    from sb3_trpo_replay.trpo_replay import TRPOReplay
+
+    if key in RETIRED_OPTIONS:
+        raise ConfigError(retired_message(f"-params {key}"))
+    known = set(inspect.signature(TRPOReplay.__init__).parameters) - {"self", "env", "_init_setup_model"}
+    if key not in known | set(ZOO_ENTRY_KEYS):
+        raise ConfigError(f"-params {key}: unknown hyper-parameter (neither a TRPOReplay argument nor an RL-Zoo key)")
+    try:
+        eval(value, dict(vars(rl_zoo3.utils)))  # as the zoo reads it (rl_zoo3.utils.StoreDict), to fail in one line
+    except Exception as error:
+        raise ConfigError(f"-params {key}:{value}: not a Python value ({type(error).__name__}: {error})") from None
 
 
 def _entry_point(script: str) -> Callable[[], Any]:
