@@ -158,8 +158,6 @@ def _run(args: argparse.Namespace) -> int:
     suite = _load_suite(args)
     if args.results.exists() and not args.results.is_dir():
         raise ConfigError(f"--results {args.results}: not a folder")
-    if not args.dry_run:
-        _output_folder(args.results, "--results")
     where = args.results if suite.combined else args.results / suite.name
     statuses = plan_runs(suite, args.results, not args.no_reuse, args.shard)
     if args.dry_run:
@@ -177,6 +175,7 @@ def _run(args: argparse.Namespace) -> int:
         print(f"{len(statuses)} runs, {len(statuses) - todo} done, {copies} to copy, {todo - copies} to run, in {where}")
         return 0
     _refuse_retired([status.spec for status in statuses if status.state != "done"])
+    _output_folder(args.results, "--results")
     progress = run_sweep(
         suite,
         args.results,
