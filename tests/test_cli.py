@@ -217,6 +217,7 @@ def test_benchmark_refuses_bad_options_and_paths_in_one_line(tmp_path: Path, cap
         (["speed", "--env", "Nope-v0", "--cases", "env-random-actions", "--out", str(tmp_path)], "unknown Gymnasium"),
         (["speed", "--cases", "env-random-actions", "--out", str(a_file)], f"--out {a_file}: cannot be a folder"),
         (["compress", "--results", str(a_file)], "results folder not found: " + f"{a_file} (a file)"),
+        (["run", "--suite", "smoke", "--algo", "nosuch"], "(algorithms: trpo_replay, ppo, trpo; tasks: Pendulum-v1"),
     )
     for argv, message in cases:
         assert main(["benchmark", *argv]) == 2, argv

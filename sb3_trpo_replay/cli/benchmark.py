@@ -143,7 +143,12 @@ def _load_suite(args: argparse.Namespace):  # type: ignore[no-untyped-def]
     wanted = {"label": args.algo, "env_id": args.env, "seed": args.seeds}  # None: any
     runs = [run for suite in suites for run in suite.runs if all(v is None or getattr(run, k) in v for k, v in wanted.items())]
     if not runs:
-        raise ConfigError(f"no run of suite(s) {', '.join(names)} matches --algo/--env/--seeds")
+        every = [run for suite in suites for run in suite.runs]
+        has = {key: ", ".join(map(str, dict.fromkeys(getattr(run, key) for run in every))) for key in wanted}
+        raise ConfigError(
+            f"no run of suite(s) {', '.join(names)} matches --algo/--env/--seeds (algorithms: {has['label']}; "
+            f"tasks: {has['env_id']}; seeds: {has['seed']})"
+        )
     if len(suites) == 1:
         suites[0].runs = runs
         return suites[0]
