@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING, Any
 from stable_baselines3.common.callbacks import BaseCallback
 from torch import nn
 
-from sb3_trpo_replay.hyperparams import ALGO_NAME
+from sb3_trpo_replay.hyperparams import ALGO_NAME, ConfigError
 from sb3_trpo_replay.trpo_replay import TRPOReplay
 
 if TYPE_CHECKING:
@@ -84,6 +84,8 @@ class ZooTRPOReplay(TRPOReplay):
       :class:`TrainingDivergedError`, which ``-optimize`` prunes.
     - ``load_replay_buffer`` accepts (and ignores) the zoo's ``truncate_last_traj``, so that ``train -i``
       resumes with the buffer saved by ``--save-replay-buffer``.
+    - the constructor's ``ValueError`` for a bad hyper-parameter value is a ``ConfigError`` (a ``ValueError``),
+      which the command line reports in one line.
     - ``vf_learning_rate`` and ``kl_radius`` take the zoo's ``lin_<initial value>`` strings, as
       ``learning_rate`` does (the zoo parses them only for the keys it knows), and numbers that YAML read as
       strings (``1e-3``).
@@ -93,7 +95,12 @@ class ZooTRPOReplay(TRPOReplay):
         for key in ("vf_learning_rate", "kl_radius"):
             if isinstance(kwargs.get(key), str):
                 kwargs[key] = _zoo_schedule(key, kwargs[key])
-        super().__init__(*args, **kwargs)
+        try:
+            super().__init__(*args, **kwargs)
+        except ConfigError:
+            raise
+        except ValueError as error:  # a bad value of the entry or of -params: one line on the command line
+            raise ConfigError(str(error)) from error
 
     def load_replay_buffer(self, path: str | pathlib.Path, truncate_last_traj: bool = True) -> None:
         """

@@ -206,6 +206,12 @@ def test_train_refuses_a_bad_budget_or_hyper_parameter_before_the_zoo_starts(
     assert not (tmp_path / "logs").exists()  # (the zoo makes the run folder before it builds the model)
 
 
+def test_train_reports_a_bad_hyper_parameter_value_in_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["train", "--env", "CartPole-v1", "-f", str(tmp_path / "logs"), "-params", "n_steps:-5"]) == 2
+    err = capsys.readouterr().err
+    assert "train: error: n_steps must be an integer >= 1, got -5" in err and "Traceback" not in err
+
+
 def test_benchmark_refuses_bad_options_and_paths_in_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     a_file = tmp_path / "a_file"
     a_file.write_text("kept\n")
