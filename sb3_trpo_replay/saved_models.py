@@ -96,8 +96,8 @@ class ModelFiles(BaseAlgorithm):
         device: th.device | str = "auto",
     ) -> None:
         """
-        SB3's. It also restores the saved optimiser's settings, K-FAC's ``initial_lr`` (its clip's step size) too,
-        which is set again to this model's ``learning_rate`` at the start of training, as a new model's is.
+        SB3's, which also restores the saved optimiser's settings, K-FAC's ``initial_lr`` (the step size its clip
+        uses) among them: that one is set back to this model's ``learning_rate``, as a new model has it.
         """
         super().set_parameters(load_path_or_dict, exact_match, device)
         for group in self.actor_optimizer.param_groups:
