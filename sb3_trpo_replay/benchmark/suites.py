@@ -6,7 +6,6 @@ Benchmark suites: the grid of (algorithm, task, seed, variant) runs, read from `
 from __future__ import annotations
 
 import hashlib
-import inspect
 import json
 import os
 import re
@@ -19,11 +18,11 @@ import yaml
 from sb3_trpo_replay.hyperparams import (
     ALGO_NAME,
     DICT_KWARGS,
-    ZOO_ENTRY_KEYS,
     ConfigError,
     as_int,
     data_file,
     default_hyperparams_file,
+    entry_keys,
     eval_expression,
     get_env_hyperparams,
     load_hyperparams_file,
@@ -331,11 +330,8 @@ def _check_env_ids(env_ids: list[str], where: str) -> list[str]:
 
 def _check_trpo_replay_keys(hyperparams: dict[str, Any], label: str) -> None:
     """A misspelt hyper-parameter fails when the suite is read, not as a ``TypeError`` inside its runs."""
-    from sb3_trpo_replay.trpo_replay import TRPOReplay
-
     # (a retired option is known: published suites keep their variants; running one fails, see check_retired)
-    known = set(inspect.signature(TRPOReplay.__init__).parameters) | set(ZOO_ENTRY_KEYS) | set(RETIRED_OPTIONS)
-    if unknown := sorted(set(hyperparams) - known - {"self", "env", "_init_setup_model"}):
+    if unknown := sorted(set(hyperparams) - entry_keys() - set(RETIRED_OPTIONS)):
         raise ConfigError(
             f"{label}: unknown hyper-parameter(s) {', '.join(unknown)} (neither TRPOReplay arguments nor RL-Zoo keys)"
         )

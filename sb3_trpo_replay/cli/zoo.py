@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import inspect
 import itertools
 import os
 import re
@@ -23,9 +22,9 @@ from typing import Any
 from sb3_trpo_replay.cli.base import Subcommand, prog_name
 from sb3_trpo_replay.hyperparams import (
     ALGO_NAME,
-    ZOO_ENTRY_KEYS,
     ConfigError,
     default_hyperparams_file,
+    entry_keys,
     get_env_hyperparams,
     load_hyperparams_file,
 )
@@ -172,12 +171,10 @@ def _check_hyperparameter_option(key: str, value: str) -> None:
     import rl_zoo3.utils
 
     from sb3_trpo_replay.retired import RETIRED_OPTIONS
-    from sb3_trpo_replay.trpo_replay import TRPOReplay
 
     if key in RETIRED_OPTIONS:
         raise ConfigError(retired_message(f"-params {key}"))
-    known = set(inspect.signature(TRPOReplay.__init__).parameters) - {"self", "env", "_init_setup_model"}
-    if key not in known | set(ZOO_ENTRY_KEYS):
+    if key not in entry_keys():
         raise ConfigError(f"-params {key}: unknown hyper-parameter (neither a TRPOReplay argument nor an RL-Zoo key)")
     try:
         eval(value, dict(vars(rl_zoo3.utils)))  # as the zoo reads it (rl_zoo3.utils.StoreDict), to fail in one line
