@@ -38,16 +38,6 @@ ZOO_ENTRY_KEYS = (
 DICT_KWARGS = ("policy_kwargs", "kfac_kwargs", "env_kwargs", "normalize_kwargs", "replay_buffer_kwargs")
 
 
-def entry_keys() -> set[str]:
-    """The keys an entry (or ``-params``) may hold: TRPOReplay's constructor arguments and :data:`ZOO_ENTRY_KEYS`."""
-    import inspect
-
-    from sb3_trpo_replay.trpo_replay import TRPOReplay
-
-    arguments = set(inspect.signature(TRPOReplay.__init__).parameters) - {"self", "env", "_init_setup_model"}
-    return arguments | set(ZOO_ENTRY_KEYS)
-
-
 class ConfigError(ValueError):
     """A mistake in a hyper-parameter or suite file, or in a value given for one: reported without traceback."""
 

@@ -18,11 +18,11 @@ import yaml
 from sb3_trpo_replay.hyperparams import (
     ALGO_NAME,
     DICT_KWARGS,
+    ZOO_ENTRY_KEYS,
     ConfigError,
     as_int,
     data_file,
     default_hyperparams_file,
-    entry_keys,
     eval_expression,
     get_env_hyperparams,
     load_hyperparams_file,
@@ -326,6 +326,16 @@ def _check_env_ids(env_ids: list[str], where: str) -> list[str]:
     if not env_ids or not all(isinstance(env_id, str) and env_id for env_id in env_ids):
         raise ConfigError(f"{where}: envs must be a non-empty list of Gymnasium ids, got {env_ids!r}")
     return list(env_ids)
+
+
+def entry_keys() -> set[str]:
+    """The keys an entry (or ``-params``) may hold: TRPOReplay's constructor arguments and :data:`ZOO_ENTRY_KEYS`."""
+    import inspect
+
+    from sb3_trpo_replay.trpo_replay import TRPOReplay
+
+    arguments = set(inspect.signature(TRPOReplay.__init__).parameters) - {"self", "env", "_init_setup_model"}
+    return arguments | set(ZOO_ENTRY_KEYS)
 
 
 def _check_trpo_replay_keys(hyperparams: dict[str, Any], label: str) -> None:

@@ -24,7 +24,6 @@ from sb3_trpo_replay.hyperparams import (
     ALGO_NAME,
     ConfigError,
     default_hyperparams_file,
-    entry_keys,
     get_env_hyperparams,
     load_hyperparams_file,
 )
@@ -170,6 +169,7 @@ def _check_hyperparameter_option(key: str, value: str) -> None:
     """One ``-params KEY:VALUE``: a TRPOReplay argument or a zoo key, with a value the zoo can evaluate."""
     import rl_zoo3.utils
 
+    from sb3_trpo_replay.benchmark.suites import entry_keys
     from sb3_trpo_replay.retired import RETIRED_OPTIONS
 
     if key in RETIRED_OPTIONS:
