@@ -25,6 +25,7 @@ import yaml
 from conftest import PNG_SIGNATURE, subprocess_env
 
 from sb3_trpo_replay.benchmark import report as report_module
+from sb3_trpo_replay.benchmark import sweep as sweep_module
 from sb3_trpo_replay.benchmark.logs import load_monitor
 from sb3_trpo_replay.benchmark.runner import (
     BenchmarkEvalCallback,
@@ -53,6 +54,7 @@ from sb3_trpo_replay.benchmark.suites import (
 )
 from sb3_trpo_replay.benchmark.sweep import (
     RUNNING_FILE,
+    SINGLE_THREAD_ENV,
     SweepProgress,
     format_duration,
     plan_sweep,
@@ -310,6 +312,34 @@ def test_shard_and_progress():
     assert progress.eta() is not None and progress.failures == ["b"]
     text = stream.getvalue()
     assert "FAILED b" in text and "1/3 done, 0 running, 1 failed, 1 pending" in text and "ETA" in text
+
+
+def test_a_run_process_starts_with_one_thread_and_the_sweep_environment_is_left_as_it_was(tmp_path, monkeypatch):
+    """Each run's process inherits SINGLE_THREAD_ENV; the sweep's own os.environ is restored after the start."""
+    monkeypatch.setenv("OMP_NUM_THREADS", "7")
+    monkeypatch.delenv("MKL_NUM_THREADS", raising=False)
+    seen = []
+
+    class Started(Exception):
+        pass
+
+    class FakeProcess:
+        def __init__(self, **kwargs: Any) -> None:
+            pass
+
+        def start(self) -> None:
+            seen.append({key: os.environ.get(key) for key in SINGLE_THREAD_ENV})
+            raise Started
+
+    class FakeContext:
+        Process = FakeProcess
+
+    monkeypatch.setattr(sweep_module.multiprocessing, "get_context", lambda method: FakeContext())
+    suite = make_custom_suite("custom", ["ppo"], ["CartPole-v1"], [0], 100, path=default_suites_file())
+    with pytest.raises(Started):
+        run_sweep(suite, tmp_path, jobs=1, stream=io.StringIO())
+    assert seen == [SINGLE_THREAD_ENV]
+    assert os.environ["OMP_NUM_THREADS"] == "7" and "MKL_NUM_THREADS" not in os.environ
 
 
 # ---------------------------------------------------------------------------------------------
@@ -689,8 +719,6 @@ def test_two_overlapping_sweeps_on_one_folder_lose_nothing(tmp_path, monkeypatch
     import subprocess
     import sys
     import time
-
-    from sb3_trpo_replay.benchmark import sweep as sweep_module
 
     suites_file = write_suites_file(
         tmp_path / "s.yml", {"overlap": {"n_timesteps": 256, "seeds": [0, 1], "envs": ["CartPole-v1"], "algos": ["ppo"]}}

@@ -19,14 +19,7 @@ import numpy as np
 from huggingface_sb3 import EnvironmentName
 
 from sb3_trpo_replay.benchmark import stats
-from sb3_trpo_replay.benchmark.logs import (
-    MONITOR_FILE,
-    find_log,
-    load_monitor,
-    read_evaluations,
-    read_machine,
-    read_progress,
-)
+from sb3_trpo_replay.benchmark.logs import MONITOR_FILE, find_log, load_monitor, read_evaluations, read_machine, read_progress
 from sb3_trpo_replay.benchmark.runner import CHECKPOINTS, FAILED_FILE, SUMMARY_FILE
 from sb3_trpo_replay.benchmark.suites import load_suite
 from sb3_trpo_replay.benchmark.tables import interval_text, markdown_table, number_text

@@ -40,9 +40,7 @@ def _output_folder(path: Path, option: str) -> Path:
 
 
 def _add_common(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
-        "--results", type=Path, default=DEFAULT_RESULTS_DIR, help=f"results folder (default: {DEFAULT_RESULTS_DIR})"
-    )
+    parser.add_argument("--results", type=Path, default=DEFAULT_RESULTS_DIR, help=f"results folder ({DEFAULT_RESULTS_DIR})")
     parser.add_argument("--suites-file", type=Path, help="suite file (default: hyperparams/benchmark_suites.yml)")
 
 
@@ -57,13 +55,7 @@ def add_benchmark_arguments(parser: argparse.ArgumentParser) -> None:
         "other run folders are emptied and their runs start again.",
     )
     _add_common(run)
-    run.add_argument(
-        "--suite",
-        nargs="+",
-        metavar="NAME",
-        help="suite(s) of the suite file (core, replay, ddpg, ablations, smoke); several suites make one sweep, "
-        "its runs started seed by seed",
-    )
+    run.add_argument("--suite", nargs="+", metavar="NAME", help="suite(s) of the suite file (`list`); several: one sweep")
     run.add_argument("-j", "--jobs", type=int, help="concurrent runs (default: 1; ray: the cluster's CPUs)")
     run.add_argument("--backend", choices=("local", "ray"), default="local", help="local processes (default) or Ray")
     run.add_argument("--address", help="Ray cluster address (ray backend; default: start a local Ray)")
@@ -76,19 +68,13 @@ def add_benchmark_arguments(parser: argparse.ArgumentParser) -> None:
     run.add_argument("--eval-freq", type=_budget, help="evaluation period (runs named on the command line)")
     run.add_argument("--n-eval-episodes", type=int, help="episodes per periodic evaluation (idem)")
     run.add_argument("--n-final-eval-episodes", type=int, help="episodes of the final evaluation (idem)")
-    run.add_argument(
-        "--no-reuse",
-        action="store_true",
-        help="train every run not done, even one that is the same computation as a finished run of the results "
-        "folder (by default that run's files are copied, with reused_from in the summary)",
-    )
+    reuse = "train a run that is the same computation as a finished run too (default: copy it, with reused_from)"
+    run.add_argument("--no-reuse", action="store_true", help=reuse)
     run.add_argument("--dry-run", action="store_true", help="only show the runs and their status")
     run.add_argument("--progress-interval", type=float, default=60.0, help="seconds between status lines (60)")
     run.set_defaults(_benchmark=_run)
 
-    report = actions.add_parser(
-        "report", help="write the tables and plots of the results", description="Write Markdown tables and PNG plots."
-    )
+    report = actions.add_parser("report", help="write the tables and plots of the results (Markdown, JSON, PNG)")
     _add_common(report)
     report.add_argument("--out", type=Path, default=DEFAULT_REPORT_DIR, help=f"output folder ({DEFAULT_REPORT_DIR})")
     report.add_argument("--suite", nargs="+", help="only these suites (default: all in the results)")
@@ -114,9 +100,7 @@ def add_benchmark_arguments(parser: argparse.ArgumentParser) -> None:
         description="Train every case for a short budget in a fresh process pinned to one core (two for "
         "-subproc), interleaved, and write OUT/speed.md and OUT/speed.json: medians and same-repetition ratios.",
     )
-    speed.add_argument(
-        "--env", nargs="+", default=list(DEFAULT_SPEED_ENVS), metavar="ENV", help="tasks (Hopper, Walker2d, HalfCheetah v5)"
-    )
+    speed.add_argument("--env", nargs="+", default=list(DEFAULT_SPEED_ENVS), metavar="ENV", help="tasks (the core three)")
     speed.add_argument("--cases", nargs="+", metavar="CASE", help="cases to measure (default: all; see the report)")
     speed.add_argument("-n", "--n-timesteps", type=_budget, default=50_000, help="steps per measurement (50000)")
     speed.add_argument("--repeats", type=int, default=3, help="repetitions of every case (3)")
@@ -172,14 +156,15 @@ def _run(args: argparse.Namespace) -> int:
                 flag = f" (reusable: the same computation as {status.reusable})"
             elif status.twin_of is not None:
                 flag = f" (the same computation as {status.twin_of}: copied after it)"
-            if status.state != "done" and _retired_error(status.spec):
+            if status.state != "done" and _retired_errors([status.spec]):
                 flag += f" (uses a retired option: needs `git checkout {RETIRED_TAG}`)"
             print(f"{status.state:10s} {status.spec.run_id} ({status.spec.n_timesteps} steps){flag}")
         todo = sum(status.state != "done" for status in statuses)
         copies = sum(status.reusable is not None or status.twin_of is not None for status in statuses)
         print(f"{len(statuses)} runs, {len(statuses) - todo} done, {copies} to copy, {todo - copies} to run, in {where}")
         return 0
-    _refuse_retired([status.spec for status in statuses if status.state != "done"])
+    if errors := _retired_errors([status.spec for status in statuses if status.state != "done"]):
+        raise ConfigError(f"{len(errors)} algorithm(s) of the runs to make use retired options:\n  " + "\n  ".join(errors))
     _output_folder(args.results, "--results")
     progress = run_sweep(
         suite,
@@ -202,27 +187,17 @@ def _run(args: argparse.Namespace) -> int:
     return 1 if progress.failures else 0
 
 
-def _retired_error(run: Any) -> str | None:
-    """The error of a run that uses an option retired in 0.2.0 (not at its neutral value), else ``None``."""
+def _retired_errors(runs: list[Any]) -> list[str]:
+    """The error of each algorithm of ``runs`` that uses an option retired in 0.2.0 (not at its neutral value)."""
     from sb3_trpo_replay.benchmark.suites import check_retired
 
-    try:
-        check_retired(run)
-    except ConfigError as error:
-        return str(error)
-    return None
-
-
-def _refuse_retired(runs: list[Any]) -> None:
-    """Fail before any run starts if a run to make uses an option retired in 0.2.0."""
     errors: dict[str, str] = {}
     for run in runs:
-        if (error := _retired_error(run)) is not None:
-            errors.setdefault(run.label, error)
-    if errors:
-        raise ConfigError(
-            f"{len(errors)} algorithm(s) of the runs to make use retired options:\n  " + "\n  ".join(errors.values())
-        )
+        try:
+            check_retired(run)
+        except ConfigError as error:
+            errors.setdefault(run.label, str(error))
+    return list(errors.values())
 
 
 def _report(args: argparse.Namespace) -> int:
