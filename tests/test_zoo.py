@@ -398,6 +398,9 @@ def test_zoo_train_enjoy_and_plot(tmp_path: Path, capsys: pytest.CaptureFixture[
     assert "Mean reward" in out
     assert main(["zoo", "enjoy", "--env", "Hopper-v5", "-f", str(logs), "--no-render", "-n", "50", "--load-best"]) == 0
     assert f"Loading {run_dir / 'best_model.zip'}" in capsys.readouterr().out
+    # The zoo's assertion on its options, as a one-line error: a folder without runs of the algorithm
+    assert main(["zoo", "enjoy", "--env", "Hopper-v5", "-f", str(tmp_path / "none"), "--no-render", "-n", "50"]) == 2
+    assert "folder was not found (rl_zoo3 enjoy)" in capsys.readouterr().err
 
     # The zoo's plots read the run
     figures = tmp_path / "figures"

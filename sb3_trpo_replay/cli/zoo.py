@@ -269,6 +269,8 @@ def run_zoo_script(script: str, argv: Sequence[str], prog: str | None = None) ->
     except SystemExit as exit_:
         code = exit_.code
         return code if isinstance(code, int) else (0 if code is None else 1)
+    except AssertionError as error:  # how the zoo checks its options (`The logs/trpo_replay folder was not found`)
+        raise ConfigError(f"{error} (rl_zoo3 {script})") from error
     finally:
         sys.argv = saved_argv
     if figures_folder is not None:
