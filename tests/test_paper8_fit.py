@@ -89,15 +89,21 @@ def test_whole_groups_first_fit_and_a_later_suite_only_after_the_earlier_one():
     runs = fit.parse_dry_run(LISTING)
     minutes = {"Hopper-v5": 50.0, "Humanoid-v5": 100.0, "Reacher-v5": 20.0}
     lengths = {run: 0.0 if run.reusable else minutes[run.env_id] * run.steps / 1e6 for run in runs}
-    # 45 minutes: Hopper's ppo (50) and Humanoid's two runs (100 | 100) do not fit, Reacher's (20 | 20) does
-    chosen = fit.choose(runs, lengths, 45, jobs=2, margin=1.0)
+    # 34 minutes: Hopper's ppo (50) and Humanoid's two runs (100 | 100) do not fit, Reacher's (20 | 20) does;
+    # barrier's Hopper run (15 minutes) would fill the time left, but 20 + 15 > 34
+    chosen = fit.choose(runs, lengths, 34, jobs=2, margin=1.0)
     assert [(r.label, r.env_id) for r in chosen] == [("trpo_replay", "Reacher-v5"), ("ppo", "Reacher-v5")]
-    # 60 minutes: Reacher beside Hopper in one command (50 | 20+20); components waits for Humanoid
+    # 45 minutes: the same, and barrier's run after them, in the time no paper8 group fits; components waits
+    chosen = fit.choose(runs, lengths, 45, jobs=2, margin=1.0)
+    assert [(r.suite, r.env_id) for r in chosen] == [("paper8", "Reacher-v5")] * 2 + [("barrier", "Hopper-v5")]
+    # 60 minutes: Reacher beside Hopper in one command (50 | 20+20); components waits for Humanoid, and barrier's
+    # run does not fit after them
     chosen = fit.choose(runs, lengths, 60, jobs=2, margin=1.0)
     assert {r.env_id for r in chosen} == {"Hopper-v5", "Reacher-v5"} and {r.suite for r in chosen} == {"paper8"}
     assert fit.plan_length(chosen, lengths, 2) == 50
-    # the margin scales the estimate: 50 * 1.3 > 60
-    assert {r.env_id for r in fit.choose(runs, lengths, 60, jobs=2, margin=1.3)} == {"Reacher-v5"}
+    # the margin scales the estimate: 50 * 1.3 > 60, and barrier's run fills the time after Reacher's: 35 * 1.3 <= 60
+    chosen = fit.choose(runs, lengths, 60, jobs=2, margin=1.3)
+    assert {(r.suite, r.env_id) for r in chosen} == {("paper8", "Reacher-v5"), ("barrier", "Hopper-v5")}
     # once all of paper8 is taken, components' groups come next, then barrier's (each command one suite and seed)
     chosen = fit.choose(runs, lengths, 1000, jobs=2, margin=1.0)
     assert [r.suite for r in chosen][-3:] == ["components", "components", "barrier"]
@@ -132,8 +138,9 @@ def test_run_takes_the_first_command_then_plans_again_until_nothing_fits(monkeyp
     monkeypatch.setattr(fit, "cpu", lambda: {})  # (platform.platform() would call the patched subprocess.run)
     argv = ["fit.py", str(tmp_path), "--minutes", "70", "--unknown", "30", "--margin", "1"]
     monkeypatch.setattr("sys.argv", argv)
-    fit.main()  # without --run: the plan only; paper8's groups (30 | 30 then 30 | 30) fit, components' 30 more do not
-    assert ran == [] and "4 run(s) in 1 command(s), about 60 of 70 minutes" in capsys.readouterr().out
+    fit.main()  # without --run: the plan only; paper8's groups (30 | 30 then 30 | 30) fit, components' 30 more do not,
+    # barrier's 9 fill the time left
+    assert ran == [] and "5 run(s) in 2 command(s), about 69 of 70 minutes" in capsys.readouterr().out
     monkeypatch.setattr("sys.argv", [*argv, "--run"])
     fit.main()
     # paper8's runs end at once here, so the next plan has the time for components (seg5; the reused run takes none)

@@ -8,14 +8,15 @@ What is left comes from the worktree's own dry run, suite by suite in the plan's
 barrier): its runs, its statuses and its reuse. A run's minutes are estimated from the committed runs of the same
 suite, label and task (the median of ``timing.wall_time_s``, all of them run at --jobs 2, scaled by the budget):
 those run on this machine's CPU (their ``machine.json``) where there are any, else the others' times this CPU's
-speed (the median ratio of its medians to the others' where both exist; 1 without any); a label never run on
-the task takes the slowest label committed on it (any of the suites), a task with none ``--unknown`` minutes per
-1M steps; a run the sweep reuses takes none. The groups are taken first-fit in the dry
-run's order, a later suite's only once every group of the earlier suites is finished or taken, while the packed
-length times ``--margin`` stays within ``--minutes``. Packed as the sweep packs them: one command per (suite,
-seed), ``benchmark run --suite S --env ... --seeds SEED --jobs J``, its runs started in the dry run's order on the
-first free of J slots, the commands one after the other. They are the runs run_sweeps.sh would make (the same
-suite file, results folder and jobs), in another order.
+speed (the median ratio of its medians to the others' where both exist; 1 without any); a label never run on the
+task takes the slowest label committed on it (any of the suites), a task with none ``--unknown`` minutes per 1M
+steps; a run the sweep reuses takes none. The groups are taken first-fit in the dry run's order, a later suite's
+only once every group of the earlier suites is finished or taken, while the packed length times ``--margin`` stays
+within ``--minutes``; the ``barrier`` screen's groups (tuning seeds, 300k steps) also fill the time that no group of
+the earlier suites fits, after them (the plan's amendment of 2026-12-25). Packed as the sweep packs them: one
+command per (suite, seed), ``benchmark run --suite S --env ... --seeds SEED --jobs J``, its runs started in the dry
+run's order on the first free of J slots, the commands one after the other. They are the runs run_sweeps.sh would
+make (the same suite file, results folder and jobs), in another order.
 
     .venv/bin/python docs/benchmarks/paper8/fit.py ../eval-1 --minutes 160          (prints the plan)
     .venv/bin/python docs/benchmarks/paper8/fit.py ../eval-1 --minutes 160 --run    (runs it, in the worktree)
@@ -45,6 +46,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from collect import committed_machine, cpu, same_cpu  # (the sibling script)
 
 SUITES = ("paper8", "components", "barrier")
+#: Suites whose groups may fill the time left when an earlier suite's groups do not fit: the barrier screen, which
+#: no evaluation claim reads (paper8_plan.md's amendment of 2026-12-25)
+FILLERS = ("barrier",)
 RESULTS = Path("docs/benchmarks/results")
 ROOT = Path(__file__).resolve().parents[3]
 LINE = re.compile(
@@ -156,15 +160,17 @@ def choose(runs: list[Run], lengths: dict[Run, float], minutes: float, jobs: int
     for run in runs:
         groups.setdefault(run.group, []).append(run)
     chosen: list[Run] = []
+    waiting = False  # an earlier suite has groups left that are not chosen
     for suite in dict.fromkeys(run.suite for run in runs):
+        if waiting and suite not in FILLERS:
+            continue  # a suite waits until the earlier ones are all finished or chosen
         left = [group for key, group in groups.items() if key[0] == suite and any(r.status != "done" for r in group)]
         for group in left:
             todo = [run for run in group if run.status != "done"]
             candidate = sorted(chosen + todo, key=runs.index)
             if plan_length(candidate, lengths, jobs) * margin <= minutes:
                 chosen = candidate
-        if any(not all(r.status == "done" or r in chosen for r in group) for group in left):
-            break  # the next suite waits until this one is all finished or chosen
+        waiting = waiting or any(not all(r.status == "done" or r in chosen for r in group) for group in left)
     return chosen
 
 
