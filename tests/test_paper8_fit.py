@@ -45,7 +45,7 @@ def test_makespan_packs_runs_on_the_first_free_slot():
     assert fit.makespan([10, 10, 10], 1) == 30
 
 
-def test_estimates_come_from_committed_runs_else_the_slowest_label_on_the_task(tmp_path):
+def test_estimates_come_from_committed_runs_else_the_algorithms_or_the_slowest_label_on_the_task(tmp_path):
     for label, seed, seconds in (("ppo", 10, 3000), ("ppo", 11, 3600), ("trpo", 10, 1200)):
         run_dir = tmp_path / "paper8" / label / "Hopper-v5" / f"seed_{seed}"
         run_dir.mkdir(parents=True)
@@ -60,6 +60,8 @@ def test_estimates_come_from_committed_runs_else_the_slowest_label_on_the_task(t
     runs = fit.parse_dry_run(LISTING)
     assert fit.estimate(runs[1], known, 60.0) == 55.0  # paper8 ppo on Hopper: the median
     assert fit.estimate(runs[7], known, 60.0) == 55.0  # components seg5 on Hopper: the slowest label there
+    with_algorithm = {**known, ("paper8", "trpo_replay", "Hopper-v5"): 10.0, ("paper8", "trpo_replay-seg1", "Hopper-v5"): 8.0}
+    assert fit.estimate(runs[7], with_algorithm, 60.0) == 15.0  # now 1.5 times its algorithm's slowest label there
     assert fit.estimate(runs[6], known, 60.0) == 0.0  # reused
     assert fit.estimate(runs[4], known, 60.0) == 60.0  # Reacher: no committed run
     assert fit.estimate(runs[8], known, 60.0) == 55.0 * 0.3  # scaled by the budget

@@ -9,14 +9,15 @@ barrier): its runs, its statuses and its reuse. A run's minutes are estimated fr
 suite, label and task (the median of ``timing.wall_time_s``, all of them run at --jobs 2, scaled by the budget):
 those run on this machine's CPU (their ``machine.json``) where there are any, else the others' times this CPU's
 speed (the median ratio of its medians to the others' where both exist; 1 without any); a label never run on the
-task takes the slowest label committed on it (any of the suites), a task with none ``--unknown`` minutes per 1M
-steps; a run the sweep reuses takes none. The groups are taken first-fit in the dry run's order, a later suite's
-only once every group of the earlier suites is finished or taken, while the packed length times ``--margin`` stays
-within ``--minutes``; the ``barrier`` screen's groups (tuning seeds, 300k steps) also fill the time that no group of
-the earlier suites fits, after them (the plan's amendment of 2026-12-25). Packed as the sweep packs them: one
-command per (suite, seed), ``benchmark run --suite S --env ... --seeds SEED --jobs J``, its runs started in the dry
-run's order on the first free of J slots, the commands one after the other. They are the runs run_sweeps.sh would
-make (the same suite file, results folder and jobs), in another order.
+task takes 1.5 times the slowest label of its algorithm committed on it (any of the suites; ``VARIANT_FACTOR``),
+else the slowest label committed on it, a task with none ``--unknown`` minutes per 1M steps; a run the sweep reuses
+takes none. The groups are taken first-fit in the dry run's order, a later suite's only once every group of the
+earlier suites is finished or taken, while the packed length times ``--margin`` stays within ``--minutes``; the
+``barrier`` screen's groups (tuning seeds, 300k steps) also fill the time that no group of the earlier suites fits,
+after them (the plan's amendment of 2026-12-25). Packed as the sweep packs them: one command per (suite, seed),
+``benchmark run --suite S --env ... --seeds SEED --jobs J``, its runs started in the dry run's order on the first
+free of J slots, the commands one after the other. They are the runs run_sweeps.sh would make (the same suite file,
+results folder and jobs), in another order.
 
     .venv/bin/python docs/benchmarks/paper8/fit.py ../eval-1 --minutes 160          (prints the plan)
     .venv/bin/python docs/benchmarks/paper8/fit.py ../eval-1 --minutes 160 --run    (runs it, in the worktree)
@@ -46,6 +47,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from collect import committed_machine, cpu, same_cpu  # (the sibling script)
 
 SUITES = ("paper8", "components", "barrier")
+#: A variant never run on a task takes its algorithm's slowest label there times this (more segments cost more)
+VARIANT_FACTOR = 1.5
 #: Suites whose groups may fill the time left when an earlier suite's groups do not fit: the barrier screen, which
 #: no evaluation claim reads (paper8_plan.md's amendment of 2026-12-25)
 FILLERS = ("barrier",)
@@ -129,8 +132,9 @@ def estimate(run: Run, known: dict[tuple[str, str, str], float], unknown: float)
         return 0.0
     per_million = known.get((run.suite, run.label, run.env_id))
     if per_million is None:
-        on_task = [minutes for (_, _, env_id), minutes in known.items() if env_id == run.env_id]
-        per_million = max(on_task) if on_task else unknown
+        on_task = {label: minutes for (_, label, env_id), minutes in known.items() if env_id == run.env_id}
+        algorithm = [minutes for label, minutes in on_task.items() if label.split("-")[0] == run.label.split("-")[0]]
+        per_million = VARIANT_FACTOR * max(algorithm) if algorithm else max(on_task.values(), default=unknown)
     return per_million * run.steps / 1e6
 
 
