@@ -23,11 +23,10 @@ import tempfile
 import time
 import traceback
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO, cast
-from unittest import mock
 
 from sb3_trpo_replay.atomic import write_json_atomic
 from sb3_trpo_replay.benchmark.runner import FAILED_FILE, SUMMARY_FILE, child_main, run_and_record, write_failure
@@ -342,7 +341,7 @@ def _run_local(runs: list[RunSpec], results_dir: Path, jobs: int, progress: Swee
                 process = context.Process(
                     target=child_main, args=(spec.to_dict(), str(run_dir), sweep), name=f"benchmark:{spec.run_id}"
                 )
-                with mock.patch.dict(os.environ, SINGLE_THREAD_ENV):  # the child inherits os.environ
+                with _child_environment():
                     process.start()
                 assert process.pid is not None
                 _mark_running(run_dir, process.pid)  # the run's own process from now on (it outlives a killed sweep)
@@ -367,6 +366,21 @@ def _run_local(runs: list[RunSpec], results_dir: Path, jobs: int, progress: Swee
                 process.kill()
                 process.join(timeout=30)
             _unmark_running(run_dir)
+
+
+@contextlib.contextmanager
+def _child_environment() -> Iterator[None]:
+    """Set :data:`SINGLE_THREAD_ENV` while a child process is started (it inherits ``os.environ``), then restore it."""
+    previous = {key: os.environ.get(key) for key in SINGLE_THREAD_ENV}
+    os.environ.update(SINGLE_THREAD_ENV)
+    try:
+        yield
+    finally:
+        for key, value in previous.items():
+            if value is None:
+                os.environ.pop(key, None)
+            else:
+                os.environ[key] = value
 
 
 def _ray_task(spec_data: dict[str, Any], sweep: dict[str, Any]) -> dict[str, bytes]:
