@@ -117,6 +117,8 @@ def test_whole_groups_first_fit_and_a_later_suite_only_after_the_earlier_one():
     assert fit.command_line("paper8", 11, ["Hopper-v5", "Reacher-v5"], 2)[-8:] == [
         "Hopper-v5", "Reacher-v5", "--seeds", "11", "--jobs", "2", "--results", "docs/benchmarks/results",
     ]  # fmt: skip
+    # barrier's trpo_replay is trained from the tag, not copied from the tuning run made before it
+    assert fit.command_line("barrier", 101, ["Hopper-v5"], 2)[-2:] == ["docs/benchmarks/results", "--no-reuse"]
 
 
 def test_run_takes_the_first_command_then_plans_again_until_nothing_fits(monkeypatch, tmp_path, capsys):

@@ -52,6 +52,9 @@ VARIANT_FACTOR = 1.5
 #: Suites whose groups may fill the time left when an earlier suite's groups do not fit: the barrier screen, which
 #: no evaluation claim reads (paper8_plan.md's amendment of 2026-12-25)
 FILLERS = ("barrier",)
+#: Suites run with ``--no-reuse``: barrier's trpo_replay is trained from the tag, on the group's machine, not copied
+#: from the tuning run of the same computation made before the tag (paper8_plan.md's amendment of 2026-12-25)
+NO_REUSE = ("barrier",)
 RESULTS = Path("docs/benchmarks/results")
 ROOT = Path(__file__).resolve().parents[3]
 LINE = re.compile(
@@ -181,7 +184,7 @@ def choose(runs: list[Run], lengths: dict[Run, float], minutes: float, jobs: int
 def command_line(suite: str, seed: int, env_ids: list[str], jobs: int) -> list[str]:
     return [
         ".venv/bin/python", "-m", "sb3_trpo_replay", "benchmark", "run", "--suite", suite, "--env", *env_ids,
-        "--seeds", str(seed), "--jobs", str(jobs), "--results", str(RESULTS),
+        "--seeds", str(seed), "--jobs", str(jobs), "--results", str(RESULTS), *(["--no-reuse"] if suite in NO_REUSE else []),
     ]  # fmt: skip
 
 
@@ -191,7 +194,7 @@ def dry_run(worktree: Path) -> list[Run]:
     for suite in SUITES:
         listing = subprocess.run(
             [".venv/bin/python", "-m", "sb3_trpo_replay", "benchmark", "run", "--suite", suite, "--results", str(RESULTS),
-             "--dry-run"],
+             "--dry-run", *(["--no-reuse"] if suite in NO_REUSE else [])],
             cwd=worktree, capture_output=True, text=True, check=True,
         )  # fmt: skip
         runs += parse_dry_run(listing.stdout + listing.stderr)

@@ -5,12 +5,18 @@
 # The project's own sessions start it from main with docs/benchmarks/paper8/start.sh ../eval-1, which first
 # stamps the machine (collect.py then knows each run's CPU).
 # Resumable: finished runs are skipped, a run that was cut off starts again from scratch. JOBS=1 for one core.
+# From main: docs/benchmarks/paper8/run_sweeps.sh ../eval-1 (main's copy, which runs barrier with --no-reuse).
 set -euo pipefail
-cd "$(dirname "${BASH_SOURCE[0]}")/../../.."
+cd "${1:-$(dirname "${BASH_SOURCE[0]}")/../../..}"  # the worktree at eval-1 (default: this checkout)
 if ! git tag --points-at HEAD | grep -qx eval-1; then
     echo "run_sweeps.sh: HEAD is not the tag eval-1 (git worktree add ../eval-1 eval-1)" >&2
     exit 1
 fi
 for suite in paper8 components barrier; do
-    .venv/bin/python -m sb3_trpo_replay benchmark run --suite "$suite" --jobs "${JOBS:-2}" --results docs/benchmarks/results
+    # barrier's trpo_replay is trained from the tag, not copied from the tuning run made before it (the plan's
+    # amendment of 2026-12-25): --no-reuse
+    reuse=()
+    if [ "$suite" = barrier ]; then reuse=(--no-reuse); fi
+    .venv/bin/python -m sb3_trpo_replay benchmark run --suite "$suite" "${reuse[@]}" --jobs "${JOBS:-2}" \
+        --results docs/benchmarks/results
 done

@@ -24,6 +24,6 @@ echo "== start.sh $(date -u +%FT%TZ)${MINUTES:+ MINUTES=$MINUTES}" >> "$log"
 if [ -n "${MINUTES:-}" ]; then
     setsid nohup .venv/bin/python docs/benchmarks/paper8/fit.py "$worktree" --minutes "$MINUTES" --run >> "$log" 2>&1 < /dev/null &
 else
-    setsid nohup "$worktree/docs/benchmarks/paper8/run_sweeps.sh" >> "$log" 2>&1 < /dev/null &
+    setsid nohup docs/benchmarks/paper8/run_sweeps.sh "$worktree" >> "$log" 2>&1 < /dev/null &
 fi
 echo "start.sh: sweeps started in $worktree (log: $log)"
