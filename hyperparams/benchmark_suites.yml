@@ -719,7 +719,8 @@ suites:
   components:
     description: >-
       the frozen defaults minus one component at a time on the three core tasks, fresh seeds (pre-registered,
-      docs/benchmarks/paper8_plan.md; the defaults' runs are paper8's).
+      docs/benchmarks/paper8_plan.md; the defaults' runs are trained here, on the machine of the rest of their
+      (task, seed) group, not copied from paper8's: the plan's amendment of 2026-12-25).
       The plan's statistics and verdicts are in paper8_evaluation.md (docs/benchmarks/paper8/evaluate.py); what this
       suite's standard report adds is exploratory (its late return includes the evaluation at 60% of the budget, the
       plan's starts after it)

@@ -82,10 +82,12 @@ def test_a_group_on_two_machines_or_an_unknown_one_is_left_unless_mixed(folders,
     _stamps(worktree, (100.5, INTEL))
     _finish(runs[1].run_dir(worktree / R), 101)
     assert "left" in _collect(monkeypatch, capsys, worktree)  # runs[0] started at 100
-    # --mixed copies it, each run with what is known of its machine
+    # --mixed GROUP copies that group only, each run with what is known of its machine, and says so
     _stamps(worktree, (50, INTEL), (102.5, AMD))
-    assert "4 finished run(s) copied" in _collect(monkeypatch, capsys, worktree, "--mixed")
+    assert "0 finished run(s) copied" in _collect(monkeypatch, capsys, worktree, "--mixed", "paper8/HalfCheetah-v5/10")
+    assert "4 finished run(s) copied" in _collect(monkeypatch, capsys, worktree, "--mixed", "paper8/HalfCheetah-v5/11")
     assert [_machine(run)["model name"] for run in runs] == ["Intel A", "Intel A", "Intel A", "AMD B"]
+    assert {_machine(run)["mixed"] for run in runs} == {"copied with --mixed (machines.txt)"}
 
 
 def test_an_unfinished_group_is_left_in_the_worktree(folders, monkeypatch, capsys):
@@ -99,25 +101,38 @@ def test_an_unfinished_group_is_left_in_the_worktree(folders, monkeypatch, capsy
     assert "0 finished run(s) copied" in _collect(monkeypatch, capsys, worktree)
 
 
-def test_a_reused_run_keeps_its_sources_machine(folders, monkeypatch, capsys):
+def test_a_copied_run_is_never_collected(folders, monkeypatch, capsys):
     worktree = folders
     _stamps(worktree, (50, INTEL))
-    hopper = _group("components", "Hopper-v5", 11)
-    walker = _group("components", "Walker2d-v5", 11)
-    source = "paper8/trpo_replay/Hopper-v5/seed_11"
-    (R / source).mkdir(parents=True)
-    (R / source / "machine.json").write_text(json.dumps(INTEL))  # committed, with its machine
-    for runs, reused in ((hopper, source), (walker, "tuning/x/Walker2d-v5/seed_11")):
-        for i, run in enumerate(runs):
-            extra = {"reused_from": {"run_id": reused}} if run.label == "trpo_replay" else {}
-            _finish(run.run_dir(worktree / R), 1 if extra else 100 + i, **extra)
-    out = _collect(monkeypatch, capsys, worktree)
-    assert "components Walker2d-v5 seed 11 left" in out and "4 finished run(s) copied" in out
-    assert _machine(hopper[0]) == {**INTEL, "reused_from": source}
-    # the Walker2d source, run before the stamps, is unknown; trained in the worktree after a stamp, it is known
-    _finish(worktree / R / "tuning/x/Walker2d-v5/seed_11", 60)
-    assert "4 finished run(s) copied" in _collect(monkeypatch, capsys, worktree)
-    assert _machine(walker[0]) == {**INTEL, "reused_from": "tuning/x/Walker2d-v5/seed_11"}
+    runs = _group("components", "Hopper-v5", 11)
+    for i, run in enumerate(runs):
+        extra = {"reused_from": {"run_id": "paper8/trpo_replay/Hopper-v5/seed_11"}} if run.label == "trpo_replay" else {}
+        _finish(run.run_dir(worktree / R), 100 + i, **extra)
+    out = _collect(monkeypatch, capsys, worktree, "--mixed", "components/Hopper-v5/11")
+    assert "is a copy (reused_from); the plan trains every run" in out and "0 finished run(s) copied" in out
+
+
+def test_a_run_is_copied_whole_or_not_at_all(folders, monkeypatch, capsys):
+    worktree = folders
+    _stamps(worktree, (50, INTEL))
+    runs = _group("paper8", "Ant-v5", 11)
+    for i, run in enumerate(runs):
+        _finish(run.run_dir(worktree / R), 100 + i)
+        (run.run_dir(worktree / R) / "model.zip").write_text("x")
+    real_copytree = collect.shutil.copytree
+
+    def interrupted(source, target, **kwargs):  # the session ends during the second copy
+        if "trpo_replay-seg1" in str(source):
+            raise KeyboardInterrupt
+        return real_copytree(source, target, **kwargs)
+
+    monkeypatch.setattr(collect.shutil, "copytree", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        _collect(monkeypatch, capsys, worktree)
+    assert _machine(runs[0]) == INTEL and not (runs[0].run_dir(R) / "model.zip").exists()
+    assert not runs[1].run_dir(R).exists()  # nothing of the interrupted copy under its name
+    monkeypatch.setattr(collect.shutil, "copytree", real_copytree)
+    assert "3 finished run(s) copied" in _collect(monkeypatch, capsys, worktree)  # the rest, next time
 
 
 def test_committed_runs_of_a_group_count_with_their_machine_json(folders, monkeypatch, capsys):
@@ -131,7 +146,7 @@ def test_committed_runs_of_a_group_count_with_their_machine_json(folders, monkey
         if committed_machine is not None:
             (run_dir / "machine.json").write_text(json.dumps(committed_machine))
     out = _collect(monkeypatch, capsys, worktree)
-    assert "paper8 Humanoid-v5 seed 10 left" in out and "3 finished run(s) copied" in out
+    assert "paper8/Humanoid-v5/10 left" in out and "3 finished run(s) copied" in out
 
 
 def test_stamps_out_of_time_order_stop_the_collection(folders, monkeypatch, capsys):
@@ -162,3 +177,36 @@ def test_start_clears_stale_markers_copies_the_committed_runs_and_stamps(folders
     with pytest.raises(SystemExit, match="is running"):
         _collect(monkeypatch, capsys, worktree, "--start")
     assert marker.is_file()
+
+
+def test_start_moves_aside_the_finished_runs_of_another_machine_in_a_group_still_to_run(folders, monkeypatch, capsys):
+    worktree = folders
+    monkeypatch.setattr(collect, "cpu", lambda: AMD)  # this session's machine
+    _stamps(worktree, (50, INTEL))
+    cut = _group("paper8", "Hopper-v5", 12)  # two runs finished on the Intel, two cut off by the end of its session
+    for i, run in enumerate(cut[:2]):
+        _finish(run.run_dir(worktree / R), 100 + i)
+    whole = _group("paper8", "Walker2d-v5", 12)  # all finished on the Intel, not collected yet: left to collect
+    for i, run in enumerate(whole):
+        _finish(run.run_dir(worktree / R), 100 + i)
+    ours = _group("paper8", "Ant-v5", 12)  # one finished on this kind of machine: kept
+    _stamps(worktree, (50, INTEL), (200, AMD))
+    _finish(ours[0].run_dir(worktree / R), 300)
+    out = _collect(monkeypatch, capsys, worktree, "--start")
+    assert "2 run(s) of another machine moved aside" in out
+    assert not any(run.run_dir(worktree / R).exists() for run in cut[:2])
+    assert len(list((worktree / R / "_superseded").glob("*/paper8/*/Hopper-v5/seed_12/summary.json"))) == 2
+    assert all((run.run_dir(worktree / R) / "summary.json").is_file() for run in (*whole, ours[0]))
+    assert collect.read_stamps(worktree / R / "machines.jsonl")[-1]["model name"] == "AMD B"
+    # --stamp only stamps
+    _collect(monkeypatch, capsys, worktree, "--stamp")
+    assert len(collect.read_stamps(worktree / R / "machines.jsonl")) == 4
+
+
+def test_start_ignores_its_own_process_in_a_stale_marker(folders, monkeypatch, capsys):
+    worktree = folders
+    marker = worktree / R / "paper8/ppo/Hopper-v5/seed_10/RUNNING.json"
+    marker.parent.mkdir(parents=True)
+    marker.write_text(json.dumps({"pid": collect.os.getpid(), "hostname": "vm", "started_at": 1}))
+    _collect(monkeypatch, capsys, worktree, "--start")  # this process names the worktree on its command line
+    assert not marker.exists()

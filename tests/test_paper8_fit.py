@@ -7,6 +7,8 @@ import json
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 SPEC = importlib.util.spec_from_file_location("paper8_fit", ROOT / "docs/benchmarks/paper8/fit.py")
 assert SPEC is not None and SPEC.loader is not None
@@ -130,6 +132,7 @@ def test_run_takes_the_first_command_then_plans_again_until_nothing_fits(monkeyp
         return fit.parse_dry_run("\n".join(lines))
 
     ran = []
+    stamps = []
 
     def run(command, cwd, check):
         suite, seed, envs = command[6], command[command.index("--seeds") + 1], command[8 : command.index("--seeds")]
@@ -140,6 +143,7 @@ def test_run_takes_the_first_command_then_plans_again_until_nothing_fits(monkeyp
     monkeypatch.setattr(fit.subprocess, "run", run)
     monkeypatch.setattr(fit, "known_minutes", lambda results, machine: ({}, 1.0))
     monkeypatch.setattr(fit, "cpu", lambda: {})  # (platform.platform() would call the patched subprocess.run)
+    monkeypatch.setattr(fit, "stamp", lambda worktree: stamps.append(len(ran)))
     argv = ["fit.py", str(tmp_path), "--minutes", "70", "--unknown", "30", "--margin", "1"]
     monkeypatch.setattr("sys.argv", argv)
     fit.main()  # without --run: the plan only; paper8's groups (30 | 30 then 30 | 30) fit, components' 30 more do not,
@@ -154,3 +158,11 @@ def test_run_takes_the_first_command_then_plans_again_until_nothing_fits(monkeyp
         ("components", "10", ["Hopper-v5"]),
         ("barrier", "101", ["Hopper-v5"]),
     ]
+    assert stamps == [0, 1, 2]  # this machine stamped before each command
+
+    # a run that fails in this session stops it (it would be planned again and again)
+    state["done"], ran[:] = set(), []
+    listing[:] = [line.replace("new ", "failed", 1) if "paper8/ppo/Hopper" in line else line for line in listing]
+    with pytest.raises(SystemExit, match="failed in this session"):
+        fit.main()
+    assert ran == [("paper8", "11", ["Hopper-v5", "Humanoid-v5", "Reacher-v5"])]

@@ -5,19 +5,19 @@ one whole (task, seed) group at a time, and write each copied run's ``machine.js
 The plan has every algorithm of a (task, seed) from the same kind of machine, whose CPU the summaries do not record
 (their ``versions.platform`` is the kernel build, the same on machines that round differently: machines.txt), and
 a worktree can outlive its session. So each start of the sweeps goes through start.sh, which calls ``--start``:
-clear the stale run markers of an earlier session, copy this checkout's committed runs into the worktree where it
-lacks them (the sweep skips finished runs), then append this machine's CPU and the time to the worktree's
-``machines.jsonl``. A run the sweep trained ran on the machine of the last stamp before its ``started_at`` (a run
-cut off by the end of a session starts again from scratch, with a new ``started_at``), provided that the stamp's
-platform is the summary's. A run the sweep reused (``reused_from``: a finished run of the same computation, which
-the plan has for components' defaults) keeps its source's machine: the source's ``machine.json``, its stamp if
-the worktree trained it, or only its platform for a run made before the stamps.
+clear the stale run markers of an earlier session, move aside (to ``results/_superseded/``) the finished runs of
+a group not yet committed that another kind of machine made (so that the whole group runs again here), copy this
+checkout's committed runs into the worktree where it lacks them (the sweep skips finished runs), then append this
+machine's CPU and the time to the worktree's ``machines.jsonl``; fit.py stamps again before each command it runs
+(``--stamp``). A run ran on the machine of the last stamp before its ``started_at`` (a run cut off by the end of a
+session starts again from scratch, with a new ``started_at``), provided that the stamp's platform is the summary's.
 
-A group is copied when all of its runs are finished in the worktree, the runs it trained have one CPU, and every
-run it reused and every run of it already committed has that CPU too. Otherwise it is left with a message:
-``--mixed`` copies it anyway, after a machines.txt entry that says why (for example two CPUs that compute the
-same, or a reuse that the plan names). A group left stays in the worktree (its finished runs are not rerun: delete
-them there to rerun them). Used by collect.sh and start.sh.
+A group is copied when all of its runs are finished in the worktree, they have one CPU, and every run of it
+already committed has that CPU too. Otherwise it is left with a message: ``--mixed SUITE/ENV/SEED`` copies that
+group anyway, after a machines.txt entry that says why (two CPUs that compute the same), and its machine.json
+files say so. A run the sweep copied (``reused_from``) is never copied: the plan trains every run (its amendment of
+2026-12-25). A group left stays in the worktree. Each run is copied whole or not at all (into a hidden folder,
+then renamed). Used by collect.sh, start.sh and fit.py.
 """
 
 from __future__ import annotations
@@ -54,6 +54,8 @@ def cpu() -> dict[str, str]:
 
 def runs_here(pid: int, worktree: Path) -> bool:
     """Whether process ``pid`` is alive and works in the worktree (a sweep's children are multiprocessing's)."""
+    if pid in (os.getpid(), os.getppid()):  # this collection (its command line names the worktree)
+        return False
     process = Path(f"/proc/{pid}")
     try:
         cmdline, cwd = (process / "cmdline").read_bytes(), Path(os.readlink(process / "cwd")).resolve()
@@ -77,18 +79,71 @@ def start(worktree: Path) -> None:
         if runs_here(json.loads(marker.read_text())["pid"], worktree):
             raise SystemExit(f"collect: {marker.parent} is running (a sweep runs in {worktree}): stop it first")
         marker.unlink()
+    moved = supersede(worktree, cpu())
     copied = 0
     for name in SUITES:
         for summary in sorted((RESULTS / name).glob("*/*/seed_*/summary.json")):
             target = worktree / summary.parent
             if not (target / "summary.json").is_file():
-                shutil.rmtree(target, ignore_errors=True)
-                shutil.copytree(summary.parent, target)
+                copy_run(summary.parent, target)
                 copied += 1
+    stamp(worktree)
+    print(
+        f"collect: {moved} run(s) of another machine moved aside, {copied} committed run(s) copied into {worktree}; "
+        f"this machine stamped in {worktree / STAMPS}"
+    )
+
+
+def stamp(worktree: Path) -> None:
+    """Append this machine's CPU and the time to the worktree's ``machines.jsonl``."""
     (worktree / STAMPS).parent.mkdir(parents=True, exist_ok=True)
     with open(worktree / STAMPS, "a") as stamps_file:
         stamps_file.write(json.dumps({"at": time.time(), **cpu()}) + "\n")
-    print(f"collect: {copied} committed run(s) copied into {worktree}; this machine stamped in {worktree / STAMPS}")
+
+
+def groups_of(name: str, worktree: Path) -> dict[tuple[str, int], list[tuple[Path, Path]]]:
+    """A suite's (task, seed) groups: (the run's folder in the worktree, in this checkout) for each of its runs."""
+    groups: dict[tuple[str, int], list[tuple[Path, Path]]] = defaultdict(list)
+    for run in load_suite(name).runs:
+        groups[(run.env_id, run.seed)].append((run.run_dir(worktree / RESULTS), run.run_dir(RESULTS)))
+    return groups
+
+
+def supersede(worktree: Path, here: dict[str, str]) -> int:
+    """
+    In each group that still has runs to make (here), move aside the worktree's finished runs not yet committed that
+    ran on another kind of machine (or one not known) than the group's committed runs, or than ``here`` when none
+    is committed, to ``results/_superseded/TIME/``: they run again, on the machine of the rest of the group. A group
+    whose runs are all finished is left to the collection.
+    """
+    stamps, moved = read_stamps(worktree / STAMPS), 0
+    aside = worktree / RESULTS / "_superseded" / time.strftime("%Y%m%dT%H%M%S")
+    for name in SUITES:
+        for pairs in groups_of(name, worktree).values():
+            todo = [source for source, target in pairs if not (target / "summary.json").exists()]
+            done = [source for source in todo if finished(source)]
+            if len(done) == len(todo):
+                continue
+            committed = [committed_machine(target) for _, target in pairs if (target / "summary.json").exists()]
+            reference = committed[0] if committed else here
+            for source in done:
+                if not same_cpu(machine_of(source, stamps), reference):
+                    (aside / source.relative_to(worktree / RESULTS)).parent.mkdir(parents=True, exist_ok=True)
+                    shutil.move(source, aside / source.relative_to(worktree / RESULTS))
+                    print(f"collect: {source} ran on another machine than this one: moved to {aside}")
+                    moved += 1
+    return moved
+
+
+def copy_run(source: Path, target: Path, machine: dict | None = None) -> None:
+    """Copy a run folder whole or not at all (a hidden sibling first, then renamed), with its ``machine.json``."""
+    partial = target.parent / f".partial-{target.name}"
+    shutil.rmtree(partial, ignore_errors=True)
+    shutil.copytree(source, partial, ignore=shutil.ignore_patterns("model.zip", "RUNNING.json"))  # (.gitignore)
+    if machine is not None:
+        (partial / "machine.json").write_text(json.dumps(machine, indent=1) + "\n")
+    shutil.rmtree(target, ignore_errors=True)
+    os.replace(partial, target)
 
 
 def read_stamps(path: Path) -> list[dict]:
@@ -102,13 +157,6 @@ def read_stamps(path: Path) -> list[dict]:
 def machine_of(run_dir: Path, stamps: list[dict]) -> dict[str, str] | None:
     """The machine of a finished run of the worktree (``None``: not known), as the module's docstring says."""
     summary = json.loads((run_dir / "summary.json").read_text())
-    if (reused := summary.get("reused_from")) is not None:
-        source = run_dir.parents[3] / reused["run_id"]  # results/suite/label/env/seed_N
-        if (known := committed_machine(run_dir) or committed_machine(RESULTS / reused["run_id"])) is None:
-            known = machine_of(source, stamps) if (source / "summary.json").is_file() else None
-        if known is None:
-            known = {"cpu": "not recorded (a run made before the machine stamps)", "platform": summary["versions"]["platform"]}
-        return {**known, "reused_from": reused["run_id"]}
     before = [stamp for stamp in stamps if stamp["at"] <= summary["started_at"]]
     if not before or before[-1]["platform"] != summary["versions"]["platform"]:
         return None
@@ -131,36 +179,44 @@ def same_cpu(a: dict[str, str] | None, b: dict[str, str] | None) -> bool:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("worktree", type=Path)
-    parser.add_argument("--mixed", action="store_true", help="also copy groups whose runs' CPUs differ or are unknown")
+    parser.add_argument(
+        "--mixed", action="append", default=[], metavar="SUITE/ENV/SEED", help="also copy this group if its CPUs differ"
+    )
     parser.add_argument("--start", action="store_true", help="only prepare the worktree for a start of the sweeps")
+    parser.add_argument("--stamp", action="store_true", help="only stamp this machine in the worktree")
     args = parser.parse_args()
     if args.start:
         start(args.worktree)
         return
-    stamps, copied = read_stamps(args.worktree / STAMPS), 0
+    if args.stamp:
+        stamp(args.worktree)
+        return
+    stamps, copied, waiting = read_stamps(args.worktree / STAMPS), 0, 0
     for name in SUITES:
-        groups: dict[tuple[str, int], list[tuple[Path, Path]]] = defaultdict(list)
-        for run in load_suite(name).runs:
-            groups[(run.env_id, run.seed)].append((run.run_dir(args.worktree / RESULTS), run.run_dir(RESULTS)))
-        for (env_id, seed), pairs in groups.items():
+        for (env_id, seed), pairs in groups_of(name, args.worktree).items():
             todo = [(source, target) for source, target in pairs if not (target / "summary.json").exists()]
-            if not todo or not all(finished(source) for source, _ in todo):
+            if not todo:
+                continue
+            if not all(finished(source) for source, _ in todo):
+                waiting += any((source / "summary.json").is_file() for source, _ in todo)
+                continue
+            group = f"{name}/{env_id}/{seed}"
+            if copies := [s for s, _ in todo if "reused_from" in json.loads((s / "summary.json").read_text())]:
+                print(f"collect: {group} left: {copies[0]} is a copy (reused_from); the plan trains every run: delete it")
                 continue
             machines = [machine_of(source, stamps) for source, _ in todo]
             committed = [committed_machine(target) for source, target in pairs if (source, target) not in todo]
             known = machines + committed
-            if not args.mixed and not all(same_cpu(machine, known[0]) for machine in known):
+            mixed = group in args.mixed
+            if not mixed and not all(same_cpu(machine, known[0]) for machine in known):
                 cpus = ", ".join(sorted({str((machine or {}).get("model name", "unknown")) for machine in known}))
-                print(f"collect: {name} {env_id} seed {seed} left: its runs' CPUs differ or are unknown ({cpus}; --mixed)")
+                print(f"collect: {group} left: its runs' CPUs differ or are unknown ({cpus}; --mixed {group})")
                 continue
             for (source, target), machine in zip(todo, machines, strict=True):
-                target.mkdir(parents=True, exist_ok=True)
-                shutil.copytree(source, target, dirs_exist_ok=True)
-                (target / "model.zip").unlink(missing_ok=True)  # not committed (.gitignore)
-                record = machine if machine is not None else {"cpu": "not known (copied with --mixed)"}
-                (target / "machine.json").write_text(json.dumps(record, indent=1) + "\n")
+                record = machine if machine is not None else {"cpu": "not known"}
+                copy_run(source, target, {**record, "mixed": "copied with --mixed (machines.txt)"} if mixed else record)
                 copied += 1
-    print(f"collect: {copied} finished run(s) copied from {args.worktree}")
+    print(f"collect: {copied} finished run(s) copied from {args.worktree}; {waiting} group(s) partly finished there")
 
 
 if __name__ == "__main__":

@@ -44,7 +44,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from collect import committed_machine, cpu, same_cpu  # (the sibling script)
+from collect import committed_machine, cpu, same_cpu, stamp  # (the sibling script)
 
 SUITES = ("paper8", "components", "barrier")
 #: A variant never run on a task takes its algorithm's slowest label there times this (more segments cost more)
@@ -52,9 +52,10 @@ VARIANT_FACTOR = 1.5
 #: Suites whose groups may fill the time left when an earlier suite's groups do not fit: the barrier screen, which
 #: no evaluation claim reads (paper8_plan.md's amendment of 2026-12-25)
 FILLERS = ("barrier",)
-#: Suites run with ``--no-reuse``: barrier's trpo_replay is trained from the tag, on the group's machine, not copied
-#: from the tuning run of the same computation made before the tag (paper8_plan.md's amendment of 2026-12-25)
-NO_REUSE = ("barrier",)
+#: Suites run with ``--no-reuse``: every run is trained from the tag, on its group's machine, never copied
+#: (components' defaults from paper8's runs of another machine, barrier's from the tuning runs made before the tag):
+#: paper8_plan.md's amendment of 2026-12-25. paper8 has nothing to copy.
+NO_REUSE = ("components", "barrier")
 RESULTS = Path("docs/benchmarks/results")
 ROOT = Path(__file__).resolve().parents[3]
 LINE = re.compile(
@@ -212,12 +213,15 @@ def main() -> None:
     args = parser.parse_args()
     worktree = args.worktree.resolve()
     deadline = time.monotonic() + 60.0 * args.minutes
-    machine = cpu()
+    machine, ran = cpu(), set()
     while True:  # with --run: the plan's first command, then a new plan for the time left (runs end sooner or later)
         left = (deadline - time.monotonic()) / 60.0
         runs = dry_run(worktree)
         if args.run and any(run.status == "running" for run in runs):
             raise SystemExit("fit.py: a run of the worktree is running (a sweep is going on there)")
+        if failed := [run for run in runs if run.status == "failed" and (run.suite, run.seed) in ran]:
+            run = failed[0]
+            raise SystemExit(f"fit.py: {run.suite}/{run.label}/{run.env_id} seed {run.seed} failed in this session: stopped")
         known, speed = known_minutes(ROOT / RESULTS, machine)
         lengths = {run: estimate(run, known, args.unknown) for run in runs}
         chosen = choose(runs, lengths, left, args.jobs, args.margin)  # (a running run counts as not done)
@@ -235,6 +239,8 @@ def main() -> None:
             break
         suite, seed, env_ids, _ = plan[0]
         print(f"== fit.py {suite} seed {seed}: {' '.join(env_ids)}", flush=True)
+        stamp(worktree)  # the machine of the runs this command starts, however this script was started
+        ran.add((suite, seed))
         subprocess.run(command_line(suite, seed, env_ids, args.jobs), cwd=worktree, check=False)
 
 

@@ -7,16 +7,20 @@
 # Resumable: finished runs are skipped, a run that was cut off starts again from scratch. JOBS=1 for one core.
 # From main: docs/benchmarks/paper8/run_sweeps.sh ../eval-1 (main's copy, which runs barrier with --no-reuse).
 set -euo pipefail
-cd "${1:-$(dirname "${BASH_SOURCE[0]}")/../../..}"  # the worktree at eval-1 (default: this checkout)
+here=$(cd "$(dirname "${BASH_SOURCE[0]}")/../../.." && pwd -P)
+cd "${1:-$here}"  # the worktree at eval-1 (default: this checkout)
+if [ "$(pwd -P)" != "$here" ]; then
+    "$here/.venv/bin/python" "$here/docs/benchmarks/paper8/collect.py" --stamp "$(pwd -P)"  # this machine, for collect.py
+fi
 if ! git tag --points-at HEAD | grep -qx eval-1; then
     echo "run_sweeps.sh: HEAD is not the tag eval-1 (git worktree add ../eval-1 eval-1)" >&2
     exit 1
 fi
 for suite in paper8 components barrier; do
-    # barrier's trpo_replay is trained from the tag, not copied from the tuning run made before it (the plan's
-    # amendment of 2026-12-25): --no-reuse
+    # every run is trained, never copied from a run of another machine or from before the tag (the plan's
+    # amendment of 2026-12-25): --no-reuse; paper8 has nothing to copy
     reuse=()
-    if [ "$suite" = barrier ]; then reuse=(--no-reuse); fi
+    if [ "$suite" != paper8 ]; then reuse=(--no-reuse); fi
     .venv/bin/python -m sb3_trpo_replay benchmark run --suite "$suite" "${reuse[@]}" --jobs "${JOBS:-2}" \
         --results docs/benchmarks/results
 done
