@@ -144,6 +144,9 @@ def test_run_takes_the_first_command_then_plans_again_until_nothing_fits(monkeyp
     monkeypatch.setattr(fit, "known_minutes", lambda results, machine: ({}, 1.0))
     monkeypatch.setattr(fit, "cpu", lambda: {})  # (platform.platform() would call the patched subprocess.run)
     monkeypatch.setattr(fit, "stamp", lambda worktree: stamps.append(len(ran)))
+    starts = []
+    monkeypatch.setattr(fit, "start", starts.append)  # collect.py --start's work, once per fit.py --run
+    monkeypatch.chdir(tmp_path)
     argv = ["fit.py", str(tmp_path), "--minutes", "70", "--unknown", "30", "--margin", "1"]
     monkeypatch.setattr("sys.argv", argv)
     fit.main()  # without --run: the plan only; paper8's groups (30 | 30 then 30 | 30) fit, components' 30 more do not,
@@ -159,6 +162,7 @@ def test_run_takes_the_first_command_then_plans_again_until_nothing_fits(monkeyp
         ("barrier", "101", ["Hopper-v5"]),
     ]
     assert stamps == [0, 1, 2]  # this machine stamped before each command
+    assert starts == [tmp_path.resolve()] and Path.cwd() == fit.ROOT
 
     # a run that fails in this session stops it (it would be planned again and again)
     state["done"], ran[:] = set(), []

@@ -22,8 +22,10 @@ results folder and jobs), in another order.
     .venv/bin/python docs/benchmarks/paper8/fit.py ../eval-1 --minutes 160          (prints the plan)
     .venv/bin/python docs/benchmarks/paper8/fit.py ../eval-1 --minutes 160 --run    (runs it, in the worktree)
 
-With --run it runs the plan's first command, then plans again for the time left, until no group fits: a
-command that ends sooner than estimated leaves time for more.
+With --run it first does collect.py --start's work (stale markers cleared, another machine's runs of a group still
+to run moved aside, the committed runs copied into the worktree, this machine stamped), then runs the plan's first
+command (stamping the machine again), then plans again for the time left, until no group fits: a command that ends
+sooner than estimated leaves time for more. It stops when a run it started fails.
 
 start.sh calls it with --run when MINUTES is set (``MINUTES=160 docs/benchmarks/paper8/start.sh ../eval-1``).
 """
@@ -33,6 +35,7 @@ from __future__ import annotations
 import argparse
 import heapq
 import json
+import os
 import re
 import statistics
 import subprocess
@@ -44,7 +47,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from collect import committed_machine, cpu, same_cpu, stamp  # (the sibling script)
+from collect import committed_machine, cpu, same_cpu, stamp, start  # (the sibling script)
 
 SUITES = ("paper8", "components", "barrier")
 #: A variant never run on a task takes its algorithm's slowest label there times this (more segments cost more)
@@ -214,6 +217,9 @@ def main() -> None:
     worktree = args.worktree.resolve()
     deadline = time.monotonic() + 60.0 * args.minutes
     machine, ran = cpu(), set()
+    if args.run:  # as start.sh does: stale markers cleared, another machine's runs moved aside, committed runs copied
+        os.chdir(ROOT)
+        start(worktree)
     while True:  # with --run: the plan's first command, then a new plan for the time left (runs end sooner or later)
         left = (deadline - time.monotonic()) / 60.0
         runs = dry_run(worktree)
