@@ -21,6 +21,7 @@ R = Path("docs/benchmarks/results")
 PLATFORM = "Linux-X"
 INTEL = {"cpu family": "6", "model": "106", "model name": "Intel A", "avx512f": "True", "platform": PLATFORM}
 AMD = {**INTEL, "cpu family": "25", "model name": "AMD B"}
+T0 = collect.EVAL_COMMIT_TIME
 
 
 @pytest.fixture
@@ -37,13 +38,15 @@ def _group(suite: str, env_id: str, seed: int) -> list:
 
 
 def _finish(run_dir: Path, started_at: float, platform: str = PLATFORM, **extra) -> None:
+    """A finished run of the tag (its times are offsets from the tag's commit time: the stamps use the same)."""
     run_dir.mkdir(parents=True, exist_ok=True)
-    summary = {"started_at": started_at, "versions": {"platform": platform}, **extra}
+    versions = {"platform": platform, "git_commit": collect.EVAL_COMMIT, "git_dirty": False, "git_tags": ["eval-1"]}
+    summary = {"started_at": T0 + started_at, "versions": versions, "num_timesteps": 10, "n_timesteps": 10, **extra}
     (run_dir / "summary.json").write_text(json.dumps(summary))
 
 
 def _stamps(worktree: Path, *stamps: tuple[float, dict]) -> None:
-    (worktree / R / "machines.jsonl").write_text("".join(json.dumps({"at": at, **cpu}) + "\n" for at, cpu in stamps))
+    (worktree / R / "machines.jsonl").write_text("".join(json.dumps({"at": T0 + at, **cpu}) + "\n" for at, cpu in stamps))
 
 
 def _collect(monkeypatch, capsys, worktree: Path, *args: str) -> str:
@@ -210,3 +213,32 @@ def test_start_ignores_its_own_process_in_a_stale_marker(folders, monkeypatch, c
     marker.write_text(json.dumps({"pid": collect.os.getpid(), "hostname": "vm", "started_at": 1}))
     _collect(monkeypatch, capsys, worktree, "--start")  # this process names the worktree on its command line
     assert not marker.exists()
+
+
+def test_a_run_not_of_the_tag_is_never_collected(folders, monkeypatch, capsys):
+    worktree = folders
+    _stamps(worktree, (50, INTEL))
+    for seed, extra in ((10, {"num_timesteps": 5}), (11, {}), (12, {"versions": {"platform": PLATFORM}})):
+        for i, run in enumerate(_group("paper8", "Reacher-v5", seed)):
+            started = -1 if seed == 11 and i == 0 else 100 + i  # seed 11: one run started before the tag's commit
+            _finish(run.run_dir(worktree / R), started, **(extra if i == 0 else {}))
+    out = _collect(monkeypatch, capsys, worktree)
+    assert out.count("is not a run of the tag") == 3 and "0 finished run(s) copied" in out
+
+
+def test_the_tags_commit_is_the_one_evaluate_py_counts(tmp_path):
+    import subprocess
+
+    spec = importlib.util.spec_from_file_location("paper8_evaluate_2", ROOT / "docs/benchmarks/paper8/evaluate.py")
+    assert spec is not None and spec.loader is not None
+    evaluate = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = evaluate
+    spec.loader.exec_module(evaluate)
+    assert (collect.EVAL_TAG, collect.EVAL_COMMIT, collect.EVAL_COMMIT_TIME) == (
+        evaluate.EVAL_TAG,
+        evaluate.EVAL_COMMIT,
+        evaluate.EVAL_COMMIT_TIME,
+    )
+    found = subprocess.run(["git", "-C", str(ROOT), "log", "-1", "--format=%H %ct", collect.EVAL_COMMIT], capture_output=True)
+    if found.returncode == 0:  # (a checkout without the history has nothing to compare)
+        assert found.stdout.decode().split() == [collect.EVAL_COMMIT, str(collect.EVAL_COMMIT_TIME)]

@@ -39,6 +39,20 @@ RESULTS = Path("docs/benchmarks/results")
 STAMPS = RESULTS / "machines.jsonl"
 #: The fields of a machine that decide how it rounds (not the kernel build)
 CPU_KEYS = ("cpu family", "model", "model name", "avx512f")
+#: The tag, its commit (which holds the plan) and its commit time: every run comes from it, started after it
+EVAL_TAG, EVAL_COMMIT, EVAL_COMMIT_TIME = "eval-1", "ccbe307b87f17e72e2394719db4a18f5dd23aac6", 1797636918
+
+
+def not_of_the_tag(summary: dict) -> str | None:
+    """Why a finished run is not a run of the tag (``None`` if it is): its commit, tree, tags, start and budget."""
+    versions = summary.get("versions", {})
+    if versions.get("git_commit") != EVAL_COMMIT or versions.get("git_dirty") is not False:
+        return f"commit {versions.get('git_commit')}, dirty {versions.get('git_dirty')}"
+    if EVAL_TAG not in (versions.get("git_tags") or []) or float(summary.get("started_at", 0)) <= EVAL_COMMIT_TIME:
+        return f"tags {versions.get('git_tags')}, started at {summary.get('started_at')}"
+    if int(summary.get("num_timesteps", 0)) < int(summary.get("n_timesteps", 1)):
+        return f"{summary.get('num_timesteps')} of {summary.get('n_timesteps')} steps"
+    return None
 
 
 def cpu() -> dict[str, str]:
@@ -201,8 +215,12 @@ def main() -> None:
                 waiting += any((source / "summary.json").is_file() for source, _ in todo)
                 continue
             group = f"{name}/{env_id}/{seed}"
-            if copies := [s for s, _ in todo if "reused_from" in json.loads((s / "summary.json").read_text())]:
+            summaries = {source: json.loads((source / "summary.json").read_text()) for source, _ in todo}
+            if copies := [source for source, summary in summaries.items() if "reused_from" in summary]:
                 print(f"collect: {group} left: {copies[0]} is a copy (reused_from); the plan trains every run: delete it")
+                continue
+            if stray := [(source, why) for source, summary in summaries.items() if (why := not_of_the_tag(summary))]:
+                print(f"collect: {group} left: {stray[0][0]} is not a run of the tag ({stray[0][1]}): delete it to rerun it")
                 continue
             machines = [machine_of(source, stamps) for source, _ in todo]
             committed = [committed_machine(target) for source, target in pairs if (source, target) not in todo]

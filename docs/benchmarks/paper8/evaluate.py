@@ -32,9 +32,8 @@ from sb3_trpo_replay.benchmark.tables import interval_text, markdown_table, numb
 #: The plan's settings
 PLAN = "docs/benchmarks/paper8_plan.md"
 SUITES = ("paper8", "components", "barrier")
-EVAL_TAG = "eval-1"
-#: The tag's commit, which holds the plan, and its commit time: every run must come from it, started after it
-EVAL_COMMIT, EVAL_COMMIT_TIME = "ccbe307b87f17e72e2394719db4a18f5dd23aac6", 1797636918
+#: The tag, its commit (which holds the plan) and its commit time: every run must come from it, started after it
+EVAL_TAG, EVAL_COMMIT, EVAL_COMMIT_TIME = "eval-1", "ccbe307b87f17e72e2394719db4a18f5dd23aac6", 1797636918
 #: The settings of a run that must be its suite's (the suite file's), besides its suite, algorithm, task and seed
 SETTINGS = ("n_timesteps", "eval_freq", "n_eval_episodes", "n_final_eval_episodes", "eval_seed_offset")
 #: The study's files beside this script: the random scores (random_scores.py) and the barrier's check
