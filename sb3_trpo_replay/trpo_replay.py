@@ -337,9 +337,7 @@ class TRPOReplay(ModelFiles, OnPolicyAlgorithm):
     @property
     def reward_scale(self) -> float:
         """The factor applied to the stored rewards: 1, or the inverse running std of the discounted return."""
-        if not self.scale_rewards:
-            return 1.0
-        return float(1.0 / np.sqrt(self.return_rms.var + 1e-8))
+        return float(1.0 / np.sqrt(self.return_rms.var + 1e-8)) if self.scale_rewards else 1.0
 
     # --- Stages 3-5 ---
 

@@ -148,3 +148,10 @@ def test_one_atomic_json_writer():
             if isinstance(node, ast.Attribute) and node.attr in ("replace", "rename") and isinstance(node.value, ast.Name):
                 if node.value.id == "os":
                     assert module == f"{PACKAGE}.atomic", f"{module} renames files itself (os.{node.attr})"
+
+
+def test_the_algorithm_class_stays_lean():
+    """Issue 29: ``TRPOReplay`` at most 450 lines (its constructor's arguments wait for the evaluation: paper8_plan.md)."""
+    tree = TREES[f"{PACKAGE}.trpo_replay"]
+    (cls,) = [node for node in tree.body if isinstance(node, ast.ClassDef) and node.name == "TRPOReplay"]
+    assert cls.end_lineno is not None and cls.end_lineno - cls.lineno + 1 <= 450
