@@ -144,7 +144,7 @@ def supersede(worktree: Path, here: dict[str, str]) -> int:
                 if not same_cpu(machine_of(source, stamps), reference):
                     (aside / source.relative_to(worktree / RESULTS)).parent.mkdir(parents=True, exist_ok=True)
                     shutil.move(source, aside / source.relative_to(worktree / RESULTS))
-                    print(f"collect: {source} ran on another machine than this one: moved to {aside}")
+                    print(f"collect: {source} ran on another machine than the rest of its group: moved to {aside}")
                     moved += 1
     return moved
 
