@@ -55,7 +55,7 @@ def add_benchmark_arguments(parser: argparse.ArgumentParser) -> None:
         "other run folders are emptied and their runs start again.",
     )
     _add_common(run)
-    run.add_argument("--suite", nargs="+", metavar="NAME", help="suite(s) of the suite file (`list`); several: one sweep")
+    run.add_argument("--suite", nargs="+", metavar="S", help="suites of the suite file (`benchmark list`); several: one sweep")
     run.add_argument("-j", "--jobs", type=int, help="concurrent runs (default: 1; ray: the cluster's CPUs)")
     run.add_argument("--backend", choices=("local", "ray"), default="local", help="local processes (default) or Ray")
     run.add_argument("--address", help="Ray cluster address (ray backend; default: start a local Ray)")
