@@ -1,0 +1,25 @@
+!!python/object/apply:collections.OrderedDict
+- - - algo
+    - trpo_replay
+  - - benchmark_suite
+    - pixels
+  - - conf_file
+    - /work/screen31/docs/benchmarks/results/pixels/trpo_replay/MinAtar-SpaceInvaders-v1/seed_2/zoo/trpo_replay.yml
+  - - device
+    - cpu
+  - - env
+    - MinAtar/SpaceInvaders-v1
+  - - eval_freq
+    - -1
+  - - hyperparams
+    - null
+  - - n_timesteps
+    - 500000
+  - - seed
+    - 2
+  - - vec_env
+    - dummy
+  - - verbose
+    - 0
+  - - zoo_entry
+    - MinAtar/SpaceInvaders-v1
