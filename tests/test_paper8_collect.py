@@ -226,19 +226,9 @@ def test_a_run_not_of_the_tag_is_never_collected(folders, monkeypatch, capsys):
     assert out.count("is not a run of the tag") == 3 and "0 finished run(s) copied" in out
 
 
-def test_the_tags_commit_is_the_one_evaluate_py_counts(tmp_path):
+def test_the_tags_commit_is_the_one_git_records():
     import subprocess
 
-    spec = importlib.util.spec_from_file_location("paper8_evaluate_2", ROOT / "docs/benchmarks/paper8/evaluate.py")
-    assert spec is not None and spec.loader is not None
-    evaluate = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = evaluate
-    spec.loader.exec_module(evaluate)
-    assert (collect.EVAL_TAG, collect.EVAL_COMMIT, collect.EVAL_COMMIT_TIME) == (
-        evaluate.EVAL_TAG,
-        evaluate.EVAL_COMMIT,
-        evaluate.EVAL_COMMIT_TIME,
-    )
     found = subprocess.run(["git", "-C", str(ROOT), "log", "-1", "--format=%H %ct", collect.EVAL_COMMIT], capture_output=True)
     if found.returncode == 0:  # (a checkout without the history has nothing to compare)
         assert found.stdout.decode().split() == [collect.EVAL_COMMIT, str(collect.EVAL_COMMIT_TIME)]

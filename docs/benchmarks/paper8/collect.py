@@ -43,13 +43,18 @@ CPU_KEYS = ("cpu family", "model", "model name", "avx512f")
 EVAL_TAG, EVAL_COMMIT, EVAL_COMMIT_TIME = "eval-1", "ccbe307b87f17e72e2394719db4a18f5dd23aac6", 1797636918
 
 
-def not_of_the_tag(summary: dict) -> str | None:
-    """Why a finished run is not a run of the tag (``None`` if it is): its commit, tree, tags, start and budget."""
+def from_the_tag(summary: dict) -> bool:
+    """Whether a run records the tag's commit with a clean tree and the tag, and started after that commit."""
     versions = summary.get("versions", {})
-    if versions.get("git_commit") != EVAL_COMMIT or versions.get("git_dirty") is not False:
-        return f"commit {versions.get('git_commit')}, dirty {versions.get('git_dirty')}"
-    if EVAL_TAG not in (versions.get("git_tags") or []) or float(summary.get("started_at", 0)) <= EVAL_COMMIT_TIME:
-        return f"tags {versions.get('git_tags')}, started at {summary.get('started_at')}"
+    tagged = versions.get("git_commit") == EVAL_COMMIT and EVAL_TAG in (versions.get("git_tags") or [])
+    return tagged and versions.get("git_dirty") is False and float(summary.get("started_at", 0)) > EVAL_COMMIT_TIME
+
+
+def not_of_the_tag(summary: dict) -> str | None:
+    """Why a finished run is not a whole run of the tag (``None`` if it is): :func:`from_the_tag`, and its budget."""
+    versions = summary.get("versions", {})
+    if not from_the_tag(summary):
+        return f"commit {versions.get('git_commit')}, dirty {versions.get('git_dirty')}, tags {versions.get('git_tags')}"
     if int(summary.get("num_timesteps", 0)) < int(summary.get("n_timesteps", 1)):
         return f"{summary.get('num_timesteps')} of {summary.get('n_timesteps')} steps"
     return None

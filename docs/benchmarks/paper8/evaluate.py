@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from collections import Counter
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -29,11 +30,12 @@ from sb3_trpo_replay.benchmark.report import load_results
 from sb3_trpo_replay.benchmark.suites import load_suite
 from sb3_trpo_replay.benchmark.tables import interval_text, markdown_table, number_text
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from collect import EVAL_COMMIT, EVAL_COMMIT_TIME, EVAL_TAG, from_the_tag  # (the sibling script)
+
 #: The plan's settings
 PLAN = "docs/benchmarks/paper8_plan.md"
 SUITES = ("paper8", "components", "barrier")
-#: The tag, its commit (which holds the plan) and its commit time: every run must come from it, started after it
-EVAL_TAG, EVAL_COMMIT, EVAL_COMMIT_TIME = "eval-1", "ccbe307b87f17e72e2394719db4a18f5dd23aac6", 1797636918
 #: The settings of a run that must be its suite's (the suite file's), besides its suite, algorithm, task and seed
 SETTINGS = ("n_timesteps", "eval_freq", "n_eval_episodes", "n_final_eval_episodes", "eval_seed_offset")
 #: The study's files beside this script: the random scores (random_scores.py) and the barrier's check
@@ -86,9 +88,7 @@ def why_not_counted(run: dict[str, Any], settings: Mapping[str, int] | None) -> 
     spec = {**run, **run.get("spec", {})}
     if any(spec.get(key) != value for key, value in settings.items()):
         return "other settings than the plan's"
-    versions = run.get("versions", {})
-    from_the_tag = versions.get("git_commit") == EVAL_COMMIT and EVAL_TAG in (versions.get("git_tags") or [])
-    if not (from_the_tag and versions.get("git_dirty") is False and float(run.get("started_at", 0)) > EVAL_COMMIT_TIME):
+    if not from_the_tag(run):
         return "not from the tag"
     budget, period = int(settings["n_timesteps"]), int(settings["eval_freq"])
     if int(run.get("num_timesteps", 0)) < budget:
@@ -310,10 +310,7 @@ def _provenance(summaries: dict[str, list[dict[str, Any]]]) -> dict[str, Any]:
             "machines": Counter(machines),
             "mixed_groups": sorted(group for group, names in groups.items() if len(names) > 1),
             "runs": len(runs),
-            "from_the_tag": sum(
-                v.get("git_commit") == EVAL_COMMIT and EVAL_TAG in (v.get("git_tags") or []) and v.get("git_dirty") is False
-                for v in versions
-            ),
+            "from_the_tag": sum(from_the_tag(run) for run in runs),
         }
     return out
 

@@ -19,6 +19,7 @@ if pgrep -f "paper8/run_sweeps.sh|paper8/fit.py|sb3_trpo_replay benchmark run" >
     echo "start.sh: a sweep already runs on this machine (pgrep -af run_sweeps.sh)" >&2
     exit 1
 fi
+# (in the foreground, so that a refusal shows here; fit.py --run does the same work again, for when it is started alone)
 .venv/bin/python docs/benchmarks/paper8/collect.py --start "$worktree"
 echo "== start.sh $(date -u +%FT%TZ)${MINUTES:+ MINUTES=$MINUTES}" >> "$log"
 if [ -n "${MINUTES:-}" ]; then
