@@ -42,7 +42,7 @@ $(STAMP): setup.cfg pyproject.toml constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --upgrade pip
 	$(BIN)/python -m pip install -c constraints.txt torch==2.13.0
-	$(BIN)/python -m pip install -c constraints.txt -e ".[extra,tests,bench,zoo,box2d,minatar,postgres,dist]"
+	$(BIN)/python -m pip install -c constraints.txt -e ".[extra,tests,bench,zoo,box2d,minatar,postgres]"
 	touch $@
 
 lint: install

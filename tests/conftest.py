@@ -1,12 +1,10 @@
 """
 What the tests share: the repository's paths, the documented hyper-parameters, the environment of a
-``python -m sb3_trpo_replay`` child, a Monitor file writer, a model-file editor; and the temporary folders of the
-libraries.
+``python -m sb3_trpo_replay`` child, a Monitor file writer, a model-file editor; and SB3's temporary folder.
 
 SB3's ``configure()`` without a folder (every model's default logger) makes a ``SB3-<date>`` folder in the system's
-temporary folder, and Ray its session folders in ``/tmp/ray``: both are pointed at pytest's temporary folder of the
-session (``$SB3_LOGDIR``, ``$RAY_TMPDIR``, inherited by the child processes), so that no test leaves a file outside
-pytest's temporary folders.
+temporary folder: it is pointed at pytest's temporary folder of the session (``$SB3_LOGDIR``, inherited by the
+child processes), so that no test leaves a file outside pytest's temporary folders.
 """
 
 from __future__ import annotations
@@ -116,12 +114,8 @@ def edit_model_data(path: Path, edit: Callable[[dict], None]) -> None:
 
 @pytest.fixture(autouse=True, scope="session")
 def _library_temporary_folders(tmp_path_factory: pytest.TempPathFactory) -> Iterator[None]:
-    """SB3's default logger folder and Ray's temporary folder under pytest's."""
-    base = tmp_path_factory.getbasetemp()
-    # Ray's sockets live in its folder (``RAY_TMPDIR/ray/session_*/sockets/``), and a socket's path has at most
-    # 107 characters: the run's folder itself, not a pytest-xdist worker's (``.../pytest-N/popen-gwK``)
-    run_base = base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
-    folders = {"SB3_LOGDIR": base / "sb3", "RAY_TMPDIR": run_base}
+    """SB3's default logger folder under pytest's."""
+    folders = {"SB3_LOGDIR": tmp_path_factory.getbasetemp() / "sb3"}
     previous = {key: os.environ.get(key) for key in folders}
     for key, folder in folders.items():
         folder.mkdir(parents=True, exist_ok=True)

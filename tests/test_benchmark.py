@@ -1,6 +1,6 @@
 """
 Tests of the benchmark suite (``python -m sb3_trpo_replay benchmark``): suite definitions, one run in-process,
-the local process backend with resume / skip / failure, the Ray backend, and the report. Runs are a few hundred
+the local process backend with resume / skip / failure, and the report. Runs are a few hundred
 steps on Pendulum-v1 / CartPole-v1; no test asserts a return or a speed.
 """
 
@@ -441,7 +441,7 @@ def test_zoo_baseline_with_vecnormalize_has_frozen_synced_eval_env(tmp_path):
 
 
 # ---------------------------------------------------------------------------------------------
-# Sweeps: local processes (resume, skip, failures) and Ray
+# Sweeps: local processes (resume, skip, failures)
 # ---------------------------------------------------------------------------------------------
 
 
@@ -758,26 +758,14 @@ def test_two_overlapping_sweeps_on_one_folder_lose_nothing(tmp_path, monkeypatch
         assert (run_dir / "monitor.csv").is_file() and (run_dir / "evaluations.npz").is_file()
 
 
-def test_ray_backend(tmp_path):
-    pytest.importorskip("ray")
-    suites_file = write_suites_file(tmp_path / "suites.yml", {})
-    suite = make_custom_suite("ray", ["ppo"], ["CartPole-v1"], [1], 256, settings={"save_model": False}, path=suites_file)
-    stream = io.StringIO()
-    progress = run_sweep(suite, tmp_path / "results", jobs=1, backend="ray", stream=stream, progress_interval=1.0)
-    assert progress.done == 1 and progress.failed == 0, stream.getvalue()
-    run_dir = suite.runs[0].run_dir(tmp_path / "results")
-    summary = json.loads((run_dir / "summary.json").read_text())
-    assert summary["sweep"]["backend"] == "ray" and summary["num_timesteps"] >= 256
-    assert (run_dir / "monitor.csv").is_file() and (run_dir / "evaluations.npz").is_file()
-    assert not (run_dir / RUNNING_FILE).exists()
-    # Done: a second sweep skips it without starting Ray
-    assert run_sweep(suite, tmp_path / "results", backend="ray", stream=stream).skipped == 1
-
-
 def test_cli_errors(tmp_path, capsys):
     assert main(["benchmark", "run", "--suite", "core", "--n-timesteps", "1e3"]) == 2
     assert main(["benchmark", "run", "--algo", "ppo"]) == 2
     assert main(["benchmark", "run", "--suite", "nope"]) == 2
+    # the retired Ray backend: a message that names its tag and what replaces it, nothing run
+    assert main(["benchmark", "run", "--suite", "core", "--backend", "ray", "--results", str(tmp_path / "r")]) == 2
+    error = capsys.readouterr().err
+    assert "git checkout ray-1" in error and "--shard" in error and not (tmp_path / "r").exists()
     assert main(["benchmark", "report", "--results", str(tmp_path)]) == 2
     assert main(["benchmark", "list", "--results", str(tmp_path)]) == 0
     assert "core: 90 runs" in capsys.readouterr().out

@@ -90,7 +90,7 @@ def parse_algo_label(label: str) -> tuple[str, str | None]:
 @dataclass
 class RunSpec:
     """
-    One training run of a sweep; plain data (JSON), so that it can be sent to a worker process or a Ray node. The
+    One training run of a sweep; plain data (JSON), so that it can be sent to a worker process. The
     settings after ``hyperparams_file`` are those of :data:`DEFAULT_SETTINGS`.
 
     :param overrides: the variant's hyper-parameters (applied over the algorithm's entry)

@@ -1,6 +1,7 @@
 """
-Running a suite: which runs are done (skipped), and two backends for the others, ``local`` (a fresh ``spawn``
-process per run, at most ``jobs`` at a time) and ``ray`` (a Ray task per run, whose files the driver writes).
+Running a suite: which runs are done (skipped), and a fresh ``spawn`` process for each of the others, at most
+``jobs`` at a time (a suite spreads over machines with ``--shard`` and a shared results folder; the Ray backend of
+0.2.0 was retired: ``git checkout ray-1``).
 
 A run is done when its folder holds ``summary.json``; ``RUNNING.json`` marks it while it goes, so that other sweeps
 leave it alone, and any other folder is emptied and its run started again. Sweeps on one results folder claim runs
@@ -19,9 +20,7 @@ import os
 import shutil
 import socket
 import sys
-import tempfile
 import time
-import traceback
 from collections import deque
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
@@ -29,7 +28,7 @@ from pathlib import Path
 from typing import Any, TextIO, cast
 
 from sb3_trpo_replay.atomic import write_json_atomic
-from sb3_trpo_replay.benchmark.runner import FAILED_FILE, SUMMARY_FILE, child_main, run_and_record, write_failure
+from sb3_trpo_replay.benchmark.runner import FAILED_FILE, SUMMARY_FILE, child_main, write_failure
 from sb3_trpo_replay.benchmark.suites import RunSpec, Suite
 from sb3_trpo_replay.hyperparams import ConfigError
 
@@ -383,123 +382,34 @@ def _child_environment() -> Iterator[None]:
                 os.environ[key] = value
 
 
-def _ray_task(spec_data: dict[str, Any], sweep: dict[str, Any]) -> dict[str, bytes]:
-    """A run as a Ray task: work in a temporary folder of the node, return the files by path in the run's folder."""
-    import torch as th
-
-    th.set_num_threads(1)
-    spec = RunSpec.from_dict(spec_data)
-    with tempfile.TemporaryDirectory(prefix="sb3-trpo-replay-benchmark-") as tmp:
-        run_dir = Path(tmp) / "run"
-        run_and_record(spec, run_dir, sweep, file_descriptors=False)
-        return {str(path.relative_to(run_dir)): path.read_bytes() for path in sorted(run_dir.rglob("*")) if path.is_file()}
-
-
-def _write_ray_files(run_dir: Path, files: dict[str, bytes]) -> None:
-    """Write a Ray task's files into the run's folder, ``summary.json`` last and atomically."""
-    summary = files.pop(SUMMARY_FILE, None)
-    for relative, content in files.items():
-        path = run_dir / relative
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_bytes(content)
-    if summary is not None:
-        write_json_atomic(run_dir / SUMMARY_FILE, json.loads(summary))
-
-
-def _run_ray(runs: list[RunSpec], results_dir: Path, jobs: int | None, progress: SweepProgress, sweep: dict[str, Any]) -> None:
-    """
-    Run each spec as a Ray task (``num_cpus=1``, ``max_calls=1``: a fresh worker process per run, so that its peak
-    memory is its own; no retries), at most ``jobs`` at a time (``None``: all, Ray queues them by free CPUs).
-    """
-    try:
-        import ray
-    except ImportError as e:
-        raise ConfigError("the ray backend needs Ray: pip install 'sb3-trpo-replay[dist]'") from e
-
-    started_here = not ray.is_initialized()
-    if started_here:
-        ray.init(
-            address=sweep["address"],
-            runtime_env={"env_vars": dict(SINGLE_THREAD_ENV)},
-            include_dashboard=False,
-            log_to_driver=False,
-            configure_logging=False,
-        )
-    if jobs is None:
-        progress.jobs = max(1, int(ray.cluster_resources().get("CPU", 1)))
-    remote = ray.remote(num_cpus=1, max_calls=1, max_retries=0)(_ray_task)
-    pending = deque(runs)
-    in_flight: dict[Any, tuple[RunSpec, Path]] = {}
-    limit = jobs if jobs is not None else len(runs)
-    try:
-        while pending or in_flight:
-            while pending and len(in_flight) < limit:
-                spec = pending.popleft()
-                run_dir, taken = _claim(spec, results_dir, _mark_running)  # this driver writes its files
-                if run_dir is None:
-                    progress.left_alone(spec.run_id, str(taken))
-                    continue
-                in_flight[remote.remote(spec.to_dict(), sweep)] = (spec, run_dir)
-                progress.started(spec.run_id)
-            ready, _ = ray.wait(list(in_flight), num_returns=1, timeout=min(progress.interval, 5.0))
-            for ref in ready:
-                spec, run_dir = in_flight.pop(ref)
-                try:
-                    _write_ray_files(run_dir, ray.get(ref))
-                    ok, detail = _outcome(spec, run_dir, "the Ray task returned no result")
-                except Exception as e:  # the task's worker died, the node was lost, ...
-                    detail = f"{type(e).__name__}: {e}"
-                    write_failure(spec, run_dir, f"Ray task failed: {detail}", traceback.format_exc())
-                    ok = False
-                _unmark_running(run_dir)
-                progress.finished(spec.run_id, ok, detail.splitlines()[0] if detail else "")
-            progress.tick()
-    finally:
-        for ref, (_, run_dir) in in_flight.items():
-            with contextlib.suppress(Exception):
-                ray.cancel(ref, force=True)
-            _unmark_running(run_dir)
-        if started_here:
-            ray.shutdown()
-
-
 def run_sweep(
     suite: Suite,
     results_dir: str | os.PathLike[str],
     jobs: int | None = 1,
-    backend: str = "local",
-    address: str | None = None,
     shard: str | None = None,
     stream: TextIO | None = None,
     progress_interval: float = 60.0,
     reuse: bool = True,
 ) -> SweepProgress:
     """
-    Run the suite's runs that are not done yet, on ``jobs`` concurrent runs (``None`` with the ray backend: the
-    cluster's CPUs; ``address``: the Ray cluster, ``None`` for a local one); return the final progress.
+    Run the suite's runs that are not done yet, on ``jobs`` concurrent processes (``None``: 1); return the final
+    progress.
     """
-    if backend not in ("local", "ray"):
-        raise ConfigError(f"unknown backend {backend!r} (local or ray)")
-    if jobs is not None and jobs < 1:
+    jobs = 1 if jobs is None else jobs
+    if jobs < 1:
         raise ConfigError(f"--jobs must be at least 1, got {jobs}")
-    if backend == "local" and jobs is None:
-        jobs = 1
     results_dir = Path(results_dir)
     statuses = plan_runs(suite, results_dir, reuse, shard)
     _copy_reusable(statuses, results_dir)
     todo = [status.spec for status in statuses if status.state not in ("done", "reused", "running") and status.twin_of is None]
-    progress = SweepProgress(suite.name, len(todo), jobs=jobs or max(1, len(todo)), stream=stream, interval=progress_interval)
+    progress = SweepProgress(suite.name, len(todo), jobs=jobs, stream=stream, interval=progress_interval)
     _announce(progress, statuses, results_dir)
     if not todo:
         return progress
     results_dir.mkdir(parents=True, exist_ok=True)
     command = " ".join(getattr(sys, "orig_argv", sys.argv))
-    sweep = {"backend": backend, "jobs": jobs, "address": address, "suite": suite.name, "shard": shard, "command": command}
-    if backend == "local":
-        assert jobs is not None
-        _run_local(todo, results_dir, jobs, progress, sweep)
-    else:
-        _run_ray(todo, results_dir, jobs, progress, sweep)
+    sweep = {"backend": "local", "jobs": jobs, "suite": suite.name, "shard": shard, "command": command}
+    _run_local(todo, results_dir, jobs, progress, sweep)
     _copy_twins([status for status in statuses if status.twin_of is not None], suite, results_dir, progress)
     return progress
 

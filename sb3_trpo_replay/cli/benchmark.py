@@ -56,9 +56,8 @@ def add_benchmark_arguments(parser: argparse.ArgumentParser) -> None:
     )
     _add_common(run)
     run.add_argument("--suite", nargs="+", metavar="S", help="suites of the suite file (`benchmark list`); several: one sweep")
-    run.add_argument("-j", "--jobs", type=int, help="concurrent runs (default: 1; ray: the cluster's CPUs)")
-    run.add_argument("--backend", choices=("local", "ray"), default="local", help="local processes (default) or Ray")
-    run.add_argument("--address", help="Ray cluster address (ray backend; default: start a local Ray)")
+    run.add_argument("-j", "--jobs", type=int, help="concurrent runs (default: 1)")
+    run.add_argument("--backend", help=argparse.SUPPRESS)  # retired (Ray): a clear error instead of argparse's
     run.add_argument("--shard", metavar="K/N", help="only runs K, K+N, K+2N, ... of the suite (0-based)")
     run.add_argument("--algo", nargs="+", metavar="ALGO", help="ALGO or ALGO-VARIANT labels")
     run.add_argument("--env", nargs="+", metavar="ENV", help="Gymnasium task ids")
@@ -144,6 +143,8 @@ def _load_suite(args: argparse.Namespace):  # type: ignore[no-untyped-def]
 def _run(args: argparse.Namespace) -> int:
     from sb3_trpo_replay.benchmark.sweep import plan_runs, run_sweep
 
+    if args.backend is not None:
+        raise ConfigError("--backend: the Ray backend was retired after 0.2.0 (git checkout ray-1); use --shard K/N")
     suite = _load_suite(args)
     if args.results.exists() and not args.results.is_dir():
         raise ConfigError(f"--results {args.results}: not a folder")
@@ -169,9 +170,7 @@ def _run(args: argparse.Namespace) -> int:
     progress = run_sweep(
         suite,
         args.results,
-        jobs=args.jobs,  # None: 1 local run, the cluster's CPUs with ray
-        backend=args.backend,
-        address=args.address,
+        jobs=args.jobs,
         shard=args.shard,
         progress_interval=args.progress_interval,
         reuse=not args.no_reuse,
