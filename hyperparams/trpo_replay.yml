@@ -10,7 +10,7 @@
 #   everything else is a keyword argument of TRPOReplay(...). `policy_kwargs` may be a string such as
 #   "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=nn.Tanh)", evaluated by the zoo (with
 #   `nn` = torch.nn in scope); `kfac_kwargs` must be a YAML mapping (the zoo evaluates no other string).
-#   `learning_rate` may be a zoo schedule string (`lin_1e-2`); `vf_learning_rate` must be a number.
+#   `learning_rate`, `clip_range`, `vf_learning_rate` and `kl_radius` may be zoo schedule strings (`lin_1e-2`).
 #
 # The paper uses ONE set of hyperparameters for all tasks (its table). TRPOReplay's constructor defaults are that
 # set with eight corrections chosen by the benchmarks (sb3_trpo_replay.CORRECTIONS; docs/trpo_replay.md): GePPO's

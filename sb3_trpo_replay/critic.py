@@ -45,7 +45,7 @@ def fit_critic(policy: TRPOReplayPolicy, buffer: MultiPolicyRolloutBuffer, batch
         if not math.isfinite(loss):
             raise RuntimeError(
                 f"Non-finite critic loss ({loss}): the critic or its targets are not finite. "
-                "The critic was not updated; check reward scale (e.g. VecNormalize(norm_reward=True))."
+                "This step was not applied; check reward scale (e.g. VecNormalize(norm_reward=True))."
             )
         policy.optimizer.zero_grad()
         value_loss.backward()

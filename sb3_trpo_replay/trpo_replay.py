@@ -455,8 +455,8 @@ class TRPOReplay(ModelFiles, OnPolicyAlgorithm):
                 loss = loss + self.ent_coef * entropy_loss
             if not th.isfinite(loss):
                 raise RuntimeError(
-                    f"Non-finite policy loss (policy term {policy_loss.item()}, KL {kl.item()}); the policy was not "
-                    "updated. Check the advantages (reward scale) and the observations."
+                    f"Non-finite policy loss (policy term {policy_loss.item()}, KL {kl.item()}); this step was not "
+                    "applied. Check the advantages (reward scale) and the observations."
                 )
             loss.backward()
             self.actor_optimizer.step()
