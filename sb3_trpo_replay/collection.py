@@ -76,13 +76,19 @@ def timeout_observations(dones: np.ndarray, infos: list[dict[str, Any]], step: i
     return terminal_observations
 
 
-def warn_if_normalised_twice(vec_normalize: VecNormalize | None, normalize_observations: bool) -> None:
-    """A warning when both VecNormalize and the policy normalise the observations."""
+def warn_if_normalised_twice(vec_normalize: VecNormalize | None, normalize_observations: bool, scale_rewards: bool) -> None:
+    """A warning when both VecNormalize and the policy normalise the observations, or both scale the rewards."""
     if vec_normalize is not None and vec_normalize.norm_obs and normalize_observations:
         warnings.warn(
             "Observations are normalised twice: by VecNormalize(norm_obs=True) and by the policy "
-            "(normalize_observations=True). Use VecNormalize(norm_obs=False) for reward normalisation only, "
-            "or policy_kwargs=dict(normalize_observations=False).",
+            "(normalize_observations=True). Use VecNormalize(norm_obs=False) or "
+            "policy_kwargs=dict(normalize_observations=False).",
+            UserWarning,
+        )
+    if vec_normalize is not None and vec_normalize.norm_reward and scale_rewards:
+        warnings.warn(
+            "Rewards are scaled twice: by VecNormalize(norm_reward=True) and by TRPOReplay (scale_rewards=True, "
+            "applied at every reuse of the raw rewards). Use VecNormalize(norm_reward=False) or scale_rewards=False.",
             UserWarning,
         )
 

@@ -44,8 +44,8 @@ def fit_critic(policy: TRPOReplayPolicy, buffer: MultiPolicyRolloutBuffer, batch
         loss = value_loss.item()
         if not math.isfinite(loss):
             raise RuntimeError(
-                f"Non-finite critic loss ({loss}): the critic or its targets are not finite. "
-                "This step was not applied; check reward scale (e.g. VecNormalize(norm_reward=True))."
+                f"Non-finite critic loss ({loss}): the critic or its targets are not finite. This step was not "
+                "applied; check the rewards (scale_rewards=True, the default, divides them by the return's std)."
             )
         policy.optimizer.zero_grad()
         value_loss.backward()

@@ -52,6 +52,8 @@ class ModelFiles(BaseAlgorithm):
 
     #: The values an older file that omits an option was trained with (``PAPER_KWARGS``)
     _paper_kwargs: ClassVar[dict[str, Any]]
+    #: Whether :meth:`load_replay_buffer` gave the model a buffer that the next ``learn()`` keeps (not saved)
+    _buffer_loaded: bool = False
     rollout_buffer: Any
     n_steps: int
     replay_segments: int
@@ -124,6 +126,10 @@ class ModelFiles(BaseAlgorithm):
         # (the V-trace truncations are the model's hyper-parameters: its own buffer's)
         buffer.vtrace_rho_bar, buffer.vtrace_c_bar = self.rollout_buffer.vtrace_rho_bar, self.rollout_buffer.vtrace_c_bar
         self.rollout_buffer = buffer
+        self._buffer_loaded = True  # the next learn() replays it, also with reset_num_timesteps=True (`zoo train -i`)
+
+    def _excluded_save_params(self) -> list[str]:
+        return [*super()._excluded_save_params(), "_buffer_loaded"]
 
 
 def _is_zero(value: Any) -> bool:

@@ -248,13 +248,13 @@ class TRPOReplay(ModelFiles, OnPolicyAlgorithm):
         tb_log_name: str = "run",
         progress_bar: bool = False,
     ) -> tuple[int, BaseCallback]:
-        if reset_num_timesteps:
-            # A fresh run starts from fresh episodes: it replays no segment of the previous one.
+        if reset_num_timesteps and not self._buffer_loaded:  # a fresh run replays no segment of the previous one
             self.rollout_buffer.reset()
+        self._buffer_loaded = False  # (one that load_replay_buffer() gave it stays, as SB3's off-policy buffers do)
         if reset_num_timesteps or self._last_obs is None:  # SB3 resets the env: new episodes (VecNormalize's rule)
             self._discounted_returns = np.zeros(self.n_envs, dtype=np.float64)
         result = super()._setup_learn(total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar)
-        warn_if_normalised_twice(self.get_vec_normalize_env(), self.policy.normalize_observations)
+        warn_if_normalised_twice(self.get_vec_normalize_env(), self.policy.normalize_observations, self.scale_rewards)
         return result
 
     def set_env(self, env: GymEnv, force_reset: bool = True) -> None:
@@ -302,9 +302,9 @@ class TRPOReplay(ModelFiles, OnPolicyAlgorithm):
 
             self.num_timesteps += env.num_envs
 
-            # Give access to local variables
-            callback.update_locals(locals())
+            callback.update_locals(locals())  # (give access to local variables)
             if not callback.on_step():
+                self._last_obs, self._last_episode_starts = new_obs, dones  # (the env has stepped: go on from there)
                 return False
 
             self._update_info_buffer(infos, dones)
@@ -628,6 +628,7 @@ def _check_numbers(model: TRPOReplay) -> None:
     for name, value, minimum in integers:
         if isinstance(value, bool) or int(value) != value or value < minimum:
             raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+        setattr(model, name, int(value))  # (32.0, as YAML's !!float 32 reads, is 32)
     fractions: tuple[tuple[str, float], ...] = (("gamma", model.gamma), ("gae_lambda", model.gae_lambda))
     for name, fraction in fractions:
         if not 0.0 <= fraction <= 1.0:

@@ -1,6 +1,7 @@
 """TRPOReplay as an SB3 algorithm: spaces, save/load, seeding, logging, the barrier, bad input."""
 
 import shutil
+import warnings
 
 import gymnasium as gym
 import numpy as np
@@ -314,6 +315,49 @@ def test_callback_can_stop_collection_without_corrupting_the_buffer(full_segment
     np.testing.assert_array_equal(buffer.observations[buffer.segment_slots[-1]], stored)
 
 
+def test_learn_after_a_stopped_collection_goes_on_from_the_env_s_current_observation():
+    # A callback stops the collection after the env stepped: a later learn() continues from the observation that
+    # step returned (before: from the one before it, so the first stored transition mixed two steps).
+    class StopAt(BaseCallback):
+        def _on_step(self) -> bool:
+            self.new_obs = self.locals["new_obs"].copy()
+            return self.n_calls < 5
+
+    model = TRPOReplay("MlpPolicy", "CartPole-v1", seed=0, **SMALL)
+    stop = StopAt()
+    model.learn(64, callback=stop)
+    np.testing.assert_array_equal(model._last_obs, stop.new_obs)
+    model.learn(64, reset_num_timesteps=False)
+    np.testing.assert_array_equal(model.rollout_buffer.observations[model.rollout_buffer.segment_slots[-1]][0], stop.new_obs)
+
+
+def test_a_loaded_replay_buffer_is_replayed_by_the_next_learn(tmp_path):
+    # `zoo train -i` loads the buffer, then calls learn() with SB3's reset_num_timesteps=True: the loaded segments
+    # are replayed (before: emptied), as SB3's off-policy algorithms keep a loaded replay buffer
+    model = TRPOReplay("MlpPolicy", "Pendulum-v1", seed=0, **SMALL)
+    model.learn(64 * 3)
+    model.save_replay_buffer(tmp_path / "buffer.pkl")
+    model.save(tmp_path / "model.zip")
+    loaded = TRPOReplay.load(tmp_path / "model.zip", env=make_vec_env("Pendulum-v1", n_envs=1))
+    loaded.load_replay_buffer(tmp_path / "buffer.pkl")
+    loaded.learn(64)
+    assert loaded.rollout_buffer.n_segments == 3
+    loaded.learn(64)  # (only once: a later fresh learn() starts a fresh buffer, as before)
+    assert loaded.rollout_buffer.n_segments == 1
+    loaded.save(tmp_path / "again.zip")
+    assert "_buffer_loaded" not in TRPOReplay.load(tmp_path / "again.zip").__dict__
+
+
+def test_integer_hyper_parameters_given_as_floats_are_integers():
+    # (YAML's `!!float 64` reads 64.0; before, 64.0 passed the check and failed later with numpy's TypeError)
+    model = TRPOReplay("MlpPolicy", "Pendulum-v1", n_steps=64.0, n_vf_updates=5.0, vf_batch_size=32.0, n_policy_updates=3.0)
+    values = (model.n_steps, model.n_vf_updates, model.vf_batch_size, model.n_policy_updates)
+    assert all(type(value) is int for value in values)
+    model.learn(64)
+    with pytest.raises(ValueError, match=r"n_steps must be an integer >= 1, got 64\.5"):
+        TRPOReplay("MlpPolicy", "Pendulum-v1", n_steps=64.5)
+
+
 def test_fresh_learn_or_new_env_starts_a_fresh_buffer():
     model = TRPOReplay("MlpPolicy", "Pendulum-v1", seed=0, **SMALL)
     model.learn(64 * 3)
@@ -328,10 +372,17 @@ def test_fresh_learn_or_new_env_starts_a_fresh_buffer():
 def test_vecnormalize_works_and_warns_about_double_normalisation():
     env = VecNormalize(make_vec_env("Pendulum-v1", n_envs=2, seed=0))
     model = TRPOReplay("MlpPolicy", env, seed=0, **SMALL)
-    with pytest.warns(UserWarning, match="normalised twice"):
+    with pytest.warns(UserWarning) as record:
         model.learn(128)
+    messages = " ".join(str(warning.message) for warning in record)
+    assert "Observations are normalised twice" in messages and "Rewards are scaled twice" in messages
     env = VecNormalize(make_vec_env("Pendulum-v1", n_envs=2, seed=0), norm_obs=False)
-    TRPOReplay("MlpPolicy", env, seed=0, **SMALL).learn(128)
+    with pytest.warns(UserWarning, match="Rewards are scaled twice"):  # (and scale_rewards=True, the default)
+        TRPOReplay("MlpPolicy", env, seed=0, **SMALL).learn(128)
+    env = VecNormalize(make_vec_env("Pendulum-v1", n_envs=2, seed=0), norm_obs=False, norm_reward=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        TRPOReplay("MlpPolicy", env, seed=0, **SMALL).learn(128)
 
 
 class BadEnv(gym.Env):
