@@ -9,7 +9,7 @@ A checkpoint is a folder, written under a temporary name and renamed when comple
         replay_buffer.pkl    TRPOReplay.save_replay_buffer()
         rng.pkl              torch, numpy and random generator states
         env.pkl              the VecEnv (cloudpickle), when it pickles (a DummyVecEnv does; a SubprocVecEnv does
-                             not)
+                             not), and its VecEnvWrappers (VecNormalize with its statistics and running returns)
         env_state.pkl        the simulator state of MuJoCo envs, which do not pickle it themselves, and the
                              Monitor files (path and length at the checkpoint) to append to on resume
         meta.json            num_timesteps, whether env.pkl is there, versions
@@ -34,7 +34,7 @@ import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.monitor import Monitor, ResultsWriter
 from stable_baselines3.common.save_util import load_from_pkl, save_to_pkl
-from stable_baselines3.common.vec_env import VecEnv
+from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecNormalize
 
 from sb3_trpo_replay.atomic import atomic_path
 from sb3_trpo_replay.trpo_replay import TRPOReplay
@@ -120,9 +120,16 @@ def _monitors(env: VecEnv) -> list[Monitor | None]:
 
 def _pickle_env(env: VecEnv) -> tuple[bytes, list[dict[str, Any] | None]]:
     """
-    Pickle a VecEnv; Monitor log files (open file handles) are detached for it and described instead:
-    path, extra keys and length at this moment, so a resume appends to them from this point.
+    Pickle a VecEnv: the innermost one and its VecEnvWrappers apart (``VecNormalize`` pickles without the env it
+    wraps and without its running returns, so both are kept here); Monitor log files (open file handles) are
+    detached for it and described instead: path, extra keys and length at this moment, so a resume appends to them
+    from this point.
     """
+    layers, inner = [], env
+    while isinstance(inner, VecEnvWrapper):
+        layers.append(inner)
+        inner = inner.venv
+    returns = [layer.returns.copy() if isinstance(layer, VecNormalize) else None for layer in layers]
     detached: list[tuple[Monitor, ResultsWriter]] = []
     files: list[dict[str, Any] | None] = []
     for monitor in _monitors(env):
@@ -137,11 +144,32 @@ def _pickle_env(env: VecEnv) -> tuple[bytes, list[dict[str, Any] | None]]:
         )
         detached.append((monitor, writer))
         monitor.results_writer = None
+    wrapped = [layer.venv for layer in layers]
     try:
-        return cloudpickle.dumps(env), files
+        for layer in layers:
+            layer.venv = None  # type: ignore[assignment]  # (each layer is pickled alone)
+        return cloudpickle.dumps({"venv": inner, "wrappers": layers, "returns": returns}), files
     finally:
+        for layer, venv in zip(layers, wrapped, strict=True):
+            layer.venv = venv
         for monitor, writer in detached:
             monitor.results_writer = writer
+
+
+def _unpickle_env(payload: bytes) -> VecEnv:
+    """The VecEnv of :func:`_pickle_env` (or of a checkpoint written before it kept the wrappers apart)."""
+    data = cloudpickle.loads(payload)
+    if not isinstance(data, dict):
+        return data  # type: ignore[no-any-return]
+    env: VecEnv = data["venv"]
+    for layer, returns in reversed(list(zip(data["wrappers"], data["returns"], strict=True))):
+        if isinstance(layer, VecNormalize):
+            layer.set_venv(env)
+            layer.returns = returns
+        else:
+            layer.venv = env
+        env = layer
+    return env
 
 
 def _reattach_monitor_files(env: VecEnv, files: list[dict[str, Any] | None]) -> None:
@@ -204,7 +232,7 @@ def load_checkpoint(path: str | pathlib.Path, env: VecEnv | None = None, device:
     if env is None:
         if not (path / ENV_FILE).is_file():
             raise ValueError(f"{path} holds no pickled env (see its {META_FILE}): pass env=... to load_checkpoint()")
-        env = cloudpickle.loads((path / ENV_FILE).read_bytes())
+        env = _unpickle_env((path / ENV_FILE).read_bytes())
         env_state = load_from_pkl(path / ENV_STATE_FILE)
         set_mujoco_states(env, env_state["mujoco"])  # type: ignore[arg-type]
         _reattach_monitor_files(env, env_state["monitor_files"])  # type: ignore[arg-type]

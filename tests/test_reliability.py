@@ -10,6 +10,7 @@ import time
 import tracemalloc
 import zipfile
 
+import cloudpickle
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -19,7 +20,7 @@ from gymnasium import spaces
 from stable_baselines3 import PPO
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.monitor import Monitor
-from stable_baselines3.common.vec_env import DummyVecEnv
+from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
 from sb3_trpo_replay import TRPOReplay
 from sb3_trpo_replay.checkpoint import CheckpointCallback, latest_checkpoint, load_checkpoint, save_checkpoint
@@ -90,6 +91,35 @@ def test_mujoco_env_state_continues_exactly(tmp_path):
         np.testing.assert_array_equal(got[0], expected[0])
         np.testing.assert_array_equal(got[1], expected[1])
         np.testing.assert_array_equal(got[2], expected[2])
+
+
+def test_a_vecnormalize_env_resumes_exactly(tmp_path):
+    """VecNormalize pickles without the env it wraps and its running returns: the checkpoint keeps both."""
+
+    def env() -> VecNormalize:
+        return VecNormalize(DummyVecEnv([lambda: Monitor(gym.make("Pendulum-v1"))]), norm_obs=False)
+
+    th.set_num_threads(1)
+    kwargs = dict(SMALL, scale_rewards=False)  # (VecNormalize scales the rewards)
+    straight = TRPOReplay("MlpPolicy", env(), seed=0, **kwargs)
+    straight.learn(64 * 4)
+    half = TRPOReplay("MlpPolicy", env(), seed=0, **kwargs)
+    half.learn(64 * 2)
+    save_checkpoint(half, tmp_path / "ckpt")
+    resumed = load_checkpoint(tmp_path / "ckpt")
+    resumed.learn(64 * 2, reset_num_timesteps=False)
+    for expected, got in zip(straight.policy.parameters(), resumed.policy.parameters(), strict=True):
+        th.testing.assert_close(got, expected, rtol=0, atol=0)
+    normalizer, expected_normalizer = resumed.get_vec_normalize_env(), straight.get_vec_normalize_env()
+    assert normalizer is not None and expected_normalizer is not None
+    np.testing.assert_array_equal(normalizer.ret_rms.var, expected_normalizer.ret_rms.var)
+    np.testing.assert_array_equal(normalizer.returns, expected_normalizer.returns)
+    # a checkpoint written before the wrappers were kept apart (env.pkl: the pickled VecEnv itself) still loads
+    plain = TRPOReplay("MlpPolicy", DummyVecEnv([lambda: gym.make("Pendulum-v1")]), seed=0, **SMALL)
+    plain.learn(64)
+    save_checkpoint(plain, tmp_path / "old")
+    (tmp_path / "old" / "env.pkl").write_bytes(cloudpickle.dumps(plain.get_env()))
+    load_checkpoint(tmp_path / "old").learn(64, reset_num_timesteps=False)
 
 
 def test_monitor_files_continue_from_the_checkpoint(tmp_path):
@@ -326,7 +356,7 @@ def test_memory_is_flat_over_200_iterations():
     assert after_200 - after_20 < 1_000_000, (after_20, after_200)
 
 
-def test_killed_train_run_resumes_from_its_last_checkpoint(tmp_path, capsys):
+def test_killed_train_run_resumes_from_its_last_checkpoint(tmp_path, capsys, monkeypatch):
     """The documented workflow: `train --save-freq N`, the process dies, `resume RUN_DIR` finishes the run."""
     command = [sys.executable, "-m", "sb3_trpo_replay", "train", "--env", "Pendulum-v1", "-n", "3000", "--seed", "0"]
     command += ["-f", str(tmp_path / "logs"), "--save-freq", "400", "--no-progress-bar"]
@@ -343,6 +373,7 @@ def test_killed_train_run_resumes_from_its_last_checkpoint(tmp_path, capsys):
     checkpoint = latest_checkpoint(run_dir, "rl_model")
     assert checkpoint is not None, "no checkpoint was written"
     assert not (run_dir / "Pendulum-v1.zip").exists()
+    written_by_train = sorted(path.name for path in run_dir.glob("rl_model_*_steps*"))
 
     resumed = subprocess.run(
         [sys.executable, "-m", "sb3_trpo_replay", "resume", str(run_dir), "--no-progress-bar"],
@@ -355,6 +386,9 @@ def test_killed_train_run_resumes_from_its_last_checkpoint(tmp_path, capsys):
     )
     assert resumed.returncode == 0, resumed.stderr[-3000:]
     assert f"from {checkpoint.name}" in resumed.stdout
+    # resume keeps train's checkpoints and writes its own as train does: all kept, each with its model alone beside
+    kept = sorted(path.name for path in run_dir.glob("rl_model_*_steps*"))
+    assert set(written_by_train) <= set(kept) and "rl_model_3000_steps" in kept and "rl_model_3000_steps.zip" in kept
     model = TRPOReplay.load(run_dir / "Pendulum-v1.zip")
     assert model.num_timesteps == 3000
     assert (run_dir / "learning_curve.png").is_file()
@@ -367,6 +401,14 @@ def test_killed_train_run_resumes_from_its_last_checkpoint(tmp_path, capsys):
     final = (run_dir / "Pendulum-v1.zip").read_bytes()
     assert main(["resume", str(run_dir), "-n", "2000"]) == 0
     assert "Nothing to train" in capsys.readouterr().out and (run_dir / "Pendulum-v1.zip").read_bytes() == final
+    # a namespaced task id (the MinAtar entries') gets the zoo's file name, which `zoo enjoy` reads
+    import sb3_trpo_replay.cli.resume as resume_command
+
+    settings = resume_command._run_settings(run_dir)
+    monkeypatch.setattr(resume_command, "_run_settings", lambda _: ("MinAtar/Breakout-v1", *settings[1:]))
+    assert main(["resume", str(run_dir), "-n", "3200", "--no-progress-bar"]) == 0
+    assert (run_dir / "MinAtar-Breakout-v1.zip").is_file() and not (run_dir / "MinAtar").exists()
+    monkeypatch.undo()
     # bad input: one line, exit 2, nothing written
     for argv, message in (
         (["-n", "-5"], "-n/--n-timesteps must be at least 1"),

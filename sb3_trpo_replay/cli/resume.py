@@ -45,6 +45,7 @@ def _run_settings(run_dir: pathlib.Path) -> tuple[str, dict[str, Any], dict[str,
 
 def run_resume(args: argparse.Namespace) -> int:
     import torch as th
+    from huggingface_sb3 import EnvironmentName
     from stable_baselines3.common.callbacks import BaseCallback
 
     from sb3_trpo_replay.checkpoint import ENV_FILE, CheckpointCallback, latest_checkpoint, load_checkpoint
@@ -83,15 +84,16 @@ def run_resume(args: argparse.Namespace) -> int:
         return 0
     print(f"Resuming {run_dir} from {checkpoint.name} ({model.num_timesteps} of {total} steps)")
     every = max(save_freq // model.n_envs, 1)
-    callbacks: list[BaseCallback] = (
-        [CheckpointCallback(every, run_dir, name_prefix=CHECKPOINT_PREFIX, verbose=1)] if save_freq > 0 else []
-    )
+    # (as `train` writes them: every checkpoint kept, each with the model alone beside it for `enjoy --load-checkpoint`)
+    checkpoints = CheckpointCallback(every, run_dir, CHECKPOINT_PREFIX, keep_last=None, save_model_zip=True, verbose=1)
+    callbacks: list[BaseCallback] = [checkpoints] if save_freq > 0 else []
     remaining = total - model.num_timesteps
     model.learn(remaining, callback=callbacks, reset_num_timesteps=False, progress_bar=not args.no_progress_bar)
-    model.save(run_dir / f"{env_id}.zip")
+    final = run_dir / f"{EnvironmentName(env_id)}.zip"  # the zoo's name (`MinAtar/Breakout-v1` -> `MinAtar-Breakout-v1`)
+    model.save(final)
     if (env := model.get_env()) is not None:
         env.close()  # flushes the Monitor files
-    print(f"Saved agent to {run_dir / f'{env_id}.zip'}")
+    print(f"Saved agent to {final}")
     if any(run_dir.glob("*monitor.csv")):
         curve = plot_learning_curve(run_dir, run_dir / "learning_curve.png", title=f"{ALGO_NAME} on {env_id}")
         print(f"Learning curve: {curve}")
