@@ -12,6 +12,7 @@ import io
 import json
 import os
 import re
+import socket
 import subprocess
 from pathlib import Path
 from typing import Any
@@ -55,7 +56,10 @@ from sb3_trpo_replay.benchmark.suites import (
 from sb3_trpo_replay.benchmark.sweep import (
     RUNNING_FILE,
     SINGLE_THREAD_ENV,
+    RunStatus,
     SweepProgress,
+    _boot_id,
+    _copy_twins,
     format_duration,
     plan_sweep,
     run_sweep,
@@ -510,8 +514,11 @@ def test_local_sweep_resume_failure_and_report(tmp_path, capsys):
     logs = [
         path for run_dir in done for name in ("progress.csv", "monitor.csv", "monitor/*.csv") for path in run_dir.glob(name)
     ]
+    # (a marker left by a killed sweep whose run finished anyway is no run in progress)
+    (done[0] / RUNNING_FILE).write_text(json.dumps({"pid": 1, "hostname": socket.gethostname(), "boot_id": "gone"}))
     assert main(["benchmark", "compress", "--results", str(results)]) == 0
     assert f"compressed {len(logs)} log file(s) of 2 finished run(s)" in capsys.readouterr().out
+    (done[0] / RUNNING_FILE).unlink()
     for run_dir in done:
         assert not (run_dir / "progress.csv").exists() and (run_dir / "progress.csv.gz").is_file()
         assert not list(run_dir.glob("monitor/*.monitor.csv")) and list(run_dir.glob("monitor/*.monitor.csv.gz"))
@@ -705,10 +712,30 @@ def test_a_run_in_progress_in_another_sweep_is_left_alone(tmp_path):
     for pid, hostname, state in cases:
         (run_dir / RUNNING_FILE).write_text(json.dumps({"pid": pid, "hostname": hostname, "started_at": 0.0}))
         assert plan_sweep(suite, tmp_path)[0].state == state, (pid, hostname)
+    # a live pid of a marker written before this machine restarted is another process: the run is incomplete
+    marker = {"pid": os.getpid(), "hostname": socket.gethostname(), "started_at": 0.0}
+    for boot_id, state in (("before-the-restart", "incomplete"), (_boot_id(), "running")):
+        (run_dir / RUNNING_FILE).write_text(json.dumps({**marker, "boot_id": boot_id}))
+        assert plan_sweep(suite, tmp_path)[0].state == state, boot_id
     stream = io.StringIO()
     progress = run_sweep(suite, tmp_path, stream=stream)
-    assert progress.total == 0 and "running in another sweep (pid" in stream.getvalue()
+    assert progress.total == 0 and progress.busy == 1 and "running in another sweep (pid" in stream.getvalue()
     assert (run_dir / "monitor.csv").read_text() == "another sweep's run, half way\n"  # nothing lost
+
+
+def test_a_twin_whose_run_another_sweep_took_is_left_alone(tmp_path):
+    # (before: reported FAILED, "its twin failed", with no FAILED.json anywhere, and the sweep exited 1)
+    suite = make_custom_suite("twins", ["ppo"], ["CartPole-v1"], [0, 1], 256, path=write_suites_file(tmp_path / "s.yml", {}))
+    source, twin = suite.runs
+    source.run_dir(tmp_path).mkdir(parents=True)
+    marker = {"pid": os.getpid(), "hostname": socket.gethostname(), "started_at": 0.0}
+    (source.run_dir(tmp_path) / RUNNING_FILE).write_text(json.dumps(marker))
+    progress = SweepProgress("twins", 0, stream=io.StringIO())
+    _copy_twins([RunStatus(twin, "new", twin_of=source.run_id)], suite, tmp_path, progress)
+    assert progress.busy == 1 and progress.failed == 0 and not progress.failures
+    (source.run_dir(tmp_path) / "FAILED.json").write_text("{}")  # its twin failed: not run, and said so
+    _copy_twins([RunStatus(twin, "new", twin_of=source.run_id)], suite, tmp_path, progress)
+    assert progress.failures == [twin.run_id]
 
 
 def test_two_overlapping_sweeps_on_one_folder_lose_nothing(tmp_path, monkeypatch):
@@ -762,6 +789,17 @@ def test_cli_errors(tmp_path, capsys):
     assert main(["benchmark", "run", "--suite", "core", "--n-timesteps", "1e3"]) == 2
     assert main(["benchmark", "run", "--algo", "ppo"]) == 2
     assert main(["benchmark", "run", "--suite", "nope"]) == 2
+    # runs named on the command line: a task Gymnasium does not know, a folder name of the suite file's, a
+    # progress interval that would spin: one line each, nothing run
+    custom = ["benchmark", "run", "--algo", "ppo", "-n", "256", "--results", str(tmp_path / "r")]
+    for extra, message in (
+        (["--env", "CartPol-v1"], "unknown Gymnasium environment 'CartPol-v1'"),
+        (["--env", "CartPole-v1", "--name", "core"], "--name core: a suite of the suite file has that name"),
+        (["--env", "CartPole-v1", "--progress-interval", "0"], "--progress-interval must be a positive number"),
+    ):
+        assert main([*custom, *extra]) == 2
+        assert message in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()
     # the retired Ray backend: a message that names its tag and what replaces it, nothing run
     assert main(["benchmark", "run", "--suite", "core", "--backend", "ray", "--results", str(tmp_path / "r")]) == 2
     error = capsys.readouterr().err

@@ -129,3 +129,11 @@ def test_baselines_get_the_zoo_atari_entry_adapted_to_minatar(tmp_path):
     assert summary["num_timesteps"] >= 320 and summary["config"]["n_envs"] == 16
     assert summary["config"]["hyperparams_entry"] == "MinAtar/Breakout-v1"
     assert "MinAtarCNN" in summary["config"]["hyperparams_entry_note"]
+
+
+def test_the_command_line_s_task_check_knows_the_minatar_tasks():
+    # (`benchmark speed --env MinAtar/Breakout-v1` and runs named on the command line check their tasks with it;
+    # before, in a process that had not imported sb3_trpo_replay.minatar: "Namespace MinAtar not found")
+    code = "from sb3_trpo_replay.cli.zoo import check_env_id; check_env_id('MinAtar/Breakout-v1'); print('known')"
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=subprocess_env(), check=False)
+    assert result.returncode == 0 and "known" in result.stdout, result.stderr[-2000:]

@@ -401,6 +401,9 @@ def test_zoo_train_enjoy_and_plot(tmp_path: Path, capsys: pytest.CaptureFixture[
     # The zoo's assertion on its options, as a one-line error: a folder without runs of the algorithm
     assert main(["zoo", "enjoy", "--env", "Hopper-v5", "-f", str(tmp_path / "none"), "--no-render", "-n", "50"]) == 2
     assert "folder was not found (rl_zoo3 enjoy)" in capsys.readouterr().err
+    # ... and the ValueError its script raises for a missing checkpoint (a traceback before)
+    assert main(["zoo", "enjoy", "--env", "Hopper-v5", "-f", str(logs), "--no-render", "--load-checkpoint", "7"]) == 2
+    assert "No model found for trpo_replay on Hopper-v5" in capsys.readouterr().err
 
     # The zoo's plots read the run
     figures = tmp_path / "figures"

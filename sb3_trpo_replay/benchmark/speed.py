@@ -169,6 +169,9 @@ def measure(case_data: dict[str, Any], env_id: str, n_timesteps: int, seed: int)
     th.set_num_threads(1)
     result: dict[str, Any] = {"label": case.label, "env_id": env_id, "seed": seed, "cpus": cpus}
     if case.algo == RAW_ENV:
+        from sb3_trpo_replay.minatar import register_minatar_envs
+
+        register_minatar_envs()  # (the agents' cases register them as the runner builds them)
         return {**result, **_raw_env_rate(case, env_id, n_timesteps, seed)}
 
     from stable_baselines3.common.logger import configure as configure_logger

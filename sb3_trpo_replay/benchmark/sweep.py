@@ -32,8 +32,10 @@ from sb3_trpo_replay.benchmark.runner import FAILED_FILE, SUMMARY_FILE, child_ma
 from sb3_trpo_replay.benchmark.suites import RunSpec, Suite
 from sb3_trpo_replay.hyperparams import ConfigError
 
-#: Marker of a run in progress: ``{"pid", "hostname", "started_at"}`` of the process whose life covers the run
+#: Marker of a run in progress: ``{"pid", "hostname", "boot_id", "started_at"}`` of the process whose life covers the
+#: run (``boot_id``: Linux's, so that a pid reused after a reboot is not taken for the run's process)
 RUNNING_FILE = "RUNNING.json"
+BOOT_ID_FILE = Path("/proc/sys/kernel/random/boot_id")
 
 #: Lock file of a results folder (see the module's docstring)
 LOCK_FILE = ".sweep.lock"
@@ -88,6 +90,8 @@ def running_elsewhere(run_dir: Path) -> str | None:
     except (OSError, ValueError, KeyError, TypeError):
         return None
     if hostname == socket.gethostname():
+        if marker.get("boot_id") not in (None, _boot_id()):
+            return None  # written before this machine restarted: the process is gone
         try:
             os.kill(pid, 0)
         except ProcessLookupError:
@@ -97,10 +101,17 @@ def running_elsewhere(run_dir: Path) -> str | None:
     return f"pid {pid} on {hostname}"
 
 
+def _boot_id() -> str | None:
+    try:
+        return BOOT_ID_FILE.read_text().strip()
+    except OSError:
+        return None  # (not Linux)
+
+
 def _mark_running(run_dir: Path, pid: int | None = None) -> None:
     """Mark the run as run by process ``pid`` (default: this one, whose life covers the start of the run)."""
-    marker = {"pid": os.getpid() if pid is None else pid, "hostname": socket.gethostname(), "started_at": time.time()}
-    write_json_atomic(run_dir / RUNNING_FILE, marker)
+    marker = {"pid": os.getpid() if pid is None else pid, "hostname": socket.gethostname(), "boot_id": _boot_id()}
+    write_json_atomic(run_dir / RUNNING_FILE, {**marker, "started_at": time.time()})
 
 
 def _unmark_running(run_dir: Path) -> None:
@@ -238,6 +249,7 @@ class SweepProgress:
     total: int
     skipped: int = 0
     reused: int = 0
+    busy: int = 0
     jobs: int = 1
     stream: TextIO | None = None
     interval: float = 60.0
@@ -431,7 +443,7 @@ def _announce(progress: SweepProgress, statuses: list[RunStatus], results_dir: P
     reused = [status for status in statuses if status.state == "reused"]
     stale = [status.spec.run_id for status in statuses if status.stale]
     progress.skipped = len(statuses) - progress.total - len(reused) - len(twins) - len(busy)
-    progress.reused = len(reused)
+    progress.reused, progress.busy = len(reused), len(busy)
     if stale:
         progress.write(
             f"warning: {len(stale)} finished run(s) were made with another configuration than the suite's now; "
@@ -453,6 +465,10 @@ def _copy_twins(twins: list[RunStatus], suite: Suite, results_dir: Path, progres
     for status in twins:
         assert status.twin_of is not None
         source = specs[status.twin_of].run_dir(results_dir)
+        if not (source / SUMMARY_FILE).is_file() and not (source / FAILED_FILE).is_file():  # another sweep took it
+            progress.busy += 1
+            progress.write(f"  busy   {status.spec.run_id}: its twin {status.twin_of} is another sweep's; left alone")
+            continue
         if (source / SUMMARY_FILE).is_file():
             if reuse_run(status.spec, source, results_dir) is None:
                 progress.skipped += 1

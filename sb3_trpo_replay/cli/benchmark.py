@@ -109,13 +109,19 @@ def add_benchmark_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _load_suite(args: argparse.Namespace):  # type: ignore[no-untyped-def]
-    from sb3_trpo_replay.benchmark.suites import Suite, load_suite, make_custom_suite
+    from sb3_trpo_replay.benchmark.suites import Suite, load_suite, load_suites_file, make_custom_suite
 
     evaluation = ("eval_freq", "n_eval_episodes", "n_final_eval_episodes")
     custom_settings = {key: getattr(args, key) for key in evaluation if getattr(args, key) is not None}
     if args.suite is None:
         if not args.algo or not args.env or args.n_timesteps is None:
             raise ConfigError("give --suite NAME, or --algo, --env and --n-timesteps (and --seeds, default 0)")
+        if args.name in load_suites_file(args.suites_file)["suites"]:
+            raise ConfigError(f"--name {args.name}: a suite of the suite file has that name (its folder); choose another")
+        from sb3_trpo_replay.cli.zoo import check_env_id
+
+        for env_id in args.env:
+            check_env_id(env_id)
         return make_custom_suite(
             args.name, args.algo, args.env, args.seeds or [0], args.n_timesteps, custom_settings, path=args.suites_file
         )
@@ -145,6 +151,8 @@ def _run(args: argparse.Namespace) -> int:
 
     if args.backend is not None:
         raise ConfigError("--backend: the Ray backend was retired after 0.2.0 (git checkout ray-1); use --shard K/N")
+    if not args.progress_interval > 0:
+        raise ConfigError(f"--progress-interval must be a positive number of seconds, got {args.progress_interval}")
     suite = _load_suite(args)
     if args.results.exists() and not args.results.is_dir():
         raise ConfigError(f"--results {args.results}: not a folder")
@@ -176,9 +184,10 @@ def _run(args: argparse.Namespace) -> int:
         reuse=not args.no_reuse,
     )
     reused = f", {progress.reused} reused" if progress.reused else ""
+    busy = f", {progress.busy} left to another sweep" if progress.busy else ""
     print(
-        f"{suite.name}: {progress.done} run(s) done{reused}, {progress.failed} failed, {progress.skipped} done before; "
-        f"results in {where}"
+        f"{suite.name}: {progress.done} run(s) done{reused}, {progress.failed} failed, {progress.skipped} done before"
+        f"{busy}; results in {where}"
     )
     if progress.failures:
         print("Failed runs (FAILED.json has the traceback, log.txt the output):", file=sys.stderr)
@@ -232,14 +241,14 @@ def _list(args: argparse.Namespace) -> int:
 def _compress(args: argparse.Namespace) -> int:
     from sb3_trpo_replay.benchmark.logs import compress_run
     from sb3_trpo_replay.benchmark.runner import SUMMARY_FILE
-    from sb3_trpo_replay.benchmark.sweep import RUNNING_FILE
+    from sb3_trpo_replay.benchmark.sweep import running_elsewhere
 
     if not args.results.is_dir():
         raise ConfigError(f"results folder not found: {args.results}" + (" (a file)" if args.results.exists() else ""))
     summaries = sorted(args.results.rglob(SUMMARY_FILE))
     n_files = 0
     for summary in summaries:
-        if (summary.parent / RUNNING_FILE).exists():
+        if running_elsewhere(summary.parent) is not None:  # (a marker whose process is gone is no run)
             continue
         n_files += len(compress_run(summary.parent))
     print(f"compressed {n_files} log file(s) of {len(summaries)} finished run(s) under {args.results}")

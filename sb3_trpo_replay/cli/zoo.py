@@ -15,6 +15,7 @@ import itertools
 import os
 import re
 import sys
+import traceback
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -124,6 +125,9 @@ def check_env_id(env_id: str) -> None:
     """Check that Gymnasium knows ``env_id`` (importing ``module`` first for ``module:EnvId``), else a ConfigError."""
     import gymnasium as gym
 
+    from sb3_trpo_replay.minatar import register_minatar_envs
+
+    register_minatar_envs()  # (when the minatar extra is installed: `MinAtar/<Game>-v1`)
     module, _, name = env_id.rpartition(":")
     if module:
         try:
@@ -191,6 +195,12 @@ def _entry_point(script: str) -> Callable[[], Any]:
         return lambda: runpy.run_module("rl_zoo3.record_video", run_name="__main__")
     module = "rl_zoo3.plots" if script in PLOT_SCRIPTS else f"rl_zoo3.{script}"
     return getattr(importlib.import_module(module), script)  # type: ignore[no-any-return]
+
+
+def _zoo_file() -> str:
+    import rl_zoo3
+
+    return str(rl_zoo3.__file__)
 
 
 def _pop_save_figures(argv: list[str]) -> tuple[list[str], Path | None]:
@@ -270,6 +280,10 @@ def run_zoo_script(script: str, argv: Sequence[str], prog: str | None = None) ->
         code = exit_.code
         return code if isinstance(code, int) else (0 if code is None else 1)
     except AssertionError as error:  # how the zoo checks its options (`The logs/trpo_replay folder was not found`)
+        raise ConfigError(f"{error} (rl_zoo3 {script})") from error
+    except ValueError as error:  # ... or raised by the script itself (`No model found for trpo_replay on ...`)
+        if not traceback.extract_tb(error.__traceback__)[-1].filename.startswith(os.path.dirname(_zoo_file())):
+            raise
         raise ConfigError(f"{error} (rl_zoo3 {script})") from error
     finally:
         sys.argv = saved_argv
