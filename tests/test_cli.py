@@ -356,6 +356,30 @@ def test_plot_learning_curve_without_episodes(tmp_path: Path) -> None:
 # ------------------------------------------------------------------------------------------------
 
 
+def test_train_draws_the_curve_of_its_own_run_folder(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    # A concurrent `train` in the same log folder made CartPole-v1_2 while this one trained: the learning curve is
+    # this run's, in CartPole-v1_1 (before: the newest folder's, CartPole-v1_2)
+    from rl_zoo3.exp_manager import ExperimentManager
+
+    from sb3_trpo_replay.cli.main import main
+
+    learn = ExperimentManager.learn
+
+    def learn_beside_another_run(self: ExperimentManager, model: Any) -> None:
+        learn(self, model)
+        other = Path(self.log_path) / "CartPole-v1_2"
+        other.mkdir()
+        (other / "0.monitor.csv").write_text('#{"t_start": 0}\nr,l,t\n1.0,1,0.1\n')
+
+    monkeypatch.setattr(ExperimentManager, "learn", learn_beside_another_run)
+    log_folder = tmp_path / "logs"
+    argv = ["train", "--env", "CartPole-v1", "-n", "500", "-f", str(log_folder), "--eval-freq", "-1", "--no-progress-bar"]
+    assert main([*argv, "-params", "n_steps:250", "n_vf_updates:2"]) == 0
+    runs = log_folder / "trpo_replay"
+    assert (runs / "CartPole-v1_1" / "learning_curve.png").is_file()
+    assert not (runs / "CartPole-v1_2" / "learning_curve.png").exists()
+
+
 def test_train_end_to_end(tmp_path: Path) -> None:
     # `train` is `zoo train --algo trpo_replay --seed 0 --device cpu -P`, plus the learning curve
     log_folder = tmp_path / "logs"

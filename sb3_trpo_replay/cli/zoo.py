@@ -10,13 +10,14 @@ plot scripts; ``train`` is ``zoo train`` with ``--algo trpo_replay --seed 0 --de
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import itertools
 import os
 import re
 import sys
 import traceback
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -71,7 +72,6 @@ def _parse_train_options(argv: Sequence[str]) -> argparse.Namespace | None:
     parser.add_argument("--storage", default=None)
     parser.add_argument("--study-name", default=None)
     parser.add_argument("--trial-id", default=None)
-    parser.add_argument("-uuid", "--uuid", action="store_true")
     parser.add_argument("--gym-packages", nargs="+", default=[])
     parser.add_argument("-n", "--n-timesteps", type=int, default=None)
     parser.add_argument("-params", "--hyperparams", nargs="+", default=[])
@@ -335,22 +335,31 @@ ZOO = Subcommand(
 )
 
 
-def _newest_run_dir(argv: Sequence[str]) -> Path | None:
+@contextlib.contextmanager
+def _recorded_run_dirs() -> Iterator[list[Path]]:
     """
-    The newest run folder of the algorithm and environment of ``zoo train``'s options, None when there is none or
-    the run did not train (``--help``, ``-optimize``, ``-uuid`` folders).
+    The run folders of the zoo's ``ExperimentManager``s made in the block (``train``'s, in this process: not the
+    newest folder of the log folder, which a concurrent ``train`` may have made), by shadowing the class that
+    ``rl_zoo3.train`` builds.
     """
-    known = _parse_train_options(argv)
-    if known is None or known.help or known.optimize_hyperparameters or known.uuid:
-        return None
-    from huggingface_sb3 import EnvironmentName
-    from rl_zoo3.utils import get_latest_run_id
+    made: list[Path] = []
+    try:
+        import rl_zoo3.train as zoo_train
+    except ImportError:  # (run_zoo_script says what to install)
+        yield made
+        return
+    base = zoo_train.ExperimentManager
 
-    # The zoo's own functions, so that this is the folder the zoo chose
-    env_name = EnvironmentName(known.env)
-    log_path = Path(known.log_folder) / known.algo
-    run_id = get_latest_run_id(str(log_path), env_name)
-    return log_path / f"{env_name}_{run_id}" if run_id > 0 else None
+    class Recording(base):  # type: ignore[misc, valid-type]
+        def __init__(self, *args: Any, **kwargs: Any) -> None:
+            super().__init__(*args, **kwargs)
+            made.append(Path(self.save_path))
+
+    zoo_train.ExperimentManager = Recording  # type: ignore[misc]
+    try:
+        yield made
+    finally:
+        zoo_train.ExperimentManager = base  # type: ignore[misc]
 
 
 #: The help text of ``train``
@@ -381,10 +390,11 @@ def run_train(args: argparse.Namespace) -> int:
         # Our own help, without RL-Zoo's option list: that one needs rl_zoo3 and torch (`zoo train --help`)
         print(TRAIN_USAGE.format(prog=prog_name(), defaults=" ".join(TRAIN_DEFAULTS)))
         return 0
-    status = run_zoo_script("train", argv, prog=f"{prog_name()} train")
+    with _recorded_run_dirs() as run_dirs:
+        status = run_zoo_script("train", argv, prog=f"{prog_name()} train")
     if status != 0:
         return status
-    run_dir = _newest_run_dir(zoo_argv("train", argv))
+    run_dir = run_dirs[0] if len(run_dirs) == 1 else None  # (none: --help; -optimize makes no training run)
     if run_dir is not None and any(run_dir.glob("*monitor.csv")):
         from sb3_trpo_replay.plotting import plot_learning_curve
 
