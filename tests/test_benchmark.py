@@ -295,7 +295,7 @@ def test_zoo_entry_lookup():
     assert find_zoo_entry(ppo, "Reacher-v5", "Ant-v4")[0] == "Reacher-v2"
     with pytest.raises(KeyError, match="NoSuch-v1"):
         find_zoo_entry(ppo, "Pusher-v5", "NoSuch-v1")
-    with pytest.raises(KeyError):
+    with pytest.raises(KeyError, match="no RL-Zoo hyper-parameters for Hopper-v5"):
         find_zoo_entry({}, "Hopper-v5")
 
 
@@ -303,7 +303,7 @@ def test_shard_and_progress():
     suite = make_custom_suite("custom", ["ppo"], ["CartPole-v1"], [0, 1, 2, 3, 4], 100, path=default_suites_file())
     statuses = plan_sweep(suite, "/nonexistent")
     assert [s.spec.seed for s in select_shard(statuses, "1/2")] == [1, 3]
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match="--shard must be K/N with 0 <= K < N, got '2/2'"):
         select_shard(statuses, "2/2")
     assert format_duration(3725) == "1:02:05" and format_duration(None) == "?"
     stream = io.StringIO()
@@ -586,39 +586,40 @@ def test_the_paper_variant_and_the_defaults_have_their_own_training_keys():
     assert off.training_key() == paper.training_key() != on.training_key()
 
 
-def test_hyperparams_entries_spell_out_every_default_that_is_not_the_papers():
+@pytest.mark.parametrize("env_id", list(load_hyperparams_file(default_hyperparams_file())))
+def test_hyperparams_entries_spell_out_every_default_that_is_not_the_papers(env_id):
     # The training key fills an omitted key with the paper's value (above): that holds only if what the entry
-    # trains with (the constructor's defaults for what it omits) is that value
+    # trains with (the constructor's defaults for what it omits) is that value (one case per entry: a task that
+    # cannot be made here skips its own entry only)
     import sb3_trpo_replay.minatar  # noqa: F401  (registers the MinAtar tasks)
 
     policy_defaults = inspect.signature(TRPOReplayPolicy.__init__).parameters
-    entries = load_hyperparams_file(default_hyperparams_file())
-    for env_id, entry in entries.items():
-        kwargs = {k: v for k, v in entry.items() if k not in ZOO_ENTRY_KEYS}
-        for key in ("policy_kwargs",):
-            if isinstance(kwargs.get(key), str):
-                kwargs[key] = eval_expression(key, kwargs[key])
-        filled = _with_paper_values(kwargs)
-        try:
-            env = gym.make(env_id)
-        except gym.error.Error:
-            pytest.skip(f"{env_id} is not installed")
-        model = TRPOReplay(entry.get("policy", "MlpPolicy"), env, **kwargs, _init_setup_model=False)
-        for key, paper_value in PAPER_KWARGS.items():
-            if key == "kfac_kwargs":
-                conv_default = inspect.signature(KFACOptimizer.__init__).parameters["precondition_conv"].default
-                trained = {**KFAC_DEFAULTS, "precondition_conv": conv_default, **model.kfac_kwargs}
-                if entry.get("policy") == "CnnPolicy":  # (it acts on convolutions only: MlpPolicy's entries omit it)
-                    paper_value = {**paper_value, "precondition_conv": filled[key]["precondition_conv"]}
-            elif key == "policy_kwargs":
-                trained = {k: model.policy_kwargs.get(k, policy_defaults[k].default) for k in paper_value}
-                if not isinstance(env.action_space, gym.spaces.Box):  # the std settings act on Box actions only
-                    paper_value = {k: v for k, v in paper_value.items() if k not in POLICY_DEFAULTS_MOVED}
-            else:
-                assert getattr(model, key) == filled[key], (env_id, key)
-                continue
-            assert {k: trained[k] for k in paper_value} == {k: filled[key][k] for k in paper_value}, (env_id, key)
-        env.close()
+    entry = load_hyperparams_file(default_hyperparams_file())[env_id]
+    kwargs = {k: v for k, v in entry.items() if k not in ZOO_ENTRY_KEYS}
+    for key in ("policy_kwargs",):
+        if isinstance(kwargs.get(key), str):
+            kwargs[key] = eval_expression(key, kwargs[key])
+    filled = _with_paper_values(kwargs)
+    try:
+        env = gym.make(env_id)
+    except gym.error.Error:
+        pytest.skip(f"{env_id} is not installed")
+    model = TRPOReplay(entry.get("policy", "MlpPolicy"), env, **kwargs, _init_setup_model=False)
+    for key, paper_value in PAPER_KWARGS.items():
+        if key == "kfac_kwargs":
+            conv_default = inspect.signature(KFACOptimizer.__init__).parameters["precondition_conv"].default
+            trained = {**KFAC_DEFAULTS, "precondition_conv": conv_default, **model.kfac_kwargs}
+            if entry.get("policy") == "CnnPolicy":  # (it acts on convolutions only: MlpPolicy's entries omit it)
+                paper_value = {**paper_value, "precondition_conv": filled[key]["precondition_conv"]}
+        elif key == "policy_kwargs":
+            trained = {k: model.policy_kwargs.get(k, policy_defaults[k].default) for k in paper_value}
+            if not isinstance(env.action_space, gym.spaces.Box):  # the std settings act on Box actions only
+                paper_value = {k: v for k, v in paper_value.items() if k not in POLICY_DEFAULTS_MOVED}
+        else:
+            assert getattr(model, key) == filled[key], (env_id, key)
+            continue
+        assert {k: trained[k] for k in paper_value} == {k: filled[key][k] for k in paper_value}, (env_id, key)
+    env.close()
 
 
 def test_a_run_of_the_same_computation_is_reused(tmp_path, capsys):
@@ -786,9 +787,13 @@ def test_two_overlapping_sweeps_on_one_folder_lose_nothing(tmp_path, monkeypatch
 
 
 def test_cli_errors(tmp_path, capsys):
-    assert main(["benchmark", "run", "--suite", "core", "--n-timesteps", "1e3"]) == 2
-    assert main(["benchmark", "run", "--algo", "ppo"]) == 2
-    assert main(["benchmark", "run", "--suite", "nope"]) == 2
+    for argv, message in (
+        (["--suite", "core", "--n-timesteps", "1e3"], "--n-timesteps and the evaluation options are set by the suite"),
+        (["--algo", "ppo"], "give --suite NAME, or --algo, --env and --n-timesteps"),
+        (["--suite", "nope"], "nope"),
+    ):
+        assert main(["benchmark", "run", *argv]) == 2
+        assert message in capsys.readouterr().err
     # runs named on the command line: a task Gymnasium does not know, a folder name of the suite file's, a
     # progress interval that would spin: one line each, nothing run
     custom = ["benchmark", "run", "--algo", "ppo", "-n", "256", "--results", str(tmp_path / "r")]
@@ -805,6 +810,7 @@ def test_cli_errors(tmp_path, capsys):
     error = capsys.readouterr().err
     assert "git checkout ray-1" in error and "--shard" in error and not (tmp_path / "r").exists()
     assert main(["benchmark", "report", "--results", str(tmp_path)]) == 2
+    assert f"no finished run under {tmp_path}" in capsys.readouterr().err
     assert main(["benchmark", "list", "--results", str(tmp_path)]) == 0
     assert "core: 90 runs" in capsys.readouterr().out
 

@@ -227,15 +227,15 @@ def test_state_dict_round_trip():
 
 def test_bad_settings():
     layer = nn.Linear(2, 2)
-    for kwargs in (
-        dict(lr=0.0),
-        dict(damping=-1.0),
-        dict(kl_clip=0.0),
-        dict(stat_decay=1.0),
-        dict(momentum=1.5),
-        dict(update_freq=0),
+    for kwargs, message in (
+        (dict(lr=0.0), "K-FAC lr must be > 0"),
+        (dict(damping=-1.0), "K-FAC damping must be > 0"),
+        (dict(kl_clip=0.0), "K-FAC kl_clip must be > 0"),
+        (dict(stat_decay=1.0), r"K-FAC stat_decay must be in \[0, 1\)"),
+        (dict(momentum=1.5), r"K-FAC momentum must be in \[0, 1\)"),
+        (dict(update_freq=0), "K-FAC update_freq must be an integer >= 1"),
     ):
-        with pytest.raises(ValueError):
+        with pytest.raises(ValueError, match=message):
             KFACOptimizer([layer], **kwargs)
     with pytest.raises(ValueError, match="closure"):
         KFACOptimizer([layer]).step(lambda: 0.0)

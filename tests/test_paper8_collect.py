@@ -81,10 +81,11 @@ def test_a_group_on_two_machines_or_an_unknown_one_is_left_unless_mixed(folders,
     # a platform other than the stamp's, or a run started before any stamp: unknown
     _stamps(worktree, (50, INTEL))
     _finish(runs[1].run_dir(worktree / R), 101, platform="Linux-Y")
-    assert "left" in _collect(monkeypatch, capsys, worktree)
+    assert "left: its runs' CPUs differ or are unknown (Intel A, unknown;" in _collect(monkeypatch, capsys, worktree)
     _stamps(worktree, (100.5, INTEL))
     _finish(runs[1].run_dir(worktree / R), 101)
-    assert "left" in _collect(monkeypatch, capsys, worktree)  # runs[0] started at 100
+    out = _collect(monkeypatch, capsys, worktree)  # runs[0] started at 100, before the only stamp
+    assert "left: its runs' CPUs differ or are unknown (Intel A, unknown;" in out
     # --mixed GROUP copies that group only, each run with what is known of its machine, and says so
     _stamps(worktree, (50, INTEL), (102.5, AMD))
     assert "0 finished run(s) copied" in _collect(monkeypatch, capsys, worktree, "--mixed", "paper8/HalfCheetah-v5/10")

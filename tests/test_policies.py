@@ -1,5 +1,7 @@
 """The policy: bounded std (the paper's state-dependent, the defaults' state-independent), normalisation, distributions."""
 
+import re
+
 import numpy as np
 import pytest
 import torch as th
@@ -72,10 +74,17 @@ def test_no_log_std_and_actor_critic_parameters_are_disjoint():
 
 
 @pytest.mark.parametrize(
-    "kwargs", [dict(min_std=0.0), dict(min_std=-1.0), dict(min_std=5.0), dict(min_std=1.0, max_std=0.5), dict(std_init=10.0)]
+    "kwargs,message",
+    [
+        (dict(min_std=0.0), "min_std must be > 0, got 0.0"),
+        (dict(min_std=-1.0), "min_std must be > 0, got -1.0"),
+        (dict(min_std=5.0), "min_std must be < max_std, got min_std=5.0, max_std=5.0"),
+        (dict(min_std=1.0, max_std=0.5), "min_std must be < max_std, got min_std=1.0, max_std=0.5"),
+        (dict(std_init=10.0), "std_init must lie strictly between min_std and max_std, got 10.0"),
+    ],
 )
-def test_bad_std_bounds(kwargs):
-    with pytest.raises(ValueError, match="std"):
+def test_bad_std_bounds(kwargs, message):
+    with pytest.raises(ValueError, match=re.escape(message)):
         make_policy(**kwargs)
 
 

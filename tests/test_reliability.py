@@ -1,5 +1,6 @@
 """Exact resume, crash-safe saving, faults and numerical faults, bounded memory."""
 
+import gc
 import json
 import os
 import signal
@@ -305,7 +306,8 @@ def test_singular_and_non_finite_kfac_factors(recwarn):
     state["QG"][0, 0] = float("nan")
     model.learn(64, reset_num_timesteps=False)
     assert any("not finite" in str(w.message) for w in recwarn)
-    assert model.logger.name_to_value.get("train/kfac_fallbacks", 1) >= 0
+    # (one iteration: its train() values are still in the logger) the broken factors' steps took the plain gradient
+    assert model.logger.name_to_value["train/kfac_fallbacks"] >= 1
     for param in model.policy.parameters():
         assert th.isfinite(param).all()
     # the broken factor was replaced by fresh statistics
@@ -343,17 +345,25 @@ def test_reward_of_1e12_trains_without_nan():
 
 
 def test_memory_is_flat_over_200_iterations():
+    def live_tensors() -> int:  # (tracemalloc does not see torch's storage: count the tensors instead)
+        gc.collect()
+        return sum(isinstance(thing, th.Tensor) for thing in gc.get_objects())
+
     model = TRPOReplay("MlpPolicy", "CartPole-v1", seed=0, n_steps=8, n_vf_updates=1, vf_batch_size=8, n_policy_updates=1)
     model.learn(8 * 20)
     tracemalloc.start()
     model.learn(8 * 20, reset_num_timesteps=False)
     after_20, _ = tracemalloc.get_traced_memory()
+    tensors_20 = live_tensors()
     model.learn(8 * 180, reset_num_timesteps=False)
     after_200, _ = tracemalloc.get_traced_memory()
+    tensors_200 = live_tensors()
     tracemalloc.stop()
     assert model._n_updates == 220
-    # generous bound: 1 MB of growth over 180 iterations (a leak of one segment per iteration would be far more)
-    assert after_200 - after_20 < 1_000_000, (after_20, after_200)
+    # 90 KB grew here (SB3's info buffers filling up); a copy of one segment per iteration kept (its arrays with
+    # their headers, about 2 KB) would add about 360 KB, and one tensor kept per iteration 180 tensors
+    assert after_200 - after_20 < 200_000, (after_20, after_200)
+    assert tensors_200 - tensors_20 < 20, (tensors_20, tensors_200)
 
 
 def test_killed_train_run_resumes_from_its_last_checkpoint(tmp_path, capsys, monkeypatch):

@@ -69,7 +69,9 @@ def test_drop_retired() -> None:
             drop_retired(bad, "here")
 
 
-def test_published_suites_keep_their_retired_variants_but_cannot_run_them(tmp_path: Path) -> None:
+def test_published_suites_keep_their_retired_variants_but_cannot_run_them(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     tuning = load_suite("tuning")  # the published suites still load (their reports keep the rows)
     labels = {run.label: run for run in tuning.runs}
     with pytest.raises(ConfigError, match=r"reset_momentum=True was retired .* `git checkout levers-1` has it"):
@@ -85,7 +87,9 @@ def test_published_suites_keep_their_retired_variants_but_cannot_run_them(tmp_pa
     path = tmp_path / "suites.yml"
     path.write_text(yaml.safe_dump({"variants": {"trpo_replay": {"mr": {"reset_momentum": True}}}, "suites": suites}))
     argv = ["benchmark", "run", "--suite", "s", "--suites-file", str(path), "--results", str(tmp_path / "results")]
-    assert main(argv) != 0  # at once: nothing was run, not even the baseline
+    assert main(argv) == 2  # at once: nothing was run, not even the baseline
+    error = capsys.readouterr().err
+    assert "reset_momentum=True was retired in 0.2.0" in error and "`git checkout levers-1` has it" in error
     assert not (tmp_path / "results").exists()
 
 

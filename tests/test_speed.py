@@ -125,6 +125,7 @@ def test_speed_command_errors(capsys):
     assert main(["benchmark", "speed", "--cases", "nope"]) == 2
     assert "unknown speed case" in capsys.readouterr().err
     assert main(["benchmark", "speed", "--repeats", "0"]) == 2
+    assert "--repeats must be at least 1, got 0" in capsys.readouterr().err
     assert set(DEFAULT_CASES) >= {"trpo_replay", "trpo", "ppo", RAW_ENV}
     assert all(isinstance(case, SpeedCase) for case in DEFAULT_CASES.values())
 

@@ -22,7 +22,7 @@ from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.logger import configure
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-from sb3_trpo_replay import MultiPolicyRolloutBuffer, TRPOReplay, objectives
+from sb3_trpo_replay import MultiPolicyRolloutBuffer, TRPOReplay
 from sb3_trpo_replay.kfac import KFACOptimizer
 from sb3_trpo_replay.policies import TRPOReplayPolicy
 
@@ -63,6 +63,14 @@ def test_n_envs_and_state_independent_std():
     model.learn(64 * 4 * 2)
     assert model.rollout_buffer.n_envs == 4
     assert model.rollout_buffer.n_samples == 2 * 64 * 4
+    # one std for every state, one parameter per action dimension; the paper's std is the actor's output
+    observations = th.as_tensor(model.rollout_buffer.all_samples().observations[:50])
+    std = model.policy.get_distribution(observations).distribution.stddev
+    assert th.equal(std, std[:1].expand_as(std))
+    assert [name for name, _ in model.policy.std_net.named_parameters()] == ["raw_std"]
+    paper = TRPOReplay("MlpPolicy", env, seed=0, policy_kwargs=dict(state_dependent_std=True), **SMALL).learn(64 * 4)
+    std = paper.policy.get_distribution(observations).distribution.stddev
+    assert not th.equal(std, std[:1].expand_as(std))
 
 
 def test_time_outs_keep_their_terminal_observation():
@@ -145,31 +153,28 @@ def test_logit_gaps_are_logged_for_discrete_actions():
     assert 0 <= values["train/logit_gap_median"] <= values["train/logit_gap_max"] < 50
 
 
-def _barrier_setup(kl_radius: float):
-    model = TRPOReplay("MlpPolicy", "Pendulum-v1", seed=0, kl_radius=kl_radius, barrier_coef=100.0, **SMALL)
-    model.learn(64)
-    model.rollout_buffer.compute_returns_and_advantage(model.policy.predict_values)
-    data = model.rollout_buffer.all_samples()
-    with th.no_grad():
-        old = model.policy.distribution_from_params(
-            model.policy.distribution_params(model.policy.get_distribution(data.observations))
+@pytest.mark.parametrize("kl_radius,acts", [(100.0, False), (1e-9, True)])  # (K-FAC's clip keeps a step's KL ~1e-6)
+def test_the_update_s_gradient_has_the_barrier_only_outside_the_trust_region(kl_radius, acts):
+    # The gradients _update_policy gives the optimiser, with barrier_coef 100 and 0 (the same run otherwise): the
+    # same inside the trust region, different once a step's KL exceeds kl_radius (the second step's, at least)
+    def gradients(barrier_coef: float) -> list[list[th.Tensor]]:
+        kwargs = dict(SMALL, n_policy_updates=3)
+        model = TRPOReplay("MlpPolicy", "Pendulum-v1", seed=0, kl_radius=kl_radius, barrier_coef=barrier_coef, **kwargs)
+        recorded, step = [], model.actor_optimizer.step
+        monkeypatch = pytest.MonkeyPatch()
+        monkeypatch.setattr(
+            model.actor_optimizer,
+            "step",
+            lambda *a, **k: recorded.append([p.grad.clone() for p in model.policy.actor_parameters()]) or step(*a, **k),
         )
-        # move the current policy away from pi_old
-        model.policy.action_net.bias.add_(0.5)
-    return model, data, old
+        model.learn(64)
+        monkeypatch.undo()
+        return recorded
 
-
-@pytest.mark.parametrize("kl_radius,active", [(100.0, False), (1e-4, True)])
-def test_barrier_gradient_only_outside_the_trust_region(kl_radius, active):
-    model, data, old = _barrier_setup(kl_radius)
-    params = model.policy.distribution_params(model.policy.get_distribution(data.observations))
-    kl = objectives.mean_kl(old, model.policy.distribution_from_params(params))
-    assert kl.item() > 0
-    barrier = model.barrier_coef * th.nn.functional.relu(kl - model.kl_radius)
-    model.policy.zero_grad()
-    barrier.backward()
-    grad_norm = sum(float(p.grad.abs().sum()) for p in model.policy.actor_parameters() if p.grad is not None)
-    assert (grad_norm > 0) == active
+    with_barrier, without = gradients(100.0), gradients(0.0)
+    assert len(with_barrier) == len(without) == 3
+    same = [all(th.equal(a, b) for a, b in zip(x, y, strict=True)) for x, y in zip(with_barrier, without, strict=True)]
+    assert (not all(same)) == acts
 
 
 def test_save_load_round_trip(tmp_path):
@@ -290,12 +295,18 @@ def test_same_seed_same_parameters():
         th.testing.assert_close(a, b, rtol=0, atol=0)
 
 
-def test_learn_continues_and_progress_bar():
+def test_learn_continues_and_progress_bar(monkeypatch):
+    from stable_baselines3.common import callbacks
+
+    steps = []
+    on_step = callbacks.ProgressBarCallback._on_step
+    monkeypatch.setattr(callbacks.ProgressBarCallback, "_on_step", lambda self: steps.append(1) or on_step(self))
     model = TRPOReplay("MlpPolicy", "CartPole-v1", seed=0, **SMALL)
     model.learn(64 * 2, progress_bar=True)
     model.learn(64 * 2, reset_num_timesteps=False, progress_bar=True)
     assert model.num_timesteps == 64 * 4
     assert model._n_updates == 4
+    assert len(steps) == 64 * 4  # SB3's bar, advanced at every env step of both calls
 
 
 @pytest.mark.parametrize("full_segments", [1, 3])
@@ -304,15 +315,21 @@ def test_callback_can_stop_collection_without_corrupting_the_buffer(full_segment
         def _on_step(self) -> bool:
             return self.n_calls < 64 * full_segments + 10
 
-    model = TRPOReplay("MlpPolicy", "CartPole-v1", seed=0, **SMALL)
-    model.learn(64 * 5, callback=StopAfter())
+        def _on_rollout_end(self) -> None:  # each finished segment as the buffer holds it
+            buffer = self.model.rollout_buffer
+            self.stored = [(buffer.observations[slot].copy(), buffer.actions[slot].copy()) for slot in buffer.segment_slots]
+
+    model = TRPOReplay("MlpPolicy", "CartPole-v1", seed=0, replay_segments=3, **SMALL)
+    callback = StopAfter()
+    model.learn(64 * 5, callback=callback)
     buffer = model.rollout_buffer
-    assert buffer.n_segments == full_segments
-    # the stored segments are untouched by the partial one
-    stored = buffer.observations[buffer.segment_slots[-1]].copy()
+    assert buffer.n_segments == full_segments == len(callback.stored)
+    # the stored segments are untouched by the 10 steps of the partial one (with 3 stored, the ring is full)
+    for slot, (observations, actions) in zip(buffer.segment_slots, callback.stored, strict=True):
+        np.testing.assert_array_equal(buffer.observations[slot], observations)
+        np.testing.assert_array_equal(buffer.actions[slot], actions)
     buffer.compute_returns_and_advantage(model.policy.predict_values)
     assert buffer.n_samples == 64 * full_segments
-    np.testing.assert_array_equal(buffer.observations[buffer.segment_slots[-1]], stored)
 
 
 def test_learn_after_a_stopped_collection_goes_on_from_the_env_s_current_observation():
@@ -451,8 +468,8 @@ def test_bad_hyperparameters_close_the_env_made_from_its_id_only(monkeypatch):
         (dict(kfac_kwargs="dict(damping=0.1)"), TypeError, "kfac_kwargs must be a dict"),
         (dict(kfac_kwargs=[("damping", 0.1)]), TypeError, "kfac_kwargs must be a dict"),
         (dict(kfac_kwargs=dict(damping=-1.0)), ValueError, "damping"),
-        (dict(policy_kwargs=dict(min_std=0.0)), ValueError, "min_std"),
-        (dict(policy_kwargs=dict(min_std=2.0, max_std=1.0)), ValueError, "min_std"),
+        (dict(policy_kwargs=dict(min_std=0.0)), ValueError, "min_std must be > 0"),
+        (dict(policy_kwargs=dict(min_std=2.0, max_std=1.0)), ValueError, "min_std must be < max_std"),
         (dict(rollout_buffer_class=object), TypeError, "MultiPolicyRolloutBuffer"),
         (dict(importance_weighting="vtrace"), ValueError, "importance_weighting"),
         (dict(advantage_estimator="retrace"), ValueError, "advantage_estimator"),
