@@ -9,6 +9,7 @@ import json
 import os
 import pathlib
 import shutil
+import uuid
 from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
@@ -28,13 +29,14 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[pathlib.Path]:
     """
     target = pathlib.Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = target.with_name(f".{target.name}.tmp-{os.getpid()}")
+    unique = f"{os.getpid()}-{uuid.uuid4().hex[:8]}"  # (a pid alone repeats: a restarted container, two threads)
+    tmp = target.with_name(f".{target.name}.tmp-{unique}")
     try:
         yield tmp
         _fsync(tmp)
         if tmp.is_dir() and target.is_dir():
             # os.replace cannot replace a non-empty folder: move the old one aside first
-            old = target.with_name(f".{target.name}.old-{os.getpid()}")
+            old = target.with_name(f".{target.name}.old-{unique}")
             os.replace(target, old)
             os.replace(tmp, target)
             shutil.rmtree(old, ignore_errors=True)

@@ -102,13 +102,17 @@ def get_env_hyperparams(entries: dict[str, dict[str, Any]], env_id: str, path: s
 
 def eval_expression(name: str, expression: str) -> Any:
     """
-    Evaluate a hyperparameter written as a Python expression, as RL-Zoo does, with only ``dict``, ``nn``, ``th``
-    and ``__import__`` (``__import__('pkg.module', fromlist=['Cls']).Cls`` names a class, as the MinAtar entries do).
+    Evaluate a hyperparameter written as a Python expression, as RL-Zoo does, with only ``dict``, ``nn``, ``th``,
+    ``np``, ``RMSpropTFLike`` (RL-Zoo's a2c.yml names it) and ``__import__`` (``__import__('pkg.module',
+    fromlist=['Cls']).Cls`` names a class, as the MinAtar entries do).
     """
+    import numpy as np
     import torch as th
+    from stable_baselines3.common.sb2_compat.rmsprop_tf_like import RMSpropTFLike
     from torch import nn
 
-    namespace: dict[str, Any] = {"__builtins__": {"__import__": __import__}, "dict": dict, "nn": nn, "th": th}
+    namespace: dict[str, Any] = {"__builtins__": {"__import__": __import__}, "dict": dict, "nn": nn, "th": th, "np": np}
+    namespace["RMSpropTFLike"] = RMSpropTFLike
     try:
         return eval(expression, namespace)
     except Exception as e:

@@ -100,8 +100,9 @@ def register_minatar_envs() -> list[str]:
         name = game.title().replace("_", "")
         for version, minimal in (("v0", False), ("v1", True)):
             env_id = f"MinAtar/{name}-{version}"
-            if env_id in gym.registry:
+            if env_id in gym.registry and gym.registry[env_id].max_episode_steps is not None:
                 continue
+            gym.registry.pop(env_id, None)  # (minatar.gym.register_envs()'s has no time limit: ours replaces it)
             gym.register(
                 id=env_id,
                 entry_point="minatar.gym:BaseEnv",

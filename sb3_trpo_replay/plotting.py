@@ -6,6 +6,7 @@ files and plots alike.
 
 from __future__ import annotations
 
+import gzip
 import json
 import os
 import time
@@ -34,12 +35,12 @@ def monitor_episodes(monitor_dir: str | os.PathLike[str], n_envs: int | None = N
     """
     import pandas as pd
 
-    paths = sorted(Path(monitor_dir).glob("*monitor.csv"))
+    paths = sorted(Path(monitor_dir).glob("*monitor.csv")) + sorted(Path(monitor_dir).glob("*monitor.csv.gz"))
     n_envs = len(paths) if n_envs is None else n_envs
     frames: list[Any] = []
     t_starts: list[float] = []
     for path in paths:
-        with path.open() as file:
+        with gzip.open(path, "rt") if path.suffix == ".gz" else path.open() as file:  # (`benchmark compress`'s)
             first = file.readline()
             header = json.loads(first[1:]) if first.startswith("#") else {}
             frame = pd.read_csv(file, index_col=None)

@@ -224,6 +224,23 @@ class TRPOReplayPolicy(ActorCriticPolicy):
             optimizer_kwargs=optimizer_kwargs,
         )
 
+    @classmethod
+    def load(cls, path: str, device: th.device | str = "auto") -> "TRPOReplayPolicy":  # type: ignore[override]
+        """
+        SB3's ``policy.load()``, for a policy saved alone with an option retired in 0.2.0 too (levers-1 saved
+        ``critic_sees_behaviour``): at its neutral value it loads, at another it fails naming the tag.
+        """
+        from stable_baselines3.common.utils import get_device
+
+        from sb3_trpo_replay.retired import drop_retired_policy_kwargs
+
+        device = get_device(device)
+        saved = th.load(path, map_location=device, weights_only=False)  # (SB3's: the spaces are pickled)
+        model = cls(**drop_retired_policy_kwargs(saved["data"], f"Cannot load {path}"))
+        model.load_state_dict(saved["state_dict"])
+        model.to(device)
+        return model
+
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()
         for key in ("log_std_init", "squash_output", "full_std", "use_expln"):

@@ -156,7 +156,7 @@ def load_arguments(
     :param custom_objects: the user's ``custom_objects`` (they win: what they name is not filled in)
     :param kwargs: the user's keyword arguments of ``load()`` (they win)
     """
-    kwargs = dict(kwargs)
+    kwargs = drop_retired(dict(kwargs), "load()")  # (a retired option given here fails as in the constructor)
     custom = custom_objects or {}
     if "kfac_kwargs" in kwargs and kwargs["kfac_kwargs"] is None:  # (as the constructor takes it: K-FAC's defaults)
         kwargs["kfac_kwargs"] = {}
@@ -247,8 +247,8 @@ def read_model_data(
         archive_source: Any = source
     else:
         file = pathlib.Path(source)
-        if not file.exists() and file.suffix == "":
-            file = file.with_suffix(".zip")  # as SB3's load_from_zip_file does
+        if not file.exists():
+            file = pathlib.Path(f"{file}.zip")  # as SB3's load_from_zip_file does (`run.v2` -> `run.v2.zip`)
         if not file.is_file():
             raise FileNotFoundError(f"No model file at {source!s}")
         archive_source = file

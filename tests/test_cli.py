@@ -344,6 +344,27 @@ def test_monitor_episodes_count_the_steps_of_all_envs(tmp_path: Path) -> None:
     assert list(monitor_episodes(tmp_path, n_envs=4)["steps"]) == [40, 120, 200]
 
 
+def test_monitor_episodes_read_compressed_files(tmp_path: Path) -> None:
+    # `benchmark compress` stores a run's Monitor files as .gz: the curves read them as the plain ones
+    import gzip
+
+    (tmp_path / "plain").mkdir()
+    (tmp_path / "gz").mkdir()
+    write_monitor_csv(tmp_path / "plain" / "0.monitor.csv", [(1.0, 10, 0.5), (2.0, 40, 2.0)])
+    (tmp_path / "gz" / "0.monitor.csv.gz").write_bytes(gzip.compress((tmp_path / "plain" / "0.monitor.csv").read_bytes()))
+    plain, compressed = monitor_episodes(tmp_path / "plain"), monitor_episodes(tmp_path / "gz")
+    assert list(compressed["r"]) == list(plain["r"]) == [1.0, 2.0] and list(compressed["steps"]) == [10, 50]
+
+
+def test_rl_zoo_names_in_expressions() -> None:
+    # (RL-Zoo's a2c.yml Atari entry: before, NameError)
+    from stable_baselines3.common.sb2_compat.rmsprop_tf_like import RMSpropTFLike
+
+    value = eval_expression("policy_kwargs", "dict(optimizer_class=RMSpropTFLike, optimizer_kwargs=dict(eps=1e-5))")
+    assert value["optimizer_class"] is RMSpropTFLike
+    assert eval_expression("x", "np.float32(2.0)") == 2.0
+
+
 def test_plot_learning_curve_without_episodes(tmp_path: Path) -> None:
     write_monitor_csv(tmp_path / "0.monitor.csv", [])
     out_png = tmp_path / "curve.png"

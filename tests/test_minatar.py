@@ -137,3 +137,18 @@ def test_the_command_line_s_task_check_knows_the_minatar_tasks():
     code = "from sb3_trpo_replay.cli.zoo import check_env_id; check_env_id('MinAtar/Breakout-v1'); print('known')"
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=subprocess_env(), check=False)
     assert result.returncode == 0 and "known" in result.stdout, result.stderr[-2000:]
+
+
+def test_minatar_s_own_registration_gets_the_time_limit():
+    # minatar.gym.register_envs() registers the tasks without a time limit; ours replaces those entries
+    from minatar.gym import register_envs
+
+    from sb3_trpo_replay.minatar import MAX_EPISODE_STEPS, register_minatar_envs
+
+    for env_id in [env_id for env_id in gym.registry if env_id.startswith("MinAtar/")]:
+        gym.registry.pop(env_id)
+    register_envs()
+    assert gym.spec("MinAtar/Breakout-v1").max_episode_steps is None
+    assert "MinAtar/Breakout-v1" in register_minatar_envs()
+    assert gym.spec("MinAtar/Breakout-v1").max_episode_steps == MAX_EPISODE_STEPS
+    assert register_minatar_envs() == []  # (idempotent)

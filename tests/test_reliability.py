@@ -435,3 +435,20 @@ def test_killed_train_run_resumes_from_its_last_checkpoint(tmp_path, capsys, mon
     assert main(["resume", str(run_dir)]) == 2
     assert f"cannot resume from {newest}" in capsys.readouterr().err
     assert (run_dir / "Pendulum-v1.zip").read_bytes() == final
+
+
+def test_a_stale_temporary_folder_of_the_same_pid_does_not_block_a_save(tmp_path):
+    # A save killed in a container restarts with the same pid: its leftover temporary name must not collide
+    model = TRPOReplay("MlpPolicy", pendulum_env(), seed=0, **SMALL)
+    (tmp_path / f".ckpt.tmp-{os.getpid()}").mkdir()
+    (tmp_path / f".ckpt.old-{os.getpid()}").mkdir()
+    (tmp_path / f".ckpt.old-{os.getpid()}" / "file").write_text("left by a killed save")
+    save_checkpoint(model, tmp_path / "ckpt")
+    save_checkpoint(model, tmp_path / "ckpt")  # (over the first: the old folder moved aside under a fresh name)
+    assert latest_checkpoint(tmp_path) is None and load_checkpoint(tmp_path / "ckpt").num_timesteps == 0
+
+
+def test_load_adds_zip_as_sb3_does(tmp_path):
+    # (SB3's rule: `run.v2` -> `run.v2.zip` when `run.v2` does not exist; before, only for a path without suffix)
+    TRPOReplay("MlpPolicy", "Pendulum-v1", seed=0, **SMALL).save(tmp_path / "run.v2.zip")
+    assert TRPOReplay.load(tmp_path / "run.v2").n_steps == 64

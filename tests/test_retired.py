@@ -139,3 +139,30 @@ def test_retired_options_in_a_zoo_string_or_in_the_task_entry_are_refused(tmp_pa
     entry = dataclasses.replace(run, overrides={}, hyperparams={**(run.hyperparams or {}), "reset_momentum": True})
     with pytest.raises(ConfigError, match="reset_momentum=True was retired"):
         check_retired(entry)
+
+
+def test_a_retired_option_given_to_load_fails_as_in_the_constructor(tmp_path: Path) -> None:
+    # (before: load() took it, SB3 set it on the model and the loader dropped it again: silently ignored)
+    with pytest.raises(ValueError, match=r"reset_momentum=True was retired in 0\.2\.0"):
+        TRPOReplay.load(FIXTURES / "neutral.zip", reset_momentum=True)
+    with pytest.raises(ValueError, match="policy_kwargs critic_sees_behaviour=True was retired"):
+        TRPOReplay.load(FIXTURES / "neutral.zip", policy_kwargs={"critic_sees_behaviour": True})
+    TRPOReplay.load(FIXTURES / "neutral.zip", reset_momentum=False)  # (at its neutral value: what it computed)
+
+
+def test_a_policy_saved_alone_with_a_retired_option_loads(tmp_path: Path) -> None:
+    # levers-1's policy.save() wrote critic_sees_behaviour=False among the constructor's arguments
+    import torch as th
+
+    from sb3_trpo_replay.policies import TRPOReplayPolicy
+
+    policy = TRPOReplay.load(FIXTURES / "neutral.zip").policy
+    policy.save(tmp_path / "policy.pt")
+    saved = th.load(tmp_path / "policy.pt", weights_only=False)
+    for value, name in ((False, "neutral.pt"), (True, "active.pt")):
+        th.save({**saved, "data": {**saved["data"], "critic_sees_behaviour": value}}, tmp_path / name)
+    loaded = TRPOReplayPolicy.load(str(tmp_path / "neutral.pt"))
+    obs = np.array(EXPECTED["obs"], dtype=np.float32)
+    np.testing.assert_array_equal(loaded.predict(obs, deterministic=True)[0], policy.predict(obs, deterministic=True)[0])
+    with pytest.raises(ValueError, match="critic_sees_behaviour=True was retired"):
+        TRPOReplayPolicy.load(str(tmp_path / "active.pt"))
