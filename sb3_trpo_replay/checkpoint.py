@@ -19,6 +19,7 @@ no partial segment exists, so that ``learn(..., reset_num_timesteps=False)`` on 
 the run as if it had never stopped.
 """
 
+import inspect
 import json
 import pathlib
 import random
@@ -144,14 +145,15 @@ def _pickle_env(env: VecEnv) -> tuple[bytes, list[dict[str, Any] | None]]:
         )
         detached.append((monitor, writer))
         monitor.results_writer = None
-    wrapped = [layer.venv for layer in layers]
+    # (VecNormalize pickles without its env; any other wrapper as its class and attributes, without its env and its
+    # class's members, which do not pickle: a VecEnvWrapper itself does not unpickle, its __getattr__ recurses)
+    wrappers = [
+        layer if isinstance(layer, VecNormalize) else (type(layer), {**vars(layer), "venv": None, "class_attributes": {}})
+        for layer in layers
+    ]
     try:
-        for layer in layers:
-            layer.venv = None  # type: ignore[assignment]  # (each layer is pickled alone)
-        return cloudpickle.dumps({"venv": inner, "wrappers": layers, "returns": returns}), files
+        return cloudpickle.dumps({"venv": inner, "wrappers": wrappers, "returns": returns}), files
     finally:
-        for layer, venv in zip(layers, wrapped, strict=True):
-            layer.venv = venv
         for monitor, writer in detached:
             monitor.results_writer = writer
 
@@ -160,6 +162,8 @@ def _unpickle_env(payload: bytes) -> VecEnv:
     """The VecEnv of :func:`_pickle_env` (or of a checkpoint written before it kept the wrappers apart)."""
     data = cloudpickle.loads(payload)
     if not isinstance(data, dict):
+        if isinstance(data, VecEnvWrapper) and data.venv is None:  # (a VecNormalize of such a checkpoint lost its env)
+            raise ValueError("this checkpoint's VecNormalize was saved without its env: pass env=... to load_checkpoint()")
         return data  # type: ignore[no-any-return]
     env: VecEnv = data["venv"]
     for layer, returns in reversed(list(zip(data["wrappers"], data["returns"], strict=True))):
@@ -167,7 +171,10 @@ def _unpickle_env(payload: bytes) -> VecEnv:
             layer.set_venv(env)
             layer.returns = returns
         else:
-            layer.venv = env
+            cls, state = layer
+            layer = cls.__new__(cls)
+            # (the class's members as VecEnvWrapper.__init__ collects them)
+            layer.__dict__.update(state, venv=env, class_attributes=dict(inspect.getmembers(cls)))
         env = layer
     return env
 

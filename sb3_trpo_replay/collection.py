@@ -81,7 +81,7 @@ def warn_if_normalised_twice(vec_normalize: VecNormalize | None, normalize_obser
     if vec_normalize is not None and vec_normalize.norm_obs and normalize_observations:
         warnings.warn(
             "Observations are normalised twice: by VecNormalize(norm_obs=True) and by the policy "
-            "(normalize_observations=True). Use VecNormalize(norm_obs=False) or "
+            "(normalize_observations=True). Use VecNormalize(norm_obs=False, norm_reward=False), no VecNormalize, or "
             "policy_kwargs=dict(normalize_observations=False).",
             UserWarning,
         )

@@ -35,7 +35,9 @@ def monitor_episodes(monitor_dir: str | os.PathLike[str], n_envs: int | None = N
     """
     import pandas as pd
 
-    paths = sorted(Path(monitor_dir).glob("*monitor.csv")) + sorted(Path(monitor_dir).glob("*monitor.csv.gz"))
+    plain = sorted(Path(monitor_dir).glob("*monitor.csv"))
+    # (`benchmark compress`'s .gz files; one whose plain file is still there is a compression cut short)
+    paths = plain + [path for path in sorted(Path(monitor_dir).glob("*monitor.csv.gz")) if path.with_suffix("") not in plain]
     n_envs = len(paths) if n_envs is None else n_envs
     frames: list[Any] = []
     t_starts: list[float] = []

@@ -60,6 +60,7 @@ from sb3_trpo_replay.benchmark.sweep import (
     SweepProgress,
     _boot_id,
     _copy_twins,
+    _pid_start,
     format_duration,
     plan_sweep,
     run_sweep,
@@ -718,6 +719,10 @@ def test_a_run_in_progress_in_another_sweep_is_left_alone(tmp_path):
     for boot_id, state in (("before-the-restart", "incomplete"), (_boot_id(), "running")):
         (run_dir / RUNNING_FILE).write_text(json.dumps({**marker, "boot_id": boot_id}))
         assert plan_sweep(suite, tmp_path)[0].state == state, boot_id
+    # ... and so is one whose process started at another time (a restarted container keeps the boot id)
+    for pid_start, state in (("1", "incomplete"), (_pid_start(os.getpid()), "running")):
+        (run_dir / RUNNING_FILE).write_text(json.dumps({**marker, "boot_id": _boot_id(), "pid_start": pid_start}))
+        assert plan_sweep(suite, tmp_path)[0].state == state, pid_start
     stream = io.StringIO()
     progress = run_sweep(suite, tmp_path, stream=stream)
     assert progress.total == 0 and progress.busy == 1 and "running in another sweep (pid" in stream.getvalue()
@@ -770,7 +775,8 @@ def test_two_overlapping_sweeps_on_one_folder_lose_nothing(tmp_path, monkeypatch
         monkeypatch.setattr(sweep_module, "plan_sweep", lambda *args, **kwargs: stale_plan)
         stream = io.StringIO()
         progress = run_sweep(suite, results, stream=stream)
-        assert (progress.total, progress.done, progress.failed, progress.skipped) == (0, 0, 0, 2), stream.getvalue()
+        counts = (progress.total, progress.done, progress.failed, progress.skipped, progress.busy)
+        assert counts == (0, 0, 0, 1, 1), stream.getvalue()  # (one finished by B, one still running there)
         assert "finished by another sweep since this sweep was planned; left alone" in stream.getvalue()
         assert "running in another sweep (pid" in stream.getvalue()
         output, _ = other.communicate(timeout=240)

@@ -145,10 +145,14 @@ def test_minatar_s_own_registration_gets_the_time_limit():
 
     from sb3_trpo_replay.minatar import MAX_EPISODE_STEPS, register_minatar_envs
 
-    for env_id in [env_id for env_id in gym.registry if env_id.startswith("MinAtar/")]:
-        gym.registry.pop(env_id)
-    register_envs()
-    assert gym.spec("MinAtar/Breakout-v1").max_episode_steps is None
-    assert "MinAtar/Breakout-v1" in register_minatar_envs()
-    assert gym.spec("MinAtar/Breakout-v1").max_episode_steps == MAX_EPISODE_STEPS
-    assert register_minatar_envs() == []  # (idempotent)
+    ours = {env_id: spec for env_id, spec in gym.registry.items() if env_id.startswith("MinAtar/")}
+    try:
+        for env_id in ours:
+            gym.registry.pop(env_id)
+        register_envs()
+        assert gym.spec("MinAtar/Breakout-v1").max_episode_steps is None
+        assert "MinAtar/Breakout-v1" in register_minatar_envs()
+        assert gym.spec("MinAtar/Breakout-v1").max_episode_steps == MAX_EPISODE_STEPS
+        assert register_minatar_envs() == []  # (idempotent)
+    finally:  # (the other tests of this process see the registry as it was)
+        gym.registry.update(ours)

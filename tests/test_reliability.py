@@ -21,7 +21,7 @@ from gymnasium import spaces
 from stable_baselines3 import PPO
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.monitor import Monitor
-from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+from stable_baselines3.common.vec_env import DummyVecEnv, VecFrameStack, VecNormalize
 
 from sb3_trpo_replay import TRPOReplay
 from sb3_trpo_replay.checkpoint import CheckpointCallback, latest_checkpoint, load_checkpoint, save_checkpoint
@@ -95,10 +95,13 @@ def test_mujoco_env_state_continues_exactly(tmp_path):
 
 
 def test_a_vecnormalize_env_resumes_exactly(tmp_path):
-    """VecNormalize pickles without the env it wraps and its running returns: the checkpoint keeps both."""
+    """
+    VecNormalize pickles without the env it wraps and its running returns, and no VecEnvWrapper pickles its class's
+    members: the checkpoint keeps the wrappers apart and puts them back together.
+    """
 
     def env() -> VecNormalize:
-        return VecNormalize(DummyVecEnv([lambda: Monitor(gym.make("Pendulum-v1"))]), norm_obs=False)
+        return VecNormalize(VecFrameStack(DummyVecEnv([lambda: Monitor(gym.make("Pendulum-v1"))]), 2), norm_obs=False)
 
     th.set_num_threads(1)
     kwargs = dict(SMALL, scale_rewards=False)  # (VecNormalize scales the rewards)
@@ -115,6 +118,7 @@ def test_a_vecnormalize_env_resumes_exactly(tmp_path):
     assert normalizer is not None and expected_normalizer is not None
     np.testing.assert_array_equal(normalizer.ret_rms.var, expected_normalizer.ret_rms.var)
     np.testing.assert_array_equal(normalizer.returns, expected_normalizer.returns)
+    assert isinstance(normalizer.venv, VecFrameStack) and normalizer.venv.class_attributes
     # a checkpoint written before the wrappers were kept apart (env.pkl: the pickled VecEnv itself) still loads
     plain = TRPOReplay("MlpPolicy", DummyVecEnv([lambda: gym.make("Pendulum-v1")]), seed=0, **SMALL)
     plain.learn(64)
@@ -446,6 +450,22 @@ def test_a_stale_temporary_folder_of_the_same_pid_does_not_block_a_save(tmp_path
     save_checkpoint(model, tmp_path / "ckpt")
     save_checkpoint(model, tmp_path / "ckpt")  # (over the first: the old folder moved aside under a fresh name)
     assert latest_checkpoint(tmp_path) is None and load_checkpoint(tmp_path / "ckpt").num_timesteps == 0
+
+
+def test_resume_of_a_vecnormalize_run_writes_its_statistics_where_the_zoo_reads_them(tmp_path, capsys):
+    import pickle
+
+    from sb3_trpo_replay.cli.main import main
+
+    run_dir = tmp_path / "logs" / "trpo_replay" / "Pendulum-v1_1"
+    train = ["train", "--env", "Pendulum-v1", "-n", "400", "-f", str(tmp_path / "logs"), "--save-freq", "200"]
+    train += ["--eval-freq", "-1", "--no-progress-bar", "-params", "normalize:True", "n_steps:100", "n_vf_updates:2"]
+    with pytest.warns(UserWarning):  # (normalised twice: the point here is the statistics' file)
+        assert main(train) == 0
+        assert main(["resume", str(run_dir), "-n", "600", "--no-progress-bar"]) == 0
+    with open(run_dir / "Pendulum-v1" / "vecnormalize.pkl", "rb") as file:
+        statistics = pickle.load(file)
+    assert statistics.obs_rms.count > 600  # the resumed run's, not the 400 steps' that train wrote
 
 
 def test_load_adds_zip_as_sb3_does(tmp_path):

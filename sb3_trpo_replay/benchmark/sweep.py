@@ -32,8 +32,9 @@ from sb3_trpo_replay.benchmark.runner import FAILED_FILE, SUMMARY_FILE, child_ma
 from sb3_trpo_replay.benchmark.suites import RunSpec, Suite
 from sb3_trpo_replay.hyperparams import ConfigError
 
-#: Marker of a run in progress: ``{"pid", "hostname", "boot_id", "started_at"}`` of the process whose life covers the
-#: run (``boot_id``: Linux's, so that a pid reused after a reboot is not taken for the run's process)
+#: Marker of a run in progress: ``{"pid", "hostname", "boot_id", "pid_start", "started_at"}`` of the process whose
+#: life covers the run (Linux's boot id and the process's start time, so that a pid reused after a restart of the
+#: machine or of its container is not taken for the run's process)
 RUNNING_FILE = "RUNNING.json"
 BOOT_ID_FILE = Path("/proc/sys/kernel/random/boot_id")
 
@@ -90,8 +91,8 @@ def running_elsewhere(run_dir: Path) -> str | None:
     except (OSError, ValueError, KeyError, TypeError):
         return None
     if hostname == socket.gethostname():
-        if marker.get("boot_id") not in (None, _boot_id()):
-            return None  # written before this machine restarted: the process is gone
+        if marker.get("boot_id") not in (None, _boot_id()) or marker.get("pid_start") not in (None, _pid_start(pid)):
+            return None  # written before this machine (or container) restarted: the process is gone
         try:
             os.kill(pid, 0)
         except ProcessLookupError:
@@ -108,9 +109,18 @@ def _boot_id() -> str | None:
         return None  # (not Linux)
 
 
+def _pid_start(pid: int) -> str | None:
+    """When the process ``pid`` started (clock ticks since boot: ``/proc/PID/stat``'s 22nd field), ``None`` if unknown."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rpartition(")")[2].split()[19]
+    except (OSError, IndexError):
+        return None
+
+
 def _mark_running(run_dir: Path, pid: int | None = None) -> None:
     """Mark the run as run by process ``pid`` (default: this one, whose life covers the start of the run)."""
-    marker = {"pid": os.getpid() if pid is None else pid, "hostname": socket.gethostname(), "boot_id": _boot_id()}
+    pid = os.getpid() if pid is None else pid
+    marker = {"pid": pid, "hostname": socket.gethostname(), "boot_id": _boot_id(), "pid_start": _pid_start(pid)}
     write_json_atomic(run_dir / RUNNING_FILE, {**marker, "started_at": time.time()})
 
 
@@ -308,7 +318,10 @@ class SweepProgress:
     def left_alone(self, run_id: str, why: str) -> None:
         """A run of this sweep that another sweep started or finished (``why``) since this one was planned."""
         self.total -= 1
-        self.skipped += 1
+        if why.startswith("running"):
+            self.busy += 1
+        else:
+            self.skipped += 1
         self.write(f"  busy   {run_id}: {why} since this sweep was planned; left alone")
 
     def tick(self) -> None:
@@ -467,7 +480,7 @@ def _copy_twins(twins: list[RunStatus], suite: Suite, results_dir: Path, progres
         source = specs[status.twin_of].run_dir(results_dir)
         if not (source / SUMMARY_FILE).is_file() and not (source / FAILED_FILE).is_file():  # another sweep took it
             progress.busy += 1
-            progress.write(f"  busy   {status.spec.run_id}: its twin {status.twin_of} is another sweep's; left alone")
+            progress.write(f"  busy   {status.spec.run_id}: its twin {status.twin_of} is another sweep's; rerun to copy it")
             continue
         if (source / SUMMARY_FILE).is_file():
             if reuse_run(status.spec, source, results_dir) is None:

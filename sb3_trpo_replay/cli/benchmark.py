@@ -6,6 +6,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 from pathlib import Path
 from typing import Any
@@ -109,15 +110,19 @@ def add_benchmark_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _load_suite(args: argparse.Namespace):  # type: ignore[no-untyped-def]
-    from sb3_trpo_replay.benchmark.suites import Suite, load_suite, load_suites_file, make_custom_suite
+    from sb3_trpo_replay.benchmark.suites import Suite, default_suites_file, load_suite, load_suites_file, make_custom_suite
 
     evaluation = ("eval_freq", "n_eval_episodes", "n_final_eval_episodes")
     custom_settings = {key: getattr(args, key) for key in evaluation if getattr(args, key) is not None}
     if args.suite is None:
         if not args.algo or not args.env or args.n_timesteps is None:
             raise ConfigError("give --suite NAME, or --algo, --env and --n-timesteps (and --seeds, default 0)")
-        if args.name in load_suites_file(args.suites_file)["suites"]:
+        suites_file = args.suites_file or default_suites_file()
+        if Path(suites_file).is_file() and args.name in load_suites_file(suites_file)["suites"]:
             raise ConfigError(f"--name {args.name}: a suite of the suite file has that name (its folder); choose another")
+        with contextlib.suppress(ImportError):  # (the tasks the zoo registers, as the runner builds them)
+            import rl_zoo3.import_envs  # noqa: F401
+
         from sb3_trpo_replay.cli.zoo import check_env_id
 
         for env_id in args.env:

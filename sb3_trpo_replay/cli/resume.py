@@ -45,7 +45,6 @@ def _run_settings(run_dir: pathlib.Path) -> tuple[str, dict[str, Any], dict[str,
 
 def run_resume(args: argparse.Namespace) -> int:
     import torch as th
-    from huggingface_sb3 import EnvironmentName
     from stable_baselines3.common.callbacks import BaseCallback
 
     from sb3_trpo_replay.checkpoint import ENV_FILE, CheckpointCallback, latest_checkpoint, load_checkpoint
@@ -89,8 +88,16 @@ def run_resume(args: argparse.Namespace) -> int:
     callbacks: list[BaseCallback] = [checkpoints] if save_freq > 0 else []
     remaining = total - model.num_timesteps
     model.learn(remaining, callback=callbacks, reset_num_timesteps=False, progress_bar=not args.no_progress_bar)
-    final = run_dir / f"{EnvironmentName(env_id)}.zip"  # the zoo's name (`MinAtar/Breakout-v1` -> `MinAtar-Breakout-v1`)
+    try:  # the zoo's name of the task (`MinAtar/Breakout-v1` -> `MinAtar-Breakout-v1`)
+        from huggingface_sb3 import EnvironmentName
+
+        env_name = str(EnvironmentName(env_id))
+    except ImportError:  # (the zoo extra brings it)
+        env_name = env_id.replace("/", "-")
+    final = run_dir / f"{env_name}.zip"
     model.save(final)
+    if (vec_normalize := model.get_vec_normalize_env()) is not None:  # (where the zoo's enjoy reads its statistics)
+        vec_normalize.save(str(run_dir / env_name / "vecnormalize.pkl"))
     if (env := model.get_env()) is not None:
         env.close()  # flushes the Monitor files
     print(f"Saved agent to {final}")
