@@ -1,0 +1,29 @@
+!!python/object/apply:collections.OrderedDict
+- - - batch_size
+    - 32
+  - - clip_range
+    - 0.1
+  - - ent_coef
+    - 0.000585045
+  - - gae_lambda
+    - 0.95
+  - - gamma
+    - 0.99
+  - - learning_rate
+    - 5.05041e-05
+  - - max_grad_norm
+    - 1
+  - - n_envs
+    - 1
+  - - n_epochs
+    - 20
+  - - n_steps
+    - 512
+  - - n_timesteps
+    - 1000000.0
+  - - normalize
+    - true
+  - - policy
+    - MlpPolicy
+  - - vf_coef
+    - 0.871923

@@ -1,0 +1,25 @@
+!!python/object/apply:collections.OrderedDict
+- - - algo
+    - trpo
+  - - benchmark_suite
+    - paper8
+  - - conf_file
+    - /work/eval-1/.venv/lib/python3.11/site-packages/rl_zoo3/hyperparams/trpo.yml
+  - - device
+    - cpu
+  - - env
+    - Walker2d-v5
+  - - eval_freq
+    - -1
+  - - hyperparams
+    - null
+  - - n_timesteps
+    - 1000000
+  - - seed
+    - 13
+  - - vec_env
+    - dummy
+  - - verbose
+    - 0
+  - - zoo_entry
+    - Walker2d-v4

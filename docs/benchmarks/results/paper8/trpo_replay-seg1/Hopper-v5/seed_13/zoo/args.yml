@@ -1,0 +1,25 @@
+!!python/object/apply:collections.OrderedDict
+- - - algo
+    - trpo_replay
+  - - benchmark_suite
+    - paper8
+  - - conf_file
+    - /work/eval-1/docs/benchmarks/results/paper8/trpo_replay-seg1/Hopper-v5/seed_13/zoo/trpo_replay.yml
+  - - device
+    - cpu
+  - - env
+    - Hopper-v5
+  - - eval_freq
+    - -1
+  - - hyperparams
+    - replay_segments: 1
+  - - n_timesteps
+    - 1000000
+  - - seed
+    - 13
+  - - vec_env
+    - dummy
+  - - verbose
+    - 0
+  - - zoo_entry
+    - Hopper-v5
