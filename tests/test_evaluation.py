@@ -354,10 +354,11 @@ def test_the_report_uses_the_plans_resamples_and_the_suite_files_runs(tmp_path, 
 
     monkeypatch.setattr(ev, "evaluate", fake_evaluate)
     run = _run(tmp_path, "ppo", "Hopper-v5", 10, 1.0, [1.0] * 20)
-    ev.write_evaluation_report({"paper8": [run]}, tmp_path, failed=["paper8/trpo/Hopper-v5/seed_10"])
+    written = ev.write_evaluation_report({"paper8": [run]}, tmp_path / "new", failed=["paper8/trpo/Hopper-v5/seed_10"])
+    assert all(path.is_file() for path in written)  # (into a folder it makes; before, FileNotFoundError)
     assert "reps" not in seen and seen["failed"] == ["paper8/trpo/Hopper-v5/seed_10"]
     plan = seen["planned"]
     assert len(plan["paper8"]) == 120 and len(plan["components"]) == 36 and len(plan["barrier"]) == 30
     assert plan["barrier"][("trpo_replay-kr01", "Walker2d-v5", 102)]["n_timesteps"] == 300_000
     assert {key[2] for key in plan["paper8"] if key[1] == "Hopper-v5"} == {10, 11, 12, 13, 14}
-    json.loads((tmp_path / "paper8_evaluation.json").read_text())  # valid JSON (no NaN)
+    json.loads((tmp_path / "new" / "paper8_evaluation.json").read_text())  # valid JSON (no NaN)

@@ -687,6 +687,7 @@ def write_evaluation_report(
 ) -> list[Path]:
     """``paper8_evaluation.md`` and ``.json`` in ``out_dir``."""
     result = evaluate(summaries, load_random_scores(random_scores), planned_runs(suites_file), failed=failed)
+    out_dir.mkdir(parents=True, exist_ok=True)  # (as `benchmark report --out` makes its folder)
     md, js = out_dir / "paper8_evaluation.md", out_dir / "paper8_evaluation.json"
     md.write_text("\n".join(_markdown(result)))
     js.write_text(json.dumps(json_safe(result), indent=1) + "\n")
