@@ -1,0 +1,27 @@
+!!python/object/apply:collections.OrderedDict
+- - - algo
+    - trpo_replay
+  - - benchmark_suite
+    - barrier
+  - - conf_file
+    - /work/eval-1/docs/benchmarks/results/barrier/trpo_replay-lr5_klc1/HalfCheetah-v5/seed_101/zoo/trpo_replay.yml
+  - - device
+    - cpu
+  - - env
+    - HalfCheetah-v5
+  - - eval_freq
+    - -1
+  - - hyperparams
+    - kfac_kwargs:
+        kl_clip: 1.0
+      learning_rate: 0.05
+  - - n_timesteps
+    - 300000
+  - - seed
+    - 101
+  - - vec_env
+    - dummy
+  - - verbose
+    - 0
+  - - zoo_entry
+    - HalfCheetah-v5
