@@ -2,6 +2,7 @@
 
 import shutil
 import warnings
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -161,14 +162,13 @@ def test_the_update_s_gradient_has_the_barrier_only_outside_the_trust_region(kl_
         kwargs = dict(SMALL, n_policy_updates=3)
         model = TRPOReplay("MlpPolicy", "Pendulum-v1", seed=0, kl_radius=kl_radius, barrier_coef=barrier_coef, **kwargs)
         recorded, step = [], model.actor_optimizer.step
-        monkeypatch = pytest.MonkeyPatch()
-        monkeypatch.setattr(
-            model.actor_optimizer,
-            "step",
-            lambda *a, **k: recorded.append([p.grad.clone() for p in model.policy.actor_parameters()]) or step(*a, **k),
-        )
+
+        def recording_step(*args: Any, **kwargs: Any) -> Any:  # (on this model's optimiser only: nothing to undo)
+            recorded.append([p.grad.clone() for p in model.policy.actor_parameters()])
+            return step(*args, **kwargs)
+
+        model.actor_optimizer.step = recording_step  # type: ignore[method-assign]
         model.learn(64)
-        monkeypatch.undo()
         return recorded
 
     with_barrier, without = gradients(100.0), gradients(0.0)
